@@ -1,0 +1,81 @@
+// Strict YAML reading for scenarios, phantom and model definitions.
+//
+// Every value is read through a Config node that knows its file and key path, so that a bad
+// value gets an error naming the file, the key and the value. Unknown keys are an error too
+// (checked by finish()), so a typo never silently falls back to a default.
+#pragma once
+
+#include <yaml-cpp/yaml.h>
+
+#include <memory>
+#include <set>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+namespace vhmmt {
+
+/// A configuration error: message "FILE: key 'a.b': problem (value 'v')".
+class ConfigError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+class Config {
+ public:
+  /// Parses a file. @throws ConfigError if it is missing or not valid YAML.
+  static Config load(const std::string& path);
+  /// Parses text (for tests); `name` stands in for the file name in errors.
+  static Config parse(const std::string& text, const std::string& name);
+
+  bool has(const std::string& key) const;
+  /// Child map or sequence; a missing optional child is an empty map.
+  Config child(const std::string& key, bool required = false) const;
+  /// Elements of a sequence node.
+  std::vector<Config> elements() const;
+  size_t size() const;
+
+  double getDouble(const std::string& key, double def, double lo = -1e300, double hi = 1e300) const;
+  double requireDouble(const std::string& key, double lo = -1e300, double hi = 1e300) const;
+  int64_t getInt(const std::string& key, int64_t def, int64_t lo = INT64_MIN, int64_t hi = INT64_MAX) const;
+  bool getBool(const std::string& key, bool def) const;
+  std::string getString(const std::string& key, const std::string& def) const;
+  std::string requireString(const std::string& key) const;
+  /// One of `allowed`.
+  std::string getEnum(const std::string& key, const std::string& def,
+                      const std::vector<std::string>& allowed) const;
+  /// Fixed-length numeric list; empty `def` means required.
+  std::vector<double> getVector(const std::string& key, size_t n, const std::vector<double>& def) const;
+  /// A path relative to the file's folder (or absolute); checks that it exists.
+  std::string getPath(const std::string& key, const std::string& def) const;
+
+  /// This node as a scalar (for sequence elements).
+  double asDouble() const;
+
+  /// Throws ConfigError listing keys of this map that were never read, and recurses into every
+  /// child that was read. Call once on the root after reading everything.
+  void finish() const;
+
+  const std::string& file() const { return state_->file; }
+  const std::string& path() const { return path_; }
+  [[noreturn]] void fail(const std::string& key, const std::string& problem) const;
+
+ private:
+  struct State {
+    std::string file, dir;
+  };
+  Config(YAML::Node node, std::shared_ptr<State> state, std::string path);
+  std::string keyPath(const std::string& key) const;
+  YAML::Node at(const std::string& key) const;
+
+  YAML::Node node_;
+  std::shared_ptr<State> state_;
+  std::string path_;
+  struct Used {
+    std::set<std::string> keys;
+    std::vector<Config> children;
+  };
+  std::shared_ptr<Used> used_ = std::make_shared<Used>();
+};
+
+}  // namespace vhmmt

@@ -1,0 +1,1 @@
+#include "expert/teleop_mapping.hpp"

@@ -1,0 +1,104 @@
+#include "sim/phantom.hpp"
+
+#include <cmath>
+#include <limits>
+
+#include "comm/config.hpp"
+
+namespace vhmmt::sim {
+
+Eigen::Isometry3d poseFromXyzRpy(const double xyz[3], const double rpy[3]) {
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.linear() = (Eigen::AngleAxisd(rpy[2], Eigen::Vector3d::UnitZ()) *
+                Eigen::AngleAxisd(rpy[1], Eigen::Vector3d::UnitY()) *
+                Eigen::AngleAxisd(rpy[0], Eigen::Vector3d::UnitX()))
+                   .toRotationMatrix();
+  T.translation() = Eigen::Vector3d(xyz[0], xyz[1], xyz[2]);
+  return T;
+}
+
+PhantomSpec PhantomSpec::load(const std::string& path) {
+  const Config c = Config::load(path);
+  PhantomSpec s;
+  s.source = path;
+  s.name = c.getString("name", "phantom");
+  auto sz = c.getVector("size_m", 3, {});
+  for (int i = 0; i < 3; ++i) {
+    if (sz[i] <= 0.0 || sz[i] > 2.0) c.fail("size_m", "each extent must be in (0, 2] m");
+    s.size_m[i] = sz[i];
+  }
+  const Config pose = c.child("pose_in_world", true);
+  auto xyz = pose.getVector("xyz", 3, {});
+  auto rpy = pose.getVector("rpy", 3, {0, 0, 0});
+  s.wTp = poseFromXyzRpy(xyz.data(), rpy.data());
+
+  const Config vs = c.child("vessels", true);
+  for (const Config& v : vs.elements()) {
+    VesselSpec vs_;
+    vs_.name = v.requireString("name");
+    vs_.radius_m = v.requireDouble("radius_m", 1e-4, 0.03);
+    vs_.wall_thickness_m = v.getDouble("wall_thickness_m", 0.0006, 0.0, 0.005);
+    vs_.compliance = v.getDouble("compliance", 1.0, 0.0, 1.0);
+    const Config cl = v.child("centerline", true);
+    for (const Config& pt : cl.elements()) {
+      if (pt.size() != 3) pt.fail("", "a centreline point needs 3 coordinates");
+      std::vector<double> xyzv;
+      for (const Config& e : pt.elements()) xyzv.push_back(e.asDouble());
+      const Eigen::Vector3d p(xyzv[0], xyzv[1], xyzv[2]);
+      if (!s.inside(p)) pt.fail("", "centreline point lies outside the block");
+      vs_.centerline.push_back(p);
+    }
+    if (vs_.centerline.size() < 2) v.fail("centerline", "needs at least 2 points");
+    s.vessels.push_back(vs_);
+  }
+  const Config t = c.child("tissue");
+  s.tissue.speed_of_sound_mps = t.getDouble("speed_of_sound_mps", 1540.0, 1000.0, 2000.0);
+  s.tissue.attenuation_db_per_cm_mhz = t.getDouble("attenuation_db_per_cm_mhz", 0.5, 0.0, 5.0);
+  s.tissue.scatterers_per_mm3 = t.getDouble("scatterers_per_mm3", 5.0, 0.1, 100.0);
+  s.tissue.background_echo = t.getDouble("background_echo", 1.0, 0.0, 100.0);
+  s.tissue.wall_echo = t.getDouble("wall_echo", 3.0, 0.0, 100.0);
+  s.tissue.lumen_echo = t.getDouble("lumen_echo", 0.02, 0.0, 100.0);
+  s.tissue.vessel_compliance_pa = t.getDouble("vessel_compliance_pa", 8000.0, 1.0, 1e7);
+  const Config k = c.child("contact");
+  s.contact.stiffness_n_per_m = k.getDouble("stiffness_n_per_m", 6000.0, 10.0, 1e6);
+  s.contact.damping_ns_per_m = k.getDouble("damping_ns_per_m", 80.0, 0.0, 1e5);
+  s.contact.friction = k.getDouble("friction", 0.3, 0.0, 2.0);
+  const Config l = c.child("landmarks");
+  auto sweep = l.getVector("sweep_min_x_m", 2, {-0.06, 0.06});
+  s.sweep_min_x_m[0] = sweep[0];
+  s.sweep_min_x_m[1] = sweep[1];
+  s.view_switch_x_m = l.getDouble("view_switch_x_m", -0.03);
+  c.finish();
+  return s;
+}
+
+bool PhantomSpec::inside(const Eigen::Vector3d& p) const {
+  return std::abs(p.x()) <= 0.5 * size_m.x() && std::abs(p.y()) <= 0.5 * size_m.y() &&
+         p.z() <= 0.0 && p.z() >= -size_m.z();
+}
+
+double PhantomSpec::distanceToVessel(const Eigen::Vector3d& p, int* vessel,
+                                     Eigen::Vector3d* closest) const {
+  double best = std::numeric_limits<double>::infinity();
+  int bi = -1;
+  Eigen::Vector3d bc = Eigen::Vector3d::Zero();
+  for (size_t v = 0; v < vessels.size(); ++v) {
+    const auto& cl = vessels[v].centerline;
+    for (size_t i = 0; i + 1 < cl.size(); ++i) {
+      const Eigen::Vector3d a = cl[i], d = cl[i + 1] - cl[i];
+      const double t = std::clamp((p - a).dot(d) / d.squaredNorm(), 0.0, 1.0);
+      const Eigen::Vector3d c = a + t * d;
+      const double dist = (p - c).norm();
+      if (dist < best) {
+        best = dist;
+        bi = static_cast<int>(v);
+        bc = c;
+      }
+    }
+  }
+  if (vessel) *vessel = bi;
+  if (closest) *closest = bc;
+  return best;
+}
+
+}  // namespace vhmmt::sim

@@ -1,0 +1,66 @@
+// sim::Robot: the libfranka-shaped robot on top of sim::World.
+//
+// Implements ctrl::RobotInterface: RobotState sampled each cycle, a Model computed from MuJoCo
+// (mass, Coriolis, gravity, Jacobians; joint friction is NOT included, as on the real robot),
+// and a 1 kHz torque loop. Like the Panda's reflexes, it enforces torque and torque-rate limits
+// and joint limits: with limit_rate (libfranka's default) the command is rate-limited and
+// clipped; without, a violation throws ctrl::ControlException naming joint, value and limit.
+#pragma once
+
+#include <array>
+#include <memory>
+
+#include "controllers/robot_api.hpp"
+#include "sim/world.hpp"
+
+namespace vhmmt::sim {
+
+struct RobotConfig {
+  double control_period_s = 0.001;  ///< 1 kHz; physics sub-steps = period / world timestep
+  bool limit_rate = true;           ///< saturate torque rate/limits instead of stopping
+  std::array<double, 7> tau_max{87, 87, 87, 87, 12, 12, 12};  ///< Nm
+  double tau_rate_max = 1000.0;                                ///< Nm/s
+  double joint_limit_margin_rad = 0.0;  ///< reflex when a joint goes beyond its limit - margin
+  /// Sensor noise on q (rad) and tau_J (Nm), std-dev; deterministic with the seed.
+  double q_noise_rad = 0.0;
+  double tau_noise_nm = 0.0;
+  uint64_t seed = 1;
+};
+
+class SimModel;  // ctrl::ModelInterface on MuJoCo
+
+class Robot : public ctrl::RobotInterface {
+ public:
+  Robot(World& world, const RobotConfig& cfg);
+  ~Robot() override;
+
+  ctrl::RobotState readOnce() override;
+  const ctrl::ModelInterface& model() const override;
+  /// Loops controlOnce until the callback returns motion_finished. @throws ControlException.
+  void control(const ctrl::ControlCallback& callback) override;
+  /// One control cycle: sample state, call back, enforce limits, step the physics for one
+  /// control period. Returns false when the callback finished the motion.
+  /// @throws ctrl::ControlException on a reflex (the robot then holds: zero extra torque).
+  bool controlOnce(const ctrl::ControlCallback& callback);
+
+  /// Number of times torque/rate limiting clipped the command (limit_rate mode).
+  uint64_t clippedCycles() const { return clipped_cycles_; }
+  const ctrl::RobotState& lastState() const { return state_; }
+  World& world() { return world_; }
+  const RobotConfig& config() const { return cfg_; }
+
+ private:
+  void sample();
+
+  World& world_;
+  RobotConfig cfg_;
+  std::unique_ptr<SimModel> model_;
+  ctrl::RobotState state_;
+  ctrl::Vec7 tau_last_ = ctrl::Vec7::Zero();
+  bool have_last_ = false;
+  uint64_t clipped_cycles_ = 0;
+  uint64_t rng_state_;
+  int substeps_ = 1;
+};
+
+}  // namespace vhmmt::sim

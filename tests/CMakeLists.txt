@@ -1,0 +1,32 @@
+# One GoogleTest executable per test file: tests/<area>/<name>_test.cpp -> build/bin/test_<area>_<name>.
+# Labels: the area, plus "slow" for files named *_slow_test.cpp. Tests run from the source root.
+include(GoogleTest)
+file(GLOB_RECURSE TEST_SRC CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
+foreach(src ${TEST_SRC})
+  get_filename_component(name ${src} NAME_WE)
+  get_filename_component(dir ${src} DIRECTORY)
+  get_filename_component(area ${dir} NAME)
+  set(target test_${area}_${name})
+  string(REGEX REPLACE "_test$" "" target ${target})
+  add_executable(${target} ${src})
+  target_link_libraries(${target} PRIVATE vhmmt::sim vhmmt::expert vhmmt::controllers vhmmt::comm
+                        GTest::gtest GTest::gtest_main GTest::gmock)
+  target_compile_definitions(${target} PRIVATE VHMMT_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
+                             VHMMT_BIN_DIR="${CMAKE_BINARY_DIR}/bin")
+  set(labels ${area})
+  if(name MATCHES "_slow_test$")
+    list(APPEND labels slow)
+  endif()
+  gtest_discover_tests(${target} WORKING_DIRECTORY ${CMAKE_SOURCE_DIR}
+                       PROPERTIES LABELS "${labels}" DISCOVERY_TIMEOUT 60)
+endforeach()
+# shell-level tests (CLI, external tools) live in tests/*/*.sh and are added by their area
+file(GLOB_RECURSE TEST_SH CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.sh)
+foreach(sh ${TEST_SH})
+  get_filename_component(name ${sh} NAME_WE)
+  get_filename_component(dir ${sh} DIRECTORY)
+  get_filename_component(area ${dir} NAME)
+  add_test(NAME sh_${area}_${name} COMMAND bash ${sh} ${CMAKE_BINARY_DIR}/bin
+           WORKING_DIRECTORY ${CMAKE_SOURCE_DIR})
+  set_tests_properties(sh_${area}_${name} PROPERTIES LABELS "${area};cli")
+endforeach()

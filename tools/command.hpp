@@ -1,0 +1,32 @@
+// Subcommand registry of the vhmmt CLI. Each tools/cmd_*.cpp registers itself with
+// VHMMT_COMMAND; vhmmt_main.cpp builds the CLI11 app from the registry, so adding a command is
+// adding a file.
+#pragma once
+
+#include <CLI/CLI.hpp>
+#include <functional>
+#include <string>
+#include <vector>
+
+namespace vhmmt::tools {
+
+/// Adds options to `sub` and returns the function that runs the command (exit code).
+using CommandSetup = std::function<std::function<int()>(CLI::App& sub)>;
+
+struct CommandEntry {
+  std::string name, help;
+  CommandSetup setup;
+};
+
+std::vector<CommandEntry>& commandRegistry();
+
+struct CommandRegistrar {
+  CommandRegistrar(const char* name, const char* help, CommandSetup setup) {
+    commandRegistry().push_back({name, help, std::move(setup)});
+  }
+};
+
+}  // namespace vhmmt::tools
+
+#define VHMMT_COMMAND(name, help, setup) \
+  static ::vhmmt::tools::CommandRegistrar vhmmt_cmd_registrar_##name(#name, help, setup)

@@ -1,0 +1,45 @@
+// vhmmt: the testbed's command line. `vhmmt --help` lists the commands; `vhmmt CMD --help`
+// documents each.
+#include <algorithm>
+#include <exception>
+#include <iostream>
+#include <memory>
+
+#include "comm/config.hpp"
+#include "tools/command.hpp"
+
+namespace vhmmt::tools {
+std::vector<CommandEntry>& commandRegistry() {
+  static std::vector<CommandEntry> r;
+  return r;
+}
+}  // namespace vhmmt::tools
+
+int main(int argc, char** argv) {
+  using namespace vhmmt::tools;
+  CLI::App app{"vhmmt: simulation testbed for visual-haptic model-mediated teleoperation of "
+               "robotic ultrasound"};
+  app.require_subcommand(1);
+  auto& reg = commandRegistry();
+  std::sort(reg.begin(), reg.end(), [](auto& a, auto& b) { return a.name < b.name; });
+  std::function<int()> action;
+  for (auto& e : reg) {
+    CLI::App* sub = app.add_subcommand(e.name, e.help);
+    auto run = std::make_shared<std::function<int()>>(e.setup(*sub));
+    sub->callback([run, &action] { action = *run; });
+  }
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e);
+  }
+  try {
+    return action ? action() : 1;
+  } catch (const vhmmt::ConfigError& e) {
+    std::cerr << "vhmmt: configuration error: " << e.what() << "\n";
+    return 2;
+  } catch (const std::exception& e) {
+    std::cerr << "vhmmt: error: " << e.what() << "\n";
+    return 1;
+  }
+}
