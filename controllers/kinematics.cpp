@@ -131,6 +131,25 @@ Jac Kinematics::jacobian(const Vec7& q, const Eigen::Isometry3d& fTp) const {
   return J;
 }
 
+void Kinematics::forwardAndJacobian(const Vec7& q, Eigen::Isometry3d& sTf, Jac& J) const {
+  Eigen::Matrix<double, 3, kDof> z, o;
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  for (const Joint& j : joints_) {
+    T = T * j.parent_T_joint;
+    if (j.q_index >= 0) {
+      z.col(j.q_index) = T.linear() * j.axis;
+      o.col(j.q_index) = T.translation();
+      T = T * Eigen::AngleAxisd(q[j.q_index], j.axis);
+    }
+  }
+  sTf = T;
+  const Eigen::Vector3d p = T.translation();
+  for (int i = 0; i < kDof; ++i) {
+    J.block<3, 1>(0, i) = z.col(i).cross(p - o.col(i));
+    J.block<3, 1>(3, i) = z.col(i);
+  }
+}
+
 Eigen::Vector3d rotationError(const Eigen::Matrix3d& R_goal, const Eigen::Matrix3d& R) {
   const Eigen::AngleAxisd aa(R_goal * R.transpose());
   return aa.angle() * aa.axis();

@@ -30,6 +30,9 @@ class Kinematics {
   Jac jacobian(const Vec7& q) const;
   /// Jacobian of a point fixed to the flange, given by fTp (e.g. fTu for the probe face).
   Jac jacobian(const Vec7& q, const Eigen::Isometry3d& fTp) const;
+  /// sTf and the flange Jacobian (base frame, linear rows first) in one pass over the chain
+  /// (what an IK iteration needs; about half the cost of forward() + jacobian()).
+  void forwardAndJacobian(const Vec7& q, Eigen::Isometry3d& sTf, Jac& J) const;
 
   /// fTu: ultrasound probe frame (face centre; x lateral, z along the beam) in the flange frame.
   const Eigen::Isometry3d& fTu() const { return fTu_; }
