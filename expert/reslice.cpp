@@ -1,0 +1,173 @@
+#include "expert/reslice.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <limits>
+
+namespace vhmmt::expert {
+namespace {
+
+constexpr int kFrac = 16;
+constexpr int64_t kOne = int64_t(1) << kFrac;
+
+/// floor(a / b) for b > 0
+inline int64_t floorDiv(int64_t a, int64_t b) { return a >= 0 ? a / b : -((-a + b - 1) / b); }
+
+/// Restricts [lo, hi] to the c where 0 <= S + c * D <= U (integers, exact).
+inline void clipAxis(int64_t S, int64_t D, int64_t U, int64_t& lo, int64_t& hi) {
+  if (D == 0) {
+    if (S < 0 || S > U) hi = lo - 1;
+    return;
+  }
+  if (D > 0) {
+    // c >= ceil(-S / D), c <= floor((U - S) / D)
+    lo = std::max(lo, -floorDiv(S, D));
+    hi = std::min(hi, floorDiv(U - S, D));
+  } else {
+    const int64_t nd = -D;
+    // S - c*nd >= 0  -> c <= floor(S / nd);  S - c*nd <= U -> c >= ceil((S - U) / nd)
+    hi = std::min(hi, floorDiv(S, nd));
+    lo = std::max(lo, -floorDiv(U - S, nd));
+  }
+}
+
+/// Partial-neighbourhood sample: weighted mean of the non-empty neighbours, or 0 (empty) when
+/// they carry less than half of the weight. Weights are 8-bit fractions fx, fy, fz.
+inline int partialSample(const uint8_t* p, size_t sy, size_t sz, int fx, int fy, int fz) {
+  const int wx[2] = {256 - fx, fx}, wy[2] = {256 - fy, fy}, wz[2] = {256 - fz, fz};
+  int64_t acc = 0, wsum = 0;
+  for (int dz = 0; dz < 2; ++dz)
+    for (int dy = 0; dy < 2; ++dy)
+      for (int dx = 0; dx < 2; ++dx) {
+        const uint8_t v = p[dx + dy * sy + dz * sz];
+        if (!v) continue;
+        const int64_t w = int64_t(wx[dx]) * wy[dy] * wz[dz];
+        acc += w * v;
+        wsum += w;
+      }
+  if (wsum * 2 < (int64_t(1) << 24)) return 0;
+  return int((acc + wsum / 2) / wsum);
+}
+
+}  // namespace
+
+double reslice(const SweepVolume& volume, const Eigen::Isometry3d& sTu, const ImageGeometry& geom,
+               cv::Mat1b& image, cv::Mat1b& mask) {
+  geom.validate();
+  if (image.rows != geom.height || image.cols != geom.width) image.create(geom.height, geom.width);
+  if (mask.rows != geom.height || mask.cols != geom.width) mask.create(geom.height, geom.width);
+  const VolumeGrid& g = volume.grid();
+  const double inv_h = 1.0 / g.spacing_m;
+  const Eigen::Isometry3d vTu = g.sTv.inverse() * sTu;
+  const Eigen::Vector3d q00 = vTu * geom.pixelToProbe(0, 0) * inv_h;
+  const Eigen::Vector3d dc = vTu.linear().col(0) * (geom.spacing_lateral_m * inv_h);
+  const Eigen::Vector3d dr = vTu.linear().col(2) * (geom.spacing_axial_m * inv_h);
+  const int64_t D[3] = {std::llround(dc.x() * kOne), std::llround(dc.y() * kOne),
+                        std::llround(dc.z() * kOne)};
+  // valid fixed-point range per axis: [0, (n - 1) * kOne - 1] so that index + 1 <= n - 1
+  const int64_t U[3] = {int64_t(g.nx - 1) * kOne - 1, int64_t(g.ny - 1) * kOne - 1,
+                        int64_t(g.nz - 1) * kOne - 1};
+  const double big = double(std::numeric_limits<int32_t>::max()) / 4;
+  const size_t sy = size_t(g.nx), sz = size_t(g.nx) * size_t(g.ny);
+  const uint8_t* vox = volume.data();
+  size_t covered = 0;
+
+  for (int r = 0; r < geom.height; ++r) {
+    uint8_t* out = image.ptr<uint8_t>(r);
+    uint8_t* m = mask.ptr<uint8_t>(r);
+    const Eigen::Vector3d s = (q00 + r * dr) * double(kOne);
+    int64_t lo = 0, hi = geom.width - 1;
+    int64_t S[3];
+    for (int a = 0; a < 3; ++a) {
+      if (std::abs(s[a]) > big) {  // far outside: avoid overflow, whole row empty
+        hi = lo - 1;
+        S[a] = 0;
+        continue;
+      }
+      S[a] = std::llround(s[a]);
+      clipAxis(S[a], D[a], U[a], lo, hi);
+    }
+    if (hi < lo) {
+      std::fill(out, out + geom.width, uint8_t(0));
+      std::fill(m, m + geom.width, uint8_t(0));
+      continue;
+    }
+    std::fill(out, out + lo, uint8_t(0));
+    std::fill(m, m + lo, uint8_t(0));
+    std::fill(out + hi + 1, out + geom.width, uint8_t(0));
+    std::fill(m + hi + 1, m + geom.width, uint8_t(0));
+    // fixed-point coordinates fit in int32 inside the box
+    int32_t x = int32_t(S[0] + lo * D[0]), y = int32_t(S[1] + lo * D[1]), z = int32_t(S[2] + lo * D[2]);
+    const int32_t ddx = int32_t(D[0]), ddy = int32_t(D[1]), ddz = int32_t(D[2]);
+    size_t row_cov = 0;
+    for (int64_t c = lo; c <= hi; ++c, x += ddx, y += ddy, z += ddz) {
+      const int fx = (x >> 8) & 0xFF, fy = (y >> 8) & 0xFF, fz = (z >> 8) & 0xFF;
+      const uint8_t* p = vox + size_t(x >> kFrac) + size_t(y >> kFrac) * sy + size_t(z >> kFrac) * sz;
+      const int v000 = p[0], v100 = p[1], v010 = p[sy], v110 = p[sy + 1];
+      const uint8_t* q = p + sz;
+      const int v001 = q[0], v101 = q[1], v011 = q[sy], v111 = q[sy + 1];
+      int val;
+      if ((v000 == 0) | (v100 == 0) | (v010 == 0) | (v110 == 0) | (v001 == 0) | (v101 == 0) |
+          (v011 == 0) | (v111 == 0)) {
+        val = partialSample(p, sy, sz, fx, fy, fz);
+      } else {
+        const int c00 = (v000 << 8) + (v100 - v000) * fx;  // scale 2^8
+        const int c10 = (v010 << 8) + (v110 - v010) * fx;
+        const int c01 = (v001 << 8) + (v101 - v001) * fx;
+        const int c11 = (v011 << 8) + (v111 - v011) * fx;
+        const int c0 = ((c00 << 8) + (c10 - c00) * fy) >> 8;  // scale 2^8
+        const int c1 = ((c01 << 8) + (c11 - c01) * fy) >> 8;
+        val = (((c0 << 8) + (c1 - c0) * fz) + (1 << 15)) >> 16;
+      }
+      out[c] = uint8_t(val);
+      m[c] = val ? 255 : 0;
+      row_cov += val != 0;
+    }
+    covered += row_cov;
+  }
+  return double(covered) / (double(geom.width) * double(geom.height));
+}
+
+ResliceResult reslice(const SweepVolume& volume, const Eigen::Isometry3d& sTu,
+                      const ImageGeometry& geom) {
+  ResliceResult r;
+  r.coverage = reslice(volume, sTu, geom, r.image, r.mask);
+  return r;
+}
+
+double resliceReference(const SweepVolume& volume, const Eigen::Isometry3d& sTu,
+                        const ImageGeometry& geom, cv::Mat1b& image, cv::Mat1b& mask) {
+  geom.validate();
+  image.create(geom.height, geom.width);
+  mask.create(geom.height, geom.width);
+  const VolumeGrid& g = volume.grid();
+  size_t covered = 0;
+  for (int r = 0; r < geom.height; ++r)
+    for (int c = 0; c < geom.width; ++c) {
+      const Eigen::Vector3d q = g.sToIndex(sTu * geom.pixelToProbe(c, r));
+      const double fx = std::floor(q.x()), fy = std::floor(q.y()), fz = std::floor(q.z());
+      const int i = int(fx), j = int(fy), k = int(fz);
+      double val = 0;
+      if (i >= 0 && j >= 0 && k >= 0 && i + 1 < g.nx && j + 1 < g.ny && k + 1 < g.nz) {
+        const double ax = q.x() - fx, ay = q.y() - fy, az = q.z() - fz;
+        double acc = 0, wsum = 0;
+        for (int dz = 0; dz < 2; ++dz)
+          for (int dy = 0; dy < 2; ++dy)
+            for (int dx = 0; dx < 2; ++dx) {
+              const uint8_t v = volume.at(i + dx, j + dy, k + dz);
+              if (!v) continue;
+              const double w = (dx ? ax : 1 - ax) * (dy ? ay : 1 - ay) * (dz ? az : 1 - az);
+              acc += w * v;
+              wsum += w;
+            }
+        if (wsum >= 0.5) val = std::max(1.0, std::round(acc / wsum));
+      }
+      image(r, c) = uint8_t(val);
+      mask(r, c) = val > 0 ? 255 : 0;
+      covered += val > 0;
+    }
+  return double(covered) / (double(geom.width) * double(geom.height));
+}
+
+}  // namespace vhmmt::expert

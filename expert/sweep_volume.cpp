@@ -1,0 +1,424 @@
+#include "expert/sweep_volume.hpp"
+
+#include <unistd.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <sstream>
+#include <stdexcept>
+
+namespace vhmmt::expert {
+namespace {
+
+double nowS() {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+}
+
+uint8_t toDisplay(double v) {
+  const double r = std::round(v);
+  return static_cast<uint8_t>(std::clamp(r, 1.0, 255.0));
+}
+
+/// Tent-kernel weights w[d + R] = R + 1 - |d|, d in [-R, R].
+std::vector<float> tent(int R) {
+  std::vector<float> w(2 * R + 1);
+  for (int d = -R; d <= R; ++d) w[d + R] = float(R + 1 - std::abs(d));
+  return w;
+}
+
+/// Separable filter of a dense box buffer (dims n[0] x n[1] x n[2], x fastest) along `axis`,
+/// zero padding outside the box. `tmp` is scratch of the same size.
+void filterAxis(std::vector<float>& buf, std::vector<float>& tmp, const int n[3], int axis,
+                const std::vector<float>& w) {
+  const int R = int(w.size() / 2);
+  const size_t sx = 1, sy = size_t(n[0]), sz = size_t(n[0]) * size_t(n[1]);
+  const size_t stride = axis == 0 ? sx : (axis == 1 ? sy : sz);
+  const int len = n[axis];
+  std::fill(tmp.begin(), tmp.end(), 0.0f);
+  if (axis == 0) {
+    for (int k = 0; k < n[2]; ++k)
+      for (int j = 0; j < n[1]; ++j) {
+        const float* in = buf.data() + j * sy + k * sz;
+        float* out = tmp.data() + j * sy + k * sz;
+        for (int i = 0; i < n[0]; ++i) {
+          float acc = 0;
+          const int lo = std::max(-R, -i), hi = std::min(R, n[0] - 1 - i);
+          for (int d = lo; d <= hi; ++d) acc += w[d + R] * in[i + d];
+          out[i] = acc;
+        }
+      }
+  } else {
+    // rows along x are contiguous: accumulate whole rows (vectorisable)
+    const int other = axis == 1 ? n[2] : n[1];
+    for (int o = 0; o < other; ++o)
+      for (int t = 0; t < len; ++t) {
+        const size_t base_out = axis == 1 ? (size_t(t) * sy + size_t(o) * sz)
+                                          : (size_t(o) * sy + size_t(t) * sz);
+        float* out = tmp.data() + base_out;
+        const int lo = std::max(-R, -t), hi = std::min(R, len - 1 - t);
+        for (int d = lo; d <= hi; ++d) {
+          const float* in = buf.data() + base_out + ptrdiff_t(d) * ptrdiff_t(stride);
+          const float wd = w[d + R];
+          for (int i = 0; i < n[0]; ++i) out[i] += wd * in[i];
+        }
+      }
+  }
+  buf.swap(tmp);
+}
+
+std::string tmpName(const std::string& path) {
+  return path + ".tmp" + std::to_string(::getpid());
+}
+
+}  // namespace
+
+// ---------------------------------------------------------------- ImageGeometry
+ImageGeometry ImageGeometry::centred(int width, int height, double sl, double sa) {
+  ImageGeometry g;
+  g.width = width;
+  g.height = height;
+  g.spacing_lateral_m = sl;
+  g.spacing_axial_m = sa;
+  g.x0_m = -(width - 1) / 2.0 * sl;
+  g.z0_m = 0.5 * sa;
+  return g;
+}
+
+void ImageGeometry::validate() const {
+  if (width <= 0 || height <= 0)
+    throw std::invalid_argument("ImageGeometry: width/height must be > 0, got " +
+                                std::to_string(width) + "x" + std::to_string(height));
+  if (!(spacing_lateral_m > 0) || !(spacing_axial_m > 0))
+    throw std::invalid_argument("ImageGeometry: pixel spacing must be > 0 m, got lateral=" +
+                                std::to_string(spacing_lateral_m) +
+                                " axial=" + std::to_string(spacing_axial_m));
+}
+
+// ---------------------------------------------------------------- VolumeGrid
+VolumeGrid VolumeGrid::fromSweep(const std::vector<PosedImage>& frames, double spacing_m,
+                                 double margin_m, const Eigen::Matrix3d& sRv, size_t max_voxels) {
+  if (frames.empty()) throw std::invalid_argument("VolumeGrid::fromSweep: empty sweep");
+  if (!(spacing_m > 0))
+    throw std::invalid_argument("VolumeGrid::fromSweep: spacing_m must be > 0, got " +
+                                std::to_string(spacing_m));
+  Eigen::Vector3d lo = Eigen::Vector3d::Constant(1e300), hi = Eigen::Vector3d::Constant(-1e300);
+  const Eigen::Matrix3d vRs = sRv.transpose();
+  for (const auto& f : frames) {
+    if (f.image.empty()) continue;
+    const ImageGeometry g = f.geometry();
+    for (int cc : {0, g.width - 1})
+      for (int rr : {0, g.height - 1}) {
+        const Eigen::Vector3d p_v = vRs * (f.sTu * g.pixelToProbe(cc, rr));
+        lo = lo.cwiseMin(p_v);
+        hi = hi.cwiseMax(p_v);
+      }
+  }
+  if (lo.x() > hi.x()) throw std::invalid_argument("VolumeGrid::fromSweep: all frames are empty");
+  lo.array() -= margin_m;
+  hi.array() += margin_m;
+  VolumeGrid g;
+  g.spacing_m = spacing_m;
+  const Eigen::Vector3d ext = hi - lo;
+  g.nx = int(std::ceil(ext.x() / spacing_m)) + 1;
+  g.ny = int(std::ceil(ext.y() / spacing_m)) + 1;
+  g.nz = int(std::ceil(ext.z() / spacing_m)) + 1;
+  if (g.voxelCount() > max_voxels)
+    throw std::invalid_argument("VolumeGrid::fromSweep: " + std::to_string(g.nx) + "x" +
+                                std::to_string(g.ny) + "x" + std::to_string(g.nz) +
+                                " voxels exceed max_voxels=" + std::to_string(max_voxels) +
+                                " (coarser spacing or smaller sweep)");
+  g.sTv.linear() = sRv;
+  g.sTv.translation() = sRv * lo;
+  return g;
+}
+
+// ---------------------------------------------------------------- SweepVolume
+SweepVolume::SweepVolume(const VolumeGrid& grid, const SweepVolumeConfig& config)
+    : grid_(grid), config_(config) {
+  if (grid.nx < 2 || grid.ny < 2 || grid.nz < 2 || !(grid.spacing_m > 0))
+    throw std::invalid_argument("SweepVolume: grid must be at least 2x2x2 with spacing > 0, got " +
+                                std::to_string(grid.nx) + "x" + std::to_string(grid.ny) + "x" +
+                                std::to_string(grid.nz) + " spacing " +
+                                std::to_string(grid.spacing_m));
+  if (config.latest_weight < 0 || config.latest_weight > 1)
+    throw std::invalid_argument("SweepVolume: latest_weight must be in [0,1], got " +
+                                std::to_string(config.latest_weight));
+  if (config.fill_radius_vox < 0 || config.fill_radius_vox > 8)
+    throw std::invalid_argument("SweepVolume: fill_radius_vox must be in [0,8], got " +
+                                std::to_string(config.fill_radius_vox));
+  const size_t n = grid.voxelCount();
+  sum_.assign(n, 0.0f);
+  weight_.assign(n, 0.0f);
+  display_.assign(n, 0);
+  if (config.latest_weight > 0) stamp_.assign(n, 0);
+}
+
+SweepVolume SweepVolume::fromSweep(const std::vector<PosedImage>& frames, double spacing_m,
+                                   double margin_m, const SweepVolumeConfig& config) {
+  SweepVolume vol(VolumeGrid::fromSweep(frames, spacing_m, margin_m), config);
+  for (const auto& f : frames) vol.integrate(f);
+  vol.refresh();
+  return vol;
+}
+
+inline void SweepVolume::add(size_t v, float value, float w) {
+  if (!stamp_.empty() && stamp_[v] != frame_id_) {
+    const float keep = float(1.0 - config_.latest_weight);
+    sum_[v] *= keep;
+    weight_[v] *= keep;
+    stamp_[v] = frame_id_;
+  }
+  sum_[v] += w * value;
+  weight_[v] += w;
+}
+
+void SweepVolume::integrate(const PosedImage& frame) {
+  if (frame.image.empty()) throw std::invalid_argument("SweepVolume::integrate: empty image");
+  const ImageGeometry g = frame.geometry();
+  g.validate();
+  const double t0 = nowS();
+  ++frame_id_;
+  const double inv_h = 1.0 / grid_.spacing_m;
+  const Eigen::Isometry3d vTu = grid_.sTv.inverse() * frame.sTu;
+  const Eigen::Vector3d q00 = vTu * g.pixelToProbe(0, 0) * inv_h;
+  const Eigen::Vector3d dc = vTu.linear().col(0) * (g.spacing_lateral_m * inv_h);
+  const Eigen::Vector3d dr = vTu.linear().col(2) * (g.spacing_axial_m * inv_h);
+
+  // dirty box from the four corners (the mapping is affine), +1 for the trilinear neighbours
+  Eigen::Vector3d lo = q00, hi = q00;
+  for (int cc : {0, g.width - 1})
+    for (int rr : {0, g.height - 1}) {
+      const Eigen::Vector3d q = q00 + cc * dc + rr * dr;
+      lo = lo.cwiseMin(q);
+      hi = hi.cwiseMax(q);
+    }
+  const int n[3] = {grid_.nx, grid_.ny, grid_.nz};
+  int blo[3], bhi[3];
+  bool any = true;
+  for (int a = 0; a < 3; ++a) {
+    blo[a] = std::max(0, int(std::floor(lo[a])) - 1);
+    bhi[a] = std::min(n[a] - 1, int(std::ceil(hi[a])) + 1);
+    if (blo[a] > bhi[a]) any = false;
+  }
+  size_t in = 0, out = 0;
+  if (any) {
+    const size_t sy = size_t(grid_.nx), sz = size_t(grid_.nx) * size_t(grid_.ny);
+    const bool tri = config_.splatting == Splatting::kTrilinear;
+    for (int r = 0; r < g.height; ++r) {
+      const uint8_t* px = frame.image.ptr<uint8_t>(r);
+      Eigen::Vector3d q = q00 + r * dr;
+      for (int c = 0; c < g.width; ++c, q += dc) {
+        const float val = px[c];
+        if (tri) {
+          const double fx = std::floor(q.x()), fy = std::floor(q.y()), fz = std::floor(q.z());
+          const int i = int(fx), j = int(fy), k = int(fz);
+          if (i < 0 || j < 0 || k < 0 || i + 1 >= n[0] || j + 1 >= n[1] || k + 1 >= n[2]) {
+            ++out;
+            continue;
+          }
+          ++in;
+          const float ax = float(q.x() - fx), ay = float(q.y() - fy), az = float(q.z() - fz);
+          const size_t v = size_t(i) + sy * size_t(j) + sz * size_t(k);
+          const float wx[2] = {1 - ax, ax}, wy[2] = {1 - ay, ay}, wz[2] = {1 - az, az};
+          for (int dz = 0; dz < 2; ++dz)
+            for (int dy = 0; dy < 2; ++dy) {
+              const float wyz = wy[dy] * wz[dz];
+              const size_t vb = v + dy * sy + dz * sz;
+              add(vb, val, wx[0] * wyz);
+              add(vb + 1, val, wx[1] * wyz);
+            }
+        } else {
+          const long i = std::lround(q.x()), j = std::lround(q.y()), k = std::lround(q.z());
+          if (i < 0 || j < 0 || k < 0 || i >= n[0] || j >= n[1] || k >= n[2]) {
+            ++out;
+            continue;
+          }
+          ++in;
+          add(size_t(i) + sy * size_t(j) + sz * size_t(k), val, 1.0f);
+        }
+      }
+    }
+    if (in > 0) {
+      for (int a = 0; a < 3; ++a) {
+        dirty_lo_[a] = dirty_ ? std::min(dirty_lo_[a], blo[a]) : blo[a];
+        dirty_hi_[a] = dirty_ ? std::max(dirty_hi_[a], bhi[a]) : bhi[a];
+      }
+      dirty_ = true;
+    }
+  } else {
+    out = size_t(g.width) * size_t(g.height);
+  }
+  stats_.frames += 1;
+  stats_.pixels_in += in;
+  stats_.pixels_out += out;
+  stats_.integrate_s += nowS() - t0;
+}
+
+void SweepVolume::refresh() {
+  if (!dirty_) return;
+  const double t0 = nowS();
+  const int R = config_.fill_radius_vox;
+  const int n[3] = {grid_.nx, grid_.ny, grid_.nz};
+  int dlo[3], dhi[3], alo[3], ahi[3], an[3];
+  for (int a = 0; a < 3; ++a) {
+    dlo[a] = std::max(0, dirty_lo_[a] - R);
+    dhi[a] = std::min(n[a] - 1, dirty_hi_[a] + R);
+    alo[a] = std::max(0, dlo[a] - R);
+    ahi[a] = std::min(n[a] - 1, dhi[a] + R);
+    an[a] = ahi[a] - alo[a] + 1;
+  }
+  if (R == 0) {
+    for (int k = dlo[2]; k <= dhi[2]; ++k)
+      for (int j = dlo[1]; j <= dhi[1]; ++j)
+        for (int i = dlo[0]; i <= dhi[0]; ++i) {
+          const size_t v = idx(i, j, k);
+          display_[v] = weight_[v] > 0 ? toDisplay(sum_[v] / weight_[v]) : 0;
+        }
+  } else {
+    // normalised convolution: num = K * (mean * measured), den = K * measured
+    const size_t na = size_t(an[0]) * size_t(an[1]) * size_t(an[2]);
+    std::vector<float> num(na), den(na), tmp(na);
+    for (int k = 0; k < an[2]; ++k)
+      for (int j = 0; j < an[1]; ++j)
+        for (int i = 0; i < an[0]; ++i) {
+          const size_t v = idx(alo[0] + i, alo[1] + j, alo[2] + k);
+          const size_t a = size_t(i) + size_t(an[0]) * (size_t(j) + size_t(an[1]) * size_t(k));
+          const bool m = weight_[v] > 0;
+          num[a] = m ? sum_[v] / weight_[v] : 0.0f;
+          den[a] = m ? 1.0f : 0.0f;
+        }
+    const std::vector<float> w = tent(R);
+    for (int axis = 0; axis < 3; ++axis) {
+      filterAxis(num, tmp, an, axis, w);
+      filterAxis(den, tmp, an, axis, w);
+    }
+    const float full = float(std::pow(double(R + 1) * double(R + 1), 3));
+    const float thr = float(config_.fill_min_fraction) * full;
+    for (int k = dlo[2]; k <= dhi[2]; ++k)
+      for (int j = dlo[1]; j <= dhi[1]; ++j)
+        for (int i = dlo[0]; i <= dhi[0]; ++i) {
+          const size_t v = idx(i, j, k);
+          if (weight_[v] > 0) {
+            display_[v] = toDisplay(sum_[v] / weight_[v]);
+            continue;
+          }
+          const size_t a = size_t(i - alo[0]) +
+                           size_t(an[0]) * (size_t(j - alo[1]) + size_t(an[1]) * size_t(k - alo[2]));
+          display_[v] = (den[a] >= thr && den[a] > 0) ? toDisplay(num[a] / den[a]) : 0;
+        }
+  }
+  dirty_ = false;
+  stats_.refresh_s += nowS() - t0;
+}
+
+size_t SweepVolume::nonEmptyVoxels() const {
+  return size_t(std::count_if(display_.begin(), display_.end(), [](uint8_t v) { return v != 0; }));
+}
+
+void SweepVolume::saveNrrd(const std::string& path) const {
+  const std::string tmp = tmpName(path);
+  {
+    std::ofstream f(tmp, std::ios::binary | std::ios::trunc);
+    if (!f) throw std::runtime_error("SweepVolume::saveNrrd: cannot open " + tmp + " for writing");
+    const Eigen::Matrix3d D = grid_.sTv.linear() * (grid_.spacing_m * 1000.0);
+    const Eigen::Vector3d o = grid_.sTv.translation() * 1000.0;
+    char buf[512];
+    f << "NRRD0004\n";
+    f << "# vhmmt sweep volume. Space = follower base frame s in mm, written as RAS.\n";
+    f << "# 0 = empty (not swept), 1..255 = compounded B-mode intensity.\n";
+    f << "type: uint8\ndimension: 3\nspace: right-anterior-superior\n";
+    f << "sizes: " << grid_.nx << " " << grid_.ny << " " << grid_.nz << "\n";
+    std::snprintf(buf, sizeof(buf),
+                  "space directions: (%.12g,%.12g,%.12g) (%.12g,%.12g,%.12g) (%.12g,%.12g,%.12g)\n",
+                  D(0, 0), D(1, 0), D(2, 0), D(0, 1), D(1, 1), D(2, 1), D(0, 2), D(1, 2), D(2, 2));
+    f << buf;
+    f << "kinds: domain domain domain\nendian: little\nencoding: raw\n";
+    std::snprintf(buf, sizeof(buf), "space origin: (%.12g,%.12g,%.12g)\n", o.x(), o.y(), o.z());
+    f << buf << "\n";
+    f.write(reinterpret_cast<const char*>(display_.data()), std::streamsize(display_.size()));
+    f.flush();
+    if (!f) throw std::runtime_error("SweepVolume::saveNrrd: write failed for " + tmp);
+  }
+  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
+    std::remove(tmp.c_str());
+    throw std::runtime_error("SweepVolume::saveNrrd: cannot rename " + tmp + " to " + path);
+  }
+}
+
+// ---------------------------------------------------------------- NRRD reader
+namespace {
+
+Eigen::Vector3d parseTuple(const std::string& s, const std::string& path, const std::string& field) {
+  double x, y, z;
+  if (std::sscanf(s.c_str(), " (%lf,%lf,%lf)", &x, &y, &z) != 3)
+    throw std::runtime_error("readNrrd: " + path + ": cannot parse '" + field + "' value '" + s + "'");
+  return {x, y, z};
+}
+
+std::string trim(const std::string& s) {
+  const auto b = s.find_first_not_of(" \t\r");
+  const auto e = s.find_last_not_of(" \t\r");
+  return b == std::string::npos ? std::string() : s.substr(b, e - b + 1);
+}
+
+}  // namespace
+
+NrrdVolume readNrrd(const std::string& path) {
+  std::ifstream f(path, std::ios::binary);
+  if (!f) throw std::runtime_error("readNrrd: cannot open " + path);
+  std::string line;
+  std::getline(f, line);
+  if (line.rfind("NRRD000", 0) != 0)
+    throw std::runtime_error("readNrrd: " + path + ": not a NRRD file (magic '" + line + "')");
+  NrrdVolume v;
+  int dimension = 0;
+  bool have_dirs = false;
+  while (std::getline(f, line)) {
+    if (!line.empty() && line.back() == '\r') line.pop_back();
+    if (line.empty()) break;
+    if (line[0] == '#') continue;
+    const auto colon = line.find(':');
+    if (colon == std::string::npos) continue;
+    const std::string key = trim(line.substr(0, colon));
+    std::string val = trim(line.substr(colon + 1));
+    if (!val.empty() && val[0] == '=') val = trim(val.substr(1));  // key:=value
+    if (key == "type") v.type = val;
+    else if (key == "dimension") dimension = std::stoi(val);
+    else if (key == "space") v.space = val;
+    else if (key == "encoding") v.encoding = val;
+    else if (key == "endian") v.endian = val;
+    else if (key == "sizes") {
+      std::istringstream ss(val);
+      if (!(ss >> v.sizes[0] >> v.sizes[1] >> v.sizes[2]))
+        throw std::runtime_error("readNrrd: " + path + ": bad 'sizes' value '" + val + "'");
+    } else if (key == "space origin") {
+      v.space_origin_mm = parseTuple(val, path, key);
+    } else if (key == "space directions") {
+      std::istringstream ss(val);
+      for (int a = 0; a < 3; ++a) {
+        std::string tok;
+        if (!(ss >> tok)) throw std::runtime_error("readNrrd: " + path + ": bad 'space directions'");
+        v.space_directions_mm.col(a) = parseTuple(tok, path, key);
+      }
+      have_dirs = true;
+    }
+  }
+  if (dimension != 3) throw std::runtime_error("readNrrd: " + path + ": dimension must be 3, got " + std::to_string(dimension));
+  if (v.type != "uint8" && v.type != "uchar" && v.type != "unsigned char")
+    throw std::runtime_error("readNrrd: " + path + ": only uint8 supported, got type '" + v.type + "'");
+  if (v.encoding != "raw")
+    throw std::runtime_error("readNrrd: " + path + ": only raw encoding supported, got '" + v.encoding + "'");
+  if (!have_dirs) throw std::runtime_error("readNrrd: " + path + ": missing 'space directions'");
+  const size_t n = size_t(v.sizes[0]) * size_t(v.sizes[1]) * size_t(v.sizes[2]);
+  v.data.resize(n);
+  f.read(reinterpret_cast<char*>(v.data.data()), std::streamsize(n));
+  if (size_t(f.gcount()) != n)
+    throw std::runtime_error("readNrrd: " + path + ": expected " + std::to_string(n) +
+                             " data bytes, got " + std::to_string(f.gcount()));
+  return v;
+}
+
+}  // namespace vhmmt::expert

@@ -1,0 +1,200 @@
+// Freehand 3D ultrasound compounding: posed B-mode frames -> voxel volume (the paper's local
+// visual model, Sec. II-A: "a pre-acquired US sweep ... re-sliced and rendered in real time",
+// "all incoming frames are integrated into the pre-recorded sweep").
+//
+// Frames and conventions
+//   s  follower base frame (the volume lives in s; the console and the predicted probe plane too)
+//   u  ultrasound image frame: origin at the centre of the probe face, x lateral (image columns,
+//      left to right), z along the beam into tissue (image rows, top to bottom), y = z cross x
+//      (elevation, normal to the image plane).
+//   v  voxel frame: voxel (i, j, k) has its centre at v-point (i, j, k) * spacing; sTv is rigid.
+//   Pixel (col c, row r) of a W x H image has its centre at
+//      u-point ( x0 + c * spacing_lateral, 0, z0 + r * spacing_axial )
+//   with, by default (ImageGeometry::centred), x0 = -(W - 1)/2 * spacing_lateral and
+//   z0 = spacing_axial / 2 (the first row is half a pixel below the probe face).
+// Units: metres everywhere; the NRRD writer converts to millimetres at the file boundary.
+//
+// Voxel storage for display/reslicing is uint8 with 0 reserved for "empty" (not swept and not
+// hole-filled); measured intensities are stored as max(1, round(mean)), i.e. grey level 0 is
+// shown as 1. The accumulators (sum, weight) are float.
+#pragma once
+
+#include <Eigen/Geometry>
+#include <opencv2/core.hpp>
+
+#include <cstddef>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+namespace vhmmt::expert {
+
+/// Geometry of a 2D ultrasound image in the u frame (see file comment). Metres.
+struct ImageGeometry {
+  int width = 256;   ///< lateral pixels (columns)
+  int height = 384;  ///< axial pixels (rows)
+  double spacing_lateral_m = 0.038 / 256;
+  double spacing_axial_m = 0.050 / 384;
+  double x0_m = -(256 - 1) / 2.0 * (0.038 / 256);  ///< u.x of the centre of column 0
+  double z0_m = 0.5 * (0.050 / 384);               ///< u.z of the centre of row 0
+
+  /// W x H image centred laterally on the probe axis, first row half a pixel deep.
+  static ImageGeometry centred(int width, int height, double spacing_lateral_m,
+                               double spacing_axial_m);
+  /// Default probe: 256 x 384 pixels over a 38 mm aperture and 50 mm depth.
+  static ImageGeometry defaultProbe() { return centred(256, 384, 0.038 / 256, 0.050 / 384); }
+
+  /// Centre of pixel (c, r) in the u frame (m).
+  Eigen::Vector3d pixelToProbe(double c, double r) const {
+    return {x0_m + c * spacing_lateral_m, 0.0, z0_m + r * spacing_axial_m};
+  }
+  /// Throws std::invalid_argument naming the bad field.
+  void validate() const;
+};
+
+/// One posed 2D frame as the expert side receives it (the lead converts the simulator's frame).
+struct PosedImage {
+  cv::Mat1b image;                                      ///< rows = axial, cols = lateral
+  Eigen::Isometry3d sTu = Eigen::Isometry3d::Identity();  ///< image frame u in base s
+  double spacing_lateral_m = 0.038 / 256;
+  double spacing_axial_m = 0.050 / 384;
+  int64_t utime = 0;  ///< acquisition time (us)
+
+  /// Centred geometry (ImageGeometry::centred) for this image's size and spacing.
+  ImageGeometry geometry() const {
+    return ImageGeometry::centred(image.cols, image.rows, spacing_lateral_m, spacing_axial_m);
+  }
+};
+
+/// Regular voxel grid with a rigid pose in s.
+struct VolumeGrid {
+  Eigen::Isometry3d sTv = Eigen::Isometry3d::Identity();  ///< voxel (0,0,0) centre at sTv.translation()
+  double spacing_m = 0.0003;
+  int nx = 0, ny = 0, nz = 0;
+
+  size_t voxelCount() const { return size_t(nx) * size_t(ny) * size_t(nz); }
+  /// Continuous voxel index of a point in s.
+  Eigen::Vector3d sToIndex(const Eigen::Vector3d& p_s) const {
+    return sTv.inverse() * p_s / spacing_m;
+  }
+  /// Point in s of a (continuous) voxel index.
+  Eigen::Vector3d indexToS(const Eigen::Vector3d& ijk) const { return sTv * (ijk * spacing_m); }
+  /// Grid whose axes are the columns of sRv, spacing `spacing_m`, that contains all pixel centres
+  /// of `frames` plus `margin_m` on every side. Throws std::invalid_argument on an empty sweep,
+  /// a non-positive spacing, or more than `max_voxels` voxels (naming the dimensions).
+  static VolumeGrid fromSweep(const std::vector<PosedImage>& frames, double spacing_m,
+                              double margin_m,
+                              const Eigen::Matrix3d& sRv = Eigen::Matrix3d::Identity(),
+                              size_t max_voxels = size_t(1) << 27);
+};
+
+enum class Splatting {
+  kNearest,    ///< pixel nearest neighbour: each pixel adds to its nearest voxel (PLUS default)
+  kTrilinear,  ///< each pixel is distributed over its 8 neighbouring voxels, trilinear weights
+};
+
+struct SweepVolumeConfig {
+  Splatting splatting = Splatting::kTrilinear;
+  /// 0 = plain mean compounding over all frames. In (0, 1]: "latest wins" weighting — the first
+  /// time a new frame touches a voxel, the voxel's accumulated sum and weight are multiplied by
+  /// (1 - latest_weight); 1 replaces old content by the newest frame entirely.
+  double latest_weight = 0.0;
+  /// Hole filling: empty voxels with a measured voxel within this Chebyshev radius (voxels) get
+  /// the tent-kernel-weighted mean of the measured voxels around them (normalised convolution).
+  /// 0 disables hole filling.
+  int fill_radius_vox = 2;
+  /// A hole is filled only if the kernel weight of measured neighbours is at least this fraction
+  /// of the weight of the full kernel (keeps the filled region from growing past sweep edges).
+  double fill_min_fraction = 0.02;
+};
+
+/// Compounding statistics (for reports and benchmarks).
+struct SweepVolumeStats {
+  size_t frames = 0;
+  size_t pixels_in = 0;       ///< pixels whose centre fell inside the grid
+  size_t pixels_out = 0;      ///< pixels outside the grid (dropped)
+  double integrate_s = 0.0;   ///< wall time spent in integrate()
+  double refresh_s = 0.0;     ///< wall time spent in refresh()
+};
+
+class SweepVolume {
+ public:
+  SweepVolume(const VolumeGrid& grid, const SweepVolumeConfig& config = {});
+
+  /// Grid from the sweep poses (VolumeGrid::fromSweep), integrate all frames, refresh.
+  static SweepVolume fromSweep(const std::vector<PosedImage>& frames, double spacing_m = 0.0003,
+                               double margin_m = 0.002, const SweepVolumeConfig& config = {});
+
+  /// Accumulates one frame (pixels outside the grid are dropped and counted). The display
+  /// volume is not updated until refresh(). Throws std::invalid_argument on an empty image or
+  /// non-positive spacing.
+  void integrate(const PosedImage& frame);
+  /// Integrate + refresh of the touched region: the call for each incoming live frame.
+  void integrateLive(const PosedImage& frame) {
+    integrate(frame);
+    refresh();
+  }
+  /// Recomputes display voxels (mean, then hole filling) in the region touched since the last
+  /// refresh, grown by the fill radius.
+  void refresh();
+
+  const VolumeGrid& grid() const { return grid_; }
+  const SweepVolumeConfig& config() const { return config_; }
+  /// Display volume, x fastest: index = i + nx * (j + ny * k). 0 = empty.
+  const uint8_t* data() const { return display_.data(); }
+  uint8_t at(int i, int j, int k) const {
+    return display_[size_t(i) + size_t(grid_.nx) * (size_t(j) + size_t(grid_.ny) * size_t(k))];
+  }
+  /// Accumulated weight of a voxel (0 = never measured).
+  float weightAt(int i, int j, int k) const {
+    return weight_[size_t(i) + size_t(grid_.nx) * (size_t(j) + size_t(grid_.ny) * size_t(k))];
+  }
+  size_t nonEmptyVoxels() const;
+  const SweepVolumeStats& stats() const { return stats_; }
+
+  /// Writes the display volume as NRRD (uint8, raw, little endian) that 3D Slicer opens:
+  /// "space: right-anterior-superior" with the s-frame axes written as the RAS axes, so
+  /// Slicer's RAS coordinates (mm) equal s-frame coordinates x 1000; space origin = centre of
+  /// voxel (0,0,0) in mm; space directions = columns of sRv x spacing in mm. Atomic (temp file
+  /// + rename). Throws std::runtime_error naming the path on I/O failure.
+  void saveNrrd(const std::string& path) const;
+
+ private:
+  size_t idx(int i, int j, int k) const {
+    return size_t(i) + size_t(grid_.nx) * (size_t(j) + size_t(grid_.ny) * size_t(k));
+  }
+  void touch(int i, int j, int k);
+  void add(size_t v, float value, float w);
+
+  VolumeGrid grid_;
+  SweepVolumeConfig config_;
+  std::vector<float> sum_, weight_;
+  std::vector<uint32_t> stamp_;  // last frame id that touched the voxel (latest-wins only)
+  std::vector<uint8_t> display_;
+  uint32_t frame_id_ = 0;
+  int dirty_lo_[3], dirty_hi_[3];  // inclusive voxel box touched since the last refresh
+  bool dirty_ = false;
+  SweepVolumeStats stats_;
+};
+
+/// A NRRD file read back (header fields and uint8 raw data); for tests and tools.
+struct NrrdVolume {
+  int sizes[3] = {0, 0, 0};
+  std::string type, encoding, endian, space;
+  Eigen::Vector3d space_origin_mm = Eigen::Vector3d::Zero();
+  Eigen::Matrix3d space_directions_mm = Eigen::Matrix3d::Zero();  ///< column a = axis a
+  std::vector<uint8_t> data;                                      ///< x fastest
+  uint8_t at(int i, int j, int k) const {
+    return data[size_t(i) + size_t(sizes[0]) * (size_t(j) + size_t(sizes[1]) * size_t(k))];
+  }
+  /// Space coordinate (mm) of voxel index (i, j, k).
+  Eigen::Vector3d indexToSpaceMm(const Eigen::Vector3d& ijk) const {
+    return space_origin_mm + space_directions_mm * ijk;
+  }
+};
+
+/// Reads a 3D uint8 raw NRRD as written by SweepVolume::saveNrrd (attached data, "encoding:
+/// raw"). Throws std::runtime_error naming the path and the offending field.
+NrrdVolume readNrrd(const std::string& path);
+
+}  // namespace vhmmt::expert

@@ -1,0 +1,201 @@
+// Sweep compounding: grid from poses, orientation (a marker voxel lands where the pose says,
+// also through the NRRD header), NRRD round trip, hole filling, latest-wins live updates.
+#include "expert/reslice.hpp"
+#include "expert/sweep_volume.hpp"
+#include "tests/expert/sweep_synthetic.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+
+using namespace vhmmt::expert;
+using vhmmt::expert::testing::analyticField;
+using vhmmt::expert::testing::downwardProbe;
+using vhmmt::expert::testing::linearSweep;
+using vhmmt::expert::testing::renderSlice;
+
+namespace {
+constexpr double kDeg = 3.141592653589793 / 180.0;
+
+std::string tmpPath(const std::string& name) {
+  const auto dir = std::filesystem::temp_directory_path() / "vhmmt_sweep_test";
+  std::filesystem::create_directories(dir);
+  return (dir / name).string();
+}
+
+/// Small frames (64 x 96 at 0.3 mm) with a uniform background and a bright 3x3 marker.
+std::vector<PosedImage> markerSweep(const Eigen::Isometry3d& sTu0, int mc, int mr, int nframes,
+                                    double step) {
+  std::vector<PosedImage> frames;
+  for (int k = 0; k < nframes; ++k) {
+    PosedImage f;
+    f.image = cv::Mat1b(96, 64, uchar(40));
+    f.spacing_lateral_m = f.spacing_axial_m = 0.0003;
+    Eigen::Isometry3d T = sTu0;
+    T.translation() += sTu0.linear().col(1) * (k - nframes / 2) * step;
+    f.sTu = T;
+    if (k == nframes / 2) f.image(cv::Rect(mc - 1, mr - 1, 3, 3)).setTo(250);
+    frames.push_back(f);
+  }
+  return frames;
+}
+}  // namespace
+
+TEST(SweepVolume, GridContainsAllPixelsOfTheSweep) {
+  const ImageGeometry g = ImageGeometry::centred(32, 48, 0.001, 0.001);
+  const auto frames = linearSweep(analyticField, -0.01, 0.01, 0.002, g, 10 * kDeg);
+  const VolumeGrid grid = VolumeGrid::fromSweep(frames, 0.0005, 0.001);
+  for (const auto& f : frames)
+    for (int c : {0, g.width - 1})
+      for (int r : {0, g.height - 1}) {
+        const Eigen::Vector3d q = grid.sToIndex(f.sTu * g.pixelToProbe(c, r));
+        EXPECT_GE(q.x(), 1.9);  // margin 1 mm = 2 voxels
+        EXPECT_GE(q.y(), 1.9);
+        EXPECT_GE(q.z(), 1.9);
+        EXPECT_LE(q.x(), grid.nx - 1 - 1.9);
+        EXPECT_LE(q.y(), grid.ny - 1 - 1.9);
+        EXPECT_LE(q.z(), grid.nz - 1 - 1.9);
+      }
+  // x extent = 31 mm aperture + 2 mm margin at 0.5 mm
+  EXPECT_NEAR(grid.nx, 33 / 0.5 + 1, 1.5);
+  EXPECT_THROW(VolumeGrid::fromSweep({}, 0.0003, 0.001), std::invalid_argument);
+  EXPECT_THROW(VolumeGrid::fromSweep(frames, 0.0, 0.001), std::invalid_argument);
+  EXPECT_THROW(VolumeGrid::fromSweep(frames, 0.00001, 0.001), std::invalid_argument);  // too many voxels
+}
+
+TEST(SweepVolume, MarkerVoxelAppearsWhereThePoseSays) {
+  // an oblique probe pose and a rotated volume grid: the marker must land at sTu * pixel
+  const Eigen::Isometry3d sTu = downwardProbe({0.41, -0.12, 0.23}, 33 * kDeg, -21 * kDeg);
+  const int mc = 20, mr = 70;
+  const auto frames = markerSweep(sTu, mc, mr, 9, 0.0003);
+  const Eigen::Matrix3d sRv = Eigen::AngleAxisd(0.4, Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix();
+  for (Splatting sp : {Splatting::kNearest, Splatting::kTrilinear}) {
+    SweepVolumeConfig cfg;
+    cfg.splatting = sp;
+    SweepVolume vol(VolumeGrid::fromSweep(frames, 0.0003, 0.002, sRv), cfg);
+    for (const auto& f : frames) vol.integrate(f);
+    vol.refresh();
+    const VolumeGrid& g = vol.grid();
+    int bi = 0, bj = 0, bk = 0, best = -1;
+    for (int k = 0; k < g.nz; ++k)
+      for (int j = 0; j < g.ny; ++j)
+        for (int i = 0; i < g.nx; ++i)
+          if (vol.at(i, j, k) > best) best = vol.at(i, j, k), bi = i, bj = j, bk = k;
+    const Eigen::Vector3d expected = sTu * frames[0].geometry().pixelToProbe(mc, mr);
+    const Eigen::Vector3d found = g.indexToS(Eigen::Vector3d(bi, bj, bk));
+    EXPECT_GT(best, 150);
+    EXPECT_LT((found - expected).norm(), 0.0006) << "splatting " << int(sp);
+
+    // the same through the NRRD header, as 3D Slicer would compute it (mm)
+    const std::string path = tmpPath("marker.nrrd");
+    vol.saveNrrd(path);
+    const NrrdVolume n = readNrrd(path);
+    EXPECT_EQ(n.at(bi, bj, bk), best);
+    const Eigen::Vector3d found_mm = n.indexToSpaceMm(Eigen::Vector3d(bi, bj, bk));
+    EXPECT_LT((found_mm - expected * 1000.0).norm(), 0.6);
+  }
+}
+
+TEST(SweepVolume, NrrdRoundTrip) {
+  const ImageGeometry g = ImageGeometry::centred(40, 60, 0.0005, 0.0005);
+  const auto frames = linearSweep(analyticField, -0.004, 0.004, 0.0005, g);
+  const SweepVolume vol = SweepVolume::fromSweep(frames, 0.0004, 0.001);
+  const std::string path = tmpPath("roundtrip.nrrd");
+  vol.saveNrrd(path);
+  EXPECT_FALSE(std::filesystem::exists(path + ".tmp"));
+  const NrrdVolume n = readNrrd(path);
+  const VolumeGrid& grid = vol.grid();
+  EXPECT_EQ(n.sizes[0], grid.nx);
+  EXPECT_EQ(n.sizes[1], grid.ny);
+  EXPECT_EQ(n.sizes[2], grid.nz);
+  EXPECT_EQ(n.type, "uint8");
+  EXPECT_EQ(n.encoding, "raw");
+  EXPECT_EQ(n.space, "right-anterior-superior");
+  EXPECT_TRUE(n.space_directions_mm.isApprox(Eigen::Matrix3d::Identity() * 0.4, 1e-9));
+  EXPECT_TRUE(n.space_origin_mm.isApprox(grid.sTv.translation() * 1000.0, 1e-9));
+  EXPECT_EQ(n.data.size(), grid.voxelCount());
+  for (int t = 0; t < 50; ++t) {
+    const int i = (t * 7) % grid.nx, j = (t * 13) % grid.ny, k = (t * 29) % grid.nz;
+    EXPECT_EQ(n.at(i, j, k), vol.at(i, j, k));
+  }
+  // a measured voxel holds the field value at its centre (within interpolation error)
+  const Eigen::Vector3d c = grid.sToIndex(Eigen::Vector3d(0.001, 0.0005, -0.01));
+  const int i = int(std::lround(c.x())), j = int(std::lround(c.y())), k = int(std::lround(c.z()));
+  const double truth = analyticField(grid.indexToS(Eigen::Vector3d(i, j, k)));
+  EXPECT_NEAR(n.at(i, j, k), truth, 12.0);
+  // file size = header + nx*ny*nz
+  EXPECT_GT(std::filesystem::file_size(path), grid.voxelCount());
+  EXPECT_THROW(readNrrd(tmpPath("does_not_exist.nrrd")), std::runtime_error);
+  { std::ofstream bad(tmpPath("bad.nrrd")); bad << "P5\n"; }
+  EXPECT_THROW(readNrrd(tmpPath("bad.nrrd")), std::runtime_error);
+  EXPECT_THROW(vol.saveNrrd("/nonexistent_dir_vhmmt/x.nrrd"), std::runtime_error);
+}
+
+TEST(SweepVolume, HoleFillingClosesGapsBetweenSparseFrames) {
+  // frames 1 mm apart, voxels 0.3 mm, nearest-neighbour splatting leaves 2-voxel gaps
+  const ImageGeometry g = ImageGeometry::centred(64, 96, 0.0004, 0.0004);
+  const auto frames = linearSweep(analyticField, -0.006, 0.006, 0.001, g);
+  auto coverageBetweenFrames = [&](int radius) {
+    SweepVolumeConfig cfg;
+    cfg.splatting = Splatting::kNearest;
+    cfg.fill_radius_vox = radius;
+    const SweepVolume vol = SweepVolume::fromSweep(frames, 0.0003, 0.001, cfg);
+    // a plane half-way between two frames
+    return reslice(vol, downwardProbe({0, 0.0005, 0}), g).coverage;
+  };
+  const double without = coverageBetweenFrames(0);
+  const double with = coverageBetweenFrames(2);
+  std::printf("coverage between frames: fill radius 0 -> %.3f, radius 2 -> %.3f\n", without, with);
+  EXPECT_LT(without, 0.5);
+  EXPECT_GT(with, 0.95);
+}
+
+TEST(SweepVolume, LiveFramesUpdateTheVolume) {
+  const ImageGeometry g = ImageGeometry::centred(64, 96, 0.0004, 0.0004);
+  const auto frames = linearSweep(analyticField, -0.006, 0.006, 0.0003, g);
+  const Eigen::Isometry3d live_pose = downwardProbe({0, 0.0012, 0});
+  PosedImage live;
+  live.image = cv::Mat1b(g.height, g.width, uchar(200));
+  live.spacing_lateral_m = g.spacing_lateral_m;
+  live.spacing_axial_m = g.spacing_axial_m;
+  live.sTu = live_pose;
+  for (double lw : {0.0, 1.0}) {
+    SweepVolumeConfig cfg;
+    cfg.latest_weight = lw;
+    SweepVolume vol = SweepVolume::fromSweep(frames, 0.0003, 0.001, cfg);
+    const ResliceResult far_before = reslice(vol, downwardProbe({0, -0.004, 0}), g);
+    vol.integrateLive(live);
+    const ResliceResult at = reslice(vol, live_pose, g);
+    const ResliceResult far_after = reslice(vol, downwardProbe({0, -0.004, 0}), g);
+    const double mean_at = cv::mean(at.image, at.mask)[0];
+    if (lw == 1.0) {
+      EXPECT_NEAR(mean_at, 200.0, 2.0);  // latest wins
+    } else {
+      EXPECT_GT(mean_at, 140.0);  // mixed with the sweep's content (mean ~128)
+      EXPECT_LT(mean_at, 190.0);
+    }
+    // far away from the live plane nothing changed
+    EXPECT_EQ(cv::norm(far_before.image, far_after.image, cv::NORM_INF), 0.0);
+    EXPECT_EQ(vol.stats().frames, frames.size() + 1);
+  }
+}
+
+TEST(SweepVolume, FramesOutsideTheGridAreDroppedAndCounted) {
+  const ImageGeometry g = ImageGeometry::centred(16, 16, 0.0005, 0.0005);
+  const auto frames = linearSweep(analyticField, 0.0, 0.002, 0.001, g);
+  SweepVolume vol(VolumeGrid::fromSweep(frames, 0.0005, 0.001));
+  PosedImage far = frames[0];
+  far.sTu.translation() += Eigen::Vector3d(1.0, 0, 0);
+  vol.integrate(far);
+  vol.refresh();
+  EXPECT_EQ(vol.stats().pixels_out, 256u);
+  EXPECT_EQ(vol.stats().pixels_in, 0u);
+  EXPECT_EQ(vol.nonEmptyVoxels(), 0u);
+  PosedImage empty;
+  EXPECT_THROW(vol.integrate(empty), std::invalid_argument);
+  SweepVolumeConfig bad;
+  bad.latest_weight = 2.0;
+  EXPECT_THROW(SweepVolume(vol.grid(), bad), std::invalid_argument);
+}
