@@ -1,0 +1,156 @@
+#include "expert/virtual_fixture.hpp"
+
+#include <cmath>
+#include <stdexcept>
+#include <string>
+
+namespace vhmmt::expert {
+
+namespace {
+void require(bool ok, const std::string& field, double value, const char* rule) {
+  if (!ok)
+    throw std::invalid_argument("VirtualFixtureConfig." + field + " = " + std::to_string(value) + ": " + rule);
+}
+}  // namespace
+
+VirtualFixture::VirtualFixture(std::shared_ptr<const PointCloudModel> model, const VirtualFixtureConfig& cfg)
+    : cfg_(cfg) {
+  require(cfg.stiffness_n_per_m >= 0.0, "stiffness_n_per_m", cfg.stiffness_n_per_m, "must be >= 0");
+  require(cfg.damping_n_s_per_m >= 0.0, "damping_n_s_per_m", cfg.damping_n_s_per_m, "must be >= 0");
+  require(cfg.max_force_n > 0.0, "max_force_n", cfg.max_force_n, "must be > 0");
+  require(cfg.n_neighbors >= 3, "n_neighbors", cfg.n_neighbors, "must be >= 3");
+  require(cfg.min_neighbors >= 3 && cfg.min_neighbors <= cfg.n_neighbors, "min_neighbors", cfg.min_neighbors,
+          "must be in [3, n_neighbors]");
+  require(cfg.search_radius_m > 0.0, "search_radius_m", cfg.search_radius_m, "must be > 0");
+  require(cfg.max_step_m > 0.0 && cfg.max_step_m < 0.5 * cfg.search_radius_m, "max_step_m", cfg.max_step_m,
+          "must be in (0, search_radius_m / 2) or the proxy can step through the surface");
+  require(cfg.max_iterations >= 1, "max_iterations", cfg.max_iterations, "must be >= 1");
+  require(cfg.surface_offset_m >= 0.0 && cfg.surface_offset_m < cfg.search_radius_m, "surface_offset_m",
+          cfg.surface_offset_m, "must be in [0, search_radius_m)");
+  setModel(std::move(model));
+}
+
+void VirtualFixture::setModel(std::shared_ptr<const PointCloudModel> model) {
+  if (!model) throw std::invalid_argument("VirtualFixture: null PointCloudModel");
+  model_ = std::move(model);
+}
+
+void VirtualFixture::reset(const Eigen::Vector3d& hip_m) {
+  proxy_ = hip_m;
+  initialized_ = true;
+  have_normal_ = false;
+  out_ = FixtureOutput{};
+  out_.proxy_m = hip_m;
+}
+
+bool VirtualFixture::surfaceAt(const Eigen::Vector3d& c, const Eigen::Vector3d& from, Eigen::Vector3d& point,
+                               Eigen::Vector3d& normal, int& neighbors) {
+  neighbors = model_->nearest(c, cfg_.n_neighbors, cfg_.search_radius_m, scratch_, idx_);
+  if (neighbors < cfg_.min_neighbors) return false;
+  const PlaneFit f = fitPlane(model_->points(), idx_);
+  if (f.n_points < 3 || f.curvature > cfg_.max_curvature) return false;
+  normal = f.normal;
+  // Orientation: the cloud has no inside/outside. While in contact keep the previous normal's
+  // side; coming from free space the proxy's previous position `from` is outside.
+  // The proxy is never inside, so a proxy clearly off the plane tells the side; a proxy on the
+  // plane (sliding in contact) keeps the previous normal's side.
+  const double side = (from - f.centroid).dot(normal);
+  constexpr double kSideEps = 2e-4;  // m
+  if (std::abs(side) > kSideEps || !have_normal_) {
+    if (side < 0.0) normal = -normal;
+  } else if (normal.dot(last_normal_) < 0.0) {
+    normal = -normal;
+  }
+  point = f.centroid + cfg_.surface_offset_m * normal;
+  return true;
+}
+
+FixtureOutput VirtualFixture::update(const Eigen::Vector3d& hip, const Eigen::Vector3d& hip_velocity) {
+  if (!initialized_ || !hip.allFinite()) {
+    // first tick (or garbage input): no history, so assume free space at the HIP
+    if (hip.allFinite()) reset(hip);
+    out_.force_n.setZero();
+    return out_;
+  }
+  FixtureOutput o;
+  Eigen::Vector3d goal = hip;
+  Eigen::Vector3d p = proxy_;
+  bool contact = false;
+  Eigen::Vector3d n_contact = last_normal_;
+  Eigen::Vector3d m_contact = p;
+  int it = 0;
+  for (; it < cfg_.max_iterations; ++it) {
+    const Eigen::Vector3d d = goal - p;
+    const double len = d.norm();
+    if (len <= cfg_.tolerance_m) {
+      p = goal;
+      break;
+    }
+    const Eigen::Vector3d c = len > cfg_.max_step_m ? Eigen::Vector3d(p + d * (cfg_.max_step_m / len)) : goal;
+    Eigen::Vector3d m, n;
+    int nb = 0;
+    if (!surfaceAt(c, p, m, n, nb)) {  // free space around the candidate
+      p = c;
+      o.neighbors = nb;
+      if (!contact) have_normal_ = false;
+      continue;
+    }
+    o.neighbors = nb;
+    const double s = (c - m).dot(n);
+    if (s >= 0.0) {  // candidate above the local surface: accept
+      p = c;
+      // still touching only if the HIP itself is below this plane
+      if ((hip - m).dot(n) < 0.0) {
+        contact = true;
+        n_contact = n;
+        m_contact = m;
+        last_normal_ = n;
+        have_normal_ = true;
+      }
+      continue;
+    }
+    // candidate penetrates: put it back on the plane and aim at the HIP's projection
+    contact = true;
+    n_contact = n;
+    m_contact = m;
+    last_normal_ = n;
+    have_normal_ = true;
+    p = c - s * n;
+    const Eigen::Vector3d g = hip - (hip - m).dot(n) * n;
+    if ((g - goal).norm() <= cfg_.tolerance_m && (p - goal).norm() <= cfg_.tolerance_m) break;
+    goal = g;
+  }
+  // the proxy is never left below the last plane it met
+  if (contact) {
+    const double s = (p - m_contact).dot(n_contact);
+    if (s < 0.0) p -= s * n_contact;
+  }
+  proxy_ = p;
+  o.iterations = it;
+  o.proxy_m = p;
+  if (contact) {
+    const double pen = (p - hip).dot(n_contact);
+    if (pen > 0.0) {
+      o.in_contact = true;
+      o.normal = n_contact;
+      o.penetration_m = pen;
+      const Eigen::Vector3d spring = cfg_.stiffness_n_per_m * (p - hip);
+      const double vn = hip_velocity.dot(n_contact);
+      // unilateral: the fixture pushes, never pulls the hand into the surface
+      double fn = spring.dot(n_contact) - cfg_.damping_n_s_per_m * vn;
+      if (fn < 0.0) fn = 0.0;
+      const Eigen::Vector3d ft = spring - spring.dot(n_contact) * n_contact;
+      Eigen::Vector3d f = fn * n_contact + ft;
+      const double fm = f.norm();
+      if (fm > cfg_.max_force_n) {
+        f *= cfg_.max_force_n / fm;
+        o.force_clipped = true;
+      }
+      o.force_n = f;
+    }
+  }
+  out_ = o;
+  return o;
+}
+
+}  // namespace vhmmt::expert
