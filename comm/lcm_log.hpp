@@ -1,0 +1,88 @@
+// LCM event logs (the lcm-logger file format, readable by lcm-logplayer, lcm-spy, lcm-logplayer-gui
+// and the LCM Python/Java log readers): a writer, a recorder that subscribes to transports, and
+// a reader for analysis.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <regex>
+#include <string>
+#include <vector>
+
+#include "comm/time.hpp"
+#include "comm/transport.hpp"
+
+namespace vhmmt::comm {
+
+struct LogRecord {
+  int64_t eventnum = 0;
+  utime_t utime = 0;
+  std::string channel;
+  std::vector<uint8_t> data;
+  /// Strict decode into an lcm-gen type.
+  template <class T>
+  bool decode(T& out) const {
+    return decodeStrict(data.data(), data.size(), out);
+  }
+};
+
+/// Writes an event log. The file appears under its final name only after close() (written as
+/// PATH.part, then renamed), so an interrupted run never leaves a log that looks complete.
+class LogWriter {
+ public:
+  /// @throws std::runtime_error if the file cannot be created.
+  explicit LogWriter(const std::string& path);
+  ~LogWriter();  ///< closes (and renames) if still open
+  LogWriter(const LogWriter&) = delete;
+  LogWriter& operator=(const LogWriter&) = delete;
+
+  void write(utime_t utime, const std::string& channel, const void* data, size_t size);
+  void flush();
+  /// Closes and renames into place. Idempotent.
+  void close();
+  uint64_t events() const { return events_; }
+  uint64_t bytes() const { return bytes_; }
+  const std::string& path() const { return path_; }
+
+ private:
+  std::string path_, part_;
+  std::unique_ptr<lcm::LogFile> log_;
+  uint64_t events_ = 0, bytes_ = 0;
+};
+
+/// Records every message on the attached transports whose channel matches `channel_regex`.
+/// Time stamps come from `clock` if given (simulated time in lockstep: deterministic logs), else
+/// LCM's receive time (wall clock).
+class LogRecorder {
+ public:
+  LogRecorder(const std::string& path, const std::string& channel_regex = ".*", const Clock* clock = nullptr);
+  ~LogRecorder();
+  /// Subscribes to `t` (must outlive the recorder or be detached by close()). `prefix` is put in
+  /// front of channel names (e.g. "F/" to tell the follower side's copy apart).
+  void attach(Transport& t, const std::string& prefix = "");
+  void close();
+  LogWriter& writer() { return writer_; }
+  uint64_t events() const { return writer_.events(); }
+
+ private:
+  LogWriter writer_;
+  std::string regex_;
+  const Clock* clock_;
+  std::vector<std::pair<Transport*, Transport::SubId>> subs_;
+};
+
+class LogReader {
+ public:
+  /// @throws std::runtime_error if the file cannot be opened.
+  explicit LogReader(const std::string& path);
+  ~LogReader();
+  /// Next event, false at the end (or at a truncated/corrupt tail).
+  bool next(LogRecord& out);
+  /// Every event whose channel matches `channel_regex`.
+  static std::vector<LogRecord> readAll(const std::string& path, const std::string& channel_regex = ".*");
+
+ private:
+  std::unique_ptr<lcm::LogFile> log_;
+};
+
+}  // namespace vhmmt::comm

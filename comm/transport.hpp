@@ -1,0 +1,119 @@
+// LCM transport: publish and subscribe typed (lcm-gen) or raw messages on one LCM URL.
+//
+// Works with `memq://` (in-process, private to this instance) and
+// `udpm://239.255.76.67:7667?ttl=0` (multicast that stays on the host). Typed subscriptions
+// decode themselves so that undecodable messages (wrong fingerprint, truncated, trailing bytes)
+// are counted per channel instead of being printed and dropped by LCM.
+#pragma once
+
+#include <lcm/lcm-cpp.hpp>
+
+#include <cstdint>
+#include <functional>
+#include <map>
+#include <memory>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "comm/time.hpp"
+
+namespace vhmmt::comm {
+
+/// Called for every received message on a matching channel. `recv_utime` is LCM's receive time
+/// (wall clock, us).
+using RawHandler = std::function<void(const std::string& channel, const uint8_t* data, size_t size,
+                                      utime_t recv_utime)>;
+/// Called when a typed subscription could not decode a message (`size` bytes on `channel`).
+using DecodeErrorHandler = std::function<void(const std::string& channel, size_t size)>;
+
+/// Decodes an LCM message strictly: the fingerprint must match and the encoded size must equal
+/// `size` exactly. Returns false otherwise.
+template <class T>
+bool decodeStrict(const void* data, size_t size, T& out) {
+  if (size > static_cast<size_t>(INT32_MAX)) return false;
+  const int n = out.decode(data, 0, static_cast<int>(size));
+  return n >= 0 && static_cast<size_t>(n) == size;
+}
+
+/// Encodes an LCM message into a byte vector.
+template <class T>
+std::vector<uint8_t> encode(const T& msg) {
+  std::vector<uint8_t> buf(static_cast<size_t>(msg.getEncodedSize()));
+  if (msg.encode(buf.data(), 0, static_cast<int>(buf.size())) < 0)
+    throw std::runtime_error("LCM encode failed");
+  return buf;
+}
+
+class Transport {
+ public:
+  using SubId = int;
+
+  /// Opens `url`. @throws std::runtime_error naming the URL if LCM cannot open it.
+  explicit Transport(const std::string& url);
+  ~Transport();
+  Transport(const Transport&) = delete;
+  Transport& operator=(const Transport&) = delete;
+
+  const std::string& url() const { return url_; }
+  lcm::LCM& lcm() { return *lcm_; }
+
+  /// Publishes raw bytes. Returns 0 on success (LCM's convention).
+  int publishRaw(const std::string& channel, const void* data, size_t size);
+  template <class T>
+  int publish(const std::string& channel, const T& msg) {
+    return lcm_->publish(channel, &msg);
+  }
+
+  /// Subscribes to channels matching `regex` (LCM semantics: whole-name match).
+  /// `queue_capacity` is LCM's per-subscription receive queue (default LCM is 30; a relay at
+  /// kHz rates needs more).
+  SubId subscribeRaw(const std::string& regex, RawHandler handler, int queue_capacity = 1000);
+
+  /// Typed subscription; messages that do not decode strictly go to `on_error` (and are counted).
+  template <class T>
+  SubId subscribe(const std::string& regex,
+                  std::function<void(const std::string& channel, const T& msg, utime_t recv_utime)> handler,
+                  DecodeErrorHandler on_error = {}, int queue_capacity = 1000) {
+    auto msg = std::make_shared<T>();
+    return subscribeRaw(
+        regex,
+        [this, msg, handler = std::move(handler), on_error = std::move(on_error)](
+            const std::string& ch, const uint8_t* data, size_t size, utime_t t) {
+          if (!decodeStrict(data, size, *msg)) {
+            ++decode_errors_[ch];
+            if (on_error) on_error(ch, size);
+            return;
+          }
+          handler(ch, *msg, t);
+        },
+        queue_capacity);
+  }
+
+  void unsubscribe(SubId id);
+
+  /// Handles at most one message, waiting up to `timeout_us` (0 = poll). Returns 1 if one was
+  /// handled, 0 on timeout, < 0 on error.
+  int handleTimeoutUs(utime_t timeout_us);
+  /// As LCM's handleTimeout (milliseconds).
+  int handleTimeout(int timeout_ms) { return handleTimeoutUs(static_cast<utime_t>(timeout_ms) * 1000); }
+  /// Handles every message already pending without blocking (at most `max`). Returns the count.
+  int drain(int max = 1000000);
+  int fileno() { return lcm_->getFileno(); }
+
+  /// Undecodable messages seen by typed subscriptions, per channel.
+  const std::map<std::string, uint64_t>& decodeErrors() const { return decode_errors_; }
+  uint64_t decodeErrorsTotal() const;
+
+ private:
+  struct Sub;
+  static void onMessage(const lcm_recv_buf_t* rbuf, const char* channel, void* user);
+
+  std::string url_;
+  std::unique_ptr<lcm::LCM> lcm_;
+  std::map<SubId, std::unique_ptr<Sub>> subs_;
+  SubId next_id_ = 1;
+  std::map<std::string, uint64_t> decode_errors_;
+};
+
+}  // namespace vhmmt::comm
