@@ -71,6 +71,7 @@ double reslice(const SweepVolume& volume, const Eigen::Isometry3d& sTu, const Im
   const double big = double(std::numeric_limits<int32_t>::max()) / 4;
   const size_t sy = size_t(g.nx), sz = size_t(g.nx) * size_t(g.ny);
   const uint8_t* vox = volume.data();
+  const uint32_t* quad = volume.quads();
   size_t covered = 0;
 
   for (int r = 0; r < geom.height; ++r) {
@@ -102,23 +103,22 @@ double reslice(const SweepVolume& volume, const Eigen::Isometry3d& sTu, const Im
     const int32_t ddx = int32_t(D[0]), ddy = int32_t(D[1]), ddz = int32_t(D[2]);
     size_t row_cov = 0;
     for (int64_t c = lo; c <= hi; ++c, x += ddx, y += ddy, z += ddz) {
-      const int fx = (x >> 8) & 0xFF, fy = (y >> 8) & 0xFF, fz = (z >> 8) & 0xFF;
-      const uint8_t* p = vox + size_t(x >> kFrac) + size_t(y >> kFrac) * sy + size_t(z >> kFrac) * sz;
-      const int v000 = p[0], v100 = p[1], v010 = p[sy], v110 = p[sy + 1];
-      const uint8_t* q = p + sz;
-      const int v001 = q[0], v101 = q[1], v011 = q[sy], v111 = q[sy + 1];
+      const uint32_t fx = uint32_t(x >> 8) & 0xFF, fy = uint32_t(y >> 8) & 0xFF,
+                     fz = uint32_t(z >> 8) & 0xFF;
+      const size_t v = size_t(x >> kFrac) + size_t(y >> kFrac) * sy + size_t(z >> kFrac) * sz;
+      // W bytes: (i,j,k) (i+1,j,k) (i,j+1,k) (i+1,j+1,k) then the same at k+1
+      const uint64_t W = uint64_t(quad[v]) | (uint64_t(quad[v + sz]) << 32);
       int val;
-      if ((v000 == 0) | (v100 == 0) | (v010 == 0) | (v110 == 0) | (v001 == 0) | (v101 == 0) |
-          (v011 == 0) | (v111 == 0)) {
-        val = partialSample(p, sy, sz, fx, fy, fz);
+      if ((W - 0x0101010101010101ULL) & ~W & 0x8080808080808080ULL) {  // some byte is 0
+        val = partialSample(vox + v, sy, sz, int(fx), int(fy), int(fz));
       } else {
-        const int c00 = (v000 << 8) + (v100 - v000) * fx;  // scale 2^8
-        const int c10 = (v010 << 8) + (v110 - v010) * fx;
-        const int c01 = (v001 << 8) + (v101 - v001) * fx;
-        const int c11 = (v011 << 8) + (v111 - v011) * fx;
-        const int c0 = ((c00 << 8) + (c10 - c00) * fy) >> 8;  // scale 2^8
-        const int c1 = ((c01 << 8) + (c11 - c01) * fy) >> 8;
-        val = (((c0 << 8) + (c1 - c0) * fz) + (1 << 15)) >> 16;
+        constexpr uint64_t kB = 0x00FF00FF00FF00FFULL, kW = 0x0000FFFF0000FFFFULL;
+        // x: 16-bit lanes (c00, c10, c01, c11), scale 2^8
+        const uint64_t X = (W & kB) * (256 - fx) + ((W >> 8) & kB) * fx;
+        // y: 32-bit lanes (c0 at k, c1 at k+1), scale 2^16
+        const uint64_t Y = (X & kW) * (256 - fy) + ((X >> 16) & kW) * fy;
+        // z: scale 2^24
+        val = int(((Y & 0xFFFFFFFFULL) * (256 - fz) + (Y >> 32) * fz + (1ULL << 23)) >> 24);
       }
       out[c] = uint8_t(val);
       m[c] = val ? 255 : 0;

@@ -153,6 +153,7 @@ SweepVolume::SweepVolume(const VolumeGrid& grid, const SweepVolumeConfig& config
   sum_.assign(n, 0.0f);
   weight_.assign(n, 0.0f);
   display_.assign(n, 0);
+  quad_.assign(n, 0);
   if (config.latest_weight > 0) stamp_.assign(n, 0);
 }
 
@@ -310,6 +311,18 @@ void SweepVolume::refresh() {
           display_[v] = (den[a] >= thr && den[a] > 0) ? toDisplay(num[a] / den[a]) : 0;
         }
   }
+  // quads of voxels whose 2x2 (x, y) footprint touches the refreshed region
+  for (int k = dlo[2]; k <= dhi[2]; ++k)
+    for (int j = std::max(0, dlo[1] - 1); j <= dhi[1]; ++j)
+      for (int i = std::max(0, dlo[0] - 1); i <= dhi[0]; ++i) {
+        const size_t v = idx(i, j, k);
+        const bool xi = i + 1 < n[0], yj = j + 1 < n[1];
+        const uint32_t b0 = display_[v];
+        const uint32_t b1 = xi ? display_[v + 1] : 0;
+        const uint32_t b2 = yj ? display_[v + size_t(n[0])] : 0;
+        const uint32_t b3 = (xi && yj) ? display_[v + size_t(n[0]) + 1] : 0;
+        quad_[v] = b0 | (b1 << 8) | (b2 << 16) | (b3 << 24);
+      }
   dirty_ = false;
   stats_.refresh_s += nowS() - t0;
 }

@@ -14,6 +14,8 @@
 //   z0 = spacing_axial / 2 (the first row is half a pixel below the probe face).
 // Units: metres everywhere; the NRRD writer converts to millimetres at the file boundary.
 //
+// Memory: 13 bytes per voxel (float sum and weight, uint8 display, uint32 reslice quads), plus
+// 4 more with latest-wins weighting.
 // Voxel storage for display/reslicing is uint8 with 0 reserved for "empty" (not swept and not
 // hole-filled); measured intensities are stored as max(1, round(mean)), i.e. grey level 0 is
 // shown as 1. The accumulators (sum, weight) are float.
@@ -145,6 +147,10 @@ class SweepVolume {
   uint8_t at(int i, int j, int k) const {
     return display_[size_t(i) + size_t(grid_.nx) * (size_t(j) + size_t(grid_.ny) * size_t(k))];
   }
+  /// Reslicing acceleration: for voxel (i,j,k) the 4 bytes (little endian) v(i,j,k), v(i+1,j,k),
+  /// v(i,j+1,k), v(i+1,j+1,k) of the display volume, so a trilinear sample needs 2 loads.
+  /// Same indexing as data(); kept in sync by refresh().
+  const uint32_t* quads() const { return quad_.data(); }
   /// Accumulated weight of a voxel (0 = never measured).
   float weightAt(int i, int j, int k) const {
     return weight_[size_t(i) + size_t(grid_.nx) * (size_t(j) + size_t(grid_.ny) * size_t(k))];
@@ -171,6 +177,7 @@ class SweepVolume {
   std::vector<float> sum_, weight_;
   std::vector<uint32_t> stamp_;  // last frame id that touched the voxel (latest-wins only)
   std::vector<uint8_t> display_;
+  std::vector<uint32_t> quad_;
   uint32_t frame_id_ = 0;
   int dirty_lo_[3], dirty_hi_[3];  // inclusive voxel box touched since the last refresh
   bool dirty_ = false;

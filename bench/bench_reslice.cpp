@@ -1,0 +1,89 @@
+// Visual-model hot paths: re-slicing the sweep volume at the predicted probe plane (budget
+// <= 0.5 ms for 256 x 384 on one core) and compounding live frames into the volume.
+#include "expert/reslice.hpp"
+#include "expert/sweep_volume.hpp"
+#include "tests/expert/sweep_synthetic.hpp"
+
+#include <benchmark/benchmark.h>
+
+using namespace vhmmt::expert;
+using vhmmt::expert::testing::analyticField;
+using vhmmt::expert::testing::downwardProbe;
+using vhmmt::expert::testing::linearSweep;
+
+namespace {
+
+constexpr double kDeg = 3.141592653589793 / 180.0;
+
+const std::vector<PosedImage>& sweep() {
+  // 76 frames 256 x 384 (38 x 50 mm), 0.4 mm apart over 30 mm, rocking +-4 deg
+  static const auto frames =
+      linearSweep(analyticField, -0.015, 0.015, 0.0004, ImageGeometry::defaultProbe(), 4 * kDeg);
+  return frames;
+}
+
+const SweepVolume& volume() {
+  static const SweepVolume vol = SweepVolume::fromSweep(sweep(), 0.0003, 0.002);
+  return vol;
+}
+
+void BM_Reslice(benchmark::State& state, double yaw_deg, double tilt_deg) {
+  const SweepVolume& vol = volume();
+  const ImageGeometry g = ImageGeometry::defaultProbe();
+  const Eigen::Isometry3d sTu = downwardProbe({0.002, 0.001, -0.001}, yaw_deg * kDeg, tilt_deg * kDeg);
+  cv::Mat1b img, mask;
+  double cov = 0;
+  for (auto _ : state) {
+    cov = reslice(vol, sTu, g, img, mask);
+    benchmark::DoNotOptimize(img.data);
+  }
+  state.counters["coverage"] = cov;
+  state.counters["pixels/s"] = benchmark::Counter(double(g.width * g.height) * state.iterations(),
+                                                  benchmark::Counter::kIsRate);
+}
+BENCHMARK_CAPTURE(BM_Reslice, aligned_256x384, 0.0, 0.0)->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(BM_Reslice, oblique_256x384, 25.0, 12.0)->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(BM_Reslice, transverse_256x384, 90.0, 20.0)->Unit(benchmark::kMicrosecond);
+
+void BM_ResliceReference(benchmark::State& state) {
+  const SweepVolume& vol = volume();
+  const ImageGeometry g = ImageGeometry::defaultProbe();
+  const Eigen::Isometry3d sTu = downwardProbe({0.002, 0.001, -0.001}, 25 * kDeg, 12 * kDeg);
+  cv::Mat1b img, mask;
+  for (auto _ : state) {
+    resliceReference(vol, sTu, g, img, mask);
+    benchmark::DoNotOptimize(img.data);
+  }
+}
+BENCHMARK(BM_ResliceReference)->Unit(benchmark::kMicrosecond);
+
+/// integrate() of one 256 x 384 frame; reports frames/s.
+void BM_Compound(benchmark::State& state, Splatting sp, bool refresh) {
+  SweepVolumeConfig cfg;
+  cfg.splatting = sp;
+  SweepVolume vol(VolumeGrid::fromSweep(sweep(), 0.0003, 0.002), cfg);
+  size_t k = 0;
+  for (auto _ : state) {
+    const PosedImage& f = sweep()[k++ % sweep().size()];
+    if (refresh) vol.integrateLive(f); else vol.integrate(f);
+  }
+  state.counters["frames/s"] = benchmark::Counter(double(state.iterations()), benchmark::Counter::kIsRate);
+  state.counters["voxels"] = double(vol.grid().voxelCount());
+}
+BENCHMARK_CAPTURE(BM_Compound, nearest, Splatting::kNearest, false)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_Compound, trilinear, Splatting::kTrilinear, false)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_Compound, trilinear_live_refresh, Splatting::kTrilinear, true)->Unit(benchmark::kMillisecond);
+
+/// Whole sweep: grid + integrate all frames + refresh (hole filling over the full volume).
+void BM_CompoundWholeSweep(benchmark::State& state) {
+  for (auto _ : state) {
+    SweepVolume vol = SweepVolume::fromSweep(sweep(), 0.0003, 0.002);
+    benchmark::DoNotOptimize(vol.data());
+  }
+  state.counters["frames"] = double(sweep().size());
+}
+BENCHMARK(BM_CompoundWholeSweep)->Unit(benchmark::kMillisecond)->Iterations(3);
+
+}  // namespace
+
+BENCHMARK_MAIN();

@@ -1,0 +1,396 @@
+#include "expert/console.hpp"
+
+#include <unistd.h>
+
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <stdexcept>
+
+namespace vhmmt::expert {
+namespace {
+
+const cv::Scalar kRed(0, 0, 255), kWhite(235, 235, 235), kGrey(150, 150, 150),
+    kPanelBg(22, 22, 22), kTitleBg(48, 40, 36), kGhost(0, 165, 255), kGreen(90, 200, 90);
+constexpr int kFont = cv::FONT_HERSHEY_SIMPLEX;
+
+void text(cv::Mat& img, const std::string& s, cv::Point org, double scale, const cv::Scalar& col,
+          int thick = 1) {
+  cv::putText(img, s, org, kFont, scale, col, thick, cv::LINE_AA);
+}
+
+/// Largest rectangle of aspect w:h centred in `box`.
+cv::Rect fitRect(const cv::Rect& box, int w, int h) {
+  const double s = std::min(double(box.width) / w, double(box.height) / h);
+  const int rw = std::max(1, int(w * s)), rh = std::max(1, int(h * s));
+  return {box.x + (box.width - rw) / 2, box.y + (box.height - rh) / 2, rw, rh};
+}
+
+void toBgr(const cv::Mat& src, cv::Mat& dst) {
+  if (src.channels() == 1) {
+    cv::Mat u8;
+    if (src.depth() != CV_8U) src.convertTo(u8, CV_8U); else u8 = src;
+    cv::cvtColor(u8, dst, cv::COLOR_GRAY2BGR);
+  } else if (src.channels() == 4) {
+    cv::cvtColor(src, dst, cv::COLOR_BGRA2BGR);
+  } else {
+    if (src.depth() != CV_8U) src.convertTo(dst, CV_8U); else dst = src;
+  }
+}
+
+std::string fmt(const char* f, double v) {
+  char b[96];
+  std::snprintf(b, sizeof(b), f, v);
+  return b;
+}
+
+}  // namespace
+
+// ---------------------------------------------------------------- ExpertConsole
+ExpertConsole::ExpertConsole(const ConsoleConfig& config) : cfg_(config) {
+  if (cfg_.width < 320 || cfg_.height < 180)
+    throw std::invalid_argument("ExpertConsole: size must be at least 320x180, got " +
+                                std::to_string(cfg_.width) + "x" + std::to_string(cfg_.height));
+  const int W = cfg_.width, H = cfg_.height;
+  const int bar = std::max(24, H * 36 / 720);
+  const int pw = int(std::lround(W * 0.3125));
+  const int ch = H - bar;
+  status_rect_ = {0, 0, W, bar};
+  preview_rect_ = {0, bar, pw, ch};
+  live_rect_ = {pw, bar, pw, ch};
+  const int rgb_h = int(ch * 0.46);
+  rgb_rect_ = {2 * pw, bar, W - 2 * pw, rgb_h};
+  view_rect_ = {2 * pw, bar + rgb_h, W - 2 * pw, ch - rgb_h};
+  canvas_.create(H, W);
+}
+
+void ExpertConsole::setCamera(const ConsoleInput& in) {
+  Eigen::Vector3d target = cfg_.camera.target_s;
+  if (cfg_.camera.auto_target) {
+    if (in.points_s && !in.points_s->empty()) {
+      Eigen::Vector3d c = Eigen::Vector3d::Zero();
+      for (const auto& p : *in.points_s) c += p;
+      target = c / double(in.points_s->size());
+    } else if (!in.robot_commanded_s.empty()) {
+      Eigen::Vector3d c = Eigen::Vector3d::Zero();
+      for (const auto& p : in.robot_commanded_s) c += p;
+      target = c / double(in.robot_commanded_s.size());
+    }
+  }
+  eye_s_ = cfg_.camera.eye_s;
+  Eigen::Vector3d f = target - eye_s_;
+  if (f.norm() < 1e-9) f = Eigen::Vector3d::UnitX();
+  f.normalize();
+  Eigen::Vector3d right = f.cross(Eigen::Vector3d::UnitZ());
+  if (right.norm() < 1e-6) right = Eigen::Vector3d::UnitY();
+  right.normalize();
+  const Eigen::Vector3d down = f.cross(right);
+  cRs_.row(0) = right.transpose();
+  cRs_.row(1) = down.transpose();
+  cRs_.row(2) = f.transpose();
+  focal_px_ = 0.5 * (view_rect_.height - 22) / std::tan(0.5 * cfg_.camera.vertical_fov_rad);
+}
+
+bool ExpertConsole::project(const Eigen::Vector3d& p_s, cv::Point2f* px) const {
+  const Eigen::Vector3d pc = cRs_ * (p_s - eye_s_);
+  if (pc.z() < 1e-3) return false;
+  const double cx = view_rect_.x + 0.5 * view_rect_.width;
+  const double cy = view_rect_.y + 22 + 0.5 * (view_rect_.height - 22);
+  px->x = float(cx + focal_px_ * pc.x() / pc.z());
+  px->y = float(cy + focal_px_ * pc.y() / pc.z());
+  return true;
+}
+
+void ExpertConsole::drawUsPanel(const cv::Rect& r, const char* title, const cv::Mat* img,
+                                const cv::Mat* mask, const ConsoleInput& in, bool is_preview) {
+  cv::Mat panel = canvas_(r);
+  panel.setTo(kPanelBg);
+  cv::rectangle(panel, cv::Rect(0, 0, r.width, 22), kTitleBg, cv::FILLED);
+  text(panel, title, {6, 16}, 0.5, kWhite);
+  const cv::Rect body(r.x + 4, r.y + 26, r.width - 8, r.height - 30 - 20);
+  const bool covered = is_preview && in.mode == ConsoleMode::kMMT;
+  if (covered) {
+    // the paper covered the preview laptop during conventional MMT
+    cv::Mat b = canvas_(body);
+    b.setTo(cv::Scalar(55, 55, 55));
+    for (int x = -b.rows; x < b.cols; x += 24)
+      cv::line(b, {x, b.rows}, {x + b.rows, 0}, cv::Scalar(65, 65, 65), 6);
+    text(b, "PREVIEW COVERED", {b.cols / 2 - 95, b.rows / 2 - 10}, 0.7, kWhite, 2);
+    text(b, "conventional MMT", {b.cols / 2 - 80, b.rows / 2 + 20}, 0.55, kGrey);
+    return;
+  }
+  if (!img || img->empty()) {
+    text(canvas_, "no signal", {body.x + body.width / 2 - 40, body.y + body.height / 2}, 0.6, kGrey);
+    return;
+  }
+  const cv::Rect dst = fitRect(body, img->cols, img->rows);
+  cv::Mat bgr, scaled;
+  toBgr(*img, bgr);
+  cv::resize(bgr, scaled, dst.size(), 0, 0, cv::INTER_LINEAR);
+  if (mask && !mask->empty() && mask->size() == img->size()) {
+    cv::Mat m, empty;
+    cv::resize(*mask, m, dst.size(), 0, 0, cv::INTER_NEAREST);
+    cv::compare(m, 0, empty, cv::CMP_EQ);
+    scaled.setTo(cfg_.empty_colour, empty);
+    // diagonal hatching over the empty region
+    if (scratch_.size() != dst.size()) {
+      scratch_.create(dst.size());
+      scratch_.setTo(cv::Scalar(0, 0, 0));
+      for (int x = -dst.height; x < dst.width; x += 14)
+        cv::line(scratch_, {x, dst.height}, {x + dst.height, 0}, cv::Scalar(255, 255, 255), 1);
+    }
+    cv::Mat hatch;
+    cv::extractChannel(scratch_, hatch, 0);
+    hatch &= empty;
+    scaled.setTo(cfg_.hatch_colour, hatch);
+  }
+  scaled.copyTo(canvas_(dst));
+  // red centring guides (paper Fig. 4), symmetric about the image centre line
+  if (cfg_.draw_centre_guides) {
+    const double sx = double(dst.width) / img->cols;
+    const double off_px = in.us_spacing_lateral_m > 0
+                              ? cfg_.guide_half_spacing_m / in.us_spacing_lateral_m
+                              : 0.1 * img->cols;
+    const double cx = 0.5 * (img->cols - 1);
+    for (double xi : {cx - off_px, cx + off_px}) {
+      const int x = dst.x + int(std::lround((xi + 0.5) * sx));
+      if (x > dst.x && x < dst.x + dst.width) cv::line(canvas_, {x, dst.y}, {x, dst.y + dst.height - 1}, kRed, 2);
+    }
+  }
+  const int ty = r.y + r.height - 7;
+  if (is_preview && in.preview_coverage >= 0)
+    text(canvas_, fmt("coverage %.0f %%", 100.0 * in.preview_coverage), {r.x + 6, ty}, 0.45, kWhite);
+  if (!is_preview && in.live_us_age_s >= 0)
+    text(canvas_, fmt("age %.0f ms", 1000.0 * in.live_us_age_s), {r.x + 6, ty}, 0.45, kWhite);
+}
+
+void ExpertConsole::drawRgbPanel(const ConsoleInput& in) {
+  const cv::Rect& r = rgb_rect_;
+  cv::Mat panel = canvas_(r);
+  panel.setTo(kPanelBg);
+  cv::rectangle(panel, cv::Rect(0, 0, r.width, 22), kTitleBg, cv::FILLED);
+  text(panel, "RGB camera (delayed)", {6, 16}, 0.5, kWhite);
+  const cv::Rect body(r.x + 4, r.y + 26, r.width - 8, r.height - 30);
+  if (!in.rgb || in.rgb->empty()) {
+    text(canvas_, "no signal", {body.x + body.width / 2 - 40, body.y + body.height / 2}, 0.6, kGrey);
+    return;
+  }
+  const cv::Rect dst = fitRect(body, in.rgb->cols, in.rgb->rows);
+  cv::Mat bgr;
+  toBgr(*in.rgb, bgr);
+  cv::resize(bgr, canvas_(dst), dst.size(), 0, 0, cv::INTER_AREA);
+}
+
+void ExpertConsole::draw3dPanel(const ConsoleInput& in) {
+  const cv::Rect& r = view_rect_;
+  cv::Mat panel = canvas_(r);
+  panel.setTo(cv::Scalar(38, 32, 30));
+  setCamera(in);
+  cv::Mat clip = canvas_(cv::Rect(r.x, r.y + 22, r.width, r.height - 22));
+  const cv::Point off(r.x, r.y + 22);
+  auto P = [&](const Eigen::Vector3d& p, cv::Point* q) {
+    cv::Point2f f;
+    if (!project(p, &f)) return false;
+    if (std::abs(f.x) > 1e5f || std::abs(f.y) > 1e5f) return false;
+    *q = cv::Point(int(std::lround(f.x)), int(std::lround(f.y))) - off;
+    return true;
+  };
+  auto line3 = [&](const Eigen::Vector3d& a, const Eigen::Vector3d& b, const cv::Scalar& c, int t) {
+    cv::Point pa, pb;
+    if (P(a, &pa) && P(b, &pb)) cv::line(clip, pa, pb, c, t, cv::LINE_AA);
+  };
+  // floor grid (z = 0 in s), 0.1 m pitch around the camera target
+  const Eigen::Vector3d t = cfg_.camera.target_s;
+  for (int k = -5; k <= 5; ++k) {
+    const double o = 0.1 * k;
+    line3({t.x() + o, t.y() - 0.5, 0}, {t.x() + o, t.y() + 0.5, 0}, cv::Scalar(60, 55, 52), 1);
+    line3({t.x() - 0.5, t.y() + o, 0}, {t.x() + 0.5, t.y() + o, 0}, cv::Scalar(60, 55, 52), 1);
+  }
+  // patient point cloud, coloured by height
+  if (in.points_s && !in.points_s->empty()) {
+    const auto& pts = *in.points_s;
+    const size_t stride = std::max<size_t>(1, pts.size() / size_t(std::max(1, cfg_.max_points_drawn)));
+    double zmin = 1e300, zmax = -1e300;
+    for (size_t i = 0; i < pts.size(); i += stride) zmin = std::min(zmin, pts[i].z()), zmax = std::max(zmax, pts[i].z());
+    const double zr = std::max(1e-6, zmax - zmin);
+    for (size_t i = 0; i < pts.size(); i += stride) {
+      cv::Point q;
+      if (!P(pts[i], &q) || q.x < 0 || q.y < 0 || q.x >= clip.cols - 1 || q.y >= clip.rows - 1) continue;
+      const double a = (pts[i].z() - zmin) / zr;
+      const cv::Vec3b col(uchar(120 + 80 * a), uchar(140 + 90 * a), uchar(150 + 90 * a));
+      clip.at<cv::Vec3b>(q) = col;
+      clip.at<cv::Vec3b>(q + cv::Point(1, 0)) = col;
+      clip.at<cv::Vec3b>(q + cv::Point(0, 1)) = col;
+      clip.at<cv::Vec3b>(q + cv::Point(1, 1)) = col;
+    }
+  }
+  // sweep volume box
+  if (in.sweep_box && in.sweep_box->voxelCount() > 0) {
+    const VolumeGrid& g = *in.sweep_box;
+    const Eigen::Vector3d n(g.nx - 1, g.ny - 1, g.nz - 1);
+    auto corner = [&](int b) {
+      return g.indexToS(Eigen::Vector3d((b & 1) ? n.x() : 0, (b & 2) ? n.y() : 0, (b & 4) ? n.z() : 0));
+    };
+    for (int b = 0; b < 8; ++b)
+      for (int bit : {1, 2, 4})
+        if (!(b & bit)) line3(corner(b), corner(b | bit), kGreen, 1);
+  }
+  // robots: delayed measured (grey) and commanded ghost (orange)
+  auto chain = [&](const std::vector<Eigen::Vector3d>& j, const cv::Scalar& c, int thick) {
+    for (size_t i = 0; i + 1 < j.size(); ++i) line3(j[i], j[i + 1], c, thick);
+    for (const auto& p : j) {
+      cv::Point q;
+      if (P(p, &q)) cv::circle(clip, q, thick + 1, c, cv::FILLED, cv::LINE_AA);
+    }
+  };
+  chain(in.robot_measured_s, cv::Scalar(170, 170, 170), 2);
+  chain(in.robot_commanded_s, kGhost, 3);
+  // predicted probe plane (red rectangle, like the paper's Fig. 1C)
+  if (in.has_probe) {
+    const ImageGeometry& g = in.probe_geometry;
+    const Eigen::Vector3d c00 = in.probe_sTu * g.pixelToProbe(0, 0);
+    const Eigen::Vector3d c10 = in.probe_sTu * g.pixelToProbe(g.width - 1, 0);
+    const Eigen::Vector3d c11 = in.probe_sTu * g.pixelToProbe(g.width - 1, g.height - 1);
+    const Eigen::Vector3d c01 = in.probe_sTu * g.pixelToProbe(0, g.height - 1);
+    line3(c00, c10, kRed, 2);
+    line3(c10, c11, kRed, 2);
+    line3(c11, c01, kRed, 2);
+    line3(c01, c00, kRed, 2);
+    if (!in.robot_commanded_s.empty()) line3(in.robot_commanded_s.back(), in.probe_sTu.translation(), kGhost, 3);
+  }
+  cv::rectangle(panel, cv::Rect(0, 0, r.width, 22), kTitleBg, cv::FILLED);
+  text(panel, "3D model: cloud, robot ghost (commanded), probe plane", {6, 16}, 0.45, kWhite);
+}
+
+void ExpertConsole::drawStatus(const ConsoleInput& in) {
+  cv::Mat bar = canvas_(status_rect_);
+  bar.setTo(cv::Scalar(30, 26, 24));
+  const int y = status_rect_.height / 2 + 6;
+  const bool vh = in.mode == ConsoleMode::kVHMMT;
+  cv::rectangle(bar, cv::Rect(6, 4, 96, status_rect_.height - 8),
+                vh ? cv::Scalar(60, 140, 40) : cv::Scalar(40, 90, 170), cv::FILLED);
+  text(bar, vh ? "VH-MMT" : "MMT", {14, y}, 0.6, kWhite, 2);
+  int x = 114;
+  auto item = [&](const std::string& s) {
+    text(bar, s, {x, y}, 0.52, kWhite);
+    int base = 0;
+    x += cv::getTextSize(s, kFont, 0.52, 1, &base).width + 22;
+  };
+  item(fmt("t %.2f s", in.time_s));
+  item(fmt("delay %.0f ms", 1000.0 * in.delay_s) + fmt(" (RTT %.0f ms)", 2000.0 * in.delay_s));
+  std::string f = fmt("force %.1f N", in.force_n);
+  if (in.measured_force_n >= 0) f += fmt(" (meas. %.1f N)", in.measured_force_n);
+  item(f);
+  if (!in.state.empty()) item("state " + in.state);
+  if (!in.note.empty()) item(in.note);
+}
+
+const cv::Mat3b& ExpertConsole::compose(const ConsoleInput& in) {
+  drawStatus(in);
+  drawUsPanel(preview_rect_, "Preview: re-sliced sweep (instant)", in.preview, in.preview_mask, in, true);
+  drawUsPanel(live_rect_, "Live ultrasound (delayed)", in.live_us, nullptr, in, false);
+  drawRgbPanel(in);
+  draw3dPanel(in);
+  // panel separators
+  for (const cv::Rect& r : {preview_rect_, live_rect_, rgb_rect_, view_rect_})
+    cv::rectangle(canvas_, r, cv::Scalar(70, 70, 70), 1);
+  return canvas_;
+}
+
+// ---------------------------------------------------------------- recording
+void writeImageAtomic(const std::string& path, const cv::Mat& img) {
+  const std::filesystem::path p(path);
+  const std::string ext = p.extension().string();
+  if (ext.empty()) throw std::runtime_error("writeImageAtomic: no file extension in " + path);
+  const std::string tmp = path + ".tmp" + std::to_string(::getpid()) + ext;
+  bool ok = false;
+  try {
+    ok = cv::imwrite(tmp, img);
+  } catch (const cv::Exception& e) {
+    ok = false;
+  }
+  if (!ok) {
+    std::remove(tmp.c_str());
+    throw std::runtime_error("writeImageAtomic: cannot write " + tmp);
+  }
+  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
+    std::remove(tmp.c_str());
+    throw std::runtime_error("writeImageAtomic: cannot rename " + tmp + " to " + path);
+  }
+}
+
+ConsoleRecorder::ConsoleRecorder(const RecorderConfig& config) : cfg_(config) {
+  std::error_code ec;
+  std::filesystem::create_directories(cfg_.dir, ec);
+  if (ec || !std::filesystem::is_directory(cfg_.dir))
+    throw std::runtime_error("ConsoleRecorder: cannot create directory " + cfg_.dir + ": " + ec.message());
+  if (!(cfg_.fps > 0)) throw std::invalid_argument("ConsoleRecorder: fps must be > 0, got " + std::to_string(cfg_.fps));
+  if (cfg_.png_every < 0) throw std::invalid_argument("ConsoleRecorder: png_every must be >= 0");
+}
+
+ConsoleRecorder::~ConsoleRecorder() {
+  try {
+    close();
+  } catch (...) {
+  }
+}
+
+std::string ConsoleRecorder::videoPath() const {
+  return cfg_.video_name.empty() ? std::string() : (std::filesystem::path(cfg_.dir) / cfg_.video_name).string();
+}
+
+void ConsoleRecorder::write(const cv::Mat& bgr) {
+  if (closed_) throw std::runtime_error("ConsoleRecorder::write after close() (" + videoPath() + ")");
+  if (bgr.empty() || bgr.type() != CV_8UC3)
+    throw std::runtime_error("ConsoleRecorder::write: need a non-empty CV_8UC3 frame");
+  if (frames_ == 0) {
+    size_ = bgr.size();
+    if (!cfg_.video_name.empty()) {
+      const std::filesystem::path final_path = videoPath();
+      // keep the extension last so the FFMPEG backend picks the container from it
+      video_tmp_ = (final_path.parent_path() /
+                    ("." + final_path.stem().string() + ".tmp" + std::to_string(::getpid()) +
+                     final_path.extension().string())).string();
+      for (const std::string& cc : {cfg_.fourcc, std::string("mp4v")}) {
+        if (cc.size() != 4) continue;
+        writer_.open(video_tmp_, cv::CAP_FFMPEG, cv::VideoWriter::fourcc(cc[0], cc[1], cc[2], cc[3]),
+                     cfg_.fps, size_);
+        if (writer_.isOpened()) {
+          fourcc_used_ = cc;
+          break;
+        }
+      }
+      if (!writer_.isOpened())
+        throw std::runtime_error("ConsoleRecorder: cannot open video writer for " + video_tmp_);
+    }
+  } else if (bgr.size() != size_) {
+    throw std::runtime_error("ConsoleRecorder::write: frame size changed from " +
+                             std::to_string(size_.width) + "x" + std::to_string(size_.height) + " to " +
+                             std::to_string(bgr.cols) + "x" + std::to_string(bgr.rows));
+  }
+  if (writer_.isOpened()) writer_.write(bgr);
+  if (cfg_.png_every > 0 && frames_ % cfg_.png_every == 0) {
+    char name[64];
+    std::snprintf(name, sizeof(name), "%06lld.png", static_cast<long long>(frames_));
+    const std::string path = (std::filesystem::path(cfg_.dir) / (cfg_.png_prefix + name)).string();
+    writeImageAtomic(path, bgr);
+    pngs_.push_back(path);
+  }
+  ++frames_;
+}
+
+void ConsoleRecorder::close() {
+  if (closed_) return;
+  closed_ = true;
+  if (writer_.isOpened()) {
+    writer_.release();
+    if (std::rename(video_tmp_.c_str(), videoPath().c_str()) != 0)
+      throw std::runtime_error("ConsoleRecorder: cannot rename " + video_tmp_ + " to " + videoPath());
+  }
+}
+
+}  // namespace vhmmt::expert
