@@ -1,0 +1,79 @@
+// The compliant phantom: indentation grows monotonically with the pressing force and the
+// force-indentation slope matches the configured stiffness. The force is measured
+// independently of the contact model, from the robot's joint torques at equilibrium
+// (F = pinv(J^T) (tau - g)), as a force estimate on a real Panda would.
+#include <gtest/gtest.h>
+
+#include "controllers/ik.hpp"
+#include "controllers/joint_pd.hpp"
+#include "sim/robot.hpp"
+
+using namespace vhmmt;
+
+TEST(PhantomContact, IndentationIsMonotoneAndMatchesTheConfiguredStiffness) {
+  sim::WorldConfig wc;
+  wc.urdf_path = "models/panda/panda_probe.urdf";
+  wc.phantom_path = "models/phantom/branched_vessel.yaml";
+  wc.friction.scale = 0.0;  // friction would bias the equilibrium; the stiffness is what we test
+  const auto kin = ctrl::Kinematics::fromUrdf(wc.urdf_path);
+  const ctrl::InverseKinematics ik(kin);
+  const sim::PhantomSpec ph = sim::PhantomSpec::load(wc.phantom_path);
+  const double k_cfg = ph.contact.stiffness_n_per_m;
+
+  // probe face flat on the gel, over a vessel-free spot
+  auto goalAtDepth = [&](double depth) {
+    Eigen::Isometry3d pTu = Eigen::Isometry3d::Identity();
+    pTu.linear() = Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitX()).toRotationMatrix();
+    pTu.translation() = Eigen::Vector3d(-0.03, -0.03, -depth);
+    return Eigen::Isometry3d(ph.wTp * pTu * kin.fTu().inverse());
+  };
+  ctrl::Vec7 home;
+  home << 0, 0, 0, -1.5708, 0, 1.5708, -0.7854;
+  const auto r0 = ik.solve(goalAtDepth(-0.002), home);
+  ASSERT_TRUE(r0.success) << r0.message;
+  for (int i = 0; i < 7; ++i) wc.initial_q[i] = r0.q[i];
+  sim::World w(wc);
+  sim::Robot robot(w, {});
+  ctrl::JointImpedanceGains g;
+
+  std::vector<double> forces, indents;
+  ctrl::Vec7 q_goal = r0.q;
+  for (double goal_depth : {0.004, 0.008, 0.012, 0.016, 0.020}) {
+    const auto r = ik.solve(goalAtDepth(goal_depth), q_goal);
+    ASSERT_TRUE(r.success) << r.message;
+    q_goal = r.q;
+    for (int k = 0; k < 3000; ++k) {
+      robot.controlOnce([&](const ctrl::RobotState& s, double) {
+        ctrl::Torques t;
+        t.tau = ctrl::jointImpedanceTorque(g, s, robot.model(), q_goal, ctrl::Vec7::Zero());
+        return t;
+      });
+    }
+    const ctrl::RobotState s = robot.readOnce();
+    // external force at the probe face from the joint torques: J_u^T F = g - tau
+    const ctrl::Jac J = kin.jacobian(s.q, kin.fTu());
+    const ctrl::Vec7 tau_ext = robot.model().gravity(s) - s.tau_J_d;
+    const Eigen::Matrix<double, 6, 1> W = J.transpose().completeOrthogonalDecomposition().solve(tau_ext);
+    const double fn = W.head<3>().dot(ph.wTp.linear().col(2));
+    forces.push_back(fn);
+    indents.push_back(w.contact().indentation_m);
+    EXPECT_NEAR(fn, w.contact().normal_force_n, 0.05 * std::max(1.0, fn)) << "at goal depth " << goal_depth;
+    EXPECT_NEAR(w.contact().coupled_fraction, 1.0, 1e-9);
+  }
+  for (size_t i = 1; i < forces.size(); ++i) {
+    EXPECT_GT(forces[i], forces[i - 1]);
+    EXPECT_GT(indents[i], indents[i - 1]);
+  }
+  // least-squares slope through the origin
+  double num = 0, den = 0;
+  for (size_t i = 0; i < forces.size(); ++i) {
+    num += forces[i] * indents[i];
+    den += indents[i] * indents[i];
+  }
+  const double k_meas = num / den;
+  EXPECT_NEAR(k_meas, k_cfg, 0.10 * k_cfg) << "measured " << k_meas << " N/m";
+  EXPECT_GT(forces.back(), 10.0);  // reaches the paper's force range
+  RecordProperty("stiffness_measured_n_per_m", std::to_string(k_meas));
+  for (size_t i = 0; i < forces.size(); ++i)
+    std::printf("indentation %.3f mm  force %.2f N\n", indents[i] * 1e3, forces[i]);
+}

@@ -1,0 +1,84 @@
+#include "tools/runner/scenario.hpp"
+
+#include "comm/config.hpp"
+
+namespace vhmmt::runner {
+
+Scenario loadScenario(const std::string& path) {
+  const Config c = Config::load(path);
+  Scenario s;
+  s.source = path;
+  s.name = c.getString("name", "run");
+  s.duration_s = c.getDouble("duration_s", 8.0, 0.001, 36000.0);
+  s.seed = static_cast<uint64_t>(c.getInt("seed", 1, 0, INT64_MAX));
+
+  const Config models = c.child("models");
+  s.urdf_path = models.getPath("urdf", "models/panda/panda_probe.urdf");
+  s.phantom_path = models.getPath("phantom", "models/phantom/branched_vessel.yaml");
+
+  const Config r = c.child("rates");
+  s.rates.physics_hz = r.getDouble("physics_hz", 1000.0, 500.0, 20000.0);
+  s.rates.control_hz = r.getDouble("control_hz", 1000.0, 100.0, 1000.0);
+  s.rates.goal_hz = r.getDouble("goal_hz", 100.0, 1.0, 1000.0);
+  s.rates.state_log_hz = r.getDouble("state_log_hz", 100.0, 0.0, 1000.0);
+  s.rates.ultrasound_hz = r.getDouble("ultrasound_hz", 10.0, 0.0, 200.0);
+  s.rates.rgbd_hz = r.getDouble("rgbd_hz", 2.0, 0.0, 60.0);
+  s.rates.video_hz = r.getDouble("video_hz", 10.0, 0.0, 60.0);
+  const double sub = s.rates.physics_hz / s.rates.control_hz;
+  if (std::abs(sub - std::round(sub)) > 1e-9)
+    r.fail("physics_hz", "must be a whole multiple of control_hz (" + std::to_string(s.rates.control_hz) + ")");
+
+  const Config rb = c.child("robot");
+  if (rb.has("initial_q")) {
+    auto q = rb.getVector("initial_q", 7, {});
+    for (int i = 0; i < 7; ++i) s.initial_q[i] = q[i];
+    s.initial_q_given = true;
+  }
+  s.friction_scale = rb.getDouble("friction_scale", 1.0, 0.0, 10.0);
+  s.limit_rate = rb.getBool("limit_rate", true);
+
+  const Config ph = c.child("phantom");
+  s.contact_stiffness_n_per_m = ph.getDouble("contact_stiffness_n_per_m", 0.0, 0.0, 1e6);
+
+  const Config ct = c.child("controller");
+  s.controller = ct.getEnum("type", "joint_impedance", {"joint_impedance"});
+  if (ct.has("K_p")) {
+    auto v = ct.getVector("K_p", 7, {});
+    for (int i = 0; i < 7; ++i) s.gains.K_p[i] = v[i];
+  }
+  if (ct.has("K_d")) {
+    auto v = ct.getVector("K_d", 7, {});
+    for (int i = 0; i < 7; ++i) s.gains.K_d[i] = v[i];
+  }
+  for (int i = 0; i < 7; ++i)
+    if (s.gains.K_p[i] < 0 || s.gains.K_d[i] < 0) ct.fail("K_p", "gains must be >= 0");
+
+  const Config g = c.child("goal");
+  g.getEnum("type", "probe_waypoints", {"probe_waypoints"});
+  s.force_gain_m_per_ns = g.getDouble("force_gain_m_per_ns", 2e-3, 0.0, 0.01);
+  double t_prev = -1.0;
+  for (const Config& w : g.child("waypoints", true).elements()) {
+    Waypoint wp;
+    wp.t_s = w.requireDouble("t", 0.0, 36000.0);
+    if (wp.t_s <= t_prev) w.fail("t", "waypoint times must increase");
+    t_prev = wp.t_s;
+    auto xyz = w.getVector("xyz", 3, {});
+    wp.xyz_p = Eigen::Vector3d(xyz[0], xyz[1], xyz[2]);
+    auto rpy = w.getVector("rpy", 3, {0, 0, 0});
+    wp.rpy = Eigen::Vector3d(rpy[0], rpy[1], rpy[2]);
+    wp.force_n = w.getDouble("force_n", 0.0, 0.0, 40.0);
+    s.waypoints.push_back(wp);
+  }
+  if (s.waypoints.empty()) g.fail("waypoints", "needs at least one waypoint");
+
+  const Config o = c.child("output");
+  s.write_frames = o.getBool("frames", true);
+  s.write_video = o.getBool("video", true);
+  s.write_lcm_log = o.getBool("lcm_log", true);
+  s.camera_width = static_cast<int>(o.getInt("camera_width", 320, 16, 1280));
+  s.camera_height = static_cast<int>(o.getInt("camera_height", 240, 16, 960));
+  c.finish();
+  return s;
+}
+
+}  // namespace vhmmt::runner

@@ -1,0 +1,63 @@
+// A run's scenario: everything a lockstep run needs, read strictly from YAML (scenarios/*.yaml;
+// schema and defaults in scenarios/README.md). Every value has one home: here.
+#pragma once
+
+#include <Eigen/Geometry>
+#include <array>
+#include <string>
+#include <vector>
+
+#include "controllers/joint_pd.hpp"
+
+namespace vhmmt::runner {
+
+/// A scripted goal waypoint for the probe frame u, given in the phantom frame p.
+struct Waypoint {
+  double t_s = 0.0;
+  Eigen::Vector3d xyz_p = Eigen::Vector3d::Zero();  ///< probe-face centre in p (m)
+  Eigen::Vector3d rpy = Eigen::Vector3d::Zero();    ///< orientation of u relative to "probe down" (rad)
+  double force_n = 0.0;  ///< > 0: from this waypoint on, press along the normal to this force (N)
+};
+
+struct Rates {
+  double physics_hz = 1000.0;
+  double control_hz = 1000.0;
+  double goal_hz = 100.0;
+  double state_log_hz = 100.0;
+  double ultrasound_hz = 10.0;
+  double rgbd_hz = 2.0;
+  double video_hz = 10.0;
+};
+
+struct Scenario {
+  std::string source;  ///< the YAML file
+  std::string name = "run";
+  double duration_s = 8.0;
+  uint64_t seed = 1;
+  std::string urdf_path, phantom_path;
+  Rates rates;
+  // robot
+  /// Start configuration; when not given, IK of the first waypoint seeded at the home pose
+  /// (0, 0, 0, -pi/2, 0, pi/2, -pi/4), so the run starts at its first waypoint.
+  std::array<double, 7> initial_q{0.0, 0.0, 0.0, -1.5708, 0.0, 1.5708, -0.7854};
+  bool initial_q_given = false;
+  double friction_scale = 1.0;
+  bool limit_rate = true;
+  double contact_stiffness_n_per_m = 0.0;  ///< 0: the phantom file's value
+  // controller
+  std::string controller = "joint_impedance";
+  ctrl::JointImpedanceGains gains;
+  // goal
+  std::vector<Waypoint> waypoints;
+  double force_gain_m_per_ns = 2e-3;  ///< admittance of the force-pressing loop (m/s per N)
+  // outputs
+  bool write_frames = true;
+  bool write_video = true;
+  bool write_lcm_log = true;
+  int camera_width = 320, camera_height = 240;
+};
+
+/// @throws vhmmt::ConfigError naming file, key and value.
+Scenario loadScenario(const std::string& path);
+
+}  // namespace vhmmt::runner
