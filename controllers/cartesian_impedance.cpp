@@ -1,0 +1,141 @@
+#include "controllers/cartesian_impedance.hpp"
+
+#include <Eigen/Cholesky>
+#include <Eigen/LU>
+#include <cmath>
+#include <stdexcept>
+
+namespace vhmmt::ctrl {
+
+namespace {
+using Mat6 = Eigen::Matrix<double, 6, 6>;
+
+/// a (I - n n^T) + b n n^T
+Eigen::Matrix3d alongNormal(const Eigen::Vector3d& n, double a, double b) {
+  const Eigen::Matrix3d P = n * n.transpose();
+  return a * (Eigen::Matrix3d::Identity() - P) + b * P;
+}
+}  // namespace
+
+CartesianImpedanceController::CartesianImpedanceController(Kinematics kin,
+                                                           const ModelInterface& model,
+                                                           CartesianImpedanceConfig cfg)
+    : kin_(std::move(kin)), model_(model), cfg_(std::move(cfg)), safety_(cfg_.safety) {
+  setSurfaceNormal(cfg_.surface_normal);
+  setStiffness(cfg_.k_trans, cfg_.k_trans_normal, cfg_.k_rot, cfg_.k_rot_normal);
+}
+
+void CartesianImpedanceController::setSurfaceNormal(const Eigen::Vector3d& n) {
+  if (!n.allFinite() || n.norm() < 1e-9)
+    throw std::invalid_argument("CartesianImpedanceController: surface normal must be a finite "
+                                "non-zero vector");
+  cfg_.surface_normal = n.normalized();
+}
+
+void CartesianImpedanceController::setStiffness(double kt, double kn, double kr, double krn) {
+  if (!(kt >= 0 && kn >= 0 && kr >= 0 && krn >= 0))
+    throw std::invalid_argument("CartesianImpedanceController: stiffness must be >= 0");
+  cfg_.k_trans = kt;
+  cfg_.k_trans_normal = kn;
+  cfg_.k_rot = kr;
+  cfg_.k_rot_normal = krn;
+}
+
+void CartesianImpedanceController::submitGoal(int64_t utime, const Eigen::Isometry3d& sTf_goal) {
+  queue_.push(Goal{utime, sTf_goal});
+}
+
+SafetyCounters CartesianImpedanceController::counters() const { return c_; }
+
+void CartesianImpedanceController::consider(const Goal& g, const Eigen::Isometry3d& sTf,
+                                            int64_t now) {
+  const Safety::GoalVerdict v = safety_.checkGoal(g.utime, g.sTf, sTf, now, nullptr);
+  safety_.count(v, c_);
+  if (v != Safety::GoalVerdict::kAccept) return;
+  ++c_.goals_accepted;
+  goal_ = g.sTf;
+  last_goal_us_ = now;
+  tel_.holding = false;
+}
+
+Torques CartesianImpedanceController::update(const RobotState& s, double period_s) {
+  const double dt = period_s > 0 ? period_s : cfg_.period_s;
+  const int64_t now = s.time_us;
+  const Eigen::Isometry3d sTf = model_.pose(s);
+  if (!initialized_) {
+    initialized_ = true;
+    goal_ = filtered_ = sTf;
+    last_goal_us_ = now;
+    safety_.resetTorque(s.tau_J_d.allFinite() && s.tau_J_d.squaredNorm() > 0 ? s.tau_J_d
+                                                                            : model_.gravity(s));
+  }
+  // every queued goal is checked (and counted); the newest accepted one wins
+  Goal g;
+  if (cfg_.threaded) {
+    if (queue_.popNewest(g)) consider(g, sTf, now);
+  } else {
+    while (queue_.popNewest(g)) consider(g, sTf, now);
+  }
+  const SafetyConfig& sc = cfg_.safety;
+  if (sc.goal_timeout_s > 0 && !tel_.holding &&
+      1e-6 * double(now - last_goal_us_) > sc.goal_timeout_s) {
+    tel_.holding = true;
+    ++c_.watchdog_holds;
+    goal_ = sTf;  // hold where the probe is
+  }
+  // goal filter (position: first order; orientation: slerp with the same factor)
+  const double a = cfg_.goal_filter_s > 0 ? std::min(1.0, dt / cfg_.goal_filter_s) : 1.0;
+  filtered_.translation() += a * (goal_.translation() - filtered_.translation());
+  const Eigen::Quaterniond qf(filtered_.linear()), qg(goal_.linear());
+  filtered_.linear() = qf.slerp(a, qg).normalized().toRotationMatrix();
+
+  Eigen::Isometry3d target = filtered_;
+  target.translation() += safety_.updateBackoff(s.O_F_ext_hat_K.head<3>(), dt, c_);
+
+  // ---- task-space impedance ----
+  Vec6 e = poseError(target, sTf);
+  const double ep = e.head<3>().norm(), er = e.tail<3>().norm();
+  if (ep > cfg_.max_error_m) e.head<3>() *= cfg_.max_error_m / ep;
+  if (er > cfg_.max_error_rad) e.tail<3>() *= cfg_.max_error_rad / er;
+  const Eigen::Vector3d& n = cfg_.surface_normal;
+  const double ks = tel_.holding ? sc.hold_stiffness_scale : 1.0;
+  const double z2 = 2 * cfg_.damping_ratio;
+  const Eigen::Matrix3d Kt = alongNormal(n, ks * cfg_.k_trans, ks * cfg_.k_trans_normal);
+  const Eigen::Matrix3d Kr = alongNormal(n, ks * cfg_.k_rot, ks * cfg_.k_rot_normal);
+  const Eigen::Matrix3d Dt =
+      alongNormal(n, z2 * std::sqrt(ks * cfg_.k_trans), z2 * std::sqrt(ks * cfg_.k_trans_normal));
+  const Eigen::Matrix3d Dr =
+      alongNormal(n, z2 * std::sqrt(ks * cfg_.k_rot), z2 * std::sqrt(ks * cfg_.k_rot_normal));
+  const Jac J = model_.zeroJacobian(s);
+  const Vec6 v = J * s.dq;
+  Vec6 F;
+  F.head<3>() = Kt * e.head<3>() - Dt * v.head<3>();
+  F.tail<3>() = Kr * e.tail<3>() - Dr * v.tail<3>();
+  Vec7 tau = J.transpose() * F;
+
+  // ---- Khatib's dynamically consistent null space ----
+  const Mat7 M = model_.mass(s);
+  const Eigen::LDLT<Mat7> Mldlt(M);
+  const Eigen::Matrix<double, kDof, 6> MinvJt = Mldlt.solve(J.transpose());
+  Mat6 Lambda_inv = J * MinvJt;
+  Lambda_inv.diagonal().array() += 1e-6;  // regularised near singularities
+  const Mat6 Lambda = Lambda_inv.ldlt().solve(Mat6::Identity());
+  const Eigen::Matrix<double, kDof, 6> Jbar = MinvJt * Lambda;
+  const Mat7 N = Mat7::Identity() - J.transpose() * Jbar.transpose();
+  const Vec7 tau0 = cfg_.k_null * (cfg_.q_rest - s.q) - cfg_.d_null * s.dq;
+  const Vec7 tau_null = N * tau0;
+  tau += tau_null + model_.gravity(s);
+  if (cfg_.compensate_coriolis) tau += model_.coriolis(s);
+  tau += cfg_.friction.torque(s.dq);
+  tau = safety_.limitTorque(tau, dt, c_);
+
+  tel_.goal = target;
+  tel_.error = e;
+  tel_.tau = tau;
+  tel_.tau_null = tau_null;
+  Torques out;
+  out.tau = tau;
+  return out;
+}
+
+}  // namespace vhmmt::ctrl

@@ -1,0 +1,226 @@
+#include "controllers/joint_impedance.hpp"
+
+#include <concurrentqueue/blockingconcurrentqueue.h>
+
+#include "controllers/goal_queue.hpp"
+
+#include <chrono>
+#include <cmath>
+
+namespace vhmmt::ctrl {
+
+struct JointImpedanceController::Queues {
+  moodycamel::BlockingConcurrentQueue<GoalIn> in;  ///< goal poses -> thread 1 (threaded mode)
+  NewestQueue<JointGoal> out;                      ///< q_g -> thread 2
+};
+
+namespace {
+IkConfig withMargin(IkConfig ik, double margin) {
+  ik.joint_margin_rad = std::max(ik.joint_margin_rad, margin);
+  return ik;
+}
+}  // namespace
+
+JointImpedanceController::JointImpedanceController(Kinematics kin, const ModelInterface& model,
+                                                   JointImpedanceConfig cfg)
+    : kin_(std::move(kin)),
+      model_(model),
+      cfg_(std::move(cfg)),
+      ik_(kin_, withMargin(cfg_.ik, cfg_.safety.joint_margin_rad)),
+      safety_(cfg_.safety),
+      otg_(cfg_.period_s),
+      queues_(std::make_unique<Queues>()) {
+  otg_in_.limits = cfg_.otg_limits;
+  otg_in_.synchronize = true;
+  if (cfg_.threaded) {
+    running_ = true;
+    thread_ = std::thread([this] { ikThread(); });
+  }
+}
+
+JointImpedanceController::~JointImpedanceController() { stop(); }
+
+void JointImpedanceController::stop() {
+  running_ = false;
+  if (thread_.joinable()) thread_.join();
+}
+
+void JointImpedanceController::submitGoal(int64_t utime, const Eigen::Isometry3d& sTf_goal) {
+  if (cfg_.threaded) {
+    queues_->in.enqueue(GoalIn{utime, sTf_goal});
+  } else {
+    processGoal(GoalIn{utime, sTf_goal});
+  }
+}
+
+void JointImpedanceController::ikThread() {
+  GoalIn g{0, Eigen::Isometry3d::Identity()}, newer{0, Eigen::Isometry3d::Identity()};
+  while (running_) {
+    if (!queues_->in.wait_dequeue_timed(g, std::chrono::milliseconds(5))) continue;
+    // only the newest pose matters: skip the ones that queued up during the last solve
+    while (queues_->in.try_dequeue(newer)) {
+      ++c_received_;  // the skipped one counts as received, superseded
+      g = newer;
+    }
+    processGoal(g);
+  }
+}
+
+void JointImpedanceController::processGoal(const GoalIn& g) {
+  Vec7 q_m;
+  int64_t now;
+  bool valid;
+  {
+    std::lock_guard<std::mutex> lk(state_mtx_);
+    q_m = shared_q_;
+    now = shared_time_us_;
+    valid = shared_valid_;
+  }
+  ++c_received_;
+  if (!valid) {  // no robot state yet: nothing to seed the IK with
+    ++c_stale_;
+    return;
+  }
+  const Safety::GoalVerdict v = safety_.checkGoal(g.utime, g.sTf, kin_.forward(q_m), now, nullptr);
+  switch (v) {
+    case Safety::GoalVerdict::kInvalid: ++c_invalid_; return;
+    case Safety::GoalVerdict::kStale: ++c_stale_; return;
+    case Safety::GoalVerdict::kJump: ++c_jump_; return;
+    default: break;
+  }
+  const auto t0 = std::chrono::steady_clock::now();
+  const IkResult r = ik_.solve(g.sTf, q_m, static_cast<uint64_t>(g.utime));
+  last_ik_ns_ = std::chrono::duration_cast<std::chrono::nanoseconds>(
+                    std::chrono::steady_clock::now() - t0)
+                    .count();
+  if (!cfg_.threaded) tel_.last_ik = r;
+  if (!r.success) {
+    ++c_ik_;  // the caller keeps the last goal
+    return;
+  }
+  ++c_accepted_;
+  JointGoal jg;
+  jg.seq = ++seq_;
+  jg.goal_utime = g.utime;
+  jg.q = r.q;
+  if (cfg_.threaded) {
+    jg.ready_us = now;
+    queues_->out.push(jg);
+  } else {
+    jg.ready_us = now + cfg_.ik_latency_us;
+    delay_.push_back(jg);
+  }
+}
+
+SafetyCounters JointImpedanceController::counters() const {
+  SafetyCounters c = c2_;
+  c.goals_received = c_received_;
+  c.goals_accepted = c_accepted_;
+  c.rejected_invalid = c_invalid_;
+  c.rejected_stale = c_stale_;
+  c.rejected_jump = c_jump_;
+  c.rejected_ik = c_ik_;
+  return c;
+}
+
+Torques JointImpedanceController::update(const RobotState& s, double period_s) {
+  const double dt = period_s > 0 ? period_s : cfg_.period_s;
+  const int64_t now = s.time_us;
+  // ---- share q_m with thread 1 (never block the control loop) ----
+  {
+    std::unique_lock<std::mutex> lk(state_mtx_, std::try_to_lock);
+    if (lk.owns_lock()) {
+      shared_q_ = s.q;
+      shared_time_us_ = now;
+      shared_valid_ = true;
+    }
+  }
+  if (!initialized_) {
+    initialized_ = true;
+    q_last_ = s.q;
+    q_goal_ = s.q;
+    otg_in_.current_position = s.q;
+    otg_in_.current_velocity.setZero();
+    otg_in_.current_acceleration.setZero();
+    otg_out_.new_position = s.q;
+    otg_out_.new_velocity.setZero();
+    otg_out_.new_acceleration.setZero();
+    last_goal_us_ = now;
+    // continue from the last command (rate limit), or from gravity compensation
+    safety_.resetTorque(s.tau_J_d.allFinite() && s.tau_J_d.squaredNorm() > 0 ? s.tau_J_d
+                                                                            : model_.gravity(s));
+  }
+  // ---- lockstep: release the IK solutions whose simulated latency has elapsed ----
+  while (!delay_.empty() && delay_.front().ready_us <= now) {
+    queues_->out.push(delay_.front());
+    delay_.pop_front();
+  }
+  // ---- the newest goal from the queue ----
+  JointGoal newest;
+  if (queues_->out.popNewest(newest)) {
+    q_goal_ = newest.q;
+    last_goal_us_ = now;
+    tel_.goal_seq = newest.seq;
+    tel_.goal_utime = newest.goal_utime;
+    tel_.holding = false;
+  }
+  // ---- watchdog: no goal for too long -> hold compliantly where the trajectory stops ----
+  const SafetyConfig& sc = cfg_.safety;
+  if (sc.goal_timeout_s > 0 && !tel_.holding && 1e-6 * double(now - last_goal_us_) > sc.goal_timeout_s) {
+    tel_.holding = true;
+    ++c2_.watchdog_holds;
+    q_goal_ = otg_in_.current_position;
+  }
+  // ---- force limit: compliant back-off of the goal along the contact force ----
+  Vec7 target = q_goal_;
+  const Eigen::Vector3d off = safety_.updateBackoff(s.O_F_ext_hat_K.head<3>(), dt, c2_);
+  if (off.squaredNorm() > 0) {
+    const Jac J = kin_.jacobian(s.q);
+    const Eigen::Matrix<double, 3, kDof> Jp = J.topRows<3>();
+    Eigen::Matrix3d A = Jp * Jp.transpose();
+    A.diagonal().array() += 1e-4;
+    target += Jp.transpose() * A.ldlt().solve(off);
+  }
+  if (safety_.clampJoints(target, kin_.qMin(), kin_.qMax())) ++c2_.joint_margin_clips;
+  // ---- OTG step ----
+  otg_in_.target_position = target;
+  otg_in_.target_velocity.setZero();
+  const OtgResult res = otg_.update(otg_in_, otg_out_);
+  if (res == OtgResult::kErrorInvalidInput) {
+    // cannot happen with finite targets; stay where the trajectory is
+    otg_out_.new_position = otg_in_.current_position;
+    otg_out_.new_velocity.setZero();
+    otg_out_.new_acceleration.setZero();
+  }
+  otg_out_.passToInput(otg_in_);
+  const Vec7& q_n = otg_out_.new_position;
+  const Vec7& dq_n = otg_out_.new_velocity;
+  // ---- Algorithm 1 ----
+  Vec7 dq_d = dq_n + cfg_.k_e.cwiseProduct(q_n - s.q);
+  if (safety_.saturateVelocity(dq_d)) ++c2_.velocity_clips;
+  const Vec7 q_d = q_last_ + dt * dq_d;
+  q_last_ = q_n;
+  Vec7 kp = cfg_.k, kd = cfg_.d;
+  if (tel_.holding) {
+    kp *= sc.hold_stiffness_scale;
+    kd *= std::sqrt(sc.hold_stiffness_scale);
+  }
+  Vec7 tau = kp.cwiseProduct(q_d - s.q) + kd.cwiseProduct(dq_d - s.dq) + model_.gravity(s);
+  if (cfg_.compensate_coriolis) tau += model_.coriolis(s);
+  tau += cfg_.friction.torque(cfg_.friction.use_desired_velocity ? dq_d : s.dq);
+  tau = safety_.limitTorque(tau, dt, c2_);
+
+  tel_.q_goal = target;
+  tel_.q_n = q_n;
+  tel_.dq_n = dq_n;
+  tel_.q_d = q_d;
+  tel_.dq_d = dq_d;
+  tel_.tau = tau;
+  Torques out;
+  out.tau = tau;
+  out.q_d = q_d;
+  out.dq_d = dq_d;
+  return out;
+}
+
+}  // namespace vhmmt::ctrl

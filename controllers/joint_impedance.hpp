@@ -1,0 +1,144 @@
+// The paper's Algorithm 1: motion-limited joint impedance control with drift compensation.
+//
+//   Thread 1 (IK): goal pose T_g (sTf) -> checks -> {q_gi} = IK(T_g) seeded at q_m ->
+//                  q_g = argmin ||q - q_m|| -> push q_g to a lock-free queue (moodycamel)
+//   Thread 2 (1 kHz control, update()):
+//     q_g <- newest goal from the queue (else the last one)
+//     (q_n, dq_n) <- jerk-limited OTG step towards q_g
+//     dq_d = dq_n + K_e (q_n - q_m), saturated;  q_d = q_last + dt dq_d;  q_last = q_n
+//     tau = K_p (q_d - q_m) + K_d (dq_d - dq_m) + tau_g + tau_cf
+//   with tau_cf = Coriolis (from the Model) + friction estimate (imperfect sigmoid model), then
+//   the safety layer (torque and torque-rate limits, force back-off, watchdog).
+//
+// The same code runs in two modes:
+//  - threaded (real time): a std::thread runs thread 1; submitGoal() may be called from any
+//    thread; IK latency is whatever the solve takes.
+//  - lockstep (deterministic, default): no thread; submitGoal() solves the IK at once (seeded
+//    with the q_m of the last control cycle) and the solution enters the queue
+//    `ik_latency_us` microseconds of robot time later. Call submitGoal() and update() from the
+//    same thread. Bit-reproducible.
+#pragma once
+
+#include <atomic>
+#include <deque>
+#include <memory>
+#include <mutex>
+#include <thread>
+
+#include "controllers/friction.hpp"
+#include "controllers/ik.hpp"
+#include "controllers/otg.hpp"
+#include "controllers/safety.hpp"
+
+namespace vhmmt::ctrl {
+
+struct JointImpedanceConfig {
+  /// Joint stiffness K_p (Nm/rad) and damping K_d (Nm s/rad): libfranka's example gains.
+  Vec7 k = (Vec7() << 600, 600, 600, 600, 250, 150, 50).finished();
+  Vec7 d = (Vec7() << 50, 50, 50, 50, 30, 25, 15).finished();
+  /// Drift compensation gain K_e (1/s). The paper gives no value; 10 1/s is our assumption.
+  Vec7 k_e = Vec7::Constant(10.0);
+  /// OTG limits: "relatively high jerk and acceleration limits". Default: half the Panda's.
+  JointMotionLimits otg_limits = JointMotionLimits{}.scaled(0.5, 0.5, 0.5);
+  bool compensate_coriolis = true;
+  FrictionCompensationConfig friction;
+  IkConfig ik;          ///< joint_margin_rad is raised to safety.joint_margin_rad
+  SafetyConfig safety;
+  bool threaded = false;        ///< true: real IK thread; false: lockstep
+  int64_t ik_latency_us = 2000; ///< lockstep: simulated IK latency (us of robot time)
+  double period_s = 0.001;      ///< used when the callback's period is 0 (first libfranka call)
+};
+
+/// One IK solution travelling from thread 1 to thread 2.
+struct JointGoal {
+  uint64_t seq = 0;         ///< 1, 2, ... in submission order of accepted goals
+  int64_t goal_utime = 0;   ///< timestamp of the goal pose (us)
+  int64_t ready_us = 0;     ///< robot time at which thread 2 may use it (lockstep)
+  Vec7 q = Vec7::Zero();    ///< q_g (rad)
+};
+
+class JointImpedanceController {
+ public:
+  /// `model` must outlive the controller (it is the robot's Model).
+  JointImpedanceController(Kinematics kin, const ModelInterface& model,
+                           JointImpedanceConfig cfg = {});
+  ~JointImpedanceController();
+  JointImpedanceController(const JointImpedanceController&) = delete;
+  JointImpedanceController& operator=(const JointImpedanceController&) = delete;
+
+  /// Thread 1 input: a goal flange pose sTf (base frame) stamped utime (us, robot clock).
+  void submitGoal(int64_t utime, const Eigen::Isometry3d& sTf_goal);
+  /// Thread 2: one control cycle (the ctrl::ControlCallback body).
+  Torques update(const RobotState& s, double period_s);
+  /// A ControlCallback bound to this controller (for RobotInterface::control / controlOnce).
+  ControlCallback callback() {
+    return [this](const RobotState& s, double p) { return update(s, p); };
+  }
+  /// Stop the IK thread (threaded mode); also done by the destructor.
+  void stop();
+
+  /// All counters (thread-1 and thread-2), a consistent-enough snapshot.
+  SafetyCounters counters() const;
+
+  struct Telemetry {
+    Vec7 q_goal = Vec7::Zero();  ///< current OTG target q_g (+ back-off), rad
+    Vec7 q_n = Vec7::Zero(), dq_n = Vec7::Zero();
+    Vec7 q_d = Vec7::Zero(), dq_d = Vec7::Zero();
+    Vec7 tau = Vec7::Zero();
+    bool holding = false;        ///< watchdog hold active
+    uint64_t goal_seq = 0;       ///< seq of the goal in use (0: none yet)
+    int64_t goal_utime = 0;
+    IkResult last_ik;            ///< lockstep only (thread-1 result of the last goal)
+  };
+  /// Thread-2 telemetry of the last cycle (read it from the control thread).
+  const Telemetry& telemetry() const { return tel_; }
+  /// Wall-clock duration of the last IK solve (ns); any thread.
+  int64_t lastIkNanos() const { return last_ik_ns_; }
+  const JointImpedanceConfig& config() const { return cfg_; }
+  const InverseKinematics& ik() const { return ik_; }
+
+ private:
+  struct GoalIn {
+    int64_t utime;
+    Eigen::Isometry3d sTf;
+  };
+  struct Queues;  // moodycamel queues (kept out of the header)
+  void processGoal(const GoalIn& g);  // thread 1 body for one goal
+  void ikThread();
+
+  Kinematics kin_;
+  const ModelInterface& model_;
+  JointImpedanceConfig cfg_;
+  InverseKinematics ik_;
+  Safety safety_;
+  Otg otg_;
+  std::unique_ptr<Queues> queues_;
+
+  // shared measured state (q_m on both threads)
+  mutable std::mutex state_mtx_;
+  Vec7 shared_q_ = Vec7::Zero();
+  int64_t shared_time_us_ = 0;
+  bool shared_valid_ = false;
+
+  // thread-1 counters
+  std::atomic<uint64_t> c_received_{0}, c_accepted_{0}, c_invalid_{0}, c_stale_{0}, c_jump_{0},
+      c_ik_{0};
+  std::atomic<uint64_t> seq_{0};
+  std::atomic<int64_t> last_ik_ns_{0};
+  std::atomic<bool> running_{false};
+  std::thread thread_;
+
+  // lockstep delay line (thread 1 output not yet released)
+  std::deque<JointGoal> delay_;
+
+  // thread-2 state
+  bool initialized_ = false;
+  OtgInput otg_in_;
+  OtgOutput otg_out_;
+  Vec7 q_goal_ = Vec7::Zero(), q_last_ = Vec7::Zero();
+  int64_t last_goal_us_ = 0;
+  SafetyCounters c2_;
+  Telemetry tel_;
+};
+
+}  // namespace vhmmt::ctrl

@@ -1,0 +1,153 @@
+#include "controllers/safety.hpp"
+
+#include <cmath>
+#include <sstream>
+
+#include "controllers/kinematics.hpp"
+
+namespace vhmmt::ctrl {
+
+std::string SafetyCounters::summary() const {
+  std::ostringstream os;
+  os << "goals " << goals_received << " received, " << goals_accepted << " accepted; rejected: "
+     << rejected_invalid << " invalid, " << rejected_stale << " stale, " << rejected_jump
+     << " jump, " << rejected_ik << " ik; watchdog holds " << watchdog_holds << "; clips: velocity "
+     << velocity_clips << ", joint margin " << joint_margin_clips << ", torque " << torque_clips
+     << ", torque rate " << torque_rate_clips << "; force-limit cycles " << force_limit_cycles
+     << "; non-finite commands " << nonfinite_commands;
+  return os.str();
+}
+
+Safety::GoalVerdict Safety::checkGoal(int64_t goal_utime, const Eigen::Isometry3d& g,
+                                      const Eigen::Isometry3d& sTf, int64_t now_us,
+                                      std::string* why) const {
+  const Eigen::Matrix3d R = g.linear();
+  const double orth = (R.transpose() * R - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff();
+  if (!g.matrix().allFinite() || orth > 1e-6 || R.determinant() < 0) {
+    if (why) {
+      std::ostringstream os;
+      os << "goal at t=" << goal_utime << " us is not a finite rigid transform (|R^T R - I|max="
+         << orth << ")";
+      *why = os.str();
+    }
+    return GoalVerdict::kInvalid;
+  }
+  if (cfg_.goal_max_age_s > 0) {
+    const double age = 1e-6 * double(now_us - goal_utime);
+    if (age > cfg_.goal_max_age_s) {
+      if (why) {
+        std::ostringstream os;
+        os << "goal at t=" << goal_utime << " us is " << age << " s old (max "
+           << cfg_.goal_max_age_s << " s)";
+        *why = os.str();
+      }
+      return GoalVerdict::kStale;
+    }
+  }
+  if (cfg_.max_goal_jump_m > 0 || cfg_.max_goal_jump_rad > 0) {
+    const Vec6 e = poseError(g, sTf);
+    const double dp = e.head<3>().norm(), dr = e.tail<3>().norm();
+    if ((cfg_.max_goal_jump_m > 0 && dp > cfg_.max_goal_jump_m) ||
+        (cfg_.max_goal_jump_rad > 0 && dr > cfg_.max_goal_jump_rad)) {
+      if (why) {
+        std::ostringstream os;
+        os << "goal at t=" << goal_utime << " us jumps " << dp << " m / " << dr
+           << " rad from the current pose (max " << cfg_.max_goal_jump_m << " m / "
+           << cfg_.max_goal_jump_rad << " rad)";
+        *why = os.str();
+      }
+      return GoalVerdict::kJump;
+    }
+  }
+  return GoalVerdict::kAccept;
+}
+
+void Safety::count(GoalVerdict v, SafetyCounters& c) const {
+  ++c.goals_received;
+  switch (v) {
+    case GoalVerdict::kAccept: break;
+    case GoalVerdict::kInvalid: ++c.rejected_invalid; break;
+    case GoalVerdict::kStale: ++c.rejected_stale; break;
+    case GoalVerdict::kJump: ++c.rejected_jump; break;
+  }
+}
+
+bool Safety::clampJoints(Vec7& q, const Vec7& q_min, const Vec7& q_max) const {
+  bool clipped = false;
+  for (int i = 0; i < kDof; ++i) {
+    const double lo = q_min[i] + cfg_.joint_margin_rad, hi = q_max[i] - cfg_.joint_margin_rad;
+    if (!std::isfinite(q[i])) {
+      q[i] = 0.5 * (lo + hi);
+      clipped = true;
+    } else if (q[i] < lo) {
+      q[i] = lo;
+      clipped = true;
+    } else if (q[i] > hi) {
+      q[i] = hi;
+      clipped = true;
+    }
+  }
+  return clipped;
+}
+
+bool Safety::saturateVelocity(Vec7& dq) const {
+  bool clipped = false;
+  for (int i = 0; i < kDof; ++i) {
+    if (!std::isfinite(dq[i])) {
+      dq[i] = 0;
+      clipped = true;
+    } else if (std::fabs(dq[i]) > cfg_.dq_max[i]) {
+      dq[i] = std::copysign(cfg_.dq_max[i], dq[i]);
+      clipped = true;
+    }
+  }
+  return clipped;
+}
+
+Vec7 Safety::limitTorque(const Vec7& tau_in, double dt, SafetyCounters& c) {
+  Vec7 tau = tau_in;
+  if (!have_last_) {
+    tau_last_ = Vec7::Zero();
+    have_last_ = true;
+  }
+  bool nonfinite = false, rate = false, mag = false;
+  const double dmax = cfg_.limit_fraction * cfg_.tau_rate_max * dt;
+  for (int i = 0; i < kDof; ++i) {
+    if (!std::isfinite(tau[i])) {
+      tau[i] = tau_last_[i];
+      nonfinite = true;
+    }
+    const double lim = cfg_.limit_fraction * cfg_.tau_max[i];
+    if (std::fabs(tau[i]) > lim) {
+      tau[i] = std::copysign(lim, tau[i]);
+      mag = true;
+    }
+    const double d = tau[i] - tau_last_[i];
+    if (std::fabs(d) > dmax) {
+      tau[i] = tau_last_[i] + std::copysign(dmax, d);
+      rate = true;
+    }
+  }
+  c.nonfinite_commands += nonfinite;
+  c.torque_clips += mag;
+  c.torque_rate_clips += rate;
+  tau_last_ = tau;
+  return tau;
+}
+
+Eigen::Vector3d Safety::updateBackoff(const Eigen::Vector3d& force, double dt, SafetyCounters& c) {
+  const double f = force.allFinite() ? force.norm() : 0.0;
+  if (cfg_.force_limit_n > 0 && f > cfg_.force_limit_n) {
+    ++c.force_limit_cycles;
+    backoff_ += dt * cfg_.backoff_rate_m_per_ns * (f - cfg_.force_limit_n) * (force / f);
+    const double n = backoff_.norm();
+    if (n > cfg_.backoff_max_m) backoff_ *= cfg_.backoff_max_m / n;
+  } else if (cfg_.backoff_release_s > 0) {
+    backoff_ *= std::max(0.0, 1.0 - dt / cfg_.backoff_release_s);
+  } else {
+    backoff_.setZero();
+  }
+  return backoff_;
+}
+
+}  // namespace vhmmt::ctrl

@@ -1,0 +1,100 @@
+// Safety layer shared by the follower controllers: goal checks, a watchdog, joint velocity
+// saturation, joint-limit margins, torque and torque-rate limits, and a probe contact-force
+// limit with a compliant back-off. Every rejection and clip is counted (SafetyCounters).
+//
+// Frames/units: base frame s, SI (m, rad, N, Nm, s); times are microseconds of robot time.
+#pragma once
+
+#include <cstdint>
+#include <string>
+
+#include "controllers/robot_api.hpp"
+
+namespace vhmmt::ctrl {
+
+struct SafetyConfig {
+  /// Joint torque limits on the TOTAL command (gravity included), Nm. Panda: 87 (j1-4), 12 (j5-7).
+  Vec7 tau_max = (Vec7() << 87, 87, 87, 87, 12, 12, 12).finished();
+  double tau_rate_max = 1000.0;  ///< Nm/s (Panda 1000)
+  /// Fraction of tau_max / tau_rate_max the controller itself allows (leaves the robot's own
+  /// reflex limits untouched).
+  double limit_fraction = 0.95;
+  /// Saturation of the desired joint velocity dq_d (rad/s). Default: 80 % of the Panda limits.
+  Vec7 dq_max = 0.8 * (Vec7() << 2.175, 2.175, 2.175, 2.175, 2.61, 2.61, 2.61).finished();
+  /// Joint targets are kept this far inside the URDF limits (rad).
+  double joint_margin_rad = 0.05;
+  /// Probe contact-force limit (N) on |O_F_ext_hat_K force|; above it the goal is shifted along
+  /// the force (away from the surface) at `backoff_rate` (m/s per N of excess), up to
+  /// `backoff_max_m`; below it the shift relaxes back with time constant `backoff_release_s`.
+  double force_limit_n = 30.0;
+  double backoff_rate_m_per_ns = 0.002;
+  double backoff_max_m = 0.03;
+  double backoff_release_s = 0.5;
+  /// Watchdog: goals older than this at arrival are rejected (s); <= 0 disables.
+  double goal_max_age_s = 0.25;
+  /// Watchdog: with no accepted goal for this long the controller holds (s); <= 0 disables.
+  double goal_timeout_s = 0.5;
+  /// While holding, the stiffness is multiplied by this (compliant hold).
+  double hold_stiffness_scale = 0.5;
+  /// Goals farther than this from the current flange pose are rejected (m, rad); <= 0 disables.
+  double max_goal_jump_m = 0.15;
+  double max_goal_jump_rad = 1.0;
+};
+
+struct SafetyCounters {
+  uint64_t goals_received = 0;
+  uint64_t goals_accepted = 0;
+  uint64_t rejected_invalid = 0;      ///< non-finite or non-rotation goals
+  uint64_t rejected_stale = 0;        ///< older than goal_max_age_s
+  uint64_t rejected_jump = 0;         ///< too far from the current pose
+  uint64_t rejected_ik = 0;           ///< IK found no solution (the last goal is kept)
+  uint64_t watchdog_holds = 0;        ///< times the watchdog started a hold
+  uint64_t velocity_clips = 0;        ///< cycles where dq_d was saturated
+  uint64_t joint_margin_clips = 0;    ///< cycles where a joint target was clamped to the margin
+  uint64_t torque_clips = 0;          ///< cycles where |tau| was clipped
+  uint64_t torque_rate_clips = 0;     ///< cycles where the torque rate was clipped
+  uint64_t force_limit_cycles = 0;    ///< cycles with |F| above the force limit
+  uint64_t nonfinite_commands = 0;    ///< cycles where a non-finite torque was replaced
+  std::string summary() const;
+};
+
+/// Stateless checks and stateful limiters. Not thread-safe (one per control loop), except
+/// checkGoal, which is const.
+class Safety {
+ public:
+  explicit Safety(SafetyConfig cfg = {}) : cfg_(std::move(cfg)) {}
+
+  enum class GoalVerdict { kAccept, kInvalid, kStale, kJump };
+  /// Check a goal sTf_goal stamped goal_utime against the robot time now_us and the current
+  /// flange pose sTf. Does not count (the caller counts via count()).
+  GoalVerdict checkGoal(int64_t goal_utime, const Eigen::Isometry3d& sTf_goal,
+                        const Eigen::Isometry3d& sTf, int64_t now_us, std::string* why) const;
+  void count(GoalVerdict v, SafetyCounters& c) const;
+
+  /// Clamp joint targets into [q_min + margin, q_max - margin]. Returns true if clipped.
+  bool clampJoints(Vec7& q, const Vec7& q_min, const Vec7& q_max) const;
+  /// Saturate |dq_i| <= dq_max_i. Returns true if clipped.
+  bool saturateVelocity(Vec7& dq) const;
+  /// Limit |tau| and |tau - tau_last| / dt; replaces non-finite entries by tau_last.
+  /// Updates the counters and remembers the result as the next tau_last.
+  Vec7 limitTorque(const Vec7& tau, double dt, SafetyCounters& c);
+  void resetTorque(const Vec7& tau_last) {
+    tau_last_ = tau_last;
+    have_last_ = true;
+  }
+
+  /// Update the compliant back-off from the force on the probe (N, base frame, as applied by
+  /// the environment). Returns the translation (m, base frame) to add to the goal.
+  Eigen::Vector3d updateBackoff(const Eigen::Vector3d& force, double dt, SafetyCounters& c);
+  const Eigen::Vector3d& backoff() const { return backoff_; }
+
+  const SafetyConfig& config() const { return cfg_; }
+
+ private:
+  SafetyConfig cfg_;
+  Vec7 tau_last_ = Vec7::Zero();
+  bool have_last_ = false;
+  Eigen::Vector3d backoff_ = Eigen::Vector3d::Zero();
+};
+
+}  // namespace vhmmt::ctrl
