@@ -27,7 +27,8 @@ const SweepVolume& volume() {
   return vol;
 }
 
-void BM_Reslice(benchmark::State& state, double yaw_deg, double tilt_deg) {
+void BM_Reslice(benchmark::State& state, double yaw_deg, double tilt_deg, bool simd) {
+  setResliceSimd(simd);
   const SweepVolume& vol = volume();
   const ImageGeometry g = ImageGeometry::defaultProbe();
   const Eigen::Isometry3d sTu = downwardProbe({0.002, 0.001, -0.001}, yaw_deg * kDeg, tilt_deg * kDeg);
@@ -37,13 +38,16 @@ void BM_Reslice(benchmark::State& state, double yaw_deg, double tilt_deg) {
     cov = reslice(vol, sTu, g, img, mask);
     benchmark::DoNotOptimize(img.data);
   }
+  setResliceSimd(true);
   state.counters["coverage"] = cov;
+  state.counters["simd"] = simd && resliceUsesSimd();
   state.counters["pixels/s"] = benchmark::Counter(double(g.width * g.height) * state.iterations(),
                                                   benchmark::Counter::kIsRate);
 }
-BENCHMARK_CAPTURE(BM_Reslice, aligned_256x384, 0.0, 0.0)->Unit(benchmark::kMicrosecond);
-BENCHMARK_CAPTURE(BM_Reslice, oblique_256x384, 25.0, 12.0)->Unit(benchmark::kMicrosecond);
-BENCHMARK_CAPTURE(BM_Reslice, transverse_256x384, 90.0, 20.0)->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(BM_Reslice, aligned_256x384, 0.0, 0.0, true)->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(BM_Reslice, oblique_256x384, 25.0, 12.0, true)->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(BM_Reslice, transverse_256x384, 90.0, 20.0, true)->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(BM_Reslice, oblique_256x384_scalar, 25.0, 12.0, false)->Unit(benchmark::kMicrosecond);
 
 void BM_ResliceReference(benchmark::State& state) {
   const SweepVolume& vol = volume();

@@ -3,7 +3,13 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <cstring>
 #include <limits>
+
+#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
+#include <immintrin.h>
+#define VHMMT_RESLICE_AVX2 1
+#endif
 
 namespace vhmmt::expert {
 namespace {
@@ -50,7 +56,139 @@ inline int partialSample(const uint8_t* p, size_t sy, size_t sz, int fx, int fy,
   return int((acc + wsum / 2) / wsum);
 }
 
+/// Scalar fixed-point sampling of pixels [lo, hi] of one row; returns the covered count.
+inline size_t sampleRowScalar(const uint8_t* vox, const uint32_t* quad, size_t sy, size_t sz,
+                              int64_t lo, int64_t hi, int32_t x, int32_t y, int32_t z, int32_t ddx,
+                              int32_t ddy, int32_t ddz, uint8_t* out, uint8_t* m) {
+  size_t row_cov = 0;
+  for (int64_t c = lo; c <= hi; ++c, x += ddx, y += ddy, z += ddz) {
+    const uint32_t fx = uint32_t(x >> 8) & 0xFF, fy = uint32_t(y >> 8) & 0xFF,
+                   fz = uint32_t(z >> 8) & 0xFF;
+    const size_t v = size_t(x >> kFrac) + size_t(y >> kFrac) * sy + size_t(z >> kFrac) * sz;
+    // W bytes: (i,j,k) (i+1,j,k) (i,j+1,k) (i+1,j+1,k) then the same at k+1
+    const uint64_t W = uint64_t(quad[v]) | (uint64_t(quad[v + sz]) << 32);
+    int val;
+    if ((W - 0x0101010101010101ULL) & ~W & 0x8080808080808080ULL) {  // some byte is 0
+      val = partialSample(vox + v, sy, sz, int(fx), int(fy), int(fz));
+    } else {
+      constexpr uint64_t kB = 0x00FF00FF00FF00FFULL, kW = 0x0000FFFF0000FFFFULL;
+      // x: 16-bit lanes (c00, c10, c01, c11), scale 2^8
+      const uint64_t X = (W & kB) * (256 - fx) + ((W >> 8) & kB) * fx;
+      // y: 32-bit lanes (c0 at k, c1 at k+1), scale 2^16
+      const uint64_t Y = (X & kW) * (256 - fy) + ((X >> 16) & kW) * fy;
+      // z: back to scale 2^8 first (as the SIMD path does), result scale 2^16, rounded
+      val = int((((Y & 0xFFFFFFFFULL) >> 8) * (256 - fz) + (Y >> 40) * fz + (1ULL << 15)) >> 16);
+    }
+    out[c] = uint8_t(val);
+    m[c] = val ? 255 : 0;
+    row_cov += val != 0;
+  }
+  return row_cov;
+}
+
+#ifdef VHMMT_RESLICE_AVX2
+/// AVX2 version of sampleRowScalar: 8 pixels per step with two dword gathers of the packed
+/// quads; groups that touch an empty voxel fall back to the scalar path.
+__attribute__((target("avx2"))) size_t sampleRowAvx2(const uint8_t* vox, const uint32_t* quad,
+                                                     size_t sy, size_t sz, int64_t lo, int64_t hi,
+                                                     int32_t x, int32_t y, int32_t z, int32_t ddx,
+                                                     int32_t ddy, int32_t ddz, uint8_t* out,
+                                                     uint8_t* m) {
+  size_t cov = 0;
+  const __m256i lane = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
+  __m256i vx = _mm256_add_epi32(_mm256_set1_epi32(x), _mm256_mullo_epi32(lane, _mm256_set1_epi32(ddx)));
+  __m256i vy = _mm256_add_epi32(_mm256_set1_epi32(y), _mm256_mullo_epi32(lane, _mm256_set1_epi32(ddy)));
+  __m256i vz = _mm256_add_epi32(_mm256_set1_epi32(z), _mm256_mullo_epi32(lane, _mm256_set1_epi32(ddz)));
+  const __m256i stepx = _mm256_set1_epi32(ddx * 8), stepy = _mm256_set1_epi32(ddy * 8),
+                stepz = _mm256_set1_epi32(ddz * 8);
+  const __m256i vsy = _mm256_set1_epi32(int32_t(sy)), vsz = _mm256_set1_epi32(int32_t(sz));
+  const __m256i ff = _mm256_set1_epi32(0xFF), b16 = _mm256_set1_epi32(0x00FF00FF),
+                one8 = _mm256_set1_epi32(0x01010101), hi8 = _mm256_set1_epi32(int32_t(0x80808080u)),
+                w256 = _mm256_set1_epi32(256), lo16 = _mm256_set1_epi32(0xFFFF),
+                round16 = _mm256_set1_epi32(1 << 15);
+  const __m256i pack = _mm256_setr_epi8(0, 4, 8, 12, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1,
+                                        0, 4, 8, 12, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1);
+  int64_t c = lo;
+  for (; c + 7 <= hi; c += 8) {
+    const __m256i fx = _mm256_and_si256(_mm256_srli_epi32(vx, 8), ff);
+    const __m256i fy = _mm256_and_si256(_mm256_srli_epi32(vy, 8), ff);
+    const __m256i fz = _mm256_and_si256(_mm256_srli_epi32(vz, 8), ff);
+    const __m256i idx = _mm256_add_epi32(
+        _mm256_srli_epi32(vx, kFrac),
+        _mm256_add_epi32(_mm256_mullo_epi32(_mm256_srli_epi32(vy, kFrac), vsy),
+                         _mm256_mullo_epi32(_mm256_srli_epi32(vz, kFrac), vsz)));
+    const __m256i W0 = _mm256_i32gather_epi32(reinterpret_cast<const int*>(quad), idx, 4);
+    const __m256i W1 = _mm256_i32gather_epi32(reinterpret_cast<const int*>(quad), _mm256_add_epi32(idx, vsz), 4);
+    const __m256i z0 = _mm256_andnot_si256(W0, _mm256_and_si256(_mm256_sub_epi32(W0, one8), hi8));
+    const __m256i z1 = _mm256_andnot_si256(W1, _mm256_and_si256(_mm256_sub_epi32(W1, one8), hi8));
+    if (!_mm256_testz_si256(_mm256_or_si256(z0, z1), _mm256_or_si256(z0, z1))) {
+      const int32_t xs = _mm256_extract_epi32(vx, 0), ys = _mm256_extract_epi32(vy, 0),
+                    zs = _mm256_extract_epi32(vz, 0);
+      cov += sampleRowScalar(vox, quad, sy, sz, c, c + 7, xs, ys, zs, ddx, ddy, ddz, out, m);
+    } else {
+      // x: 16-bit halves (value at y=j, value at y=j+1), scale 2^8
+      const __m256i fx16 = _mm256_or_si256(fx, _mm256_slli_epi32(fx, 16));
+      const __m256i gx16 = _mm256_sub_epi16(_mm256_set1_epi16(256), fx16);
+      const __m256i X0 = _mm256_add_epi16(_mm256_mullo_epi16(_mm256_and_si256(W0, b16), gx16),
+                                          _mm256_mullo_epi16(_mm256_and_si256(_mm256_srli_epi32(W0, 8), b16), fx16));
+      const __m256i X1 = _mm256_add_epi16(_mm256_mullo_epi16(_mm256_and_si256(W1, b16), gx16),
+                                          _mm256_mullo_epi16(_mm256_and_si256(_mm256_srli_epi32(W1, 8), b16), fx16));
+      // y: 32-bit, scale 2^16, then back to 2^8
+      const __m256i gy = _mm256_sub_epi32(w256, fy);
+      const __m256i C0 = _mm256_srli_epi32(
+          _mm256_add_epi32(_mm256_mullo_epi32(_mm256_and_si256(X0, lo16), gy),
+                           _mm256_mullo_epi32(_mm256_srli_epi32(X0, 16), fy)), 8);
+      const __m256i C1 = _mm256_srli_epi32(
+          _mm256_add_epi32(_mm256_mullo_epi32(_mm256_and_si256(X1, lo16), gy),
+                           _mm256_mullo_epi32(_mm256_srli_epi32(X1, 16), fy)), 8);
+      // z: scale 2^16, rounded
+      const __m256i gz = _mm256_sub_epi32(w256, fz);
+      const __m256i V = _mm256_srli_epi32(
+          _mm256_add_epi32(_mm256_add_epi32(_mm256_mullo_epi32(C0, gz), _mm256_mullo_epi32(C1, fz)), round16), 16);
+      const __m256i P = _mm256_shuffle_epi8(V, pack);  // bytes 0..3 and 16..19
+      const uint32_t a = uint32_t(_mm256_extract_epi32(P, 0)), b = uint32_t(_mm256_extract_epi32(P, 4));
+      const uint64_t eight = uint64_t(a) | (uint64_t(b) << 32);
+      std::memcpy(out + c, &eight, 8);
+      std::memset(m + c, 255, 8);
+      cov += 8;
+    }
+    vx = _mm256_add_epi32(vx, stepx);
+    vy = _mm256_add_epi32(vy, stepy);
+    vz = _mm256_add_epi32(vz, stepz);
+  }
+  if (c <= hi) {
+    const int32_t xs = _mm256_extract_epi32(vx, 0), ys = _mm256_extract_epi32(vy, 0),
+                  zs = _mm256_extract_epi32(vz, 0);
+    cov += sampleRowScalar(vox, quad, sy, sz, c, hi, xs, ys, zs, ddx, ddy, ddz, out, m);
+  }
+  return cov;
+}
+
+bool g_simd_enabled = true;
+
+bool haveAvx2() {
+  static const bool ok = __builtin_cpu_supports("avx2");
+  return ok && g_simd_enabled;
+}
+#endif
+
 }  // namespace
+
+void setResliceSimd(bool enabled) {
+#ifdef VHMMT_RESLICE_AVX2
+  g_simd_enabled = enabled;
+#else
+  (void)enabled;
+#endif
+}
+
+bool resliceUsesSimd() {
+#ifdef VHMMT_RESLICE_AVX2
+  return haveAvx2();
+#else
+  return false;
+#endif
+}
 
 double reslice(const SweepVolume& volume, const Eigen::Isometry3d& sTu, const ImageGeometry& geom,
                cv::Mat1b& image, cv::Mat1b& mask) {
@@ -101,29 +239,13 @@ double reslice(const SweepVolume& volume, const Eigen::Isometry3d& sTu, const Im
     // fixed-point coordinates fit in int32 inside the box
     int32_t x = int32_t(S[0] + lo * D[0]), y = int32_t(S[1] + lo * D[1]), z = int32_t(S[2] + lo * D[2]);
     const int32_t ddx = int32_t(D[0]), ddy = int32_t(D[1]), ddz = int32_t(D[2]);
-    size_t row_cov = 0;
-    for (int64_t c = lo; c <= hi; ++c, x += ddx, y += ddy, z += ddz) {
-      const uint32_t fx = uint32_t(x >> 8) & 0xFF, fy = uint32_t(y >> 8) & 0xFF,
-                     fz = uint32_t(z >> 8) & 0xFF;
-      const size_t v = size_t(x >> kFrac) + size_t(y >> kFrac) * sy + size_t(z >> kFrac) * sz;
-      // W bytes: (i,j,k) (i+1,j,k) (i,j+1,k) (i+1,j+1,k) then the same at k+1
-      const uint64_t W = uint64_t(quad[v]) | (uint64_t(quad[v + sz]) << 32);
-      int val;
-      if ((W - 0x0101010101010101ULL) & ~W & 0x8080808080808080ULL) {  // some byte is 0
-        val = partialSample(vox + v, sy, sz, int(fx), int(fy), int(fz));
-      } else {
-        constexpr uint64_t kB = 0x00FF00FF00FF00FFULL, kW = 0x0000FFFF0000FFFFULL;
-        // x: 16-bit lanes (c00, c10, c01, c11), scale 2^8
-        const uint64_t X = (W & kB) * (256 - fx) + ((W >> 8) & kB) * fx;
-        // y: 32-bit lanes (c0 at k, c1 at k+1), scale 2^16
-        const uint64_t Y = (X & kW) * (256 - fy) + ((X >> 16) & kW) * fy;
-        // z: scale 2^24
-        val = int(((Y & 0xFFFFFFFFULL) * (256 - fz) + (Y >> 32) * fz + (1ULL << 23)) >> 24);
-      }
-      out[c] = uint8_t(val);
-      m[c] = val ? 255 : 0;
-      row_cov += val != 0;
-    }
+    size_t row_cov;
+#ifdef VHMMT_RESLICE_AVX2
+    if (haveAvx2())
+      row_cov = sampleRowAvx2(vox, quad, sy, sz, lo, hi, x, y, z, ddx, ddy, ddz, out, m);
+    else
+#endif
+      row_cov = sampleRowScalar(vox, quad, sy, sz, lo, hi, x, y, z, ddx, ddy, ddz, out, m);
     covered += row_cov;
   }
   return double(covered) / (double(geom.width) * double(geom.height));

@@ -6,7 +6,8 @@
 // plane is mapped once into voxel coordinates; each row is clipped analytically against the
 // volume box (pixels outside are empty without being visited), and inside the row the voxel
 // position advances by a constant fixed-point step (16 fractional bits, 8-bit interpolation
-// weights) — no per-pixel matrix multiply.
+// weights) — no per-pixel matrix multiply. Voxels are read as packed 2x2 "quads" (2 loads per
+// sample); on CPUs with AVX2 (runtime check) 8 pixels are sampled per step with dword gathers.
 //
 // Empty handling: a voxel value 0 means "not swept". If all 8 neighbours are non-empty the
 // pixel is interpolated normally; if some are empty it is the weighted mean of the non-empty
@@ -37,6 +38,13 @@ double reslice(const SweepVolume& volume, const Eigen::Isometry3d& sTu, const Im
 /// Convenience overload returning a fresh result.
 ResliceResult reslice(const SweepVolume& volume, const Eigen::Isometry3d& sTu,
                       const ImageGeometry& geom = ImageGeometry::defaultProbe());
+
+/// True if reslice() uses the AVX2 path on this CPU (else the scalar fixed-point path; both
+/// give identical results).
+bool resliceUsesSimd();
+/// Enables/disables the SIMD path (default enabled when available; for tests and benchmarks;
+/// not thread-safe, call before slicing).
+void setResliceSimd(bool enabled);
 
 /// Reference implementation (double precision, per-pixel transform, no fixed point): for tests.
 double resliceReference(const SweepVolume& volume, const Eigen::Isometry3d& sTu,

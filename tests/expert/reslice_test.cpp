@@ -106,6 +106,25 @@ TEST(Reslice, FixedPointMatchesDoubleReference) {
   }
 }
 
+TEST(Reslice, SimdAndScalarPathsAreBitIdentical) {
+  const SweepVolume& vol = sharedVolume();
+  const ImageGeometry g = ImageGeometry::defaultProbe();
+  std::printf("SIMD path available: %s\n", resliceUsesSimd() ? "yes" : "no");
+  // poses crossing the sweep edge exercise the partial-neighbourhood fallback inside SIMD groups
+  for (double y : {0.0, 0.0125}) {
+    const Eigen::Isometry3d sTu = downwardProbe({0.001, y, -0.002}, 61 * kDeg, 9 * kDeg);
+    cv::Mat1b a, am, b, bm;
+    setResliceSimd(true);
+    const double ca = reslice(vol, sTu, g, a, am);
+    setResliceSimd(false);
+    const double cb = reslice(vol, sTu, g, b, bm);
+    setResliceSimd(true);
+    EXPECT_EQ(cv::norm(a, b, cv::NORM_INF), 0.0);
+    EXPECT_EQ(cv::norm(am, bm, cv::NORM_INF), 0.0);
+    EXPECT_EQ(ca, cb);
+  }
+}
+
 TEST(Reslice, ReusesOutputBuffers) {
   const SweepVolume& vol = sharedVolume();
   const ImageGeometry g = ImageGeometry::defaultProbe();
