@@ -1,0 +1,58 @@
+// Ultrasound B-mode frame cost (budget: <= 1 ms per 256 x 384 frame on one core, DESIGN.md).
+#include <benchmark/benchmark.h>
+
+#include "sim/phantom.hpp"
+#include "sim/ultrasound.hpp"
+
+namespace {
+
+using namespace vhmmt::sim;
+
+Eigen::Isometry3d probeOnTop(double x, double y, double indentation_m, bool transverse) {
+  const Eigen::Vector3d ez(0, 0, -1);
+  const Eigen::Vector3d ex = transverse ? Eigen::Vector3d(0, 1, 0) : Eigen::Vector3d(1, 0, 0);
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.linear().col(0) = ex;
+  T.linear().col(1) = ez.cross(ex);
+  T.linear().col(2) = ez;
+  T.translation() = Eigen::Vector3d(x, y, -indentation_m);
+  return T;
+}
+
+void run(benchmark::State& state, bool transverse, bool keep_envelope) {
+  const PhantomSpec ph = PhantomSpec::load(std::string(VHMMT_SOURCE_DIR) + "/models/phantom/branched_vessel.yaml");
+  UltrasoundConfig cfg;
+  cfg.lateral_px = static_cast<int>(state.range(0));
+  cfg.axial_px = static_cast<int>(state.range(1));
+  cfg.keep_envelope = keep_envelope;
+  UltrasoundSimulator us(ph, cfg);
+  UltrasoundInput in;
+  in.wTp = ph.wTp;
+  in.contact.in_contact = true;
+  in.contact.normal_force_n = 8.0;
+  in.contact.lateral_coupling.assign(9, 1.0);
+  UltrasoundFrame f;
+  uint64_t k = 0;
+  for (auto _ : state) {
+    // sweep along the large vessel (transverse) or over the bifurcation (longitudinal)
+    const double x = -0.05 + 1e-4 * static_cast<double>(k % 500);
+    in.wTu = ph.wTp * probeOnTop(x, transverse ? 0.01 : 0.006, 8.0 / 6000.0, transverse);
+    in.noise_seed = k++;
+    us.simulate(in, &f);
+    benchmark::DoNotOptimize(f.image.data);
+  }
+  state.counters["frames_per_s"] = benchmark::Counter(static_cast<double>(state.iterations()),
+                                                      benchmark::Counter::kIsRate);
+}
+
+void BM_UltrasoundTransverse(benchmark::State& s) { run(s, true, false); }
+void BM_UltrasoundLongitudinal(benchmark::State& s) { run(s, false, false); }
+void BM_UltrasoundWithEnvelope(benchmark::State& s) { run(s, true, true); }
+
+}  // namespace
+
+BENCHMARK(BM_UltrasoundTransverse)->Args({256, 384})->Args({512, 768})->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_UltrasoundLongitudinal)->Args({256, 384})->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_UltrasoundWithEnvelope)->Args({256, 384})->Unit(benchmark::kMicrosecond);
+
+BENCHMARK_MAIN();

@@ -1,0 +1,182 @@
+// Fast, physically grounded B-mode ultrasound simulator for a linear probe over the phantom.
+//
+// Model (details, assumptions and measured numbers in docs/ultrasound.md):
+//  - Probe: BK 14L3-class linear array (assumed: 128 elements at 0.3 mm pitch, 64-element active
+//    sub-aperture, centre frequency 10 MHz, 60 % pulse-echo fractional bandwidth, one transmit
+//    focus at 25 mm, dynamic receive focusing at F# >= 1.5). Image: 38 mm wide, 50 mm deep,
+//    256 lateral x 384 axial pixels.
+//  - Image plane = the x-z plane of the ultrasound frame u (origin at the probe-face centre, x
+//    lateral, y elevational, z along the beam into tissue). Pixel (row i, col j) is centred at
+//    u = (-width/2 + (j + 0.5) dx, 0, (i + 0.5) dz): row 0 touches the probe face, column 0 is at
+//    u's -x side.
+//  - Echo: an IQ-domain COLE-style convolution. Complex scatterer amplitudes come from a
+//    tissue-fixed lattice in the phantom frame p (hash of the lattice cell, so the same tissue
+//    point looks the same from any view), scaled by the local reflectivity (gel background,
+//    bright vessel walls with a specular angle term, anechoic lumen), then convolved with a
+//    separable Gaussian PSF: the baseband envelope of a Gaussian-modulated pulse axially and a
+//    depth-dependent two-way (transmit x receive) Gaussian beam laterally.
+//  - Frequency-dependent attenuation along each scan line (gel and blood rates: posterior
+//    enhancement below lumens), time-gain compensation of the gel rate, additive electronic
+//    noise amplified by the TGC, log compression over a dynamic range through a lookup table.
+//  - Coupling: per lateral column from ContactState::lateral_coupling; a column that leaves the
+//    gel (air gap, block edge) goes black below that point.
+//  - Compression: the probe's indentation is spread into a depth-decaying axial displacement
+//    field that vanishes at the block's base (1-D elastic layer on a rigid base), and vessels
+//    flatten along the beam by pressure: p(d) = F / ((L + d)(B + d)) (2:1 load spread of the
+//    probe-face force), minor-axis factor f = 1 - c p / (p + P_c) (P_c =
+//    tissue.vessel_compliance_pa, c = vessel compliance), perimeter kept: b = r sqrt(2 - f^2).
+//
+// One simulator per thread (it owns scratch buffers). Independent of mjData: inputs are plain
+// poses and a ContactState.
+#pragma once
+
+#include <Eigen/Geometry>
+#include <cstdint>
+#include <opencv2/core.hpp>
+#include <string>
+#include <vector>
+
+#include "comm/time.hpp"
+#include "sim/phantom.hpp"
+#include "sim/world.hpp"  // ContactState (plain struct)
+
+namespace vhmmt::sim {
+
+struct UltrasoundConfig {
+  // image geometry
+  int lateral_px = 256;         ///< image columns
+  int axial_px = 384;           ///< image rows
+  double width_m = 0.038;       ///< lateral field of view (= array aperture, 128 x 0.3 mm)
+  double depth_m = 0.050;       ///< imaging depth below the probe face
+  // transducer
+  double center_frequency_hz = 10.0e6;
+  double fractional_bandwidth = 0.6;  ///< pulse-echo -6 dB bandwidth / centre frequency
+  double element_pitch_m = 0.0003;
+  int active_elements = 64;           ///< sub-aperture used per scan line
+  double transmit_focus_m = 0.025;
+  double receive_f_number_min = 1.5;  ///< dynamic receive aperture grows until it is full
+  /// Display anti-alias filter (pixels, Gaussian sigma) added in quadrature to the PSF: the
+  /// scanner low-passes the envelope before decimating to display pixels.
+  double display_sigma_px = 0.5;
+  // probe face (for the contact pressure and the coupling columns)
+  double probe_face_lateral_m = 0.040;
+  double probe_face_elevational_m = 0.010;
+  // signal chain
+  double dynamic_range_db = 50.0;
+  double gain_db = -15.0;         ///< mean gel background power sits at gain_db (0 dB = white)
+  double tgc_compensation = 1.0;  ///< fraction of the gel's round-trip attenuation the TGC undoes
+  double noise_floor_db = -90.0;  ///< electronic noise power before TGC, re. gel background
+  double blood_attenuation_db_per_cm_mhz = 0.15;
+  double wall_specular_min = 0.35;  ///< wall echo at grazing incidence / at normal incidence
+  // tissue-fixed scatterer lattice
+  double lattice_spacing_m = 1.0e-4;
+  uint32_t speckle_seed = 0x5eed1234u;
+  // compression
+  double strain_decay_m = 0.015;  ///< decay length of the axial displacement below the probe
+  double min_minor_axis_fraction = 0.1;  ///< a fully collapsed vessel keeps this much lumen
+  /// Gel within this distance above the undeformed surface still counts as coupled (gel layer).
+  double coupling_gel_m = 0.0003;
+  /// Keep the linear envelope (after TGC, before log compression) in UltrasoundFrame::envelope.
+  bool keep_envelope = false;
+};
+
+/// What the simulator needs each frame. Frames: world w, phantom p, ultrasound u.
+struct UltrasoundInput {
+  Eigen::Isometry3d wTp = Eigen::Isometry3d::Identity();  ///< phantom in world
+  Eigen::Isometry3d wTu = Eigen::Isometry3d::Identity();  ///< probe (image plane) in world
+  ContactState contact;    ///< normal_force_n, in_contact and lateral_coupling are used
+  utime_t time_us = 0;     ///< copied into the frame
+  uint64_t noise_seed = 0; ///< electronic-noise realisation (use the frame index for a live feed)
+};
+
+struct UltrasoundFrame {
+  /// B-mode image, CV_8UC1, axial_px rows x lateral_px cols (row 0 at the probe face).
+  cv::Mat image;
+  /// Linear envelope amplitude after TGC, before log compression (CV_32F, same size; units: the
+  /// gel background's RMS scatter amplitude is background_echo). Empty unless keep_envelope.
+  cv::Mat envelope;
+  Eigen::Isometry3d wTu = Eigen::Isometry3d::Identity();
+  Eigen::Isometry3d wTp = Eigen::Isometry3d::Identity();
+  Eigen::Isometry3d pTu = Eigen::Isometry3d::Identity();
+  utime_t time_us = 0;
+  double pixel_spacing_lateral_m = 0.0;  ///< along u x (image columns)
+  double pixel_spacing_axial_m = 0.0;    ///< along u z (image rows)
+  double width_m = 0.0, depth_m = 0.0;
+  double normal_force_n = 0.0;
+  double indentation_m = 0.0;  ///< probe-face centre below the undeformed surface, along the beam
+  bool in_contact = false;
+};
+
+class UltrasoundSimulator {
+ public:
+  /// @throws std::invalid_argument naming the offending config field and value.
+  explicit UltrasoundSimulator(const PhantomSpec& phantom, const UltrasoundConfig& cfg = {});
+
+  /// Renders one frame into `out` (buffers reused between calls). Deterministic: identical
+  /// inputs give identical images.
+  void simulate(const UltrasoundInput& in, UltrasoundFrame* out);
+  UltrasoundFrame simulate(const UltrasoundInput& in);
+
+  const UltrasoundConfig& config() const { return cfg_; }
+  const PhantomSpec& phantom() const { return phantom_; }
+  double pixelSpacingLateral() const { return dx_; }
+  double pixelSpacingAxial() const { return dz_; }
+  /// Two-way lateral PSF sigma (m) at image row i and the axial PSF sigma (m), display filter
+  /// excluded.
+  double lateralPsfSigma(int row) const { return lat_sigma_m_[row]; }
+  double axialPsfSigma() const { return ax_sigma_m_; }
+
+  /// Contact pressure (Pa) at undeformed depth d (m) below the surface for normal force F (N):
+  /// F / ((L + d)(B + d)), L x B the probe face.
+  double pressureAtDepth(double force_n, double depth_m) const;
+  /// Vessel minor-axis fraction f (1 = round) under pressure p for compliance c.
+  double minorAxisFraction(double pressure_pa, double compliance) const;
+  /// Image depth (m, along u z) at which tissue lying at undeformed depth d below the surface
+  /// appears when the probe face is `indentation_m` below the undeformed surface.
+  double imageDepthOf(double depth_m, double indentation_m) const;
+  /// Pixel (col, row) as doubles (pixel centres at integers) of a point in the u frame's x-z
+  /// plane, no deformation. Inverse: pointOfPixel.
+  Eigen::Vector2d pixelOf(double x_u, double z_u) const;
+  Eigen::Vector2d pointOfPixel(double col, double row) const;
+
+ private:
+  struct Segment {
+    Eigen::Vector3d a_p, b_p;  // endpoints, phantom frame
+    double radius, wall, compliance;
+  };
+
+  void buildLut();
+  double displacement(double d, double delta) const;  // axial displacement at depth d
+
+  PhantomSpec phantom_;
+  UltrasoundConfig cfg_;
+  int W_, H_;        // image columns, rows
+  int KL_, KA_;      // lateral / axial kernel half widths (max)
+  int stride_;       // padded row stride of the scratch buffers
+  double dx_, dz_;
+  double ax_sigma_m_;
+  std::vector<double> lat_sigma_m_;
+  std::vector<float> lat_kernel_;  // H_ x (2 KL_ + 1), unit L2 norm per row
+  std::vector<int> lat_half_;      // per-row half width
+  std::vector<float> ax_kernel_;   // 2 KA_ + 1, unit L2 norm
+  std::vector<float> gauss_;                // complex Gaussian table (re, im interleaved)
+  std::vector<uint32_t> hash_x_, hash_y_, hash_z_;  // tabulation hash of lattice cell indices
+  std::vector<float> noise_re_, noise_im_;  // complex Gaussian noise field
+  std::vector<uint8_t> lut_;                // power (float bits >> 17) -> grey
+  std::vector<Segment> segments_;
+  // scratch
+  std::vector<float> re_, im_, tre_, tim_;  // padded complex fields
+  std::vector<float> cosang_;               // wall incidence |cos| per pixel
+  std::vector<uint8_t> vcls_;               // vessel class: 0 none, 1 wall, 2 lumen
+  std::vector<uint8_t> cls_;                // attenuation class: 0 gel/wall, 1 lumen, 3 outside
+  std::vector<float> iqr_, iqi_;            // one row of IQ
+  std::vector<float> row_z0_;               // undeformed u-depth per row
+  std::vector<float> col_att_;              // per-column amplitude factor (attenuation/coupling)
+};
+
+/// Writes the B-mode image as PNG and a JSON sidecar (same path, extension .json) with wTu, wTp,
+/// pTu (4x4 row-major), time_us, pixel spacing (m), width/depth (m), force (N), indentation (m),
+/// in_contact. Atomic (temp file + rename). @throws std::runtime_error naming the path.
+void saveUltrasoundFrame(const std::string& path_png, const UltrasoundFrame& frame);
+
+}  // namespace vhmmt::sim
