@@ -1,0 +1,159 @@
+// vhmmt linkprobe: measure a link. `send` publishes N time-stamped goal_pose_t messages at a fixed
+// rate; `recv` receives them and reports one-way delay (receive time - send time stamp, same host
+// clock) and loss, optionally as JSON.
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <csignal>
+#include <cstdio>
+#include <fstream>
+#include <iostream>
+#include <thread>
+#include <vector>
+
+#include "comm/channels.hpp"
+#include "comm/transport.hpp"
+#include "tools/command.hpp"
+#include "vhmmt_msgs/goal_pose_t.hpp"
+
+namespace {
+
+std::atomic<bool> g_stop{false};
+void onSignal(int) { g_stop.store(true); }
+
+struct Options {
+  std::string url = "udpm://239.255.76.67:7667?ttl=0";
+  std::string channel = vhmmt::comm::ch::kGoalPose;
+  int64_t count = 1000;
+  double rate_hz = 1000.0;
+  double timeout_s = 30.0, idle_s = 3.0;
+  std::string ready_file, json;
+};
+
+int runSend(const Options& o) {
+  vhmmt::comm::Transport t(o.url);
+  using clock = std::chrono::steady_clock;
+  const auto period = std::chrono::nanoseconds(static_cast<int64_t>(1e9 / o.rate_hz));
+  auto next = clock::now();
+  int64_t failed = 0;
+  for (int64_t i = 0; i < o.count && !g_stop; ++i) {
+    std::this_thread::sleep_until(next);
+    next += period;
+    vhmmt_msgs::goal_pose_t g{};
+    g.seq = i;
+    g.position[0] = 0.4;
+    g.position[2] = 0.3;
+    g.orientation[0] = 1.0;
+    g.mode = 4;
+    g.utime = vhmmt::wallNowUs();
+    if (t.publish(o.channel, g) != 0) ++failed;
+  }
+  std::cout << "linkprobe send: " << o.count << " messages on " << o.channel << " at " << o.rate_hz << " Hz, "
+            << failed << " publish errors" << std::endl;
+  return failed ? 1 : 0;
+}
+
+double pct(std::vector<int64_t>& v, double p) {
+  if (v.empty()) return NAN;
+  const size_t k = std::min(v.size() - 1, static_cast<size_t>(std::floor(p * (v.size() - 1) + 0.5)));
+  std::nth_element(v.begin(), v.begin() + k, v.end());
+  return v[k] / 1000.0;
+}
+
+int runRecv(const Options& o) {
+  vhmmt::comm::Transport t(o.url);
+  std::vector<int64_t> delay;
+  std::vector<char> seen(static_cast<size_t>(o.count), 0);
+  int64_t duplicates = 0, reordered = 0, out_of_range = 0, last_seq = -1;
+  vhmmt::utime_t last_rx = 0;
+  t.subscribe<vhmmt_msgs::goal_pose_t>(
+      o.channel,
+      [&](const std::string&, const vhmmt_msgs::goal_pose_t& g, vhmmt::utime_t recv) {
+        last_rx = vhmmt::wallNowUs();
+        if (g.seq < 0 || g.seq >= o.count) {
+          ++out_of_range;
+          return;
+        }
+        if (seen[g.seq]) {
+          ++duplicates;
+          return;
+        }
+        seen[g.seq] = 1;
+        if (g.seq < last_seq) ++reordered;
+        last_seq = std::max(last_seq, g.seq);
+        delay.push_back(recv - g.utime);
+      },
+      {}, 100000);
+  if (!o.ready_file.empty()) std::ofstream(o.ready_file) << "ready\n";
+  const vhmmt::utime_t t0 = vhmmt::wallNowUs();
+  while (!g_stop && static_cast<int64_t>(delay.size()) < o.count) {
+    t.handleTimeout(50);
+    const vhmmt::utime_t now = vhmmt::wallNowUs();
+    if (now - t0 > vhmmt::fromSeconds(o.timeout_s)) break;
+    if (last_rx && now - last_rx > vhmmt::fromSeconds(o.idle_s)) break;
+  }
+  const int64_t got = static_cast<int64_t>(delay.size());
+  const double loss = 1.0 - static_cast<double>(got) / static_cast<double>(o.count);
+  double mean = 0;
+  for (auto d : delay) mean += d / 1000.0;
+  mean = got ? mean / got : NAN;
+  auto sorted = delay;
+  const double mn = got ? *std::min_element(delay.begin(), delay.end()) / 1000.0 : NAN;
+  const double mx = got ? *std::max_element(delay.begin(), delay.end()) / 1000.0 : NAN;
+  const double med = pct(sorted, 0.5), p99 = pct(sorted, 0.99);
+  char line[512];
+  std::snprintf(line, sizeof line,
+                "linkprobe recv: %lld of %lld received (loss %.4f), duplicates %lld, reordered %lld, undecodable %llu; "
+                "one-way delay ms: min %.3f median %.3f mean %.3f p99 %.3f max %.3f",
+                static_cast<long long>(got), static_cast<long long>(o.count), loss, static_cast<long long>(duplicates),
+                static_cast<long long>(reordered), static_cast<unsigned long long>(t.decodeErrorsTotal()), mn, med, mean,
+                p99, mx);
+  std::cout << line << std::endl;
+  if (!o.json.empty()) {
+    std::ofstream j(o.json + ".part");
+    j << "{\"count\": " << o.count << ", \"received\": " << got << ", \"loss\": " << loss
+      << ", \"duplicates\": " << duplicates << ", \"reordered\": " << reordered
+      << ", \"undecodable\": " << t.decodeErrorsTotal() << ", \"out_of_range\": " << out_of_range;
+    auto num = [](double v) { return std::isnan(v) ? std::string("null") : std::to_string(v); };
+    j << ", \"delay_ms\": {\"min\": " << num(mn) << ", \"median\": " << num(med) << ", \"mean\": " << num(mean)
+      << ", \"p99\": " << num(p99) << ", \"max\": " << num(mx) << "}}\n";
+    j.close();
+    std::rename((o.json + ".part").c_str(), o.json.c_str());
+  }
+  return got > 0 ? 0 : 1;
+}
+
+std::function<int()> setup(CLI::App& app) {
+  auto o = std::make_shared<Options>();
+  app.description(
+      "Measure an LCM link (e.g. through `vhmmt netem`). Start `recv` first, then `send`, on the same "
+      "host (one-way delay compares the sender's time stamp with the receive time).");
+  app.require_subcommand(1);
+  CLI::App* send = app.add_subcommand("send", "publish --count time-stamped goal_pose_t messages at --rate-hz");
+  CLI::App* recv = app.add_subcommand("recv", "receive them; report one-way delay and loss");
+  for (CLI::App* s : {send, recv}) {
+    s->add_option("--url", o->url, "LCM URL")->capture_default_str();
+    s->add_option("--channel", o->channel, "channel")->capture_default_str();
+    s->add_option("--count", o->count, "number of messages (seq 0..count-1)")
+        ->check(CLI::Range(int64_t{1}, int64_t{100000000}))
+        ->capture_default_str();
+  }
+  send->add_option("--rate-hz", o->rate_hz, "send rate")->check(CLI::Range(0.001, 1e6))->capture_default_str();
+  recv->add_option("--timeout-s", o->timeout_s, "give up after this long")->capture_default_str();
+  recv->add_option("--idle-s", o->idle_s, "stop this long after the last message")->capture_default_str();
+  recv->add_option("--ready-file", o->ready_file, "write this file once subscribed");
+  recv->add_option("--json", o->json, "write the results as JSON here");
+  return [o, send]() -> int {
+    struct sigaction sa{};
+    sa.sa_handler = onSignal;
+    sigemptyset(&sa.sa_mask);
+    sigaction(SIGINT, &sa, nullptr);
+    sigaction(SIGTERM, &sa, nullptr);
+    return send->parsed() ? runSend(*o) : runRecv(*o);
+  };
+}
+
+}  // namespace
+
+VHMMT_COMMAND(linkprobe, "measure one-way delay and loss of an LCM link (send / recv)", setup);

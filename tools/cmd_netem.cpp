@@ -1,0 +1,151 @@
+// vhmmt netem: relay LCM traffic between the expert side and the follower side with emulated
+// delay, jitter, loss and bandwidth, independently per direction.
+#include <csignal>
+#include <cmath>
+#include <iostream>
+
+#include "comm/netem.hpp"
+#include "tools/command.hpp"
+
+namespace {
+
+std::atomic<bool> g_stop{false};
+void onSignal(int) { g_stop.store(true); }
+
+/// One link parameter as three options: --NAME (both directions), --NAME-e2f, --NAME-f2e.
+struct Triple {
+  double both = NAN, e2f = NAN, f2e = NAN;
+  void add(CLI::App& app, const std::string& name, const std::string& help) {
+    app.add_option("--" + name, both, help + " (both directions)");
+    app.add_option("--" + name + "-e2f", e2f, help + ", expert to follower only");
+    app.add_option("--" + name + "-f2e", f2e, help + ", follower to expert only");
+  }
+  double get(bool f2e_dir) const {
+    const double v = f2e_dir ? f2e : e2f;
+    return std::isnan(v) ? both : v;
+  }
+};
+
+struct Options {
+  std::string from = "udpm://239.255.76.67:7667?ttl=0";
+  std::string to = "udpm://239.255.76.68:7668?ttl=0";
+  std::string config;
+  Triple delay_ms, jitter_ms, loss, burst, bandwidth_kbps, queue_kb;
+  bool reorder = false, reorder_e2f = false, reorder_f2e = false;
+  std::string jitter_dist = "uniform";
+  uint64_t seed = 1;
+  std::string channels = ".*";
+  std::string e2f_channels, f2e_channels;
+  double stats_period_s = 0.0, duration_s = 0.0;
+  std::string ready_file;
+};
+
+vhmmt::comm::LinkParams apply(const Options& o, const vhmmt::comm::LinkParams& base, bool f2e) {
+  vhmmt::comm::LinkParams p = base;
+  auto set = [&](const Triple& t, auto fn) {
+    const double v = t.get(f2e);
+    if (!std::isnan(v)) fn(v);
+  };
+  set(o.delay_ms, [&](double v) { p.delay_us = vhmmt::fromSeconds(v * 1e-3); });
+  set(o.jitter_ms, [&](double v) { p.jitter_us = vhmmt::fromSeconds(v * 1e-3); });
+  set(o.loss, [&](double v) { p.loss = v; });
+  set(o.burst, [&](double v) { p.burst = v; });
+  set(o.bandwidth_kbps, [&](double v) { p.bandwidth_bps = v * 1000.0; });
+  set(o.queue_kb, [&](double v) { p.queue_limit_bytes = static_cast<uint64_t>(v * 1000.0); });
+  if (o.reorder || (f2e ? o.reorder_f2e : o.reorder_e2f)) p.reorder = true;
+  p.jitter_dist = o.jitter_dist == "normal" ? vhmmt::comm::JitterDist::Normal : vhmmt::comm::JitterDist::Uniform;
+  p.validate();
+  return p;
+}
+
+std::function<int()> setup(CLI::App& app) {
+  auto o = std::make_shared<Options>();
+  app.description(
+      "Relay LCM messages between the expert side (--from) and the follower side (--to) through an "
+      "emulated network: each message is held until its delay has elapsed (as in the paper's "
+      "experiments), with optional jitter, reordering, random or bursty (Gilbert-Elliott) loss and a "
+      "bandwidth cap. Every setting applies to both directions unless given per direction with the "
+      "-e2f (expert to follower) or -f2e (follower to expert) form. Channels cross in the direction "
+      "the channel table gives them (docs/channels.md), or as --e2f-channels/--f2e-channels say. "
+      "Prints a stats line on exit (SIGINT/SIGTERM or --duration-s).\n"
+      "Keep udpm URLs at ttl=0 (traffic stays on this host).");
+  app.add_option("--from", o->from, "expert-side LCM URL")->capture_default_str();
+  app.add_option("--to", o->to, "follower-side LCM URL")->capture_default_str();
+  app.add_option("--config", o->config,
+                 "YAML with link settings (keys as in docs/link.md, optionally under 'link:'); options override it")
+      ->check(CLI::ExistingFile);
+  o->delay_ms.add(app, "delay-ms", "one-way delay, ms");
+  o->jitter_ms.add(app, "jitter-ms", "jitter, ms (uniform: +-value; normal: standard deviation)");
+  o->loss.add(app, "loss", "mean loss rate in [0, 1)");
+  o->burst.add(app, "burst", "mean loss-burst length in messages (> 1: Gilbert-Elliott bursty loss)");
+  o->bandwidth_kbps.add(app, "bandwidth-kbps", "bandwidth cap, kbit/s (0: none)");
+  o->queue_kb.add(app, "queue-kb", "transmit queue limit under the bandwidth cap, kB (0: none)");
+  app.add_option("--jitter-dist", o->jitter_dist, "jitter distribution")
+      ->check(CLI::IsMember({"uniform", "normal"}))
+      ->capture_default_str();
+  app.add_flag("--reorder", o->reorder, "let jitter reorder messages (default: keep arrival order)");
+  app.add_flag("--reorder-e2f", o->reorder_e2f, "reorder expert to follower only");
+  app.add_flag("--reorder-f2e", o->reorder_f2e, "reorder follower to expert only");
+  app.add_option("--seed", o->seed, "random seed (same seed, same losses and jitter)")->capture_default_str();
+  app.add_option("--channels", o->channels, "relay only channels matching this regex")->capture_default_str();
+  app.add_option("--e2f-channels", o->e2f_channels,
+                 "regex of channels relayed expert to follower (default: the channel table's)");
+  app.add_option("--f2e-channels", o->f2e_channels,
+                 "regex of channels relayed follower to expert (default: the channel table's)");
+  app.add_option("--stats-period-s", o->stats_period_s, "print a stats line every this many seconds (0: only at exit)");
+  app.add_option("--duration-s", o->duration_s, "exit after this many seconds (0: run until SIGINT/SIGTERM)");
+  app.add_option("--ready-file", o->ready_file, "touch this file once subscribed (for scripts)");
+
+  return [o]() -> int {
+    using namespace vhmmt::comm;
+    LinkConfig cfg;
+    if (!o->config.empty()) {
+      vhmmt::Config c = vhmmt::Config::load(o->config);
+      if (c.has("link")) {
+        cfg = LinkConfig::fromConfig(c.child("link"));
+      } else {
+        cfg = LinkConfig::fromConfig(c);
+      }
+      c.finish();
+    }
+    try {
+      cfg.e2f = apply(*o, cfg.e2f, false);
+      cfg.f2e = apply(*o, cfg.f2e, true);
+    } catch (const std::invalid_argument& e) {
+      std::cerr << "vhmmt netem: " << e.what() << "\n";
+      return 2;
+    }
+    if (o->channels != ".*") cfg.channels = o->channels;
+    if (!o->e2f_channels.empty()) cfg.e2f_channels = o->e2f_channels;
+    if (!o->f2e_channels.empty()) cfg.f2e_channels = o->f2e_channels;
+    for (auto* r : {&cfg.channels, &cfg.e2f_channels, &cfg.f2e_channels}) {
+      try {
+        std::regex re(*r);
+      } catch (const std::regex_error& e) {
+        std::cerr << "vhmmt netem: bad channel regex '" << *r << "': " << e.what() << "\n";
+        return 2;
+      }
+    }
+    NetemRelay relay(o->from, o->to, cfg, o->seed);
+    struct sigaction sa{};
+    sa.sa_handler = onSignal;
+    sigemptyset(&sa.sa_mask);
+    sigaction(SIGINT, &sa, nullptr);
+    sigaction(SIGTERM, &sa, nullptr);
+    std::cerr << "netem: " << o->from << " -> " << o->to << "\n  e2f (" << cfg.e2f_channels << "): "
+              << cfg.e2f.describe() << "\n  f2e (" << cfg.f2e_channels << "): " << cfg.f2e.describe() << "\n";
+    if (!o->ready_file.empty()) {
+      FILE* f = std::fopen(o->ready_file.c_str(), "w");
+      if (f) std::fclose(f);
+    }
+    relay.run(g_stop, vhmmt::fromSeconds(o->duration_s), vhmmt::fromSeconds(o->stats_period_s),
+              [](const NetemRelay& r) { std::cerr << r.statsLine() << std::endl; });
+    // deliver what is still in flight? No: a stopped link drops it, as a cut network would.
+    std::cout << relay.statsLine() << std::endl;
+    return 0;
+  };
+}
+
+}  // namespace
+
+VHMMT_COMMAND(netem, "network emulator: relay LCM between two URLs with delay, jitter, loss, bandwidth", setup);
