@@ -5,6 +5,7 @@
 #include "expert/console.hpp"
 #include "expert/image_metrics.hpp"
 #include "expert/reslice.hpp"
+#include "expert/scan_task.hpp"
 #include "expert/sweep_volume.hpp"
 #include "sim/phantom.hpp"
 #include "sim/ultrasound.hpp"
@@ -97,6 +98,23 @@ TEST(SweepWithSimulator, ObliquePreviewMatchesSimulatedFrame) {
   EXPECT_GT(res.coverage, 0.9);
   EXPECT_GT(ncc_raw, 0.3);
   EXPECT_GE(ncc_smooth, 0.8);
+
+  // the paper's metric on both images: the preview must show the vessel where the real frame
+  // does, with the same shape (a 20-degree oblique cut through a round vessel: e ~ 0.34)
+  const VesselEllipse et = segmentVessel(truth.image, g.spacing_lateral_m, g.spacing_axial_m);
+  const VesselEllipse ep = segmentVessel(res.image, g.spacing_lateral_m, g.spacing_axial_m);
+  std::printf("vessel truth: offset %.2f mm e %.3f b %.2f mm | preview: offset %.2f mm e %.3f b %.2f mm\n",
+              1e3 * et.lateral_offset_m, et.eccentricity, 1e3 * et.semi_major_m,
+              1e3 * ep.lateral_offset_m, ep.eccentricity, 1e3 * ep.semi_major_m);
+  ASSERT_TRUE(et.found);
+  ASSERT_TRUE(ep.found);
+  EXPECT_NEAR(ep.lateral_offset_m, et.lateral_offset_m, 0.0005);
+  EXPECT_NEAR(ep.centroid_px.y * g.spacing_axial_m, et.centroid_px.y * g.spacing_axial_m, 0.0005);
+  EXPECT_NEAR(ep.eccentricity, et.eccentricity, 0.1);
+  // major semi-axis ~ r / cos(20 deg) (lateral stretch of the oblique cut); the simulator also
+  // flattens the vein a little under the 0.5 N contact force, so e exceeds sin(20 deg)
+  EXPECT_NEAR(et.semi_major_m, 0.004 / std::cos(20 * kDeg), 0.0004);
+  EXPECT_GT(et.eccentricity, 0.25);
 
   if (std::getenv("VHMMT_WRITE_DOC_IMAGES")) {
     const std::string dir = std::string(VHMMT_SOURCE_DIR) + "/docs/images/";
