@@ -77,6 +77,8 @@ TEST(SweepWithSimulator, ObliquePreviewMatchesSimulatedFrame) {
   const double comp_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count();
   std::printf("sweep: %zu frames simulated in %.2f s, compounded in %.3f s (%.0f frames/s incl. hole filling), grid %dx%dx%d\n",
               sweep.size(), sim_s, comp_s, sweep.size() / comp_s, vol.grid().nx, vol.grid().ny, vol.grid().nz);
+  std::printf("  of which integrate %.3f s, refresh (mean + hole filling + quads) %.3f s\n",
+              vol.stats().integrate_s, vol.stats().refresh_s);
 
   // unseen oblique pose between frames
   const Eigen::Isometry3d wTu = probeOnSurface(ph, 0.00325, 0.012, 20 * kDeg, 6 * kDeg);
