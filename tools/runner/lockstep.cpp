@@ -12,6 +12,7 @@
 #include "controllers/ik.hpp"
 #include "controllers/kinematics.hpp"
 #include "sim/robot.hpp"
+#include "sim/ultrasound.hpp"
 #include "sim/world.hpp"
 #include "tools/runner/output.hpp"
 
@@ -145,6 +146,19 @@ RunSummary runLockstep(const Scenario& s, const std::string& out_dir, const Prog
     return t;
   };
 
+  // sensors, each at its own rate
+  const utime_t dt_us = s.rates.ultrasound_hz > 0 ? fromSeconds(1.0 / s.rates.ultrasound_hz) : 0;
+  std::unique_ptr<sim::UltrasoundSimulator> us;
+  sim::UltrasoundFrame us_frame;
+  const fs::path frames_dir = fs::path(out_dir) / "frames";
+  if (s.write_frames) fs::create_directories(frames_dir);
+  if (dt_us > 0) us = std::make_unique<sim::UltrasoundSimulator>(world.phantom());
+  auto frameName = [&](const char* prefix, uint64_t i, const char* ext) {
+    char buf[64];
+    std::snprintf(buf, sizeof(buf), "%s_%06llu.%s", prefix, static_cast<unsigned long long>(i), ext);
+    return (frames_dir / buf).string();
+  };
+
   int last_pct = -1;
   for (utime_t t = 0; t < t_end; t += dt_ctrl) {
     // goal task
@@ -208,6 +222,17 @@ RunSummary runLockstep(const Scenario& s, const std::string& out_dir, const Prog
       for (int i = 0; i < 3; ++i) os << "," << fmt(goal_w[i]);
       os << "," << fmt(c.normal_force_n) << "," << fmt(c.tangential_force_n) << "," << fmt(c.indentation_m) << ","
          << fmt(c.coupled_fraction) << "\n";
+    }
+    if (us && tn % dt_us == 0) {
+      sim::UltrasoundInput in;
+      in.wTp = world.phantomPose();
+      in.wTu = world.probePose();
+      in.contact = c;
+      in.time_us = tn;
+      in.noise_seed = sum.ultrasound_frames;
+      us->simulate(in, &us_frame);
+      if (s.write_frames) sim::saveUltrasoundFrame(frameName("us", sum.ultrasound_frames, "png"), us_frame);
+      ++sum.ultrasound_frames;
     }
     const int pct = static_cast<int>(100.0 * toSeconds(tn) / s.duration_s);
     if (progress && pct / 10 != last_pct / 10) {
