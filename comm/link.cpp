@@ -1,5 +1,7 @@
 #include "comm/link.hpp"
 
+#include <poll.h>
+
 #include <sstream>
 
 namespace vhmmt::comm {
@@ -100,7 +102,18 @@ size_t LockstepLink::pump() {
   // from a callback get their messages captured in the same pump, with the same time stamp.
   size_t delivered = 0;
   for (int round = 0; round < 64; ++round) {
-    const int handled = expert_->drain() + follower_->drain();
+    // one poll() for both sides: an idle tick costs a single system call
+    // and none at all when nothing was published through either Transport since the last look
+    const uint64_t pe = expert_->publishedCount(), pf = follower_->publishedCount();
+    const bool maybe = poll_always_ || pe != seen_e_ || pf != seen_f_;
+    seen_e_ = pe;
+    seen_f_ = pf;
+    pollfd p[2] = {{expert_->fileno(), POLLIN, 0}, {follower_->fileno(), POLLIN, 0}};
+    int handled = 0;
+    if (maybe && poll(p, 2, 0) > 0) {
+      if (p[0].revents & POLLIN) handled += expert_->drain();
+      if (p[1].revents & POLLIN) handled += follower_->drain();
+    }
     const size_t released = relay_->releaseDue();
     delivered += released;
     if (handled == 0 && released == 0) break;

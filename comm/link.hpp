@@ -97,9 +97,14 @@ class LockstepLink {
   const DelayStats& statsE2F() const { return relay_->e2f().stats(); }
   const DelayStats& statsF2E() const { return relay_->f2e().stats(); }
   Relay& relay() { return *relay_; }
+  /// pump() skips the system call when nothing was published through expert()/follower() since
+  /// the last pump. Set true if code publishes on the raw lcm() instances directly.
+  void setPollAlways(bool on) { poll_always_ = on; }
 
  private:
   const Clock& clock_;
+  bool poll_always_ = false;
+  uint64_t seen_e_ = ~0ull, seen_f_ = ~0ull;
   std::unique_ptr<Transport> expert_, follower_;
   std::unique_ptr<Relay> relay_;
 };

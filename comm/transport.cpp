@@ -1,7 +1,8 @@
 #include "comm/transport.hpp"
 
-#include <sys/select.h>
+#include <poll.h>
 
+#include <algorithm>
 #include <cerrno>
 
 namespace vhmmt::comm {
@@ -25,6 +26,7 @@ Transport::~Transport() {
 
 int Transport::publishRaw(const std::string& channel, const void* data, size_t size) {
   if (size > static_cast<size_t>(UINT32_MAX)) return -1;
+  ++published_;
   return lcm_->publish(channel, data, static_cast<unsigned int>(size));
 }
 
@@ -54,16 +56,18 @@ void Transport::unsubscribe(SubId id) {
 }
 
 int Transport::handleTimeoutUs(utime_t timeout_us) {
-  const int fd = lcm_->getFileno();
   if (timeout_us < 0) timeout_us = 0;
-  fd_set fds;
-  FD_ZERO(&fds);
-  FD_SET(fd, &fds);
-  timeval tv{static_cast<time_t>(timeout_us / 1000000), static_cast<suseconds_t>(timeout_us % 1000000)};
-  const int r = select(fd + 1, &fds, nullptr, nullptr, &tv);
+  pollfd p{lcm_->getFileno(), POLLIN, 0};
+  const timespec ts{static_cast<time_t>(timeout_us / 1000000), static_cast<long>(timeout_us % 1000000) * 1000};
+  const int r = ppoll(&p, 1, &ts, nullptr);
   if (r < 0) return errno == EINTR ? 0 : -1;
   if (r == 0) return 0;
   return lcm_->handle() == 0 ? 1 : -1;
+}
+
+bool Transport::pending() {
+  pollfd p{lcm_->getFileno(), POLLIN, 0};
+  return poll(&p, 1, 0) > 0;
 }
 
 int Transport::drain(int max) {

@@ -56,14 +56,19 @@ class Transport {
   Transport& operator=(const Transport&) = delete;
 
   const std::string& url() const { return url_; }
+  /// The underlying instance, for subscriptions. Publish through publish()/publishRaw(): a
+  /// LockstepLink only looks for traffic that went through them.
   lcm::LCM& lcm() { return *lcm_; }
 
   /// Publishes raw bytes. Returns 0 on success (LCM's convention).
   int publishRaw(const std::string& channel, const void* data, size_t size);
   template <class T>
   int publish(const std::string& channel, const T& msg) {
+    ++published_;
     return lcm_->publish(channel, &msg);
   }
+  /// Messages published through this Transport (lets LockstepLink skip polling when idle).
+  uint64_t publishedCount() const { return published_; }
 
   /// Subscribes to channels matching `regex` (LCM semantics: whole-name match).
   /// `queue_capacity` is LCM's per-subscription receive queue (default LCM is 30; a relay at
@@ -99,6 +104,8 @@ class Transport {
   int handleTimeout(int timeout_ms) { return handleTimeoutUs(static_cast<utime_t>(timeout_ms) * 1000); }
   /// Handles every message already pending without blocking (at most `max`). Returns the count.
   int drain(int max = 1000000);
+  /// True if a message is waiting (never blocks).
+  bool pending();
   int fileno() { return lcm_->getFileno(); }
 
   /// Undecodable messages seen by typed subscriptions, per channel.
@@ -114,6 +121,7 @@ class Transport {
   std::map<SubId, std::unique_ptr<Sub>> subs_;
   SubId next_id_ = 1;
   std::map<std::string, uint64_t> decode_errors_;
+  uint64_t published_ = 0;
 };
 
 }  // namespace vhmmt::comm
