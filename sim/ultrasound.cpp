@@ -44,10 +44,6 @@ std::vector<float> gaussKernel(double sigma_px, int half) {
 constexpr int kHashBits = 11;  // tabulation hash period: 2048 cells (205 mm) per axis
 constexpr uint32_t kHashMask = (1u << kHashBits) - 1;
 
-inline int32_t fastFloor(float v) {
-  // valid for |v| < 65536 cells (6.5 m at 0.1 mm)
-  return static_cast<int32_t>(v + 65536.0f) - 65536;
-}
 
 struct ScatterRowArgs {
   int W;
@@ -66,41 +62,62 @@ struct ScatterRowArgs {
   uint8_t* cls;
   float* re;
   float* im;
+  int32_t* cx;  // scratch, W each
+  int32_t* cy;
+  int32_t* cz;
+  float* refl;
 };
 
+// pass 1 of a row (vectorises): lattice cell, inside-the-block test, reflectivity, attenuation
+// class (0 gel/wall, 1 lumen = blood, 3 outside = air)
+__attribute__((target_clones("avx2", "default"), optimize("no-trapping-math"))) void cellRow(
+    int W, float x0, float dx, float P0, float P1, float P2, float e0, float e1, float e2, float hx, float hy,
+    float ztop, float zbot, float inv_s, float bg, float dl, float wall, float smin, const uint8_t* __restrict vcls,
+    const float* __restrict cosang, uint8_t* __restrict cls, float* __restrict rf, int32_t* __restrict cx,
+    int32_t* __restrict cy, int32_t* __restrict cz) {
+  for (int j = 0; j < W; ++j) {
+    const float xj = x0 + static_cast<float>(j) * dx;
+    const float p0 = P0 + xj * e0, p1 = P1 + xj * e1, p2 = P2 + xj * e2;
+    const float ins = (p0 <= hx && p0 >= -hx && p1 <= hy && p1 >= -hy && p2 <= ztop && p2 >= zbot) ? 1.0f : 0.0f;
+    const int vc = vcls[j];
+    const float rw = wall * (smin + (1.0f - smin) * cosang[j]);
+    const float r = bg + (vc == 2 ? dl : 0.0f) + (vc == 1 ? rw - bg : 0.0f);
+    rf[j] = ins * r;
+    cls[j] = static_cast<uint8_t>((vc >> 1) | (ins > 0.5f ? 0 : 3));
+    // floor for |v| < 65536 cells (6.5 m at 0.1 mm), written out: no call inside the loop
+    cx[j] = static_cast<int32_t>(p0 * inv_s + 65536.0f) - 65536;
+    cy[j] = static_cast<int32_t>(p1 * inv_s + 65536.0f) - 65536;
+    cz[j] = static_cast<int32_t>(p2 * inv_s + 65536.0f) - 65536;
+  }
+}
+
 // reflectivity x tissue-fixed scatterer (tabulation hash of the lattice cell) for one row
-__attribute__((target_clones("avx2", "default"))) void scatterRow(const ScatterRowArgs& a) {
+void scatterRow(const ScatterRowArgs& a) {
   const int W = a.W;
-  const uint8_t* __restrict vcls = a.vcls;
-  const float* __restrict cosang = a.cosang;
+  cellRow(W, a.x0, a.dx, a.P[0], a.P[1], a.P[2], a.ex[0], a.ex[1], a.ex[2], a.hx, a.hy, a.ztop, a.zbot, a.inv_s,
+          a.bg, a.lumen - a.bg, a.wall, a.smin, a.vcls, a.cosang, a.cls, a.refl, a.cx, a.cy, a.cz);
   const uint32_t* __restrict tx = a.tx;
   const uint32_t* __restrict ty = a.ty;
   const uint32_t* __restrict tz = a.tz;
   const float* __restrict gauss = a.gauss;
-  uint8_t* __restrict cls = a.cls;
+  const int32_t* __restrict cx = a.cx;
+  const int32_t* __restrict cy = a.cy;
+  const int32_t* __restrict cz = a.cz;
+  const float* __restrict rf = a.refl;
   float* __restrict re = a.re;
   float* __restrict im = a.im;
+  // pass 2: tabulation hash of the cell -> complex Gaussian amplitude
   for (int j = 0; j < W; ++j) {
-    const float xj = a.x0 + static_cast<float>(j) * a.dx;
-    const float p0 = a.P[0] + xj * a.ex[0], p1 = a.P[1] + xj * a.ex[1], p2 = a.P[2] + xj * a.ex[2];
-    const bool inside = std::abs(p0) <= a.hx && std::abs(p1) <= a.hy && p2 <= a.ztop && p2 >= a.zbot;
-    const uint8_t vc = vcls[j];
-    const float rw = a.wall * (a.smin + (1.0f - a.smin) * cosang[j]);
-    float refl = vc == 2 ? a.lumen : (vc == 1 ? rw : a.bg);
-    refl = inside ? refl : 0.0f;
-    // attenuation class for the scan line: 0 gel/wall, 1 lumen (blood), 3 outside (air)
-    cls[j] = inside ? (vc == 2 ? 1 : 0) : 3;
-    const uint32_t h = tx[static_cast<uint32_t>(fastFloor(p0 * a.inv_s)) & kHashMask] ^
-                       ty[static_cast<uint32_t>(fastFloor(p1 * a.inv_s)) & kHashMask] ^
-                       tz[static_cast<uint32_t>(fastFloor(p2 * a.inv_s)) & kHashMask];
+    const uint32_t h = tx[static_cast<uint32_t>(cx[j]) & kHashMask] ^ ty[static_cast<uint32_t>(cy[j]) & kHashMask] ^
+                       tz[static_cast<uint32_t>(cz[j]) & kHashMask];
     const uint32_t g = (h & a.gmask) * 2u;
-    re[j] = gauss[g] * refl;
-    im[j] = gauss[g + 1] * refl;
+    re[j] = gauss[g] * rf[j];
+    im[j] = gauss[g + 1] * rf[j];
   }
 }
 
 // out = sum_t k[t] in[j + t - hw] (complex), in padded by >= hw on both sides
-__attribute__((target_clones("avx2", "default"))) void lateralRow(int W, int hw, const float* __restrict k,
+__attribute__((target_clones("avx2", "default"), optimize("no-trapping-math"))) void lateralRow(int W, int hw, const float* __restrict k,
                                                                    const float* __restrict ir,
                                                                    const float* __restrict ii,
                                                                    float* __restrict orr, float* __restrict oi) {
@@ -134,7 +151,7 @@ struct OutputRowArgs {
 };
 
 // axial PSF, attenuation, TGC, coupling, noise, log compression (LUT) for one row
-__attribute__((target_clones("avx2", "default"))) void outputRow(const OutputRowArgs& a) {
+__attribute__((target_clones("avx2", "default"), optimize("no-trapping-math"))) void outputRow(const OutputRowArgs& a) {
   const int W = a.W;
   float* __restrict iqr = a.iqr;
   float* __restrict iqi = a.iqi;
@@ -155,16 +172,19 @@ __attribute__((target_clones("avx2", "default"))) void outputRow(const OutputRow
   const uint8_t* __restrict lut = a.lut;
   uint8_t* __restrict img = a.img;
   const float tgc = a.tgc;
+  const float s0 = a.step[0], s1 = a.step[1];
   for (int j = 0; j < W; ++j) {
     const float g = col_att[j] * tgc;
     const float re = iqr[j] * g + nr[j] * tgc;
     const float im = iqi[j] * g + ni[j] * tgc;
-    const float p = re * re + im * im;
+    iqr[j] = re * re + im * im;  // power
+    const int c = cls[j];
+    col_att[j] *= c == 0 ? s0 : (c == 1 ? s1 : 0.0f);
+  }
+  for (int j = 0; j < W; ++j) {
     uint32_t bits;
-    std::memcpy(&bits, &p, sizeof bits);
+    std::memcpy(&bits, &iqr[j], sizeof bits);
     img[j] = lut[bits >> 17];
-    iqr[j] = p;  // keep the power for the envelope
-    col_att[j] *= a.step[cls[j]];
   }
   if (a.env)
     for (int j = 0; j < W; ++j) a.env[j] = std::sqrt(iqr[j]);
@@ -511,6 +531,13 @@ void UltrasoundSimulator::simulate(const UltrasoundInput& in, UltrasoundFrame* o
   sa.tz = hash_z_.data();
   sa.gauss = gauss_.data();
   sa.gmask = (1u << kGaussTableBits) - 1;
+  std::vector<int32_t>& cell = cell_scratch_;
+  cell.resize(3 * static_cast<size_t>(W));
+  refl_scratch_.resize(W);
+  sa.cx = cell.data();
+  sa.cy = cell.data() + W;
+  sa.cz = cell.data() + 2 * W;
+  sa.refl = refl_scratch_.data();
   for (int i = 0; i < H; ++i) {
     const Eigen::Vector3d Pi = o + double(row_z0_[i]) * ez;
     sa.P[0] = float(Pi.x());

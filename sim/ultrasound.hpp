@@ -170,6 +170,8 @@ class UltrasoundSimulator {
   std::vector<uint8_t> vcls_;               // vessel class: 0 none, 1 wall, 2 lumen
   std::vector<uint8_t> cls_;                // attenuation class: 0 gel/wall, 1 lumen, 3 outside
   std::vector<float> iqr_, iqi_;            // one row of IQ
+  std::vector<int32_t> cell_scratch_;       // one row of lattice cell indices (x, y, z)
+  std::vector<float> refl_scratch_;         // one row of reflectivity
   std::vector<float> row_z0_;               // undeformed u-depth per row
   std::vector<float> col_att_;              // per-column amplitude factor (attenuation/coupling)
 };
