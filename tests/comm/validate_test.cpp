@@ -218,3 +218,64 @@ TEST(GoalLimits, FromConfig) {
   auto bad = Config::parse("workspace_min: [1, 1, 1]\nworkspace_max: [0, 0, 0]\n", "bad.yaml");
   EXPECT_THROW(GoalLimits::fromConfig(bad), ConfigError);
 }
+
+#include "comm/link.hpp"
+
+// End to end in lockstep: bad goals sent by the expert cross the delayed link and are rejected
+// and counted at the follower; good ones pass.
+TEST(GoalValidator, AtTheFollowerSideOfTheLockstepLink) {
+  SimClock clock;
+  LinkParams p;
+  p.delay_us = 500000;
+  LockstepLink link(LinkConfig::symmetric(p), 1, clock);
+  GoalLimits l;
+  l.fresh.expected_delay_us = 500000;
+  l.fresh.max_age_us = 50000;
+  Lines lines;
+  GoalValidator v(l, "GOAL_POSE", 1000000, lines.sink());
+  std::vector<int64_t> accepted;
+  link.follower().subscribe<goal_pose_t>(
+      "GOAL_POSE",
+      [&](const std::string&, const goal_pose_t& g, utime_t) {
+        if (v.check(g, clock.now()) == Reject::None) accepted.push_back(g.seq);
+      },
+      [&](const std::string&, size_t n) { v.countCorrupt(n, clock.now()); });
+  for (int i = 0; i < 100; ++i) {
+    const utime_t t = i * 10000;
+    clock.set(t);
+    goal_pose_t g = goal(i, t, 0.4 + 1e-4 * i);
+    switch (i % 10) {
+      case 1: g.utime = t - 100000; break;            // stale on arrival (600 ms old)
+      case 2: g.position[0] = NAN; break;             // NaN
+      case 3: g.orientation[0] = 0.5; break;          // not unit
+      case 4: g.position[2] = -0.5; break;            // below the workspace
+      case 5: g.position[1] = 0.3; break;             // far jump
+      default: break;
+    }
+    if (i % 10 == 6) {
+      auto b = encode(g);
+      link.expert().publishRaw("GOAL_POSE", b.data(), b.size() - 10);  // truncated
+    } else if (i % 10 == 7) {
+      auto b = encode(g);
+      b[3] ^= 0x5a;  // bad fingerprint
+      link.expert().publishRaw("GOAL_POSE", b.data(), b.size());
+    } else {
+      link.expert().publish("GOAL_POSE", g);
+    }
+    link.pump();
+  }
+  for (int k = 0; k < 600; ++k) {
+    clock.advance(1000);
+    link.pump();
+  }
+  const auto& c = v.counter();
+  EXPECT_EQ(c.accepted(), 30u);  // i % 10 in {0, 8, 9}
+  EXPECT_EQ(c.rejected(Reject::Stale), 10u);
+  EXPECT_EQ(c.rejected(Reject::NonFinite), 10u);
+  EXPECT_EQ(c.rejected(Reject::Quaternion), 10u);
+  EXPECT_EQ(c.rejected(Reject::Workspace), 10u);
+  EXPECT_EQ(c.rejected(Reject::Jump), 10u);
+  EXPECT_EQ(c.rejected(Reject::Corrupt), 20u);
+  EXPECT_EQ(link.follower().decodeErrorsTotal(), 20u);
+  for (auto s : accepted) EXPECT_TRUE(s % 10 == 0 || s % 10 >= 8) << s;
+}
