@@ -16,9 +16,10 @@ rates:
   rgbd_hz: 2
   video_hz: 10
 controller:
-  type: joint_impedance
+  type: algorithm1               # the paper's Algorithm 1 (joint impedance, OTG, drift compensation)
   K_p: [600, 600, 600, 600, 250, 150, 50]
   K_d: [50, 50, 50, 50, 30, 25, 15]
+  K_e: [10, 10, 10, 10, 10, 10, 10]
 goal:
   type: probe_waypoints          # probe-face pose in the phantom frame (top-surface centre, z up)
   force_gain_m_per_ns: 0.002

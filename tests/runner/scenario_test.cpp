@@ -88,8 +88,9 @@ TEST(ScenarioDefaults, MinimalScenarioGetsDocumentedDefaults) {
   const auto s = runner::loadScenario(tmpFile("min.yaml", kMinimal));
   EXPECT_EQ(s.rates.physics_hz, 1000.0);
   EXPECT_EQ(s.rates.control_hz, 1000.0);
-  EXPECT_EQ(s.controller, "joint_impedance");
-  EXPECT_EQ(s.gains.K_p[0], 600.0);
+  EXPECT_EQ(s.controller, "algorithm1");
+  EXPECT_EQ(s.algorithm1.k[0], 600.0);
+  EXPECT_EQ(s.algorithm1.safety.force_limit_n, 30.0);
   EXPECT_EQ(s.waypoints.size(), 2u);
 }
 

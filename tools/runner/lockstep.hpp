@@ -19,6 +19,8 @@ struct RunSummary {
   double max_indentation_m = 0.0;
   double tracking_rms_m = 0.0;          ///< probe position vs its goal, sampled at the log rate
   double tracking_max_m = 0.0;
+  double tracking_rms_free_m = 0.0;     ///< the same, only while out of contact
+  double final_error_m = 0.0;           ///< probe-goal distance at the end (drift)
   uint64_t ik_failures = 0;
   uint64_t torque_clipped_cycles = 0;
   uint64_t control_cycles = 0;
@@ -31,6 +33,9 @@ using Progress = std::function<void(double)>;
 
 /// Runs `s` and writes into `out_dir`: summary.json, state.csv, scene.xml (the generated MJCF)
 /// and, as the scenario asks, frames/ and a video. @throws on configuration or I/O errors.
+/// Path DIR/PREFIX_000042.EXT of frame i.
+std::string framePath(const std::string& dir, const char* prefix, uint64_t i, const char* ext);
+
 RunSummary runLockstep(const Scenario& s, const std::string& out_dir, const Progress& progress = {});
 
 }  // namespace vhmmt::runner

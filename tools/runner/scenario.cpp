@@ -1,5 +1,7 @@
 #include "tools/runner/scenario.hpp"
 
+#include <cmath>
+
 #include "comm/config.hpp"
 
 namespace vhmmt::runner {
@@ -41,17 +43,49 @@ Scenario loadScenario(const std::string& path) {
   s.contact_stiffness_n_per_m = ph.getDouble("contact_stiffness_n_per_m", 0.0, 0.0, 1e6);
 
   const Config ct = c.child("controller");
-  s.controller = ct.getEnum("type", "joint_impedance", {"joint_impedance"});
-  if (ct.has("K_p")) {
-    auto v = ct.getVector("K_p", 7, {});
-    for (int i = 0; i < 7; ++i) s.gains.K_p[i] = v[i];
+  s.controller = ct.getEnum("type", "algorithm1", {"algorithm1", "cartesian_impedance"});
+  auto vec7 = [](const Config& n, const char* key, ctrl::Vec7& v, double lo, double hi) {
+    if (!n.has(key)) return;
+    auto x = n.getVector(key, 7, {});
+    for (int i = 0; i < 7; ++i) {
+      if (x[i] < lo || x[i] > hi) n.fail(key, "element " + std::to_string(i) + " = " + std::to_string(x[i]) + " is outside [" + std::to_string(lo) + ", " + std::to_string(hi) + "]");
+      v[i] = x[i];
+    }
+  };
+  {
+    auto& a = s.algorithm1;
+    vec7(ct, "K_p", a.k, 0.0, 1e4);
+    vec7(ct, "K_d", a.d, 0.0, 1e3);
+    vec7(ct, "K_e", a.k_e, 0.0, 1e3);
+    const double otg = ct.getDouble("otg_limit_scale", 0.5, 0.01, 1.0);
+    a.otg_limits = ctrl::JointMotionLimits{}.scaled(otg, otg, otg);
+    a.feedforward_goal_velocity = ct.getBool("feedforward_goal_velocity", true);
+    a.ik_latency_us = ct.getInt("ik_latency_us", 2000, 0, 1000000);
+    a.friction.scale = ct.getDouble("friction_compensation_scale", 0.8, 0.0, 2.0);
+    a.ik.seed = s.seed;
   }
-  if (ct.has("K_d")) {
-    auto v = ct.getVector("K_d", 7, {});
-    for (int i = 0; i < 7; ++i) s.gains.K_d[i] = v[i];
+  {
+    const Config cc = ct.child("cartesian");
+    auto& k = s.cartesian;
+    k.k_trans = cc.getDouble("k_trans", k.k_trans, 0.0, 1e5);
+    k.k_trans_normal = cc.getDouble("k_trans_normal", k.k_trans_normal, 0.0, 1e5);
+    k.k_rot = cc.getDouble("k_rot", k.k_rot, 0.0, 1e4);
+    k.k_rot_normal = cc.getDouble("k_rot_normal", k.k_rot_normal, 0.0, 1e4);
+    k.damping_ratio = cc.getDouble("damping_ratio", k.damping_ratio, 0.0, 10.0);
+    k.k_null = cc.getDouble("k_null", k.k_null, 0.0, 1e3);
+    k.d_null = 2.0 * std::sqrt(k.k_null);
+    k.friction.scale = s.algorithm1.friction.scale;
   }
-  for (int i = 0; i < 7; ++i)
-    if (s.gains.K_p[i] < 0 || s.gains.K_d[i] < 0) ct.fail("K_p", "gains must be >= 0");
+  {
+    const Config sf = c.child("safety");
+    for (ctrl::SafetyConfig* sc : {&s.algorithm1.safety, &s.cartesian.safety}) {
+      sc->force_limit_n = sf.getDouble("force_limit_n", 30.0, 1.0, 200.0);
+      sc->goal_max_age_s = sf.getDouble("goal_max_age_s", 0.25, 0.0, 10.0);
+      sc->goal_timeout_s = sf.getDouble("goal_timeout_s", 0.5, 0.0, 60.0);
+      sc->max_goal_jump_m = sf.getDouble("max_goal_jump_m", 0.15, 0.0, 2.0);
+      sc->joint_margin_rad = sf.getDouble("joint_margin_rad", 0.05, 0.0, 0.5);
+    }
+  }
 
   const Config g = c.child("goal");
   g.getEnum("type", "probe_waypoints", {"probe_waypoints"});

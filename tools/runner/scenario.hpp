@@ -7,7 +7,8 @@
 #include <string>
 #include <vector>
 
-#include "controllers/joint_pd.hpp"
+#include "controllers/cartesian_impedance.hpp"
+#include "controllers/joint_impedance.hpp"
 
 namespace vhmmt::runner {
 
@@ -44,9 +45,10 @@ struct Scenario {
   double friction_scale = 1.0;
   bool limit_rate = true;
   double contact_stiffness_n_per_m = 0.0;  ///< 0: the phantom file's value
-  // controller
-  std::string controller = "joint_impedance";
-  ctrl::JointImpedanceGains gains;
+  // controller: "algorithm1" (the paper's joint impedance, default) or "cartesian_impedance"
+  std::string controller = "algorithm1";
+  ctrl::JointImpedanceConfig algorithm1;
+  ctrl::CartesianImpedanceConfig cartesian;
   // goal
   std::vector<Waypoint> waypoints;
   double force_gain_m_per_ns = 2e-3;  ///< admittance of the force-pressing loop (m/s per N)
