@@ -14,6 +14,7 @@
 
 #include "comm/channels.hpp"
 #include "comm/transport.hpp"
+#include "comm/validate.hpp"
 #include "tools/command.hpp"
 #include "vhmmt_msgs/goal_pose_t.hpp"
 
@@ -29,7 +30,14 @@ struct Options {
   double rate_hz = 1000.0;
   double timeout_s = 30.0, idle_s = 3.0;
   std::string ready_file, json;
+  int64_t faults = 0;              // send: every N-th message is a faulty one
+  bool validate = false;           // recv: run the follower's GoalValidator
+  double expected_delay_ms = 0.0, max_age_ms = 200.0;
 };
+
+// The faults `send --faults N` injects, in turn.
+const char* kFaultKinds[] = {"stale", "nan", "quaternion", "workspace", "jump", "truncated", "fingerprint", "duplicate"};
+constexpr int kNumFaultKinds = 8;
 
 int runSend(const Options& o) {
   vhmmt::comm::Transport t(o.url);
@@ -37,6 +45,7 @@ int runSend(const Options& o) {
   const auto period = std::chrono::nanoseconds(static_cast<int64_t>(1e9 / o.rate_hz));
   auto next = clock::now();
   int64_t failed = 0;
+  int64_t injected[kNumFaultKinds] = {};
   for (int64_t i = 0; i < o.count && !g_stop; ++i) {
     std::this_thread::sleep_until(next);
     next += period;
@@ -47,7 +56,37 @@ int runSend(const Options& o) {
     g.orientation[0] = 1.0;
     g.mode = 4;
     g.utime = vhmmt::wallNowUs();
+    if (o.faults > 0 && i % o.faults == o.faults - 1) {
+      const int kind = static_cast<int>((i / o.faults) % kNumFaultKinds);
+      std::vector<uint8_t> b;
+      switch (kind) {
+        case 0: g.utime -= 10 * vhmmt::kUsPerS; break;
+        case 1: g.position[1] = NAN; break;
+        case 2: g.orientation[0] = 0.7; break;
+        case 3: g.position[2] = -0.5; break;
+        case 4: g.position[1] = 0.3; break;
+        case 5:
+          b = vhmmt::comm::encode(g);
+          b.resize(b.size() / 2);
+          break;
+        case 6:
+          b = vhmmt::comm::encode(g);
+          b[0] ^= 0xff;
+          break;
+        case 7: g.seq = i - 1; break;
+      }
+      ++injected[kind];
+      if (!b.empty()) {
+        if (t.publishRaw(o.channel, b.data(), b.size()) != 0) ++failed;
+        continue;
+      }
+    }
     if (t.publish(o.channel, g) != 0) ++failed;
+  }
+  if (o.faults > 0) {
+    std::cout << "linkprobe send: injected";
+    for (int k = 0; k < kNumFaultKinds; ++k) std::cout << " " << kFaultKinds[k] << " " << injected[k];
+    std::cout << "\n";
   }
   std::cout << "linkprobe send: " << o.count << " messages on " << o.channel << " at " << o.rate_hz << " Hz, "
             << failed << " publish errors" << std::endl;
@@ -67,10 +106,15 @@ int runRecv(const Options& o) {
   std::vector<char> seen(static_cast<size_t>(o.count), 0);
   int64_t duplicates = 0, reordered = 0, out_of_range = 0, last_seq = -1;
   vhmmt::utime_t last_rx = 0;
+  vhmmt::comm::GoalLimits limits;
+  limits.fresh.expected_delay_us = vhmmt::fromSeconds(o.expected_delay_ms * 1e-3);
+  limits.fresh.max_age_us = vhmmt::fromSeconds(o.max_age_ms * 1e-3);
+  vhmmt::comm::GoalValidator validator(limits, o.channel);
   t.subscribe<vhmmt_msgs::goal_pose_t>(
       o.channel,
       [&](const std::string&, const vhmmt_msgs::goal_pose_t& g, vhmmt::utime_t recv) {
         last_rx = vhmmt::wallNowUs();
+        if (o.validate && validator.check(g, recv) != vhmmt::comm::Reject::None) return;
         if (g.seq < 0 || g.seq >= o.count) {
           ++out_of_range;
           return;
@@ -84,7 +128,11 @@ int runRecv(const Options& o) {
         last_seq = std::max(last_seq, g.seq);
         delay.push_back(recv - g.utime);
       },
-      {}, 100000);
+      [&](const std::string&, size_t n) {
+        last_rx = vhmmt::wallNowUs();
+        if (o.validate) validator.countCorrupt(n, last_rx);
+      },
+      100000);
   if (!o.ready_file.empty()) std::ofstream(o.ready_file) << "ready\n";
   const vhmmt::utime_t t0 = vhmmt::wallNowUs();
   while (!g_stop && static_cast<int64_t>(delay.size()) < o.count) {
@@ -110,6 +158,7 @@ int runRecv(const Options& o) {
                 static_cast<long long>(reordered), static_cast<unsigned long long>(t.decodeErrorsTotal()), mn, med, mean,
                 p99, mx);
   std::cout << line << std::endl;
+  if (o.validate) std::cout << "linkprobe recv: " << validator.counter().summary() << std::endl;
   if (!o.json.empty()) {
     std::ofstream j(o.json + ".part");
     j << "{\"count\": " << o.count << ", \"received\": " << got << ", \"loss\": " << loss
@@ -117,7 +166,16 @@ int runRecv(const Options& o) {
       << ", \"undecodable\": " << t.decodeErrorsTotal() << ", \"out_of_range\": " << out_of_range;
     auto num = [](double v) { return std::isnan(v) ? std::string("null") : std::to_string(v); };
     j << ", \"delay_ms\": {\"min\": " << num(mn) << ", \"median\": " << num(med) << ", \"mean\": " << num(mean)
-      << ", \"p99\": " << num(p99) << ", \"max\": " << num(mx) << "}}\n";
+      << ", \"p99\": " << num(p99) << ", \"max\": " << num(mx) << "}";
+    if (o.validate) {
+      const auto& c = validator.counter();
+      j << ", \"accepted\": " << c.accepted() << ", \"rejected\": {";
+      for (int r = 1; r < static_cast<int>(vhmmt::comm::Reject::kCount); ++r)
+        j << (r > 1 ? ", " : "") << "\"" << vhmmt::comm::rejectName(static_cast<vhmmt::comm::Reject>(r))
+          << "\": " << c.rejected(static_cast<vhmmt::comm::Reject>(r));
+      j << "}";
+    }
+    j << "}\n";
     j.close();
     std::rename((o.json + ".part").c_str(), o.json.c_str());
   }
@@ -139,6 +197,13 @@ std::function<int()> setup(CLI::App& app) {
         ->check(CLI::Range(int64_t{1}, int64_t{100000000}))
         ->capture_default_str();
   }
+  send->add_option("--faults", o->faults,
+                   "make every N-th message faulty, in turn: stale, NaN, non-unit quaternion, outside the "
+                   "workspace, far jump, truncated, bad fingerprint, duplicate seq (0: none)");
+  recv->add_flag("--validate", o->validate, "check messages with the follower's GoalValidator; count rejections");
+  recv->add_option("--expected-delay-ms", o->expected_delay_ms, "the link's delay (for the age check)")
+      ->capture_default_str();
+  recv->add_option("--max-age-ms", o->max_age_ms, "allowed age beyond the expected delay")->capture_default_str();
   send->add_option("--rate-hz", o->rate_hz, "send rate")->check(CLI::Range(0.001, 1e6))->capture_default_str();
   recv->add_option("--timeout-s", o->timeout_s, "give up after this long")->capture_default_str();
   recv->add_option("--idle-s", o->idle_s, "stop this long after the last message")->capture_default_str();

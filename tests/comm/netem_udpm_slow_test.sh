@@ -32,16 +32,18 @@ wait_file() {  # wait until a ready file exists (processes subscribe before traf
 }
 
 # probe NAME FROM_URL TO_URL CHANNEL COUNT RATE NETEM_ARGS... -> $W/NAME.json and netem stats
+# (RECV_ARGS / SEND_ARGS add options to the two linkprobe ends)
+RECV_ARGS=""; SEND_ARGS=""
 probe() {
   local name=$1 from=$2 to=$3 chan=$4 count=$5 rate=$6; shift 6
   rm -f "$W"/*.ready
   "$V" netem --from "$A" --to "$F" "$@" --ready-file "$W/n.ready" > "$W/$name.netem" 2> "$W/$name.netem.err" &
   local npid=$!
   "$V" linkprobe recv --url "$to" --channel "$chan" --count "$count" --idle-s 1.0 --timeout-s 60 \
-       --ready-file "$W/r.ready" --json "$W/$name.json" > "$W/$name.recv" &
+       --ready-file "$W/r.ready" --json "$W/$name.json" $RECV_ARGS > "$W/$name.recv" &
   local rpid=$!
   wait_file "$W/n.ready"; wait_file "$W/r.ready"
-  "$V" linkprobe send --url "$from" --channel "$chan" --count "$count" --rate-hz "$rate" > /dev/null
+  "$V" linkprobe send --url "$from" --channel "$chan" --count "$count" --rate-hz "$rate" $SEND_ARGS > /dev/null
   wait $rpid || true
   kill -TERM $npid; wait $npid || true
   echo "[$name] $(cat "$W/$name.recv")"
@@ -76,6 +78,15 @@ probe loss10 "$A" "$F" GOAL_POSE 10000 5000 --loss 0.10 --seed 7
 check loss10 "['loss']" 0.10 0.02
 probe burst "$A" "$F" GOAL_POSE 10000 5000 --loss 0.05 --burst 4 --seed 7
 check burst "['loss']" 0.05 0.02
+
+# faulty goals from a real process cross netem (100 ms) and are rejected and counted by the
+# follower's GoalValidator: every 10th of 1600 is faulty, 8 kinds in turn -> 20 of each
+RECV_ARGS="--validate --expected-delay-ms 100 --max-age-ms 50"; SEND_ARGS="--faults 10"
+probe faults "$A" "$F" GOAL_POSE 1600 2000 --delay-ms 100
+RECV_ARGS=""; SEND_ARGS=""
+check faults "['accepted']" 1440 0
+for r in stale nonfinite quaternion workspace jump sequence; do check faults "['rejected']['$r']" 20 0; done
+check faults "['rejected']['corrupt']" 40 0   # truncated + bad fingerprint
 
 # log: record the follower side, replay it with lcm-logplayer onto udpm, receive it again
 rm -f "$W"/*.ready
