@@ -31,7 +31,7 @@ JointImpedanceController::JointImpedanceController(Kinematics kin, const ModelIn
       otg_(cfg_.period_s),
       queues_(std::make_unique<Queues>()) {
   otg_in_.limits = cfg_.otg_limits;
-  otg_in_.synchronize = true;
+  otg_in_.synchronize = cfg_.otg_synchronize;
   if (cfg_.threaded) {
     running_ = true;
     thread_ = std::thread([this] { ikThread(); });
@@ -89,7 +89,11 @@ void JointImpedanceController::processGoal(const GoalIn& g) {
     default: break;
   }
   const auto t0 = std::chrono::steady_clock::now();
-  const IkResult r = ik_.solve(g.sTf, q_m, static_cast<uint64_t>(g.utime));
+  Vec7 seed = q_m;
+  if (cfg_.seed_with_previous_solution && have_prev_solution_ &&
+      (prev_solution_ - q_m).cwiseAbs().maxCoeff() <= cfg_.seed_previous_max_rad)
+    seed = prev_solution_;
+  const IkResult r = ik_.solve(g.sTf, seed, static_cast<uint64_t>(g.utime));
   last_ik_ns_ = std::chrono::duration_cast<std::chrono::nanoseconds>(
                     std::chrono::steady_clock::now() - t0)
                     .count();
@@ -99,6 +103,8 @@ void JointImpedanceController::processGoal(const GoalIn& g) {
     return;
   }
   ++c_accepted_;
+  prev_solution_ = r.q;
+  have_prev_solution_ = true;
   JointGoal jg;
   jg.seq = ++seq_;
   jg.goal_utime = g.utime;
@@ -158,6 +164,30 @@ Torques JointImpedanceController::update(const RobotState& s, double period_s) {
   // ---- the newest goal from the queue ----
   JointGoal newest;
   if (queues_->out.popNewest(newest)) {
+    // goal history -> velocity estimate over >= feedforward_window_s
+    hist_[hist_head_] = Past{newest.goal_utime, newest.q};
+    hist_head_ = (hist_head_ + 1) % int(hist_.size());
+    hist_n_ = std::min(hist_n_ + 1, int(hist_.size()));
+    v_goal_.setZero();
+    if (cfg_.feedforward_goal_velocity && hist_n_ >= 2) {
+      const int64_t win = int64_t(cfg_.feedforward_window_s * 1e6);
+      const Past* ref = nullptr;
+      for (int k = 1; k < hist_n_; ++k) {
+        const Past& p = hist_[(hist_head_ - 1 - k + 2 * int(hist_.size())) % int(hist_.size())];
+        if (newest.goal_utime - p.utime > int64_t(cfg_.feedforward_timeout_s * 1e6)) break;
+        ref = &p;
+        if (newest.goal_utime - p.utime >= win) break;
+      }
+      if (ref && newest.goal_utime > ref->utime) {
+        v_goal_ = (newest.q - ref->q) / (1e-6 * double(newest.goal_utime - ref->utime));
+        double scale = 1.0;
+        for (int i = 0; i < kDof; ++i)
+          scale = std::min(scale, 0.9 * cfg_.otg_limits.v_max[i] /
+                                      std::max(std::fabs(v_goal_[i]), 1e-12));
+        v_goal_ *= scale;
+      }
+    }
+    goal_utime_ = newest.goal_utime;
     q_goal_ = newest.q;
     last_goal_us_ = now;
     tel_.goal_seq = newest.seq;
@@ -170,7 +200,9 @@ Torques JointImpedanceController::update(const RobotState& s, double period_s) {
     tel_.holding = true;
     ++c2_.watchdog_holds;
     q_goal_ = otg_in_.current_position;
+    v_goal_.setZero();
   }
+  if (1e-6 * double(now - last_goal_us_) > cfg_.feedforward_timeout_s) v_goal_.setZero();
   // ---- force limit: compliant back-off of the goal along the contact force ----
   Vec7 target = q_goal_;
   const Eigen::Vector3d off = safety_.updateBackoff(s.O_F_ext_hat_K.head<3>(), dt, c2_);
@@ -181,11 +213,36 @@ Torques JointImpedanceController::update(const RobotState& s, double period_s) {
     A.diagonal().array() += 1e-4;
     target += Jp.transpose() * A.ldlt().solve(off);
   }
-  if (safety_.clampJoints(target, kin_.qMin(), kin_.qMax())) ++c2_.joint_margin_clips;
+  Vec7 target_v = v_goal_;
+  if (target_v.squaredNorm() > 0) {
+    // extrapolate the goal over its age (IK latency + transport)
+    const double age = std::min(cfg_.feedforward_max_horizon_s,
+                                std::max(0.0, 1e-6 * double(now - goal_utime_)));
+    target += age * target_v;
+  }
+  if (safety_.clampJoints(target, kin_.qMin(), kin_.qMax())) {
+    ++c2_.joint_margin_clips;
+    target_v.setZero();
+  }
   // ---- OTG step ----
   otg_in_.target_position = target;
-  otg_in_.target_velocity.setZero();
-  const OtgResult res = otg_.update(otg_in_, otg_out_);
+  otg_in_.target_velocity = target_v;
+  OtgResult res;
+  if (target_v.squaredNorm() > 0) {
+    // Arriving at a moving goal WITH its velocity needs a loop when the trajectory is already
+    // (slightly) ahead of it; then stopping at the goal (target velocity 0) is faster and
+    // smoother. Take whichever plan is shorter.
+    OtgOutput stop_plan;
+    OtgInput stop_in = otg_in_;
+    stop_in.target_velocity.setZero();
+    res = otg_.plan(otg_in_, otg_out_);
+    if (otg_.plan(stop_in, stop_plan) == OtgResult::kWorking &&
+        (res != OtgResult::kWorking || stop_plan.trajectory.duration < otg_out_.trajectory.duration)) {
+      otg_in_.target_velocity.setZero();
+      ++c2_.feedforward_stops;
+    }
+  }
+  res = otg_.update(otg_in_, otg_out_);
   if (res == OtgResult::kErrorInvalidInput) {
     // cannot happen with finite targets; stay where the trajectory is
     otg_out_.new_position = otg_in_.current_position;

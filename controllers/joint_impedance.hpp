@@ -38,8 +38,28 @@ struct JointImpedanceConfig {
   Vec7 d = (Vec7() << 50, 50, 50, 50, 30, 25, 15).finished();
   /// Drift compensation gain K_e (1/s). The paper gives no value; 10 1/s is our assumption.
   Vec7 k_e = Vec7::Constant(10.0);
-  /// OTG limits: "relatively high jerk and acceleration limits". Default: half the Panda's.
-  JointMotionLimits otg_limits = JointMotionLimits{}.scaled(0.5, 0.5, 0.5);
+  /// OTG limits: the paper uses "relatively high jerk and acceleration limits". Default: the
+  /// Panda's own limits (half of them doubles the circle-tracking error, ~1.1 mm at 0.1 m/s).
+  JointMotionLimits otg_limits;
+  /// Track a moving goal without the lag of stopping at every goal: the goal's joint velocity
+  /// v_g is estimated from the goal history (difference over >= `feedforward_window_s` of goal
+  /// timestamps), the goal is extrapolated over its age (target = q_g + v_g age), and v_g is
+  /// the OTG target velocity -- unless stopping at the goal is the shorter plan (when the
+  /// trajectory is ahead of the goal; counted in SafetyCounters::feedforward_stops).
+  /// Not in the paper's Algorithm 1 (there the OTG target velocity is 0 and the arm lags a
+  /// moving goal by its stopping distance): set false for the paper's behaviour. v_g drops to 0
+  /// when no goal arrived for `feedforward_timeout_s`; it is scaled into the OTG limits.
+  bool feedforward_goal_velocity = true;
+  double feedforward_window_s = 0.01;
+  double feedforward_timeout_s = 0.05;
+  double feedforward_max_horizon_s = 0.1;  ///< cap on the extrapolation over the goal age (s)
+  /// IK seed (and argmin reference): the measured q_m (the paper), or the previous IK solution
+  /// when it is within `seed_previous_max_rad` (inf-norm) of q_m. q_m lags the trajectory, and
+  /// seeding at it lets consecutive solutions wander along the self-motion manifold (joint-space
+  /// jitter of a few mrad per goal); the previous solution keeps the joint path smooth.
+  bool seed_with_previous_solution = true;
+  double seed_previous_max_rad = 0.3;
+  bool otg_synchronize = true;  ///< time-synchronise the joints in the OTG
   bool compensate_coriolis = true;
   FrictionCompensationConfig friction;
   IkConfig ik;          ///< joint_margin_rad is raised to safety.joint_margin_rad
@@ -128,6 +148,10 @@ class JointImpedanceController {
   std::atomic<bool> running_{false};
   std::thread thread_;
 
+  // thread-1 state: previous IK solution
+  Vec7 prev_solution_ = Vec7::Zero();
+  bool have_prev_solution_ = false;
+
   // lockstep delay line (thread 1 output not yet released)
   std::deque<JointGoal> delay_;
 
@@ -136,6 +160,14 @@ class JointImpedanceController {
   OtgInput otg_in_;
   OtgOutput otg_out_;
   Vec7 q_goal_ = Vec7::Zero(), q_last_ = Vec7::Zero();
+  Vec7 v_goal_ = Vec7::Zero();  // feed-forward goal velocity (rad/s)
+  int64_t goal_utime_ = 0;
+  struct Past {
+    int64_t utime;
+    Vec7 q;
+  };
+  std::array<Past, 64> hist_{};  // ring of accepted goals (thread 2)
+  int hist_n_ = 0, hist_head_ = 0;
   int64_t last_goal_us_ = 0;
   SafetyCounters c2_;
   Telemetry tel_;

@@ -1,6 +1,8 @@
 #include "controllers/otg.hpp"
 
+#include <algorithm>
 #include <cmath>
+#include <limits>
 
 namespace vhmmt::ctrl {
 
@@ -165,6 +167,64 @@ void build(Joint1D& j, double vp, double tc, JointProfile& prof) {
   prof.duration = acc.t + std::max(tc, 0.0) + dec.t;
 }
 
+/// Time-optimal profile when the target velocity is not zero. Then D(vp) is not monotone (a
+/// lower peak can cover more distance by taking longer), so there can be several roots: scan
+/// vp over breakpoints where the two velocity changes switch monotonicity (v_r/3, v_r, vf/3,
+/// vf, 0) plus midpoints, solve every bracketed root and keep the fastest profile.
+double timeOptimalScan(Joint1D& j, double& vp, double& tc) {
+  const double d = j.pf - j.p0;
+  const double vr = j.v0 + j.a0 * std::fabs(j.a0) / (2 * j.J);
+  double x[16];
+  int n = 0;
+  auto add = [&](double v) {
+    if (v > -j.V && v < j.V) x[n++] = v;
+  };
+  x[n++] = -j.V;
+  add(vr);
+  add(vr / 3);
+  add(j.vf);
+  add(j.vf / 3);
+  add(0.0);
+  x[n++] = j.V;
+  std::sort(x, x + n);
+  // midpoints
+  const int n0 = n;
+  for (int i = 0; i + 1 < n0; ++i)
+    if (x[i + 1] - x[i] > 1e-9) x[n++] = 0.5 * (x[i] + x[i + 1]);
+  std::sort(x, x + n);
+  double fx[16], tx[16];
+  for (int i = 0; i < n; ++i) fx[i] = j.D(x[i], &tx[i]) - d;
+  double best_t = std::numeric_limits<double>::infinity();
+  tc = 0;
+  // cruise at +-V
+  if (fx[n - 1] <= 0) {
+    best_t = tx[n - 1] + (-fx[n - 1]) / j.V;
+    vp = j.V;
+    tc = -fx[n - 1] / j.V;
+  }
+  if (fx[0] >= 0) {
+    const double t = tx[0] + fx[0] / j.V;
+    if (t < best_t) {
+      best_t = t;
+      vp = -j.V;
+      tc = fx[0] / j.V;
+    }
+  }
+  auto f = [&](double v) { return j.D(v) - d; };
+  for (int i = 0; i + 1 < n; ++i) {
+    if ((fx[i] > 0) == (fx[i + 1] > 0) && std::fabs(fx[i]) > kPosTol) continue;
+    const double r = findRoot(f, x[i], fx[i], x[i + 1], fx[i + 1], kPosTol);
+    double t;
+    j.D(r, &t);
+    if (t < best_t) {
+      best_t = t;
+      vp = r;
+      tc = 0;
+    }
+  }
+  return best_t;
+}
+
 /// Time-optimal peak velocity and cruise time. Returns the duration.
 double timeOptimal(Joint1D& j, double& vp, double& tc, double hint) {
   const double d = j.pf - j.p0;
@@ -175,6 +235,7 @@ double timeOptimal(Joint1D& j, double& vp, double& tc, double hint) {
   }
   auto f = [&](double x) { return j.D(x) - d; };
   double t;
+  if (j.vf != 0) return timeOptimalScan(j, vp, tc);
   if (hint > -j.V && hint < j.V) {
     // warm start: D is increasing in vp, so the root is above the hint if D(hint) < d
     const double fh = f(hint);

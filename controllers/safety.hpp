@@ -27,7 +27,7 @@ struct SafetyConfig {
   /// the force (away from the surface) at `backoff_rate` (m/s per N of excess), up to
   /// `backoff_max_m`; below it the shift relaxes back with time constant `backoff_release_s`.
   double force_limit_n = 30.0;
-  double backoff_rate_m_per_ns = 0.002;
+  double backoff_rate_m_per_ns = 0.01;
   double backoff_max_m = 0.03;
   double backoff_release_s = 0.5;
   /// Watchdog: goals older than this at arrival are rejected (s); <= 0 disables.
@@ -55,6 +55,7 @@ struct SafetyCounters {
   uint64_t torque_rate_clips = 0;     ///< cycles where the torque rate was clipped
   uint64_t force_limit_cycles = 0;    ///< cycles with |F| above the force limit
   uint64_t nonfinite_commands = 0;    ///< cycles where a non-finite torque was replaced
+  uint64_t feedforward_stops = 0;     ///< Alg. 1: cycles where stopping at the goal was faster
   std::string summary() const;
 };
 

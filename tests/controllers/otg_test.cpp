@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 
 #include "controllers/rng.hpp"
 
@@ -78,7 +79,7 @@ class OtgRandomPlans : public ::testing::TestWithParam<int> {};
 TEST_P(OtgRandomPlans, LimitsHoldAndTargetIsReachedSynchronised) {
   Otg otg(0.001);
   Rng rng(1000 + GetParam());
-  int unsynced = 0;
+  int unsynced = 0, unsynced_rest = 0, n_rest = 0;
   const int n = 20000;
   for (int k = 0; k < n; ++k) {
     OtgInput in;
@@ -98,10 +99,16 @@ TEST_P(OtgRandomPlans, LimitsHoldAndTargetIsReachedSynchronised) {
             << "case " << k << " joint " << i;
     } else {
       ++unsynced;
+      if (in.target_velocity.isZero()) ++unsynced_rest;
     }
+    n_rest += in.target_velocity.isZero();
   }
-  // synchronisation may fail only in rare corner cases
-  EXPECT_LT(unsynced, n / 100) << unsynced << " of " << n << " plans not synchronised";
+  // synchronisation may fail only in corner cases, mostly with non-zero target velocities
+  // (where a joint may have to loop through its target)
+  std::printf("unsynchronised: %d of %d plans; %d of %d with zero target velocity\n", unsynced, n,
+              unsynced_rest, n_rest);
+  EXPECT_LT(unsynced, n / 50) << unsynced << " of " << n << " plans not synchronised";
+  EXPECT_LE(unsynced_rest, n_rest / 1000 + 1) << unsynced_rest << " of " << n_rest;
   RecordProperty("unsynchronised", unsynced);
 }
 INSTANTIATE_TEST_SUITE_P(Seeds, OtgRandomPlans, ::testing::Range(0, 4));
