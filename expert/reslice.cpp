@@ -57,19 +57,32 @@ inline int partialSample(const uint8_t* p, size_t sy, size_t sz, int fx, int fy,
 }
 
 /// Scalar fixed-point sampling of pixels [lo, hi] of one row; returns the covered count.
-inline size_t sampleRowScalar(const uint8_t* vox, const uint32_t* quad, size_t sy, size_t sz,
-                              int64_t lo, int64_t hi, int32_t x, int32_t y, int32_t z, int32_t ddx,
-                              int32_t ddy, int32_t ddz, uint8_t* out, uint8_t* m) {
+struct VolumeView {
+  const uint8_t* vox;    // display volume, linear
+  const uint32_t* quad;  // tiled quads
+  size_t sy, sz;         // linear strides
+  size_t qrow, qlayer;   // quad strides per 4 rows / per slice
+};
+
+inline size_t sampleRowScalar(const VolumeView& V, int64_t lo, int64_t hi, int32_t x, int32_t y,
+                              int32_t z, int32_t ddx, int32_t ddy, int32_t ddz, uint8_t* out,
+                              uint8_t* m) {
+  const size_t sy = V.sy, sz = V.sz;
   size_t row_cov = 0;
   for (int64_t c = lo; c <= hi; ++c, x += ddx, y += ddy, z += ddz) {
     const uint32_t fx = uint32_t(x >> 8) & 0xFF, fy = uint32_t(y >> 8) & 0xFF,
                    fz = uint32_t(z >> 8) & 0xFF;
-    const size_t v = size_t(x >> kFrac) + size_t(y >> kFrac) * sy + size_t(z >> kFrac) * sz;
+    const int32_t ix = x >> kFrac, iy = y >> kFrac, iz = z >> kFrac;
+    const size_t q = size_t(iz) * V.qlayer + size_t(iy >> 2) * V.qrow + (size_t(ix >> 2) << 4) +
+                     (size_t(iy & 3) << 2) + size_t(ix & 3);
     // W bytes: (i,j,k) (i+1,j,k) (i,j+1,k) (i+1,j+1,k) then the same at k+1
-    const uint64_t W = uint64_t(quad[v]) | (uint64_t(quad[v + sz]) << 32);
+    const uint64_t W = uint64_t(V.quad[q]) | (uint64_t(V.quad[q + V.qlayer]) << 32);
     int val;
-    if ((W - 0x0101010101010101ULL) & ~W & 0x8080808080808080ULL) {  // some byte is 0
-      val = partialSample(vox + v, sy, sz, int(fx), int(fy), int(fz));
+    if (W == 0) {  // all 8 neighbours empty (sweep margins): no work
+      val = 0;
+    } else if ((W - 0x0101010101010101ULL) & ~W & 0x8080808080808080ULL) {  // some byte is 0
+      const size_t v = size_t(ix) + size_t(iy) * sy + size_t(iz) * sz;
+      val = partialSample(V.vox + v, sy, sz, int(fx), int(fy), int(fz));
     } else {
       constexpr uint64_t kB = 0x00FF00FF00FF00FFULL, kW = 0x0000FFFF0000FFFFULL;
       // x: 16-bit lanes (c00, c10, c01, c11), scale 2^8
@@ -89,11 +102,11 @@ inline size_t sampleRowScalar(const uint8_t* vox, const uint32_t* quad, size_t s
 #ifdef VHMMT_RESLICE_AVX2
 /// AVX2 version of sampleRowScalar: 8 pixels per step with two dword gathers of the packed
 /// quads; groups that touch an empty voxel fall back to the scalar path.
-__attribute__((target("avx2"))) size_t sampleRowAvx2(const uint8_t* vox, const uint32_t* quad,
-                                                     size_t sy, size_t sz, int64_t lo, int64_t hi,
+__attribute__((target("avx2"))) size_t sampleRowAvx2(const VolumeView& V, int64_t lo, int64_t hi,
                                                      int32_t x, int32_t y, int32_t z, int32_t ddx,
                                                      int32_t ddy, int32_t ddz, uint8_t* out,
                                                      uint8_t* m) {
+  const uint32_t* quad = V.quad;
   size_t cov = 0;
   const __m256i lane = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
   __m256i vx = _mm256_add_epi32(_mm256_set1_epi32(x), _mm256_mullo_epi32(lane, _mm256_set1_epi32(ddx)));
@@ -101,7 +114,8 @@ __attribute__((target("avx2"))) size_t sampleRowAvx2(const uint8_t* vox, const u
   __m256i vz = _mm256_add_epi32(_mm256_set1_epi32(z), _mm256_mullo_epi32(lane, _mm256_set1_epi32(ddz)));
   const __m256i stepx = _mm256_set1_epi32(ddx * 8), stepy = _mm256_set1_epi32(ddy * 8),
                 stepz = _mm256_set1_epi32(ddz * 8);
-  const __m256i vsy = _mm256_set1_epi32(int32_t(sy)), vsz = _mm256_set1_epi32(int32_t(sz));
+  const __m256i vqrow = _mm256_set1_epi32(int32_t(V.qrow)), vqlayer = _mm256_set1_epi32(int32_t(V.qlayer));
+  const __m256i three = _mm256_set1_epi32(3);
   const __m256i ff = _mm256_set1_epi32(0xFF), b16 = _mm256_set1_epi32(0x00FF00FF),
                 one8 = _mm256_set1_epi32(0x01010101), hi8 = _mm256_set1_epi32(int32_t(0x80808080u)),
                 w256 = _mm256_set1_epi32(256), lo16 = _mm256_set1_epi32(0xFFFF),
@@ -113,18 +127,26 @@ __attribute__((target("avx2"))) size_t sampleRowAvx2(const uint8_t* vox, const u
     const __m256i fx = _mm256_and_si256(_mm256_srli_epi32(vx, 8), ff);
     const __m256i fy = _mm256_and_si256(_mm256_srli_epi32(vy, 8), ff);
     const __m256i fz = _mm256_and_si256(_mm256_srli_epi32(vz, 8), ff);
+    const __m256i ix = _mm256_srli_epi32(vx, kFrac), iy = _mm256_srli_epi32(vy, kFrac),
+                  iz = _mm256_srli_epi32(vz, kFrac);
+    // tiled quad index: iz*qlayer + (iy>>2)*qrow + (ix>>2)<<4 + (iy&3)<<2 + (ix&3)
     const __m256i idx = _mm256_add_epi32(
-        _mm256_srli_epi32(vx, kFrac),
-        _mm256_add_epi32(_mm256_mullo_epi32(_mm256_srli_epi32(vy, kFrac), vsy),
-                         _mm256_mullo_epi32(_mm256_srli_epi32(vz, kFrac), vsz)));
+        _mm256_add_epi32(_mm256_mullo_epi32(iz, vqlayer), _mm256_mullo_epi32(_mm256_srli_epi32(iy, 2), vqrow)),
+        _mm256_add_epi32(_mm256_slli_epi32(_mm256_srli_epi32(ix, 2), 4),
+                         _mm256_add_epi32(_mm256_slli_epi32(_mm256_and_si256(iy, three), 2),
+                                          _mm256_and_si256(ix, three))));
     const __m256i W0 = _mm256_i32gather_epi32(reinterpret_cast<const int*>(quad), idx, 4);
-    const __m256i W1 = _mm256_i32gather_epi32(reinterpret_cast<const int*>(quad), _mm256_add_epi32(idx, vsz), 4);
+    const __m256i W1 = _mm256_i32gather_epi32(reinterpret_cast<const int*>(quad), _mm256_add_epi32(idx, vqlayer), 4);
     const __m256i z0 = _mm256_andnot_si256(W0, _mm256_and_si256(_mm256_sub_epi32(W0, one8), hi8));
     const __m256i z1 = _mm256_andnot_si256(W1, _mm256_and_si256(_mm256_sub_epi32(W1, one8), hi8));
-    if (!_mm256_testz_si256(_mm256_or_si256(z0, z1), _mm256_or_si256(z0, z1))) {
+    const __m256i any = _mm256_or_si256(W0, W1);
+    if (_mm256_testz_si256(any, any)) {  // the whole group lies in empty space
+      std::memset(out + c, 0, 8);
+      std::memset(m + c, 0, 8);
+    } else if (!_mm256_testz_si256(_mm256_or_si256(z0, z1), _mm256_or_si256(z0, z1))) {
       const int32_t xs = _mm256_extract_epi32(vx, 0), ys = _mm256_extract_epi32(vy, 0),
                     zs = _mm256_extract_epi32(vz, 0);
-      cov += sampleRowScalar(vox, quad, sy, sz, c, c + 7, xs, ys, zs, ddx, ddy, ddz, out, m);
+      cov += sampleRowScalar(V, c, c + 7, xs, ys, zs, ddx, ddy, ddz, out, m);
     } else {
       // x: 16-bit halves (value at y=j, value at y=j+1), scale 2^8
       const __m256i fx16 = _mm256_or_si256(fx, _mm256_slli_epi32(fx, 16));
@@ -159,7 +181,7 @@ __attribute__((target("avx2"))) size_t sampleRowAvx2(const uint8_t* vox, const u
   if (c <= hi) {
     const int32_t xs = _mm256_extract_epi32(vx, 0), ys = _mm256_extract_epi32(vy, 0),
                   zs = _mm256_extract_epi32(vz, 0);
-    cov += sampleRowScalar(vox, quad, sy, sz, c, hi, xs, ys, zs, ddx, ddy, ddz, out, m);
+    cov += sampleRowScalar(V, c, hi, xs, ys, zs, ddx, ddy, ddz, out, m);
   }
   return cov;
 }
@@ -208,8 +230,8 @@ double reslice(const SweepVolume& volume, const Eigen::Isometry3d& sTu, const Im
                         int64_t(g.nz - 1) * kOne - 1};
   const double big = double(std::numeric_limits<int32_t>::max()) / 4;
   const size_t sy = size_t(g.nx), sz = size_t(g.nx) * size_t(g.ny);
-  const uint8_t* vox = volume.data();
-  const uint32_t* quad = volume.quads();
+  const VolumeView V{volume.data(), volume.quads(), sy, sz, volume.quadRowStride(),
+                     volume.quadLayerStride()};
   size_t covered = 0;
 
   for (int r = 0; r < geom.height; ++r) {
@@ -242,10 +264,10 @@ double reslice(const SweepVolume& volume, const Eigen::Isometry3d& sTu, const Im
     size_t row_cov;
 #ifdef VHMMT_RESLICE_AVX2
     if (haveAvx2())
-      row_cov = sampleRowAvx2(vox, quad, sy, sz, lo, hi, x, y, z, ddx, ddy, ddz, out, m);
+      row_cov = sampleRowAvx2(V, lo, hi, x, y, z, ddx, ddy, ddz, out, m);
     else
 #endif
-      row_cov = sampleRowScalar(vox, quad, sy, sz, lo, hi, x, y, z, ddx, ddy, ddz, out, m);
+      row_cov = sampleRowScalar(V, lo, hi, x, y, z, ddx, ddy, ddz, out, m);
     covered += row_cov;
   }
   return double(covered) / (double(geom.width) * double(geom.height));

@@ -153,7 +153,14 @@ SweepVolume::SweepVolume(const VolumeGrid& grid, const SweepVolumeConfig& config
   sum_.assign(n, 0.0f);
   weight_.assign(n, 0.0f);
   display_.assign(n, 0);
-  quad_.assign(n, 0);
+  const size_t nxb = size_t(grid.nx + 3) / 4, nyb = size_t(grid.ny + 3) / 4;
+  quad_row_ = nxb * 16;
+  quad_layer_ = nxb * nyb * 16;
+  if (quad_layer_ * size_t(grid.nz) + quad_layer_ >= (size_t(1) << 31) || n >= (size_t(1) << 31))
+    throw std::invalid_argument("SweepVolume: grid " + std::to_string(grid.nx) + "x" +
+                                std::to_string(grid.ny) + "x" + std::to_string(grid.nz) +
+                                " too large for 32-bit voxel indices");
+  quad_.assign(quad_layer_ * size_t(grid.nz), 0);
   if (config.latest_weight > 0) stamp_.assign(n, 0);
 }
 
@@ -321,7 +328,7 @@ void SweepVolume::refresh() {
         const uint32_t b1 = xi ? display_[v + 1] : 0;
         const uint32_t b2 = yj ? display_[v + size_t(n[0])] : 0;
         const uint32_t b3 = (xi && yj) ? display_[v + size_t(n[0]) + 1] : 0;
-        quad_[v] = b0 | (b1 << 8) | (b2 << 16) | (b3 << 24);
+        quad_[quadIndex(i, j, k)] = b0 | (b1 << 8) | (b2 << 16) | (b3 << 24);
       }
   dirty_ = false;
   stats_.refresh_s += nowS() - t0;

@@ -149,8 +149,16 @@ class SweepVolume {
   }
   /// Reslicing acceleration: for voxel (i,j,k) the 4 bytes (little endian) v(i,j,k), v(i+1,j,k),
   /// v(i,j+1,k), v(i+1,j+1,k) of the display volume, so a trilinear sample needs 2 loads.
-  /// Same indexing as data(); kept in sync by refresh().
+  /// Stored in 4 x 4 (x, y) tiles of 64 bytes (one cache line) per z slice, so that planes
+  /// stepping along x or y both stay local: index quadIndex(i,j,k); the quad of (i,j,k+1) is
+  /// quadLayerStride() further. Kept in sync by refresh().
   const uint32_t* quads() const { return quad_.data(); }
+  size_t quadIndex(int i, int j, int k) const {
+    return size_t(k) * quad_layer_ + size_t(j >> 2) * quad_row_ + (size_t(i >> 2) << 4) +
+           (size_t(j & 3) << 2) + size_t(i & 3);
+  }
+  size_t quadLayerStride() const { return quad_layer_; }
+  size_t quadRowStride() const { return quad_row_; }  ///< per 4 rows (j >> 2)
   /// Accumulated weight of a voxel (0 = never measured).
   float weightAt(int i, int j, int k) const {
     return weight_[size_t(i) + size_t(grid_.nx) * (size_t(j) + size_t(grid_.ny) * size_t(k))];
@@ -178,6 +186,7 @@ class SweepVolume {
   std::vector<uint32_t> stamp_;  // last frame id that touched the voxel (latest-wins only)
   std::vector<uint8_t> display_;
   std::vector<uint32_t> quad_;
+  size_t quad_row_ = 0, quad_layer_ = 0;
   uint32_t frame_id_ = 0;
   int dirty_lo_[3], dirty_hi_[3];  // inclusive voxel box touched since the last refresh
   bool dirty_ = false;
