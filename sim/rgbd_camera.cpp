@@ -24,7 +24,6 @@ inline uint64_t splitmix64(uint64_t x) {
   return x ^ (x >> 31);
 }
 
-inline double uniform01(uint64_t h) { return (static_cast<double>(h >> 11) + 0.5) * (1.0 / 9007199254740992.0); }
 
 }  // namespace
 
@@ -92,51 +91,65 @@ void RgbdCamera::capture(const mjModel* m, mjData* d, utime_t time_us, RgbdFrame
 void applyDepthNoise(cv::Mat& depth, const CameraIntrinsics& K, const DepthNoiseConfig& cfg, uint64_t key) {
   if (depth.type() != CV_32F) throw std::invalid_argument("applyDepthNoise: depth must be CV_32F");
   const int W = depth.cols, H = depth.rows;
-  const cv::Mat clean = depth.clone();
-  const double k_quad = cfg.subpixel_disparity_px / (cfg.sensor_focal_px * cfg.baseline_m);
-  const double cos_graze = std::cos(cfg.grazing_angle_deg * M_PI / 180.0);
+  // standard normal table (deterministic, built once): a hash picks an entry per pixel
+  static const std::vector<float> kGauss = [] {
+    std::vector<float> g(1 << 16);
+    for (size_t i = 0; i < g.size(); ++i) {
+      const double u1 = (static_cast<double>(splitmix64(2 * i) >> 11) + 0.5) / 9007199254740992.0;
+      const double u2 = (static_cast<double>(splitmix64(2 * i + 1) >> 11) + 0.5) / 9007199254740992.0;
+      g[i] = static_cast<float>(std::sqrt(-2.0 * std::log(u1)) * std::cos(2.0 * M_PI * u2));
+    }
+    return g;
+  }();
+  thread_local std::vector<float> clean;
+  clean.assign(depth.ptr<float>(), depth.ptr<float>() + depth.total());
+  thread_local std::vector<float> xn, yn;  // normalised image coordinates per column / row
+  xn.resize(W);
+  yn.resize(H);
+  for (int u = 0; u < W; ++u) xn[u] = static_cast<float>((u - K.cx) / K.fx);
+  for (int v = 0; v < H; ++v) yn[v] = static_cast<float>((v - K.cy) / K.fy);
+  const float k_quad = static_cast<float>(cfg.subpixel_disparity_px / (cfg.sensor_focal_px * cfg.baseline_m));
+  const float sigma0 = static_cast<float>(cfg.sigma0_m);
+  const float cos_graze = static_cast<float>(std::cos(cfg.grazing_angle_deg * M_PI / 180.0));
+  const float inv_cg = 1.0f / std::max(cos_graze, 1e-6f);
+  const float zmin = static_cast<float>(cfg.min_range_m), zmax = static_cast<float>(cfg.max_range_m);
+  const float zfar0 = 0.8f * zmax, far_slope = 0.5f / (0.2f * zmax);
+  const float p_rand = static_cast<float>(cfg.random_dropout);
   const uint64_t base = splitmix64(cfg.seed ^ splitmix64(key));
   for (int v = 0; v < H; ++v) {
-    const float* c = clean.ptr<float>(v);
+    const float* c = clean.data() + static_cast<size_t>(v) * W;
     float* o = depth.ptr<float>(v);
     for (int u = 0; u < W; ++u) {
-      const double Z = c[u];
-      if (Z <= 0.0) continue;
-      const uint64_t h1 = splitmix64(base + static_cast<uint64_t>(v) * W + u);
-      const uint64_t h2 = splitmix64(h1);
-      const uint64_t h3 = splitmix64(h2);
-      // drop-out probability: range limits, grazing incidence, random
-      double p_drop = cfg.random_dropout;
-      if (Z < cfg.min_range_m || Z > cfg.max_range_m) p_drop = 1.0;
-      else if (Z > 0.8 * cfg.max_range_m) p_drop += 0.5 * (Z - 0.8 * cfg.max_range_m) / (0.2 * cfg.max_range_m);
+      const float Z = c[u];
+      if (Z <= 0.0f) continue;
+      const uint64_t h = splitmix64(base + static_cast<uint64_t>(v) * W + u);
+      // drop-out probability: range limits, grazing incidence, depth edges, random
+      float p_drop = p_rand;
+      if (Z < zmin || Z > zmax) p_drop = 1.0f;
+      else if (Z > zfar0) p_drop += far_slope * (Z - zfar0);
       if (u > 0 && u + 1 < W && v > 0 && v + 1 < H) {
-        // surface normal from neighbouring back-projected points; ray through the pixel
-        const double zl = c[u - 1], zr = c[u + 1], zu = clean.ptr<float>(v - 1)[u], zd = clean.ptr<float>(v + 1)[u];
+        const float zl = c[u - 1], zr = c[u + 1], zu = c[u - W], zd = c[u + W];
         if (zl > 0 && zr > 0 && zu > 0 && zd > 0) {
-          const Eigen::Vector3d ray((u - K.cx) / K.fx, (v - K.cy) / K.fy, 1.0);
-          auto P = [&](double uu, double vv, double z) {
-            return Eigen::Vector3d((uu - K.cx) / K.fx * z, (vv - K.cy) / K.fy * z, z);
-          };
-          const Eigen::Vector3d du = P(u + 1, v, zr) - P(u - 1, v, zl);
-          const Eigen::Vector3d dv = P(u, v + 1, zd) - P(u, v - 1, zu);
-          const Eigen::Vector3d nrm = du.cross(dv);
-          const double nn = nrm.norm();
-          if (nn > 0) {
-            const double cosi = std::abs(nrm.dot(ray)) / (nn * ray.norm());
-            if (cosi < cos_graze) p_drop += (cos_graze - cosi) / std::max(cos_graze, 1e-6);
+          // tangents from the neighbours' back-projections; normal = du x dv; ray = (xn, yn, 1)
+          const float du0 = xn[u + 1] * zr - xn[u - 1] * zl, du1 = yn[v] * (zr - zl), du2 = zr - zl;
+          const float dv0 = xn[u] * (zd - zu), dv1 = yn[v + 1] * zd - yn[v - 1] * zu, dv2 = zd - zu;
+          const float n0 = du1 * dv2 - du2 * dv1, n1 = du2 * dv0 - du0 * dv2, n2 = du0 * dv1 - du1 * dv0;
+          const float r0 = xn[u], r1 = yn[v];
+          const float nn = n0 * n0 + n1 * n1 + n2 * n2, rr = r0 * r0 + r1 * r1 + 1.0f;
+          if (nn > 0.0f) {
+            const float cosi = std::abs(n0 * r0 + n1 * r1 + n2) / std::sqrt(nn * rr);
+            if (cosi < cos_graze) p_drop += (cos_graze - cosi) * inv_cg;
           }
         } else {
-          p_drop += 0.5;  // depth edge: stereo matching fails next to holes and silhouettes
+          p_drop += 0.5f;  // depth edge: stereo matching fails next to holes and silhouettes
         }
       }
-      if (uniform01(h1) < p_drop) {
+      if (static_cast<float>(h >> 40) * (1.0f / 16777216.0f) < p_drop) {
         o[u] = 0.0f;
         continue;
       }
-      // Gaussian (Box-Muller) range error, sigma growing quadratically with range
-      const double g = std::sqrt(-2.0 * std::log(uniform01(h2))) * std::cos(2.0 * M_PI * uniform01(h3));
-      const double sigma = cfg.sigma0_m + k_quad * Z * Z;
-      o[u] = static_cast<float>(Z + sigma * g);
+      // Gaussian range error, sigma growing quadratically with range
+      o[u] = Z + (sigma0 + k_quad * Z * Z) * kGauss[h & 0xFFFF];
     }
   }
 }

@@ -442,7 +442,6 @@ void UltrasoundSimulator::simulate(const UltrasoundInput& in, UltrasoundFrame* o
     factors(a_u.z() + delta_c, &fma, &fna);
     factors(b_u.z() + delta_c, &fmb, &fnb);
     const double r = s.radius;
-    const double rho_wall2 = std::pow(1.0 + s.wall / r, 2);
     const double reach = r * std::max(fna, fnb) + s.wall + 2.0 * std::max(dx_, dz_);
     // clip to |y_u| <= reach
     double t0 = 0.0, t1 = 1.0;
@@ -474,7 +473,9 @@ void UltrasoundSimulator::simulate(const UltrasoundInput& in, UltrasoundFrame* o
     const float im2a = float(1.0 / std::pow(fma * r, 2)), im2b = float(1.0 / std::pow(fmb * r, 2));
     const float in2a = float(1.0 / std::pow(fna * r, 2)), in2b = float(1.0 / std::pow(fnb * r, 2));
     const float it2 = float(1.0 / (r * r));
-    const float rw2 = float(rho_wall2);
+    const float wallf = float(s.wall);
+    // rho bound for the wall test: the thinnest semi-axis sets how far the wall reaches in rho
+    const float rw2 = float(std::pow(1.0 + s.wall / (r * std::min({fma, fmb, 1.0})), 2));
     for (int i = i0; i <= i1; ++i) {
       const Eigen::Vector3d Pi = o + double(row_z0_[i]) * ez;
       const float q0[3] = {float(Pi.x()) - A[0], float(Pi.y()) - A[1], float(Pi.z()) - A[2]};
@@ -494,11 +495,16 @@ void UltrasoundSimulator::simulate(const UltrasoundInput& in, UltrasoundFrame* o
         if (rho2 < 1.0f) {
           crow[j] = 2;
         } else if (rho2 < rw2 && crow[j] != 2) {
+          // wall: within wall_thickness of the (flattened) lumen boundary along the radial ray,
+          // |v| (1 - 1/rho) < w, so a flattened vessel keeps its wall thickness
           const float vv = v[0] * v[0] + v[1] * v[1] + v[2] * v[2];
-          const float vb = std::abs(v[0] * ezf[0] + v[1] * ezf[1] + v[2] * ezf[2]);
-          const float ca = vv > 0.0f ? vb / std::sqrt(vv) : 1.0f;
-          arow[j] = crow[j] == 1 ? std::max(arow[j], ca) : ca;
-          crow[j] = 1;
+          const float vlen = std::sqrt(vv);
+          if (vlen * (1.0f - 1.0f / std::sqrt(rho2)) < wallf) {
+            const float vb = std::abs(v[0] * ezf[0] + v[1] * ezf[1] + v[2] * ezf[2]);
+            const float ca = vv > 0.0f ? vb / vlen : 1.0f;
+            arow[j] = crow[j] == 1 ? std::max(arow[j], ca) : ca;
+            crow[j] = 1;
+          }
         }
       }
     }
