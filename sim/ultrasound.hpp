@@ -176,6 +176,18 @@ class UltrasoundSimulator {
   std::vector<float> col_att_;              // per-column amplitude factor (attenuation/coupling)
 };
 
+/// The simulator's input from the scene's current state (World::forward or step done):
+/// phantom pose, probe pose, contact and simulated time.
+inline UltrasoundInput ultrasoundInputFromWorld(const World& world, uint64_t noise_seed = 0) {
+  UltrasoundInput in;
+  in.wTp = world.phantomPose();
+  in.wTu = world.probePose();
+  in.contact = world.contact();
+  in.time_us = world.timeUs();
+  in.noise_seed = noise_seed;
+  return in;
+}
+
 /// Writes the B-mode image as PNG and a JSON sidecar (same path, extension .json) with wTu, wTp,
 /// pTu (4x4 row-major), time_us, pixel spacing (m), width/depth (m), force (N), indentation (m),
 /// in_contact. Atomic (temp file + rename). @throws std::runtime_error naming the path.

@@ -50,11 +50,8 @@ TEST(RgbdWorld, UltrasoundFromWorldState) {
   World world(sceneConfig());
   world.forward();
   UltrasoundSimulator us(world.phantom());
-  UltrasoundInput in;
-  in.wTp = world.phantomPose();
-  in.wTu = world.probePose();
-  in.contact = world.contact();
-  in.time_us = world.timeUs();
+  const UltrasoundInput in = ultrasoundInputFromWorld(world);
+  EXPECT_TRUE(in.wTu.isApprox(world.probePose()));
   const UltrasoundFrame f = us.simulate(in);
   ASSERT_EQ(f.image.rows, 384);
   ASSERT_EQ(f.image.cols, 256);
