@@ -1,5 +1,6 @@
 // Visual-model hot paths: re-slicing the sweep volume at the predicted probe plane (budget
 // <= 0.5 ms for 256 x 384 on one core) and compounding live frames into the volume.
+#include "expert/console.hpp"
 #include "expert/reslice.hpp"
 #include "expert/sweep_volume.hpp"
 #include "tests/expert/sweep_synthetic.hpp"
@@ -87,6 +88,35 @@ void BM_CompoundWholeSweep(benchmark::State& state) {
   state.counters["frames"] = double(sweep().size());
 }
 BENCHMARK(BM_CompoundWholeSweep)->Unit(benchmark::kMillisecond)->Iterations(3);
+
+/// One 1280 x 720 console frame: preview with mask, live US, RGB 640 x 480, 20k-point cloud,
+/// robot ghost and probe plane.
+void BM_ConsoleCompose(benchmark::State& state) {
+  const SweepVolume& vol = volume();
+  const Eigen::Isometry3d sTu = downwardProbe({0.002, 0.001, -0.001}, 25 * kDeg, 12 * kDeg);
+  const ResliceResult pre = reslice(vol, sTu, ImageGeometry::defaultProbe());
+  const cv::Mat live = sweep()[10].image;
+  cv::Mat3b rgb(480, 640, cv::Vec3b(40, 90, 140));
+  std::vector<Eigen::Vector3d> cloud;
+  for (int i = 0; i < 20000; ++i) cloud.emplace_back(0.4 + 0.001 * (i % 200), -0.05 + 0.001 * (i / 200), 0.06);
+  ExpertConsole console;
+  ConsoleInput in;
+  in.preview = &pre.image;
+  in.preview_mask = &pre.mask;
+  in.preview_coverage = pre.coverage;
+  in.live_us = &live;
+  in.rgb = &rgb;
+  in.points_s = &cloud;
+  in.robot_commanded_s = {{0, 0, 0}, {0, 0, 0.333}, {0.1, 0, 0.6}, {0.4, 0, 0.4}, {0.5, 0, 0.2}};
+  in.has_probe = true;
+  in.probe_sTu = sTu;
+  in.sweep_box = &vol.grid();
+  for (auto _ : state) {
+    const cv::Mat3b& img = console.compose(in);
+    benchmark::DoNotOptimize(img.data);
+  }
+}
+BENCHMARK(BM_ConsoleCompose)->Unit(benchmark::kMillisecond);
 
 }  // namespace
 
