@@ -59,7 +59,7 @@ RunSummary runLockstep(const Scenario& s, const std::string& out_dir, const Prog
   RunSummary sum;
   double depth_offset = 0.0;  // m, along -z_p: the force-pressing admittance
   Eigen::Vector3d goal_w = world.probePose().translation();
-  double sq_err = 0.0, sq_err_free = 0.0, press_force_sum = 0.0;
+  double sq_err = 0.0, sq_err_t = 0.0, sq_err_free = 0.0, press_force_sum = 0.0;
   uint64_t n_err = 0, n_err_free = 0, n_press = 0;
   double force_target = 0.0;
   int last_decile = -1;
@@ -72,7 +72,7 @@ RunSummary runLockstep(const Scenario& s, const std::string& out_dir, const Prog
       Eigen::Isometry3d pTu = scriptedProbePose(s.waypoints, toSeconds(t), &force_target);
       if (force_target > 0.0) {
         depth_offset += dtg * s.force_gain_m_per_ns * (force_target - fn);
-        depth_offset = std::clamp(depth_offset, -0.01, 0.03);
+        depth_offset = std::clamp(depth_offset, -0.01, s.max_press_depth_m);
       } else {
         depth_offset -= std::clamp(depth_offset, -0.02 * dtg, 0.02 * dtg);
       }
@@ -98,7 +98,13 @@ RunSummary runLockstep(const Scenario& s, const std::string& out_dir, const Prog
       const auto& st = f.robot().lastState();
       const Eigen::Isometry3d wTu = world.probePose();
       const Eigen::Quaterniond qu(wTu.linear());
-      const double e = (wTu.translation() - goal_w).norm();
+      const Eigen::Vector3d d = wTu.translation() - goal_w;
+      const double e = d.norm();
+      // in the surface plane: the force loop commands the goal below the surface on purpose
+      const Eigen::Vector3d n = world.phantomPose().linear().col(2);
+      const double et = (d - d.dot(n) * n).norm();
+      sq_err_t += et * et;
+      sum.final_drift_m = et;
       sq_err += e * e;
       ++n_err;
       if (!c.in_contact) {
@@ -144,6 +150,7 @@ RunSummary runLockstep(const Scenario& s, const std::string& out_dir, const Prog
   sum.ik_failures = sc.rejected_ik;
   sum.final_error_m = (world.probePose().translation() - goal_w).norm();
   sum.tracking_rms_m = n_err ? std::sqrt(sq_err / n_err) : 0.0;
+  sum.tracking_rms_tangential_m = n_err ? std::sqrt(sq_err_t / n_err) : 0.0;
   sum.tracking_rms_free_m = n_err_free ? std::sqrt(sq_err_free / n_err_free) : 0.0;
   sum.mean_press_force_n = n_press ? press_force_sum / n_press : 0.0;
   sum.wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
@@ -164,6 +171,8 @@ RunSummary runLockstep(const Scenario& s, const std::string& out_dir, const Prog
   j["tracking_rms_free_m"] = sum.tracking_rms_free_m;
   j["tracking_max_m"] = sum.tracking_max_m;
   j["final_error_m"] = sum.final_error_m;
+  j["tracking_rms_tangential_m"] = sum.tracking_rms_tangential_m;
+  j["final_drift_m"] = sum.final_drift_m;
   j["ik_failures"] = sum.ik_failures;
   j["torque_clipped_cycles"] = sum.torque_clipped_cycles;
   j["control_cycles"] = sum.control_cycles;

@@ -20,7 +20,11 @@ struct RunSummary {
   double tracking_rms_m = 0.0;          ///< probe position vs its goal, sampled at the log rate
   double tracking_max_m = 0.0;
   double tracking_rms_free_m = 0.0;     ///< the same, only while out of contact
-  double final_error_m = 0.0;           ///< probe-goal distance at the end (drift)
+  double final_error_m = 0.0;           ///< probe-goal distance at the end
+  /// Tangential (surface-plane) components: the force loop puts the goal below the surface on
+  /// purpose, so drift and tracking along the surface exclude the normal direction.
+  double tracking_rms_tangential_m = 0.0;
+  double final_drift_m = 0.0;           ///< tangential probe-goal distance at the end
   uint64_t ik_failures = 0;
   uint64_t torque_clipped_cycles = 0;
   uint64_t control_cycles = 0;

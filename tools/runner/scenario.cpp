@@ -90,6 +90,7 @@ Scenario loadScenario(const std::string& path) {
   const Config g = c.child("goal");
   g.getEnum("type", "probe_waypoints", {"probe_waypoints"});
   s.force_gain_m_per_ns = g.getDouble("force_gain_m_per_ns", 2e-3, 0.0, 0.01);
+  s.max_press_depth_m = g.getDouble("max_press_depth_m", 0.03, 0.0, 0.2);
   double t_prev = -1.0;
   for (const Config& w : g.child("waypoints", true).elements()) {
     Waypoint wp;

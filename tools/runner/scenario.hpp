@@ -52,6 +52,7 @@ struct Scenario {
   // goal
   std::vector<Waypoint> waypoints;
   double force_gain_m_per_ns = 2e-3;  ///< admittance of the force-pressing loop (m/s per N)
+  double max_press_depth_m = 0.03;    ///< the force loop moves the goal at most this far below the path
   // outputs
   bool write_frames = true;
   bool write_video = true;
