@@ -149,6 +149,9 @@ SweepVolume::SweepVolume(const VolumeGrid& grid, const SweepVolumeConfig& config
   if (config.fill_radius_vox < 0 || config.fill_radius_vox > 8)
     throw std::invalid_argument("SweepVolume: fill_radius_vox must be in [0,8], got " +
                                 std::to_string(config.fill_radius_vox));
+  if (config.live_fill_radius_vox < 0 || config.live_fill_radius_vox > 8)
+    throw std::invalid_argument("SweepVolume: live_fill_radius_vox must be in [0,8], got " +
+                                std::to_string(config.live_fill_radius_vox));
   const size_t n = grid.voxelCount();
   sum_.assign(n, 0.0f);
   weight_.assign(n, 0.0f);
@@ -265,10 +268,13 @@ void SweepVolume::integrate(const PosedImage& frame) {
   stats_.integrate_s += nowS() - t0;
 }
 
-void SweepVolume::refresh() {
+void SweepVolume::refresh(int fill_radius_vox) {
   if (!dirty_) return;
+  if (fill_radius_vox < 0 || fill_radius_vox > 8)
+    throw std::invalid_argument("SweepVolume::refresh: fill radius must be in [0,8], got " +
+                                std::to_string(fill_radius_vox));
   const double t0 = nowS();
-  const int R = config_.fill_radius_vox;
+  const int R = fill_radius_vox;
   const int n[3] = {grid_.nx, grid_.ny, grid_.nz};
   int dlo[3], dhi[3], alo[3], ahi[3], an[3];
   for (int a = 0; a < 3; ++a) {
@@ -283,7 +289,7 @@ void SweepVolume::refresh() {
       for (int j = dlo[1]; j <= dhi[1]; ++j)
         for (int i = dlo[0]; i <= dhi[0]; ++i) {
           const size_t v = idx(i, j, k);
-          display_[v] = weight_[v] > 0 ? toDisplay(sum_[v] / weight_[v]) : 0;
+          if (weight_[v] > 0) display_[v] = toDisplay(sum_[v] / weight_[v]);
         }
   } else {
     // normalised convolution: num = K * (mean * measured), den = K * measured

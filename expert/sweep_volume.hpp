@@ -108,6 +108,10 @@ struct SweepVolumeConfig {
   /// A hole is filled only if the kernel weight of measured neighbours is at least this fraction
   /// of the weight of the full kernel (keeps the filled region from growing past sweep edges).
   double fill_min_fraction = 0.02;
+  /// Hole-filling radius used by integrateLive(). 0 (default) = live frames only update voxels
+  /// they measured (a live frame's pixels are denser than the voxels, so its own plane has no
+  /// holes) and leave hole-filled voxels as they are: ~10x cheaper per live frame.
+  int live_fill_radius_vox = 0;
 };
 
 /// Compounding statistics (for reports and benchmarks).
@@ -131,14 +135,18 @@ class SweepVolume {
   /// volume is not updated until refresh(). Throws std::invalid_argument on an empty image or
   /// non-positive spacing.
   void integrate(const PosedImage& frame);
-  /// Integrate + refresh of the touched region: the call for each incoming live frame.
+  /// Integrate + refresh of the touched region with live_fill_radius_vox: the call for each
+  /// incoming live frame.
   void integrateLive(const PosedImage& frame) {
     integrate(frame);
-    refresh();
+    refresh(config_.live_fill_radius_vox);
   }
-  /// Recomputes display voxels (mean, then hole filling) in the region touched since the last
-  /// refresh, grown by the fill radius.
-  void refresh();
+  /// Recomputes display voxels (mean, then hole filling with fill_radius_vox) in the region
+  /// touched since the last refresh, grown by the fill radius.
+  void refresh() { refresh(config_.fill_radius_vox); }
+  /// Same with an explicit radius; radius 0 updates measured voxels only and keeps the display
+  /// value of unmeasured ones (earlier hole filling survives).
+  void refresh(int fill_radius_vox);
 
   const VolumeGrid& grid() const { return grid_; }
   const SweepVolumeConfig& config() const { return config_; }

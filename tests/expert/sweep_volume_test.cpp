@@ -150,6 +150,29 @@ TEST(SweepVolume, HoleFillingClosesGapsBetweenSparseFrames) {
   std::printf("coverage between frames: fill radius 0 -> %.3f, radius 2 -> %.3f\n", without, with);
   EXPECT_LT(without, 0.5);
   EXPECT_GT(with, 0.95);
+
+  // a live frame (refreshed without hole filling) must not erase the filled voxels around it
+  SweepVolumeConfig cfg;
+  cfg.splatting = Splatting::kNearest;
+  cfg.fill_radius_vox = 2;
+  SweepVolume vol = SweepVolume::fromSweep(frames, 0.0003, 0.001, cfg);
+  const Eigen::Isometry3d between = downwardProbe({0, 0.0005, 0});
+  const ResliceResult before = reslice(vol, between, g);
+  const ResliceResult at_before = reslice(vol, frames[6].sTu, g);
+  PosedImage live = frames[6];  // y = 0
+  live.image = frames[6].image.clone();
+  live.image.setTo(90);
+  vol.integrateLive(live);
+  const ResliceResult after = reslice(vol, between, g);
+  EXPECT_GT(after.coverage, 0.95);
+  EXPECT_NEAR(after.coverage, before.coverage, 1e-9);
+  // the live plane itself moved towards the new content (mean compounding with the old frame;
+  // the trilinear reslice also reads the neighbouring hole-filled voxel planes)
+  const ResliceResult at = reslice(vol, frames[6].sTu, g);
+  const double m_before = cv::mean(at_before.image, at_before.mask)[0];
+  const double m_after = cv::mean(at.image, at.mask)[0];
+  EXPECT_LT(m_after, m_before - 5.0);
+  EXPECT_GT(m_after, 90.0);
 }
 
 TEST(SweepVolume, LiveFramesUpdateTheVolume) {
