@@ -79,6 +79,7 @@ void JointImpedanceController::processGoal(const GoalIn& g) {
   ++c_received_;
   if (!valid) {  // no robot state yet: nothing to seed the IK with
     ++c_stale_;
+    ++c_no_state_;
     return;
   }
   const Safety::GoalVerdict v = safety_.checkGoal(g.utime, g.sTf, kin_.forward(q_m), now, nullptr);
@@ -126,6 +127,7 @@ SafetyCounters JointImpedanceController::counters() const {
   c.rejected_stale = c_stale_;
   c.rejected_jump = c_jump_;
   c.rejected_ik = c_ik_;
+  c.rejected_no_state = c_no_state_;
   return c;
 }
 
@@ -169,6 +171,7 @@ Torques JointImpedanceController::update(const RobotState& s, double period_s) {
     hist_head_ = (hist_head_ + 1) % int(hist_.size());
     hist_n_ = std::min(hist_n_ + 1, int(hist_.size()));
     v_goal_.setZero();
+    if (!cfg_.feedforward_goal_velocity || hist_n_ < 2) v_filt_.setZero();
     if (cfg_.feedforward_goal_velocity && hist_n_ >= 2) {
       const int64_t win = int64_t(cfg_.feedforward_window_s * 1e6);
       const Past* ref = nullptr;
@@ -179,7 +182,14 @@ Torques JointImpedanceController::update(const RobotState& s, double period_s) {
         if (newest.goal_utime - p.utime >= win) break;
       }
       if (ref && newest.goal_utime > ref->utime) {
-        v_goal_ = (newest.q - ref->q) / (1e-6 * double(newest.goal_utime - ref->utime));
+        const double dtg = 1e-6 * double(newest.goal_utime - ref->utime);
+        const Vec7 v_raw = (newest.q - ref->q) / dtg;
+        // low-pass over the goal stream: a jittery (incoherent) goal stream averages out
+        const double tau = cfg_.feedforward_filter_s;
+        const double step = 1e-6 * double(newest.goal_utime - prev_goal_utime_);
+        const double alpha = tau > 0 ? std::min(1.0, step / (tau + step)) : 1.0;
+        v_filt_ += alpha * (v_raw - v_filt_);
+        v_goal_ = v_filt_;
         double scale = 1.0;
         for (int i = 0; i < kDof; ++i)
           scale = std::min(scale, 0.9 * cfg_.otg_limits.v_max[i] /
@@ -188,6 +198,7 @@ Torques JointImpedanceController::update(const RobotState& s, double period_s) {
       }
     }
     goal_utime_ = newest.goal_utime;
+    prev_goal_utime_ = newest.goal_utime;
     q_goal_ = newest.q;
     last_goal_us_ = now;
     tel_.goal_seq = newest.seq;
@@ -214,6 +225,8 @@ Torques JointImpedanceController::update(const RobotState& s, double period_s) {
     target += Jp.transpose() * A.ldlt().solve(off);
   }
   Vec7 target_v = v_goal_;
+  // while the force limit pushes the goal back, stop at the goal: no feed-forward
+  if (off.squaredNorm() > 1e-12) target_v.setZero();
   if (target_v.squaredNorm() > 0) {
     // extrapolate the goal over its age (IK latency + transport)
     const double age = std::min(cfg_.feedforward_max_horizon_s,
@@ -268,6 +281,8 @@ Torques JointImpedanceController::update(const RobotState& s, double period_s) {
   tau = safety_.limitTorque(tau, dt, c2_);
 
   tel_.q_goal = target;
+  tel_.v_goal = otg_in_.target_velocity;
+  tel_.otg_duration = otg_out_.trajectory.duration;
   tel_.q_n = q_n;
   tel_.dq_n = dq_n;
   tel_.q_d = q_d;

@@ -51,6 +51,7 @@ struct JointImpedanceConfig {
   /// when no goal arrived for `feedforward_timeout_s`; it is scaled into the OTG limits.
   bool feedforward_goal_velocity = true;
   double feedforward_window_s = 0.01;
+  double feedforward_filter_s = 0.02;  ///< low-pass time constant of the v_g estimate (s)
   double feedforward_timeout_s = 0.05;
   double feedforward_max_horizon_s = 0.1;  ///< cap on the extrapolation over the goal age (s)
   /// IK seed (and argmin reference): the measured q_m (the paper), or the previous IK solution
@@ -101,7 +102,9 @@ class JointImpedanceController {
   SafetyCounters counters() const;
 
   struct Telemetry {
-    Vec7 q_goal = Vec7::Zero();  ///< current OTG target q_g (+ back-off), rad
+    Vec7 q_goal = Vec7::Zero();  ///< current OTG target q_g (+ back-off, extrapolation), rad
+    Vec7 v_goal = Vec7::Zero();  ///< OTG target velocity used this cycle (rad/s)
+    double otg_duration = 0;     ///< planned OTG duration this cycle (s)
     Vec7 q_n = Vec7::Zero(), dq_n = Vec7::Zero();
     Vec7 q_d = Vec7::Zero(), dq_d = Vec7::Zero();
     Vec7 tau = Vec7::Zero();
@@ -142,7 +145,7 @@ class JointImpedanceController {
 
   // thread-1 counters
   std::atomic<uint64_t> c_received_{0}, c_accepted_{0}, c_invalid_{0}, c_stale_{0}, c_jump_{0},
-      c_ik_{0};
+      c_ik_{0}, c_no_state_{0};
   std::atomic<uint64_t> seq_{0};
   std::atomic<int64_t> last_ik_ns_{0};
   std::atomic<bool> running_{false};
@@ -161,7 +164,8 @@ class JointImpedanceController {
   OtgOutput otg_out_;
   Vec7 q_goal_ = Vec7::Zero(), q_last_ = Vec7::Zero();
   Vec7 v_goal_ = Vec7::Zero();  // feed-forward goal velocity (rad/s)
-  int64_t goal_utime_ = 0;
+  int64_t goal_utime_ = 0, prev_goal_utime_ = 0;
+  Vec7 v_filt_ = Vec7::Zero();
   struct Past {
     int64_t utime;
     Vec7 q;

@@ -28,7 +28,7 @@ struct SafetyConfig {
   /// `backoff_max_m`; below it the shift relaxes back with time constant `backoff_release_s`.
   double force_limit_n = 30.0;
   double backoff_rate_m_per_ns = 0.01;
-  double backoff_max_m = 0.03;
+  double backoff_max_m = 0.10;
   double backoff_release_s = 0.5;
   /// Watchdog: goals older than this at arrival are rejected (s); <= 0 disables.
   double goal_max_age_s = 0.25;
@@ -45,7 +45,8 @@ struct SafetyCounters {
   uint64_t goals_received = 0;
   uint64_t goals_accepted = 0;
   uint64_t rejected_invalid = 0;      ///< non-finite or non-rotation goals
-  uint64_t rejected_stale = 0;        ///< older than goal_max_age_s
+  uint64_t rejected_stale = 0;        ///< older than goal_max_age_s (includes rejected_no_state)
+  uint64_t rejected_no_state = 0;     ///< arrived before the first control cycle (no q_m yet)
   uint64_t rejected_jump = 0;         ///< too far from the current pose
   uint64_t rejected_ik = 0;           ///< IK found no solution (the last goal is kept)
   uint64_t watchdog_holds = 0;        ///< times the watchdog started a hold
