@@ -85,6 +85,7 @@ std::vector<MarkerDetection> detectMarkers(const cv::Mat& image, const CameraInt
   const auto dict = cv::aruco::getPredefinedDictionary(dictionary);
   auto prm = cv::aruco::DetectorParameters::create();
   prm->cornerRefinementMethod = cv::aruco::CORNER_REFINE_SUBPIX;
+  prm->cornerRefinementWinSize = 3;  // 7 x 7 px: stays inside the quiet zone of small, oblique markers
   std::vector<std::vector<cv::Point2f>> corners;
   std::vector<int> ids;
   cv::aruco::detectMarkers(grey, dict, corners, ids, prm);
@@ -286,29 +287,99 @@ HandEyeResult solveHandEyeSeparable(const std::vector<HandEyeSample>& samples, c
   return evaluateHandEye(samples, nullptr, sTr);
 }
 
-HandEyeResult refineHandEyeReprojection(const std::vector<HandEyeSample>& samples, const CameraIntrinsics& K,
-                                        const Eigen::Isometry3d& sTr_initial) {
+namespace {
+Eigen::Isometry3d refineOnce(const std::vector<const HandEyeSample*>& samples, const CameraIntrinsics& K,
+                             const Eigen::Isometry3d& sTr0) {
   std::vector<cv::Point3d> obj;
   std::vector<cv::Point2d> img;
-  for (const auto& s : samples) {
-    if (!s.has_corners) continue;
-    const auto c = markerCorners(s.size_m);
+  for (const auto* s : samples) {
+    const auto c = markerCorners(s->size_m);
     for (int i = 0; i < 4; ++i) {
-      const Eigen::Vector3d p = s.sTa * c[i];
+      const Eigen::Vector3d p = s->sTa * c[i];
       obj.emplace_back(p.x(), p.y(), p.z());
-      img.emplace_back(s.corners_px[i].x(), s.corners_px[i].y());
+      img.emplace_back(s->corners_px[i].x(), s->corners_px[i].y());
     }
   }
-  if (obj.size() < 4) {
+  cv::Vec3d rv, tv;
+  toRvecTvec(sTr0.inverse(), rv, tv);
+  cv::solvePnP(obj, img, K.K(), distortionMat(K), rv, tv, true, cv::SOLVEPNP_ITERATIVE);
+  return fromRvecTvec(rv, tv).inverse();
+}
+double sampleReprojectionRms(const HandEyeSample& s, const CameraIntrinsics& K, const Eigen::Isometry3d& rTs) {
+  const auto c = markerCorners(s.size_m);
+  double ss = 0.0;
+  for (int i = 0; i < 4; ++i) {
+    const Eigen::Vector3d p = rTs * (s.sTa * c[i]);
+    if (p.z() <= 0) return INFINITY;
+    const Eigen::Vector2d uv(K.fx * p.x() / p.z() + K.cx, K.fy * p.y() / p.z() + K.cy);
+    ss += (uv - s.corners_px[i]).squaredNorm();
+  }
+  return std::sqrt(ss / 4.0);
+}
+}  // namespace
+
+HandEyeResult refineHandEyeReprojection(const std::vector<HandEyeSample>& samples, const CameraIntrinsics& K,
+                                        const Eigen::Isometry3d& sTr_initial, double outlier_px) {
+  std::vector<const HandEyeSample*> use;
+  for (const auto& s : samples)
+    if (s.has_corners && s.size_m > 0.0) use.push_back(&s);
+  if (use.empty()) throw std::invalid_argument("refineHandEyeReprojection: no sample with corners (need >= 1 marker view)");
+  Eigen::Isometry3d sTr = refineOnce(use, K, sTr_initial);
+  // views whose corners disagree with the common solution (partly occluded, blurred) are dropped
+  for (int round = 0; round < 2 && outlier_px > 0.0; ++round) {
+    std::vector<double> e;
+    for (const auto* s : use) e.push_back(sampleReprojectionRms(*s, K, sTr.inverse()));
+    std::vector<double> sorted = e;
+    std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
+    const double thr = std::max(outlier_px, 3.0 * sorted[sorted.size() / 2]);
+    std::vector<const HandEyeSample*> keep;
+    for (std::size_t i = 0; i < use.size(); ++i)
+      if (e[i] <= thr) keep.push_back(use[i]);
+    if (keep.size() == use.size() || keep.size() < 2) break;
+    use = keep;
+    sTr = refineOnce(use, K, sTr);
+  }
+  std::vector<HandEyeSample> inliers;
+  for (const auto* s : use) inliers.push_back(*s);
+  return evaluateHandEye(inliers, &K, sTr);
+}
+
+HandEyeCalibrator::HandEyeCalibrator(const ctrl::Kinematics& kin, std::vector<MarkerModel> markers,
+                                     const CameraIntrinsics& K, int dictionary)
+    : kin_(kin), markers_(std::move(markers)), K_(K), dictionary_(dictionary) {
+  if (markers_.empty()) throw std::invalid_argument("HandEyeCalibrator: no marker models");
+  if (!(K.fx > 0.0 && K.fy > 0.0)) {
     std::ostringstream os;
-    os << "refineHandEyeReprojection: " << obj.size() << " corners, need >= 4";
+    os << "HandEyeCalibrator: intrinsics fx = " << K.fx << ", fy = " << K.fy << " must be > 0";
     throw std::invalid_argument(os.str());
   }
-  cv::Vec3d rv, tv;
-  toRvecTvec(sTr_initial.inverse(), rv, tv);
-  cv::solvePnP(obj, img, K.K(), distortionMat(K), rv, tv, true, cv::SOLVEPNP_ITERATIVE);
-  const Eigen::Isometry3d sTr = fromRvecTvec(rv, tv).inverse();
-  return evaluateHandEye(samples, &K, sTr);
+  for (const auto& m : markers_) {
+    linkPoseInBase(kin_, ctrl::Vec7::Zero(), m.link);  // throws early for an unknown link
+    sizes_[m.id] = m.size_m;
+  }
+}
+
+int HandEyeCalibrator::addView(const cv::Mat& image, const ctrl::Vec7& q) {
+  auto det = detectMarkers(image, K_, sizes_, dictionary_);
+  det.erase(std::remove_if(det.begin(), det.end(),
+                           [&](const MarkerDetection& d) { return d.reprojection_rms_px > max_view_reprojection_px; }),
+            det.end());
+  const auto s = makeHandEyeSamples(kin_, q, markers_, det);
+  samples_.insert(samples_.end(), s.begin(), s.end());
+  ++views_;
+  return static_cast<int>(s.size());
+}
+
+HandEyeResult HandEyeCalibrator::solve(bool refine, const SeparableOptions& opt) const {
+  if (samples_.empty())
+    throw std::invalid_argument("HandEyeCalibrator::solve: no marker detected in " + std::to_string(views_) + " views");
+  HandEyeResult r = solveHandEyeSeparable(samples_, {}, opt);
+  if (refine) {
+    const int inliers = r.samples;
+    r = refineHandEyeReprojection(samples_, K_, r.sTr);
+    r.samples = std::min(inliers, r.samples);
+  }
+  return r;
 }
 
 PivotResult pivotCalibration(const std::vector<Eigen::Isometry3d>& sTf) {

@@ -123,12 +123,43 @@ struct SeparableOptions {
 HandEyeResult solveHandEyeSeparable(const std::vector<HandEyeSample>& samples, const std::vector<double>& weights = {},
                                     const SeparableOptions& opt = {});
 /// Refines sTr by minimising the reprojection error of every corner of every sample with
-/// corners (Levenberg-Marquardt, solvePnP ITERATIVE from the initial guess). Needs >= 4 corners.
+/// corners (Levenberg-Marquardt, solvePnP ITERATIVE from the initial guess): all views of all
+/// robot poses form one PnP problem, the robot being the calibration rig. Views whose corner
+/// RMS exceeds max(outlier_px, 3 x the median) are dropped (up to two rounds; 0 = keep all).
+/// The result's residuals and `samples` are over the kept views.
+/// @throws std::invalid_argument if no sample has corners.
 HandEyeResult refineHandEyeReprojection(const std::vector<HandEyeSample>& samples, const CameraIntrinsics& K,
-                                        const Eigen::Isometry3d& sTr_initial);
+                                        const Eigen::Isometry3d& sTr_initial, double outlier_px = 1.5);
 /// Residuals of a given sTr against the samples (fills the RMS fields).
 HandEyeResult evaluateHandEye(const std::vector<HandEyeSample>& samples, const CameraIntrinsics* K,
                               const Eigen::Isometry3d& sTr);
+
+/// A calibration run: feed RGB images with the joint angles the robot held while each was taken
+/// (robot still), then solve. What a real station does with its camera stream and robot state.
+class HandEyeCalibrator {
+ public:
+  /// @throws std::invalid_argument for no markers or intrinsics with non-positive focal lengths.
+  HandEyeCalibrator(const ctrl::Kinematics& kin, std::vector<MarkerModel> markers, const CameraIntrinsics& K,
+                    int dictionary = 0);
+  /// Detects the known markers in `image` (RGB/grey) taken at joint angles q; returns how many
+  /// were used (detections with a reprojection RMS above max_view_reprojection_px are dropped).
+  int addView(const cv::Mat& image, const ctrl::Vec7& q);
+  /// Separable solution, then (refine) the reprojection refinement over all corners.
+  /// @throws std::invalid_argument if no marker was ever seen.
+  HandEyeResult solve(bool refine = true, const SeparableOptions& opt = {}) const;
+  const std::vector<HandEyeSample>& samples() const { return samples_; }
+  int views() const { return views_; }
+  double max_view_reprojection_px = 2.0;
+
+ private:
+  const ctrl::Kinematics& kin_;
+  std::vector<MarkerModel> markers_;
+  std::map<int, double> sizes_;
+  CameraIntrinsics K_;
+  int dictionary_;
+  std::vector<HandEyeSample> samples_;
+  int views_ = 0;
+};
 
 /// Pivot calibration: sTf_i * tip_f = pivot_s for all i. Linear least squares in (tip_f, pivot_s).
 struct PivotResult {

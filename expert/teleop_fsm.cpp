@@ -159,4 +159,29 @@ TeleopOutput TeleopFsm::step(const TeleopInput& in) {
   return out;
 }
 
+TeleopLoop::Tick TeleopLoop::step(const HandTarget& hand, const Eigen::Isometry3d& sTf_measured,
+                                  bool robot_state_valid) {
+  Tick t;
+  t.device = dev_.step(hand, force_m_);
+  TeleopInput in;
+  in.utime = t.device.utime;
+  in.mTh = t.device.mTh;
+  in.buttons = t.device.buttons;
+  in.sTf_measured = sTf_measured;
+  in.robot_state_valid = robot_state_valid;
+  t.teleop = fsm_.step(in);
+  const TeleopMapping& map = fsm_.mapping();
+  t.hip_s = map.hipInBase(t.device.mTh);
+  force_m_.setZero();
+  if (t.teleop.haptics_enabled && fx_) {
+    if (prev_state_ != TeleopState::Teleoperation && prev_state_ != TeleopState::Indexing) fx_->reset(t.hip_s);
+    t.fixture = fx_->update(t.hip_s, map.vectorToBase(t.device.velocity_mps));
+    force_m_ = map.forceToMaster(t.fixture.force_n);
+  }
+  t.force_m = force_m_;
+  prev_state_ = t.teleop.state;
+  last_ = t;
+  return t;
+}
+
 }  // namespace vhmmt::expert

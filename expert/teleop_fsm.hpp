@@ -24,6 +24,7 @@
 #include "comm/time.hpp"
 #include "expert/haptic_device.hpp"
 #include "expert/teleop_mapping.hpp"
+#include "expert/virtual_fixture.hpp"
 #include "vhmmt_msgs/sm_event_t.hpp"
 
 namespace vhmmt::expert {
@@ -109,6 +110,38 @@ class TeleopFsm {
   utime_t last_log_ = -1;
   std::vector<TeleopTransition> transitions_;
   std::vector<std::pair<utime_t, double>> align_log_;
+};
+
+/// The expert's 1 kHz servo tick wired together: device + hand -> state machine -> fixture ->
+/// force for the next tick. Holds references; all objects must outlive it. Order per tick:
+///  1. the device integrates one period with the hand target and the force from the last tick;
+///  2. the FSM turns the device state (and the latest robot state) into a goal;
+///  3. in Teleoperation the fixture renders at the HIP (mapped into s) and the force is mapped
+///     back into the device base; otherwise the force is zero and the proxy is left alone
+///     (the HIP in s is continuous across re-indexing, so the proxy stays valid); on entering
+///     Teleoperation from Alignment the proxy is reset onto the HIP.
+class TeleopLoop {
+ public:
+  struct Tick {
+    HapticDeviceState device;
+    TeleopOutput teleop;
+    FixtureOutput fixture;                                // valid if teleop.haptics_enabled
+    Eigen::Vector3d force_m = Eigen::Vector3d::Zero();    ///< command for the next device tick (N, m)
+    Eigen::Vector3d hip_s = Eigen::Vector3d::Zero();      ///< HIP in s (m)
+  };
+  /// fixture may be null (no haptic model yet: zero force).
+  TeleopLoop(HapticDevice& device, TeleopFsm& fsm, VirtualFixture* fixture) : dev_(device), fsm_(fsm), fx_(fixture) {}
+  Tick step(const HandTarget& hand, const Eigen::Isometry3d& sTf_measured, bool robot_state_valid);
+  void setFixture(VirtualFixture* fixture) { fx_ = fixture; }
+  const Tick& last() const { return last_; }
+
+ private:
+  HapticDevice& dev_;
+  TeleopFsm& fsm_;
+  VirtualFixture* fx_;
+  Eigen::Vector3d force_m_ = Eigen::Vector3d::Zero();
+  TeleopState prev_state_ = TeleopState::Idle;
+  Tick last_;
 };
 
 }  // namespace vhmmt::expert

@@ -64,7 +64,7 @@ MarkerAssets buildMarkerAssets(const std::vector<MarkerPlacement>& markers, cons
     g << "      <geom name=\"marker_" << mk.id << "\" type=\"box\" size=\"" << num(half) << " " << num(half) << " "
       << num(0.5 * mk.thickness_m) << "\" pos=\"" << num(c.x()) << " " << num(c.y()) << " " << num(c.z())
       << "\" quat=\"" << num(q.w()) << " " << num(q.x()) << " " << num(q.y()) << " " << num(q.z()) << "\" material=\"mat_"
-      << name << "\" contype=\"0\" conaffinity=\"0\" density=\"0\"/>\n";
+      << name << "\" contype=\"0\" conaffinity=\"0\" density=\"100\"/>\n";
     out.body_xml[mk.body] += g.str();
   }
   out.assets_xml = assets.str();
@@ -79,14 +79,15 @@ void addMarkersTo(WorldConfig& cfg, const MarkerAssets& assets) {
 std::vector<MarkerPlacement> defaultRobotMarkers() {
   std::vector<MarkerPlacement> v;
   // four markers around the probe holder, glued to the flange body (panda_link8 = frame f):
-  // tangent to a 31 mm radius around the flange z axis, 30 mm below the flange, facing outwards,
+  // 40 mm squares on 50 mm plates tangent to a 31 mm radius around the flange z axis, 30 mm
+  // below the flange, facing outwards,
   // image "up" towards the robot (-z_f)
   for (int k = 0; k < 4; ++k) {
     const double phi = k * 0.5 * 3.14159265358979323846;
     MarkerPlacement m;
     m.id = k;
     m.body = "panda_link8";
-    m.size_m = 0.03;
+    m.size_m = 0.04;
     m.quiet_zone_m = 0.005;
     const Eigen::Vector3d z(std::cos(phi), std::sin(phi), 0.0);
     const Eigen::Vector3d y(0, 0, -1);
@@ -95,14 +96,16 @@ std::vector<MarkerPlacement> defaultRobotMarkers() {
     m.bodyTa.translation() = 0.031 * z + Eigen::Vector3d(0, 0, 0.03);
     v.push_back(m);
   }
-  // two markers on the robot base plate, facing up
+  // two markers on wedges on the robot base plate, tilted 40 deg about y towards +x (where the
+  // RGB-D camera of the default scene stands), so that they are not seen at a grazing angle
   for (int k = 0; k < 2; ++k) {
     MarkerPlacement m;
     m.id = 10 + k;
     m.body = "panda_link0";
-    m.size_m = 0.05;
-    m.quiet_zone_m = 0.008;
-    m.bodyTa.translation() = Eigen::Vector3d(0.16, k == 0 ? 0.14 : -0.14, 0.001);
+    m.size_m = 0.08;
+    m.quiet_zone_m = 0.01;
+    m.bodyTa.linear() = Eigen::AngleAxisd(40.0 * 3.14159265358979323846 / 180.0, Eigen::Vector3d::UnitY()).toRotationMatrix();
+    m.bodyTa.translation() = Eigen::Vector3d(0.20, k == 0 ? 0.18 : -0.18, 0.04);
     v.push_back(m);
   }
   return v;

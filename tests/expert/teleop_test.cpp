@@ -3,6 +3,8 @@
 
 #include <cmath>
 
+#include <memory>
+
 #include "expert/teleop_fsm.hpp"
 
 using namespace vhmmt;
@@ -180,4 +182,72 @@ TEST(TeleopFsm, CalibrationAndStopTransitions) {
   TeleopFsmConfig bad;
   bad.align_threshold_rad = 0.0;
   EXPECT_THROW(TeleopFsm(TeleopMapping(s.sTr, s.fTu), bad), std::invalid_argument);
+}
+
+// The whole 1 kHz expert loop: hand -> device -> FSM -> fixture -> force, against a virtual
+// table 10 mm below the follower's probe; alignment, contact, indexing, release.
+TEST(TeleopLoop, AlignTouchIndexWithoutJumps) {
+  Scene s;
+  const Isometry3d sTu = s.sTf * s.fTu;
+  const double z_surf = sTu.translation().z() - 0.010;
+  std::vector<Vector3d> pts;
+  for (double x = -0.1; x <= 0.1; x += 0.002)
+    for (double y = -0.1; y <= 0.1; y += 0.002) pts.push_back(sTu.translation() + Vector3d(x, y, 0) + Vector3d(0, 0, z_surf - sTu.translation().z()));
+  auto model = std::make_shared<PointCloudModel>();
+  model->build(pts);
+  VirtualFixture fixture(model);
+  HapticDevice device;
+  TeleopFsm fsm(TeleopMapping(s.sTr, s.fTu));
+  TeleopLoop loop(device, fsm, &fixture);
+
+  const Eigen::Quaterniond q_al(s.alignedHandle({0, 0, 0}).linear());
+  const Vector3d down_m = s.sTr.linear().transpose() * Vector3d(0, 0, -1);  // s's -z seen in m
+  const Vector3d c(0, 0, 0);
+  using W = HandTrajectory::Waypoint;
+  HandTrajectory hand({W{0.0, c, q_al, 0}, W{0.1, c, q_al, kButtonMode}, W{0.15, c, q_al, 0},
+                       W{0.5, c, q_al, 0},                                     // aligned, teleop from ~0.35 s
+                       W{1.5, c + 0.02 * down_m, q_al, 0},                     // push 20 mm "down"
+                       W{2.5, c + 0.02 * down_m, q_al, 0},                     // hold
+                       W{2.6, c + 0.02 * down_m, q_al, kButtonIndex},          // clutch ...
+                       W{3.6, c - 0.01 * down_m, q_al, kButtonIndex},          // ... move back up 30 mm
+                       W{3.7, c - 0.01 * down_m, q_al, 0},                     // release
+                       W{4.5, c - 0.01 * down_m, q_al, 0}});
+  device.reset(Isometry3d(q_al), 0);
+  Isometry3d prev = s.sTf;
+  bool have_prev = false;
+  double max_jump = 0, max_rot = 0, min_hip_z = 1e9;
+  Vector3d f_contact_m = Vector3d::Zero();
+  int indexing_ticks = 0;
+  for (int k = 1; k <= 4500; ++k) {
+    const auto t = loop.step(hand.sample(k * 1e-3), s.sTf, true);
+    if (t.teleop.send_goal) {
+      if (have_prev) {
+        max_jump = std::max(max_jump, distance(t.teleop.sTf_goal, prev));
+        max_rot = std::max(max_rot, angleBetween(t.teleop.sTf_goal, prev));
+      }
+      prev = t.teleop.sTf_goal;
+      have_prev = true;
+    }
+    if (t.teleop.state == TeleopState::Teleoperation) min_hip_z = std::min(min_hip_z, t.hip_s.z());
+    if (k == 2400) {
+      ASSERT_EQ(t.teleop.state, TeleopState::Teleoperation);
+      ASSERT_TRUE(t.fixture.in_contact);
+      f_contact_m = t.force_m;
+    }
+    if (t.teleop.state == TeleopState::Indexing) {
+      ++indexing_ticks;
+      EXPECT_EQ(t.force_m.norm(), 0.0);
+    }
+  }
+  std::printf("loop: max goal step %.4f mm %.4f deg, deepest HIP %.2f mm below the surface, contact force %.2f N, "
+              "%d indexing ticks\n",
+              max_jump * 1e3, max_rot / kDeg, (z_surf - min_hip_z) * 1e3, f_contact_m.norm(), indexing_ticks);
+  EXPECT_EQ(fsm.state(), TeleopState::Teleoperation);
+  EXPECT_GT(indexing_ticks, 900);
+  EXPECT_LT(max_jump, 0.0005) << "goal jumped by " << max_jump * 1e3 << " mm in one tick";
+  EXPECT_LT(max_rot, 0.5 * kDeg);
+  // the surface held the hand: 20 mm intended, 10 mm to the surface, ~3.3 mm penetration
+  EXPECT_GT(min_hip_z, z_surf - 0.005);
+  EXPECT_LT(std::acos(f_contact_m.normalized().dot(-down_m)) / kDeg, 5.0);
+  EXPECT_NEAR(f_contact_m.norm(), 600.0 * 0.0033, 0.5);
 }
