@@ -101,12 +101,14 @@ std::function<int()> setup(CLI::App& app) {
     LinkConfig cfg;
     if (!o->config.empty()) {
       vhmmt::Config c = vhmmt::Config::load(o->config);
-      if (c.has("link")) {
-        cfg = LinkConfig::fromConfig(c.child("link"));
+      if (c.has("link")) {  // e.g. a scenario file: only its link section is ours
+        vhmmt::Config l = c.child("link");
+        cfg = LinkConfig::fromConfig(l);
+        l.finish();
       } else {
         cfg = LinkConfig::fromConfig(c);
+        c.finish();
       }
-      c.finish();
     }
     try {
       cfg.e2f = apply(*o, cfg.e2f, false);

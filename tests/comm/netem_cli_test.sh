@@ -1,0 +1,34 @@
+#!/bin/bash
+# vhmmt netem / linkprobe / lcmlog command lines: help documents the options, bad settings are
+# refused with exit code 2, a run prints its stats line. memq:// only (no network).
+set -euo pipefail
+V="${1:?build/bin directory}/vhmmt"
+W=$(mktemp -d)
+trap 'rm -rf "$W"' EXIT
+fail() { echo "FAIL: $*"; exit 1; }
+
+help=$("$V" netem --help)
+for opt in --from --to --delay-ms --delay-ms-e2f --delay-ms-f2e --jitter-ms --loss --burst --bandwidth-kbps \
+           --reorder --seed --channels --stats-period-s --config; do
+  grep -q -- "$opt" <<<"$help" || fail "netem --help lacks $opt"
+done
+"$V" linkprobe --help | grep -q send || fail "linkprobe --help"
+"$V" lcmlog --help | grep -q record || fail "lcmlog --help"
+
+set +e
+"$V" netem --from memq:// --to memq:// --loss 1.5 --duration-s 0.05 > /dev/null 2>&1; rc=$?
+[ $rc -eq 2 ] || fail "loss 1.5 accepted (rc $rc)"
+printf 'link:\n  delay_ms: 20\n  dealy_ms: 3\n' > "$W/bad.yaml"
+"$V" netem --from memq:// --to memq:// --config "$W/bad.yaml" --duration-s 0.05 > /dev/null 2> "$W/err"; rc=$?
+[ $rc -eq 2 ] || fail "misspelt key accepted (rc $rc)"
+grep -q "link.dealy_ms" "$W/err" || fail "error does not name the key: $(cat "$W/err")"
+"$V" netem --from memq:// --to memq:// --channels '(' --duration-s 0.05 > /dev/null 2>&1; rc=$?
+[ $rc -eq 2 ] || fail "bad regex accepted (rc $rc)"
+set -e
+
+printf 'name: x\nlink:\n  delay_ms: 20\n  f2e:\n    delay_ms: 30\n    loss: 0.1\n' > "$W/ok.yaml"
+"$V" netem --from memq:// --to memq:// --config "$W/ok.yaml" --delay-ms-e2f 25 --duration-s 0.1 > "$W/out" 2> "$W/err"
+grep -q "^netem: .*e2f: received 0" "$W/out" || fail "no stats line: $(cat "$W/out")"
+grep -q "e2f .*delay 25 ms" "$W/err" || fail "e2f override not applied: $(cat "$W/err")"
+grep -q "f2e .*delay 30 ms, loss 10 %" "$W/err" || fail "f2e config not applied: $(cat "$W/err")"
+echo "netem CLI checks passed"
