@@ -1,0 +1,143 @@
+// vhmmt expert: a minimal real-time expert-side process for link tests. It uses only what crosses
+// the link: it waits for the first ROBOT_STATE, then streams GOAL_POSE goals tracing a circle
+// around that start pose, validates the incoming states (InputValidator) and measures the
+// round trip goal -> follower -> state (via robot_state_t.goal_seq).
+// The full expert station (haptic device, mapping, virtual fixture, preview) lives in expert/.
+#include <algorithm>
+#include <atomic>
+#include <cmath>
+#include <csignal>
+#include <fstream>
+#include <iostream>
+#include <map>
+#include <vector>
+
+#include "comm/channels.hpp"
+#include "comm/transport.hpp"
+#include "comm/validate.hpp"
+#include "tools/command.hpp"
+#include "vhmmt_msgs/goal_pose_t.hpp"
+#include "vhmmt_msgs/robot_state_t.hpp"
+
+namespace {
+
+std::atomic<bool> g_stop{false};
+void onSignal(int) { g_stop.store(true); }
+
+struct Options {
+  std::string url = "udpm://239.255.76.67:7667?ttl=0";
+  double rate_hz = 100.0, duration_s = 5.0, radius_m = 0.01, period_s = 4.0;
+  double expected_delay_ms = 0.0, max_age_ms = 200.0, wait_state_s = 30.0;
+  std::string json;
+};
+
+int run(const Options& o) {
+  using namespace vhmmt;
+  comm::Transport t(o.url);
+  comm::InputValidator::Limits lim;
+  lim.fresh.expected_delay_us = fromSeconds(o.expected_delay_ms * 1e-3);
+  lim.fresh.max_age_us = fromSeconds(o.max_age_ms * 1e-3);
+  comm::InputValidator validator(lim);
+  bool have_start = false;
+  double p0[3] = {}, q0[4] = {1, 0, 0, 0};
+  vhmmt_msgs::robot_state_t last{};
+  std::map<int64_t, utime_t> sent_at;  // goal seq -> send time
+  std::vector<int64_t> rtt;
+  int64_t last_acked = -1, states = 0;
+  t.subscribe<vhmmt_msgs::robot_state_t>(
+      comm::ch::kRobotState,
+      [&](const std::string&, const vhmmt_msgs::robot_state_t& s, utime_t recv) {
+        if (validator.check(s, recv) != comm::Reject::None) return;
+        ++states;
+        last = s;
+        if (!have_start) {
+          std::copy(s.position, s.position + 3, p0);
+          std::copy(s.orientation, s.orientation + 4, q0);
+          have_start = true;
+        }
+        if (s.goal_seq > last_acked) {
+          auto it = sent_at.find(s.goal_seq);
+          if (it != sent_at.end()) rtt.push_back(recv - it->second);
+          last_acked = s.goal_seq;
+        }
+      },
+      [&](const std::string&, size_t) {}, 10000);
+
+  const utime_t t_wait = wallNowUs();
+  while (!g_stop && !have_start && wallNowUs() - t_wait < fromSeconds(o.wait_state_s)) t.handleTimeout(10);
+  if (!have_start) {
+    std::cerr << "expert: no ROBOT_STATE on " << o.url << " within " << o.wait_state_s << " s\n";
+    return 1;
+  }
+  const utime_t period = fromSeconds(1.0 / o.rate_hz);
+  const utime_t t0 = wallNowUs();
+  utime_t next = t0;
+  int64_t seq = 0;
+  while (!g_stop) {
+    const utime_t now = wallNowUs();
+    if (now - t0 >= fromSeconds(o.duration_s)) break;
+    if (now >= next) {
+      const double w = 2.0 * M_PI * toSeconds(now - t0) / o.period_s;
+      vhmmt_msgs::goal_pose_t g{};
+      g.utime = now;
+      g.seq = seq;
+      g.position[0] = p0[0] + o.radius_m * (std::cos(w) - 1.0);
+      g.position[1] = p0[1] + o.radius_m * std::sin(w);
+      g.position[2] = p0[2];
+      std::copy(q0, q0 + 4, g.orientation);
+      g.mode = 4;
+      t.publish(comm::ch::kGoalPose, g);
+      sent_at[seq++] = now;
+      next += period;
+    }
+    t.handleTimeoutUs(std::max<utime_t>(0, std::min(next - wallNowUs(), utime_t{1000})));
+  }
+  // let the last states arrive
+  const utime_t t_end = wallNowUs();
+  while (wallNowUs() - t_end < fromSeconds(2.0 * o.expected_delay_ms * 1e-3 + 0.3)) t.handleTimeout(10);
+
+  std::sort(rtt.begin(), rtt.end());
+  const double med = rtt.empty() ? NAN : rtt[rtt.size() / 2] / 1000.0;
+  const double p99 = rtt.empty() ? NAN : rtt[std::min(rtt.size() - 1, rtt.size() * 99 / 100)] / 1000.0;
+  std::cout << "expert: sent " << seq << " goals, " << states << " states accepted, last goal acknowledged "
+            << last_acked << ", round trip ms median " << med << " p99 " << p99 << "; " << validator.summary()
+            << std::endl;
+  if (!o.json.empty()) {
+    std::ofstream j(o.json);
+    auto num = [](double v) { return std::isnan(v) ? std::string("null") : std::to_string(v); };
+    j << "{\"goals_sent\": " << seq << ", \"states\": " << states << ", \"last_acked\": " << last_acked
+      << ", \"rtt_ms\": {\"median\": " << num(med) << ", \"p99\": " << num(p99) << ", \"n\": " << rtt.size()
+      << "}, \"state_rejected\": " << validator.robotState().rejectedTotal() << ", \"goals_rejected_at_follower\": "
+      << last.goals_rejected << "}\n";
+  }
+  return states > 0 ? 0 : 1;
+}
+
+std::function<int()> setup(CLI::App& app) {
+  auto o = std::make_shared<Options>();
+  app.description(
+      "Minimal real-time expert for link tests: waits for ROBOT_STATE, streams GOAL_POSE tracing a "
+      "circle around the start pose, validates states and measures the goal-to-state round trip.");
+  app.add_option("--url", o->url, "expert-side LCM URL (udpm: keep ttl=0)")->capture_default_str();
+  app.add_option("--rate-hz", o->rate_hz, "goal rate")->check(CLI::Range(0.1, 1e4))->capture_default_str();
+  app.add_option("--duration-s", o->duration_s, "how long to send goals")->capture_default_str();
+  app.add_option("--radius-m", o->radius_m, "circle radius")->check(CLI::Range(0.0, 0.2))->capture_default_str();
+  app.add_option("--period-s", o->period_s, "circle period")->check(CLI::Range(0.1, 1e4))->capture_default_str();
+  app.add_option("--expected-delay-ms", o->expected_delay_ms, "the link's one-way delay (state age check)")
+      ->capture_default_str();
+  app.add_option("--max-age-ms", o->max_age_ms, "allowed state age beyond the expected delay")->capture_default_str();
+  app.add_option("--wait-state-s", o->wait_state_s, "give up if no state arrives within this")->capture_default_str();
+  app.add_option("--json", o->json, "write results as JSON here");
+  return [o]() -> int {
+    struct sigaction sa{};
+    sa.sa_handler = onSignal;
+    sigemptyset(&sa.sa_mask);
+    sigaction(SIGINT, &sa, nullptr);
+    sigaction(SIGTERM, &sa, nullptr);
+    return run(*o);
+  };
+}
+
+}  // namespace
+
+VHMMT_COMMAND(expert, "minimal real-time expert process for link tests (circle goals, RTT)", setup);

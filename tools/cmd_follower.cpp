@@ -1,0 +1,211 @@
+// vhmmt follower: the follower side as a real-time process. The paper's structure: a
+// communication thread receives and validates goal poses and pushes accepted ones to a lock-free
+// queue (moodycamel); the control thread runs the scenario's robot and controller at the control
+// rate on the wall clock, takes the newest goal from the queue, and queues robot states that the
+// communication thread publishes on ROBOT_STATE.
+#include <concurrentqueue/concurrentqueue.h>
+
+#include <atomic>
+#include <chrono>
+#include <csignal>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <thread>
+
+#include "comm/channels.hpp"
+#include "comm/transport.hpp"
+#include "comm/validate.hpp"
+#include "tools/command.hpp"
+#include "tools/runner/follower.hpp"
+#include "tools/runner/scenario.hpp"
+#include "vhmmt_msgs/robot_state_t.hpp"
+#include "vhmmt_msgs/sm_event_t.hpp"
+
+namespace {
+
+std::atomic<bool> g_stop{false};
+void onSignal(int) { g_stop.store(true); }
+
+struct Options {
+  std::string scenario, out = "out/follower";
+  std::string url = "udpm://239.255.76.68:7668?ttl=0";
+  std::string goal_limits;
+  double duration_s = 0.0, state_hz = 500.0;
+  double expected_delay_ms = 0.0, max_age_ms = 200.0;
+  std::string ready_file;
+};
+
+struct Goal {
+  Eigen::Isometry3d sTf;
+  int64_t seq;
+};
+
+void fillState(vhmmt_msgs::robot_state_t& m, const vhmmt::ctrl::RobotState& st, const vhmmt::sim::World& w,
+               const Eigen::Isometry3d& sTw) {
+  for (int i = 0; i < 7; ++i) {
+    m.q[i] = st.q[i];
+    m.dq[i] = st.dq[i];
+    m.tau_J[i] = st.tau_J[i];
+  }
+  const Eigen::Isometry3d T = st.sTf();
+  const Eigen::Quaterniond q(T.linear());
+  for (int i = 0; i < 3; ++i) m.position[i] = T.translation()[i];
+  m.orientation[0] = q.w();
+  m.orientation[1] = q.x();
+  m.orientation[2] = q.y();
+  m.orientation[3] = q.z();
+  for (int i = 0; i < 6; ++i) m.wrench_ext[i] = st.O_F_ext_hat_K[i];
+  const Eigen::Vector3d f = sTw.linear() * w.contact().force_w;
+  for (int i = 0; i < 3; ++i) m.contact_force[i] = f[i];
+}
+
+int run(const Options& o) {
+  using namespace vhmmt;
+  const auto s = runner::loadScenario(o.scenario);
+  std::filesystem::create_directories(o.out);
+  runner::Follower f(s, o.out);
+  const Eigen::Isometry3d sTw = f.world().wTs().inverse();
+
+  comm::GoalLimits limits;
+  if (!o.goal_limits.empty()) {
+    auto c = Config::load(o.goal_limits);
+    limits = comm::GoalLimits::fromConfig(c);
+    c.finish();
+  }
+  limits.fresh.expected_delay_us = fromSeconds(o.expected_delay_ms * 1e-3);
+  limits.fresh.max_age_us = fromSeconds(o.max_age_ms * 1e-3);
+  comm::GoalValidator validator(limits);
+  {
+    const Eigen::Isometry3d T0 = f.robot().lastState().sTf();
+    const Eigen::Quaterniond q0(T0.linear());
+    validator.setReference(T0.translation(), {q0.w(), q0.x(), q0.y(), q0.z()}, wallNowUs());
+  }
+
+  moodycamel::ConcurrentQueue<Goal> goals(64);
+  moodycamel::ConcurrentQueue<vhmmt_msgs::robot_state_t> states(1024);
+  std::atomic<int64_t> last_goal_seq{-1}, rejected{0};
+  std::atomic<bool> control_done{false};
+  std::string reflex;
+
+  // communication thread: receive + validate goals, publish states
+  std::thread comm_thread([&] {
+    comm::Transport t(o.url);
+    t.subscribe<vhmmt_msgs::goal_pose_t>(
+        comm::ch::kGoalPose,
+        [&](const std::string&, const vhmmt_msgs::goal_pose_t& g, utime_t recv) {
+          if (validator.check(g, recv) != comm::Reject::None) {
+            rejected.store(static_cast<int64_t>(validator.counter().rejectedTotal()));
+            return;
+          }
+          if (g.clutch) return;  // indexing: the follower holds
+          Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+          T.translation() = Eigen::Vector3d(g.position[0], g.position[1], g.position[2]);
+          T.linear() = Eigen::Quaterniond(g.orientation[0], g.orientation[1], g.orientation[2], g.orientation[3])
+                           .normalized()
+                           .toRotationMatrix();
+          goals.enqueue(Goal{T, g.seq});
+        },
+        [&](const std::string&, size_t n) {
+          validator.countCorrupt(n, wallNowUs());
+          rejected.store(static_cast<int64_t>(validator.counter().rejectedTotal()));
+        },
+        10000);
+    if (!o.ready_file.empty()) std::ofstream(o.ready_file) << "ready\n";
+    vhmmt_msgs::robot_state_t m;
+    while (!control_done) {  // the control thread watches the signals
+      t.handleTimeoutUs(500);
+      while (states.try_dequeue(m)) t.publish(comm::ch::kRobotState, m);
+    }
+    while (states.try_dequeue(m)) t.publish(comm::ch::kRobotState, m);
+    if (!reflex.empty()) {
+      vhmmt_msgs::sm_event_t ev{};
+      ev.utime = wallNowUs();
+      ev.source = "follower";
+      ev.from_state = "running";
+      ev.to_state = "fault";
+      ev.reason = reflex;
+      t.publish(comm::ch::kFollowerEvent, ev);
+    }
+  });
+
+  // control thread (this one): the control rate on the wall clock
+  using clk = std::chrono::steady_clock;
+  const auto period = std::chrono::nanoseconds(static_cast<int64_t>(1e9 / s.rates.control_hz));
+  const int64_t state_every = std::max<int64_t>(1, std::llround(s.rates.control_hz / o.state_hz));
+  const auto t0 = clk::now();
+  auto next = t0;
+  int64_t cycles = 0, overruns = 0, seq = 0, goals_applied = 0;
+  Goal g;
+  while (!g_stop) {
+    if (o.duration_s > 0 && clk::now() - t0 >= std::chrono::duration<double>(o.duration_s)) break;
+    bool have = false;
+    while (goals.try_dequeue(g)) have = true;  // newest goal wins
+    if (have) {
+      f.submitGoal(f.now(), g.sTf);
+      last_goal_seq.store(g.seq);
+      ++goals_applied;
+    }
+    if (!f.step()) {
+      reflex = f.reflex();
+      break;
+    }
+    ++cycles;
+    if (cycles % state_every == 0) {
+      vhmmt_msgs::robot_state_t m{};
+      m.utime = wallNowUs();
+      m.seq = seq++;
+      fillState(m, f.robot().lastState(), f.world(), sTw);
+      m.controller_state = 4;
+      m.goal_seq = last_goal_seq.load();
+      m.goals_rejected = rejected.load();
+      states.enqueue(m);
+    }
+    next += period;
+    const auto now = clk::now();
+    if (now > next) {
+      ++overruns;
+      if (now - next > 10 * period) next = now;  // far behind: do not try to catch up
+    } else {
+      std::this_thread::sleep_until(next);
+    }
+  }
+  control_done = true;
+  comm_thread.join();
+  std::cout << "follower: " << cycles << " control cycles, " << overruns << " overruns, " << goals_applied
+            << " goals applied; " << validator.counter().summary();
+  if (!reflex.empty()) std::cout << "; stopped: " << reflex;
+  std::cout << std::endl;
+  return reflex.empty() ? 0 : 3;
+}
+
+std::function<int()> setup(CLI::App& app) {
+  auto o = std::make_shared<Options>();
+  app.description(
+      "Real-time follower process: the scenario's simulated robot and controller at the control rate "
+      "on the wall clock, goals from GOAL_POSE (validated: age, seq, finite, unit quaternion, workspace, "
+      "jump), states on ROBOT_STATE. Prints a summary on exit (SIGINT/SIGTERM or --duration-s).");
+  app.add_option("--scenario", o->scenario, "scenario YAML")->required()->check(CLI::ExistingFile);
+  app.add_option("--url", o->url, "follower-side LCM URL (udpm: keep ttl=0)")->capture_default_str();
+  app.add_option("--out", o->out, "output folder (scene files)")->capture_default_str();
+  app.add_option("--duration-s", o->duration_s, "stop after this long (0: until a signal)");
+  app.add_option("--state-hz", o->state_hz, "ROBOT_STATE rate")->check(CLI::Range(0.1, 1e4))->capture_default_str();
+  app.add_option("--expected-delay-ms", o->expected_delay_ms, "the link's one-way delay (goal age check)")
+      ->capture_default_str();
+  app.add_option("--max-age-ms", o->max_age_ms, "allowed goal age beyond the expected delay")->capture_default_str();
+  app.add_option("--goal-limits", o->goal_limits, "YAML with goal validation limits (docs/link.md)")
+      ->check(CLI::ExistingFile);
+  app.add_option("--ready-file", o->ready_file, "write this file once subscribed");
+  return [o]() -> int {
+    struct sigaction sa{};
+    sa.sa_handler = onSignal;
+    sigemptyset(&sa.sa_mask);
+    sigaction(SIGINT, &sa, nullptr);
+    sigaction(SIGTERM, &sa, nullptr);
+    return run(*o);
+  };
+}
+
+}  // namespace
+
+VHMMT_COMMAND(follower, "real-time follower process (simulated robot) on an LCM URL", setup);
