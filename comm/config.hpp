@@ -49,6 +49,10 @@ class Config {
   /// A path relative to the file's folder (or absolute); checks that it exists.
   std::string getPath(const std::string& key, const std::string& def) const;
 
+  /// The raw YAML under `key`, marked as read but not checked further (for values that are
+  /// themselves partial scenarios, e.g. sweep variants). Undefined node if absent.
+  YAML::Node opaque(const std::string& key) const { return at(key); }
+
   /// This node as a scalar (for sequence elements).
   double asDouble() const;
 

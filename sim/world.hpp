@@ -33,8 +33,8 @@ struct JointFrictionModel {
 
 struct CameraSpec {
   std::string name = "rgbd";
-  Eigen::Vector3d pos_w{1.15, 0.0, 0.70};     ///< camera position in the world (m)
-  Eigen::Vector3d target_w{0.45, 0.0, 0.05};  ///< point it looks at
+  Eigen::Vector3d pos_w{1.10, -0.35, 0.93};   ///< camera position in the world (m), ~45 deg up
+  Eigen::Vector3d target_w{0.40, 0.0, 0.15};  ///< point it looks at (between robot and phantom)
   double fovy_deg = 42.0;                     ///< vertical field of view (RealSense D435 ~42)
 };
 

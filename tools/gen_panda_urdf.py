@@ -25,15 +25,34 @@ COM = [(3.875e-3, 2.081e-3, 0.0), (-3.141e-3, -2.872e-2, 3.495e-3),
        (1.0517e-2, -4.252e-3, 6.1597e-2)]
 # link length (m) and the axis it extends along, used only for the derived inertia
 SHAPE = [(0.25, 'z'), (0.20, 'y'), (0.25, 'z'), (0.20, 'y'), (0.30, 'z'), (0.12, 'x'), (0.10, 'z')]
-# collision cylinders: (radius, length, xyz, rpy) in the link frame
-COLL = [
-    (0.060, 0.20, (0, 0, -0.10), (0, 0, 0)), (0.060, 0.12, (0, 0, 0), (0, 0, 0)),
-    (0.060, 0.12, (0, 0, -0.06), (0, 0, 0)), (0.055, 0.10, (0, 0, -0.02), (0, 0, 0)),
-    (0.055, 0.12, (0, 0, -0.20), (0, 0, 0)), (0.050, 0.08, (0, 0, -0.03), (0, 0, 0)),
-    (0.045, 0.10, (0, 0, 0.0), (0, 0, 0)), (0.045, 0.05, (0, 0, 0.0), (0, 0, 0))]
-
 PROBE_LEN = 0.160          # flange to probe face along flange z (m)
 PROBE_YAW = -math.pi / 4   # probe lateral axis rotated like the Franka hand
+
+
+def next_origin(i):
+    """Origin of the joint after link i, in link i's frame."""
+    if i < 7:
+        a, d, al = DH[i]
+        return (a, -math.sin(al) * d, math.cos(al) * d)
+    return (0.0, 0.0, FLANGE_D)
+
+
+def link_shapes(i):
+    """Collision/visual shapes of link i: a housing on its joint axis (z) and a cylinder from its
+    origin to the next joint's origin."""
+    r = [0.07, 0.06, 0.06, 0.06, 0.055, 0.055, 0.05, 0.045][i]
+    out = []
+    if i > 0:
+        out.append(f'    <collision><origin xyz="0 0 0"/><geometry><cylinder radius="{r}" length="{2.2 * r:.4g}"/></geometry></collision>')
+    x, y, z = next_origin(i)
+    L = math.sqrt(x * x + y * y + z * z)
+    if L > 1e-6:
+        # rotate z onto the segment direction: rpy with yaw about z then pitch about y
+        pitch = math.acos(max(-1.0, min(1.0, z / L)))
+        yaw = math.atan2(y, x)
+        out.append(f'    <collision><origin xyz="{f(x / 2)} {f(y / 2)} {f(z / 2)}" rpy="0 {f(pitch)} {f(yaw)}"/>'
+                   f'<geometry><cylinder radius="{0.8 * r:.4g}" length="{f(L)}"/></geometry></collision>')
+    return out
 
 
 def f(x):
@@ -56,13 +75,12 @@ def main(path):
     out += ['  <link name="panda_link0">',
             '    <inertial><origin xyz="-0.041 0 0.05"/><mass value="2.92"/>',
             '      <inertia ixx="0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial>',
-            '    <collision><origin xyz="0 0 0.06"/><geometry><cylinder radius="0.07" length="0.12"/></geometry></collision>',
+            *link_shapes(0),
             '  </link>']
     for i in range(7):
         a, d, al = DH[i]
         xyz = (a, -math.sin(al) * d, math.cos(al) * d)
         ixx, iyy, izz = cyl_inertia(MASS[i], 0.06, *SHAPE[i])
-        r, l, cxyz, crpy = COLL[i + 1]
         out += [f'  <joint name="panda_joint{i+1}" type="revolute">',
                 f'    <parent link="panda_link{i}"/><child link="panda_link{i+1}"/>',
                 f'    <origin xyz="{f(xyz[0])} {f(xyz[1])} {f(xyz[2])}" rpy="{f(al)} 0 0"/>',
@@ -72,7 +90,7 @@ def main(path):
                 f'  <link name="panda_link{i+1}">',
                 f'    <inertial><origin xyz="{f(COM[i][0])} {f(COM[i][1])} {f(COM[i][2])}"/><mass value="{MASS[i]}"/>',
                 f'      <inertia ixx="{f(ixx)}" iyy="{f(iyy)}" izz="{f(izz)}" ixy="0" ixz="0" iyz="0"/></inertial>',
-                f'    <collision><origin xyz="{cxyz[0]} {cxyz[1]} {cxyz[2]}"/><geometry><cylinder radius="{r}" length="{l}"/></geometry></collision>',
+                *link_shapes(i + 1),
                 '  </link>']
     # flange
     out += ['  <joint name="panda_joint8" type="fixed">',

@@ -6,7 +6,7 @@
   <link name="panda_link0">
     <inertial><origin xyz="-0.041 0 0.05"/><mass value="2.92"/>
       <inertia ixx="0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial>
-    <collision><origin xyz="0 0 0.06"/><geometry><cylinder radius="0.07" length="0.12"/></geometry></collision>
+    <collision><origin xyz="0 -0 0.1665" rpy="0 0 -0"/><geometry><cylinder radius="0.056" length="0.333"/></geometry></collision>
   </link>
   <joint name="panda_joint1" type="revolute">
     <parent link="panda_link0"/><child link="panda_link1"/>
@@ -17,7 +17,7 @@
   <link name="panda_link1">
     <inertial><origin xyz="0.003875 0.002081 0"/><mass value="4.970684"/>
       <inertia ixx="0.0303625947667" iyy="0.0303625947667" izz="0.0089472312" ixy="0" ixz="0" iyz="0"/></inertial>
-    <collision><origin xyz="0 0 0"/><geometry><cylinder radius="0.06" length="0.12"/></geometry></collision>
+    <collision><origin xyz="0 0 0"/><geometry><cylinder radius="0.06" length="0.132"/></geometry></collision>
   </link>
   <joint name="panda_joint2" type="revolute">
     <parent link="panda_link1"/><child link="panda_link2"/>
@@ -28,7 +28,8 @@
   <link name="panda_link2">
     <inertial><origin xyz="-0.003141 -0.02872 0.003495"/><mass value="0.646926"/>
       <inertia ixx="0.0027386534" iyy="0.0011644668" izz="0.0027386534" ixy="0" ixz="0" iyz="0"/></inertial>
-    <collision><origin xyz="0 0 -0.06"/><geometry><cylinder radius="0.06" length="0.12"/></geometry></collision>
+    <collision><origin xyz="0 0 0"/><geometry><cylinder radius="0.06" length="0.132"/></geometry></collision>
+    <collision><origin xyz="0 -0.158 9.67470971326e-18" rpy="0 1.57079632679 -1.57079632679"/><geometry><cylinder radius="0.048" length="0.316"/></geometry></collision>
   </link>
   <joint name="panda_joint3" type="revolute">
     <parent link="panda_link2"/><child link="panda_link3"/>
@@ -39,7 +40,8 @@
   <link name="panda_link3">
     <inertial><origin xyz="0.027518 0.039252 -0.066502"/><mass value="3.228604"/>
       <inertia ixx="0.0197213894333" iyy="0.0197213894333" izz="0.0058114872" ixy="0" ixz="0" iyz="0"/></inertial>
-    <collision><origin xyz="0 0 -0.02"/><geometry><cylinder radius="0.055" length="0.1"/></geometry></collision>
+    <collision><origin xyz="0 0 0"/><geometry><cylinder radius="0.06" length="0.132"/></geometry></collision>
+    <collision><origin xyz="0.04125 -0 0" rpy="0 1.57079632679 -0"/><geometry><cylinder radius="0.048" length="0.0825"/></geometry></collision>
   </link>
   <joint name="panda_joint4" type="revolute">
     <parent link="panda_link3"/><child link="panda_link4"/>
@@ -50,7 +52,8 @@
   <link name="panda_link4">
     <inertial><origin xyz="-0.05317 0.104419 0.027454"/><mass value="3.587895"/>
       <inertia ixx="0.0151887555" iyy="0.006458211" izz="0.0151887555" ixy="0" ixz="0" iyz="0"/></inertial>
-    <collision><origin xyz="0 0 -0.2"/><geometry><cylinder radius="0.055" length="0.12"/></geometry></collision>
+    <collision><origin xyz="0 0 0"/><geometry><cylinder radius="0.055" length="0.121"/></geometry></collision>
+    <collision><origin xyz="-0.04125 0.192 1.17566092718e-17" rpy="0 1.57079632679 1.78242313556"/><geometry><cylinder radius="0.044" length="0.392762332715"/></geometry></collision>
   </link>
   <joint name="panda_joint5" type="revolute">
     <parent link="panda_link4"/><child link="panda_link5"/>
@@ -61,7 +64,7 @@
   <link name="panda_link5">
     <inertial><origin xyz="-0.011953 0.041065 -0.038437"/><mass value="1.225946"/>
       <inertia ixx="0.0102979464" iyy="0.0102979464" izz="0.0022067028" ixy="0" ixz="0" iyz="0"/></inertial>
-    <collision><origin xyz="0 0 -0.03"/><geometry><cylinder radius="0.05" length="0.08"/></geometry></collision>
+    <collision><origin xyz="0 0 0"/><geometry><cylinder radius="0.055" length="0.121"/></geometry></collision>
   </link>
   <joint name="panda_joint6" type="revolute">
     <parent link="panda_link5"/><child link="panda_link6"/>
@@ -72,7 +75,8 @@
   <link name="panda_link6">
     <inertial><origin xyz="0.060149 -0.014117 -0.010517"/><mass value="1.666555"/>
       <inertia ixx="0.002999799" iyy="0.0034997655" izz="0.0034997655" ixy="0" ixz="0" iyz="0"/></inertial>
-    <collision><origin xyz="0 0 0.0"/><geometry><cylinder radius="0.045" length="0.1"/></geometry></collision>
+    <collision><origin xyz="0 0 0"/><geometry><cylinder radius="0.05" length="0.11"/></geometry></collision>
+    <collision><origin xyz="0.044 -0 0" rpy="0 1.57079632679 -0"/><geometry><cylinder radius="0.04" length="0.088"/></geometry></collision>
   </link>
   <joint name="panda_joint7" type="revolute">
     <parent link="panda_link6"/><child link="panda_link7"/>
@@ -83,7 +87,8 @@
   <link name="panda_link7">
     <inertial><origin xyz="0.010517 -0.004252 0.061597"/><mass value="0.735522"/>
       <inertia ixx="0.0012749048" iyy="0.0012749048" izz="0.0013239396" ixy="0" ixz="0" iyz="0"/></inertial>
-    <collision><origin xyz="0 0 0.0"/><geometry><cylinder radius="0.045" length="0.05"/></geometry></collision>
+    <collision><origin xyz="0 0 0"/><geometry><cylinder radius="0.045" length="0.099"/></geometry></collision>
+    <collision><origin xyz="0 0 0.0535" rpy="0 0 0"/><geometry><cylinder radius="0.036" length="0.107"/></geometry></collision>
   </link>
   <joint name="panda_joint8" type="fixed">
     <parent link="panda_link7"/><child link="panda_link8"/>

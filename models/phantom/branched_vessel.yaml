@@ -33,7 +33,7 @@ tissue:
   background_echo: 1.0                   # relative backscatter amplitude
   wall_echo: 3.0
   lumen_echo: 0.02                       # anechoic
-  vessel_compliance_pa: 8000.0           # pressure that halves a compliance-1 vessel's minor axis
+  vessel_compliance_pa: 100000.0         # pressure that halves a compliance-1 vessel's minor axis (paper: e ~0.1-0.25 in sweeps)
 contact:
   stiffness_n_per_m: 6000.0              # full-face normal stiffness: ~4 mm at 25 N
   damping_ns_per_m: 80.0

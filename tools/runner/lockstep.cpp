@@ -7,6 +7,11 @@
 #include <cstdio>
 #include <filesystem>
 
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "expert/console.hpp"
+#include "sim/rgbd_camera.hpp"
 #include "sim/ultrasound.hpp"
 #include "tools/runner/follower.hpp"
 #include "tools/runner/output.hpp"
@@ -55,6 +60,31 @@ RunSummary runLockstep(const Scenario& s, const std::string& out_dir, const Prog
   const std::string frames_dir = (fs::path(out_dir) / "frames").string();
   if (s.write_frames) fs::create_directories(frames_dir);
   if (dt_us > 0) us = std::make_unique<sim::UltrasoundSimulator>(world.phantom());
+
+  // RGB-D frames (camera opaque, as a depth camera sees the gel) and the scene video (gel
+  // translucent so the vessels show), rendered only when a run consumes them
+  const utime_t dt_rgbd = s.write_frames && s.rates.rgbd_hz > 0 ? fromSeconds(1.0 / s.rates.rgbd_hz) : 0;
+  const utime_t dt_video = s.write_video && s.rates.video_hz > 0 ? fromSeconds(1.0 / s.rates.video_hz) : 0;
+  std::unique_ptr<sim::RgbdCamera> rgbd_cam, video_cam;
+  std::unique_ptr<expert::ConsoleRecorder> video;
+  sim::RgbdFrame rgbd, vframe;
+  sim::RgbdCameraConfig cc;
+  cc.width = s.camera_width;
+  cc.height = s.camera_height;
+  cc.noise.seed = s.seed;
+  if (dt_rgbd > 0) rgbd_cam = std::make_unique<sim::RgbdCamera>(world.model(), cc);
+  if (dt_video > 0) {
+    sim::RgbdCameraConfig vc = cc;
+    vc.opaque = false;
+    video_cam = std::make_unique<sim::RgbdCamera>(world.model(), vc);
+    expert::RecorderConfig rcfg;
+    rcfg.dir = out_dir;
+    rcfg.video_name = "video.mp4";
+    rcfg.png_every = 0;
+    rcfg.fps = s.rates.video_hz;
+    video = std::make_unique<expert::ConsoleRecorder>(rcfg);
+  }
+  if (dt_video > 0 && !us) us = std::make_unique<sim::UltrasoundSimulator>(world.phantom());
 
   RunSummary sum;
   double depth_offset = 0.0;  // m, along -z_p: the force-pressing admittance
@@ -136,6 +166,36 @@ RunSummary runLockstep(const Scenario& s, const std::string& out_dir, const Prog
       if (s.write_frames) sim::saveUltrasoundFrame(framePath(frames_dir, "us", sum.ultrasound_frames, "png"), us_frame);
       ++sum.ultrasound_frames;
     }
+    if (rgbd_cam && tn % dt_rgbd == 0) {
+      rgbd_cam->capture(world.model(), world.data(), tn, &rgbd);
+      cv::Mat bgr, depth_mm;
+      cv::cvtColor(rgbd.rgb, bgr, cv::COLOR_RGB2BGR);
+      rgbd.depth.convertTo(depth_mm, CV_16U, 1000.0);  // 16-bit PNG, millimetres, 0 = no return
+      expert::writeImageAtomic(framePath(frames_dir, "rgb", sum.rgbd_frames, "png"), bgr);
+      expert::writeImageAtomic(framePath(frames_dir, "depth_mm", sum.rgbd_frames, "png"), depth_mm);
+      if (sum.rgbd_frames == 0)
+        sim::savePly(framePath(frames_dir, "cloud_r", 0, "ply"), sim::depthToPointCloud(rgbd.depth, rgbd.intrinsics, 1), {}, true);
+      ++sum.rgbd_frames;
+    }
+    if (video && tn % dt_video == 0) {
+      // the follower scene beside the live B-mode image, with a status line
+      video_cam->capture(world.model(), world.data(), tn, &vframe, true, false);
+      if (dt_us == 0 || tn % dt_us != 0) us->simulate(sim::ultrasoundInputFromWorld(world, tn), &us_frame);
+      const int H = 2 * s.camera_height;
+      cv::Mat scene, usimg, usbgr, canvas;
+      cv::resize(vframe.rgb, scene, cv::Size(2 * s.camera_width, H));
+      cv::cvtColor(scene, scene, cv::COLOR_RGB2BGR);
+      cv::resize(us_frame.image, usimg, cv::Size(H * us_frame.image.cols / us_frame.image.rows, H));
+      cv::cvtColor(usimg, usbgr, cv::COLOR_GRAY2BGR);
+      cv::hconcat(scene, usbgr, canvas);
+      char text[160];
+      std::snprintf(text, sizeof(text), "t %.2f s   force %.1f N   indentation %.1f mm   %s", toSeconds(tn),
+                    c.normal_force_n, c.indentation_m * 1e3, s.controller.c_str());
+      cv::rectangle(canvas, cv::Rect(0, 0, canvas.cols, 26), cv::Scalar(0, 0, 0), cv::FILLED);
+      cv::putText(canvas, text, cv::Point(8, 18), cv::FONT_HERSHEY_SIMPLEX, 0.55, cv::Scalar(255, 255, 255), 1, cv::LINE_AA);
+      if (canvas.cols % 2) cv::copyMakeBorder(canvas, canvas, 0, 0, 0, 1, cv::BORDER_CONSTANT);
+      video->write(canvas);
+    }
     const int decile = static_cast<int>(10.0 * toSeconds(tn) / s.duration_s);
     if (progress && decile != last_decile) {
       progress(toSeconds(tn) / s.duration_s);
@@ -143,6 +203,7 @@ RunSummary runLockstep(const Scenario& s, const std::string& out_dir, const Prog
     }
   }
   csv.commit();
+  if (video) video->close();
 
   const ctrl::SafetyCounters sc = f.counters();
   sum.sim_duration_s = world.timeS();
