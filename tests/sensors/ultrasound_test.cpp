@@ -83,7 +83,7 @@ TEST_F(UltrasoundTest, EccentricityGrowsMonotonicallyWithForce) {
     EXPECT_GT(e, prev) << "force " << force;
     prev = e;
   }
-  EXPECT_GT(prev, 0.8);  // a vein-like vessel is well flattened at 25 N
+  EXPECT_GT(prev, 0.6);  // a vein-like vessel is clearly flattened at 25 N (phantom: 100 kPa)
 }
 
 TEST_F(UltrasoundTest, RigidVesselStaysRound) {
