@@ -14,8 +14,8 @@
 //  - threaded (real time): a std::thread runs thread 1; submitGoal() may be called from any
 //    thread; IK latency is whatever the solve takes.
 //  - lockstep (deterministic, default): no thread; submitGoal() solves the IK at once (seeded
-//    with the q_m of the last control cycle) and the solution enters the queue
-//    `ik_latency_us` microseconds of robot time later. Call submitGoal() and update() from the
+//    with the q_m of the last control cycle, time t_last) and the solution enters the queue for
+//    the first cycle with time >= t_last + `ik_latency_us`. Call submitGoal() and update() from the
 //    same thread. Bit-reproducible.
 #pragma once
 

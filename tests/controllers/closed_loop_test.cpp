@@ -3,7 +3,6 @@
 
 #include <cmath>
 #include <cstdio>
-#include <cstdlib>
 
 #include "controllers/cartesian_impedance.hpp"
 #include "controllers/joint_impedance.hpp"
@@ -70,15 +69,11 @@ TEST(ClosedLoop, Algorithm1TracksA5cmCircleAt10cmPerSecond) {
   rc.limit_rate = false;  // any limit violation throws
   sim::Robot robot(world, rc);
   ctrl::JointImpedanceConfig cfg;  // lockstep, defaults
-  if (const char* e = std::getenv("VHMMT_FF")) cfg.feedforward_goal_velocity = std::atoi(e);
-  if (const char* e = std::getenv("VHMMT_SYNC")) cfg.otg_synchronize = std::atoi(e);
-  if (const char* e = std::getenv("VHMMT_HOR")) cfg.feedforward_max_horizon_s = std::atof(e);
-  if (const char* e = std::getenv("VHMMT_LIM")) cfg.otg_limits = ctrl::JointMotionLimits{}.scaled(std::atof(e), std::atof(e), std::atof(e));
   ctrl::JointImpedanceController ctl(kin(), robot.model(), cfg);
   const auto cb = ctl.callback();
   const double lap = 2 * M_PI * circle.radius / circle.speed;
   const int n = int((circle.ramp_s + lap + 0.3) * 1000);
-  double se = 0, max_e = 0, se_lag = 0;
+  double se = 0, max_e = 0;
   int count = 0;
   for (int k = 0; k < n; ++k) {
     const double t = 1e-3 * k;
@@ -89,21 +84,12 @@ TEST(ClosedLoop, Algorithm1TracksA5cmCircleAt10cmPerSecond) {
     if (tm > circle.ramp_s + 0.1 && tm < circle.ramp_s + 0.1 + lap) {
       const Eigen::Vector3d p = kin().forward(robot.readOnce().q).translation();
       const double e = (p - circle.at(tm)).norm();
-      if (std::getenv("VHMMT_DEBUG") && k % 100 == 0) {
-        const auto& tl = ctl.telemetry();
-        std::printf("k=%d e=%.2fmm goalq->%.2fmm q_n->%.2fmm q_d->%.2fmm |q_n-q_m|=%.4f dqn=%.3f\n", k, e * 1e3,
-                    (kin().forward(tl.q_goal).translation() - circle.at(tm)).norm() * 1e3,
-                    (kin().forward(tl.q_n).translation() - circle.at(tm)).norm() * 1e3,
-                    (kin().forward(tl.q_d).translation() - circle.at(tm)).norm() * 1e3,
-                    (tl.q_n - robot.readOnce().q).norm(), tl.dq_n.norm());
-      }
       se += e * e;
       max_e = std::max(max_e, e);
       ++count;
     }
   }
   const double rms = std::sqrt(se / count);
-  (void)se_lag;
   std::printf("circle r=%.3f m at %.2f m/s: RMS %.3f mm, max %.3f mm over %d cycles; %s\n",
               circle.radius, circle.speed, rms * 1e3, max_e * 1e3, count,
               ctl.counters().summary().c_str());
@@ -134,8 +120,8 @@ TEST(ClosedLoop, Algorithm1LimitsTheContactForceWithABackoff) {
     f_max = std::max(f_max, f);
     f_end = f;
   }
-  std::printf("contact: max |F| %.1f N, final %.1f N (limit %.0f N); back-off %.1f mm; %s\n",
-              f_max, f_end, cfg.safety.force_limit_n, 0.0, ctl.counters().summary().c_str());
+  std::printf("contact: max |F| %.1f N, final %.1f N (limit %.0f N); %s\n", f_max, f_end,
+              cfg.safety.force_limit_n, ctl.counters().summary().c_str());
   EXPECT_GT(ctl.counters().force_limit_cycles, 0u);
   EXPECT_LT(f_end, 1.25 * cfg.safety.force_limit_n);
   EXPECT_LT(f_max, 2.0 * cfg.safety.force_limit_n);

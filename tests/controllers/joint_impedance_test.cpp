@@ -1,0 +1,214 @@
+// Algorithm 1 without physics: a fake Model and a "perfect" robot that follows q_d, so that the
+// lockstep timing, determinism, watchdog and the threaded hand-over can be checked exactly.
+#include "controllers/joint_impedance.hpp"
+
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <cmath>
+#include <thread>
+
+using namespace vhmmt::ctrl;
+
+namespace {
+
+const Kinematics& kin() {
+  static const Kinematics k = Kinematics::fromUrdf("models/panda/panda_probe.urdf");
+  return k;
+}
+
+class FakeModel : public ModelInterface {
+ public:
+  Eigen::Isometry3d pose(const RobotState& s) const override { return kin().forward(s.q); }
+  Jac zeroJacobian(const RobotState& s) const override { return kin().jacobian(s.q); }
+  Mat7 mass(const RobotState&) const override { return Mat7::Identity(); }
+  Vec7 coriolis(const RobotState&) const override { return Vec7::Zero(); }
+  Vec7 gravity(const RobotState&) const override { return Vec7::Constant(1.0); }
+};
+
+Vec7 start() {
+  Vec7 q;
+  q << 0.0, 0.2, 0.0, -2.0, 0.0, 2.2, 0.8;
+  return q;
+}
+
+/// A kinematic robot: the measured state is the controller's desired state of the last cycle.
+struct PerfectRobot {
+  RobotState s;
+  explicit PerfectRobot(const Vec7& q) { s.q = q; }
+  Torques step(JointImpedanceController& c) {
+    const Torques t = c.update(s, 0.001);
+    s.q = t.q_d;
+    s.dq = t.dq_d;
+    s.tau_J_d = t.tau;
+    s.time_us += 1000;
+    ++s.control_cycle;
+    return t;
+  }
+};
+
+JointImpedanceConfig lockstepConfig() {
+  JointImpedanceConfig cfg;
+  cfg.ik_latency_us = 3000;
+  cfg.friction.enabled = false;
+  return cfg;
+}
+
+}  // namespace
+
+TEST(JointImpedance, LockstepGoalArrivesAfterTheConfiguredLatency) {
+  FakeModel model;
+  JointImpedanceController c(kin(), model, lockstepConfig());
+  PerfectRobot r(start());
+  r.step(c);  // first cycle (t = 0): q_m known
+  Eigen::Isometry3d goal = kin().forward(start());
+  goal.translation().z() -= 0.02;
+  c.submitGoal(r.s.time_us, goal);
+  // solved at once, released 3 ms after the last cycle (t = 0): the cycles at t = 1000 and
+  // 2000 us do not see it, the one at t = 3000 us does
+  for (int k = 0; k < 2; ++k) {
+    r.step(c);
+    EXPECT_EQ(c.telemetry().goal_seq, 0u) << "cycle " << k;
+  }
+  r.step(c);
+  EXPECT_EQ(c.telemetry().goal_seq, 1u);
+  for (int k = 0; k < 400; ++k) r.step(c);
+  const Vec6 e = poseError(goal, kin().forward(r.s.q));
+  EXPECT_LT(e.head<3>().norm(), 1e-4);
+  EXPECT_EQ(c.counters().goals_accepted, 1u);
+}
+
+TEST(JointImpedance, LockstepRunsAreBitReproducible) {
+  auto run = [] {
+    FakeModel model;
+    JointImpedanceController c(kin(), model, lockstepConfig());
+    PerfectRobot r(start());
+    const Eigen::Isometry3d g0 = kin().forward(start());
+    Vec7 acc = Vec7::Zero();
+    for (int k = 0; k < 600; ++k) {
+      Eigen::Isometry3d g = g0;
+      g.translation() += 0.03 * Eigen::Vector3d(std::sin(0.01 * k), std::cos(0.013 * k) - 1, 0);
+      if (k % 5 == 0) c.submitGoal(r.s.time_us, g);
+      acc += r.step(c).tau;
+    }
+    return std::make_pair(acc, r.s.q);
+  };
+  const auto a = run(), b = run();
+  for (int i = 0; i < kDof; ++i) {
+    EXPECT_EQ(a.first[i], b.first[i]);
+    EXPECT_EQ(a.second[i], b.second[i]);
+  }
+}
+
+TEST(JointImpedance, RejectsBadGoalsAndKeepsTheLastOne) {
+  FakeModel model;
+  JointImpedanceController c(kin(), model, lockstepConfig());
+  PerfectRobot r(start());
+  r.step(c);
+  Eigen::Isometry3d good = kin().forward(start());
+  good.translation().x() += 0.01;
+  c.submitGoal(r.s.time_us, good);
+  Eigen::Isometry3d nan = good;
+  nan.translation().y() = std::nan("");
+  c.submitGoal(r.s.time_us, nan);
+  Eigen::Isometry3d far = good;
+  far.translation().x() += 0.5;
+  c.submitGoal(r.s.time_us, far);
+  c.submitGoal(r.s.time_us - 1000000, good);  // 1 s old
+  for (int k = 0; k < 500; ++k) r.step(c);
+  const SafetyCounters sc = c.counters();
+  EXPECT_EQ(sc.goals_received, 4u);
+  EXPECT_EQ(sc.goals_accepted, 1u);
+  EXPECT_EQ(sc.rejected_invalid, 1u);
+  EXPECT_EQ(sc.rejected_jump, 1u);
+  EXPECT_EQ(sc.rejected_stale, 1u);
+  EXPECT_LT((kin().forward(r.s.q).translation() - good.translation()).norm(), 1e-4);
+}
+
+TEST(JointImpedance, WatchdogHoldsWhenGoalsStop) {
+  FakeModel model;
+  JointImpedanceConfig cfg = lockstepConfig();
+  cfg.safety.goal_timeout_s = 0.1;
+  JointImpedanceController c(kin(), model, cfg);
+  PerfectRobot r(start());
+  r.step(c);
+  Eigen::Isometry3d g = kin().forward(start());
+  for (int k = 0; k < 50; ++k) {
+    g.translation().y() += 0.0002;  // 0.2 m/s
+    c.submitGoal(r.s.time_us, g);
+    r.step(c);
+  }
+  EXPECT_FALSE(c.telemetry().holding);
+  for (int k = 0; k < 99; ++k) r.step(c);
+  EXPECT_FALSE(c.telemetry().holding);
+  for (int k = 0; k < 10; ++k) r.step(c);
+  EXPECT_TRUE(c.telemetry().holding);
+  EXPECT_EQ(c.counters().watchdog_holds, 1u);
+  // the hold is at rest, and a new goal ends it
+  for (int k = 0; k < 300; ++k) r.step(c);
+  EXPECT_LT(r.s.dq.norm(), 1e-6);
+  c.submitGoal(r.s.time_us, kin().forward(r.s.q));
+  for (int k = 0; k < 5; ++k) r.step(c);
+  EXPECT_FALSE(c.telemetry().holding);
+}
+
+TEST(JointImpedance, TorqueIsTheImpedanceLawPlusGravity) {
+  FakeModel model;
+  JointImpedanceConfig cfg = lockstepConfig();
+  JointImpedanceController c(kin(), model, cfg);
+  RobotState s;
+  s.q = start();
+  // at rest on the goal: tau = gravity (1 Nm per joint in the fake model)
+  const Torques t = c.update(s, 0.001);
+  for (int i = 0; i < kDof; ++i) EXPECT_NEAR(t.tau[i], 1.0, 1e-9);
+  // a measured deviation is pushed back with K_p
+  s.q[0] += 0.01;
+  s.time_us += 1000;
+  const Torques t2 = c.update(s, 0.001);
+  EXPECT_LT(t2.tau[0], 1.0 - 0.5 * 600 * 0.01 * 0.1);  // rate-limited, but clearly restoring
+}
+
+// Threaded mode under contention: a producer thread submits goals as fast as it can while the
+// control loop runs; the newest goal must arrive (nothing lost at the end) and no torn values.
+// Run this under ThreadSanitizer too (see the report / README).
+TEST(JointImpedance, ThreadedHandOverDeliversTheNewestGoal) {
+  FakeModel model;
+  JointImpedanceConfig cfg = lockstepConfig();
+  cfg.threaded = true;
+  cfg.safety.goal_max_age_s = 0;  // the producer's stamps are not robot time
+  cfg.safety.goal_timeout_s = 0;
+  JointImpedanceController c(kin(), model, cfg);
+  PerfectRobot r(start());
+  r.step(c);
+  const Eigen::Isometry3d g0 = kin().forward(start());
+  std::atomic<bool> done{false};
+  std::thread producer([&] {
+    for (int k = 1; k <= 2000; ++k) {
+      Eigen::Isometry3d g = g0;
+      g.translation().y() += 1e-5 * k;
+      c.submitGoal(k, g);
+    }
+    done = true;
+  });
+  uint64_t last_seq = 0;
+  int64_t last_utime = 0;
+  while (!done) {
+    r.step(c);
+    const auto& t = c.telemetry();
+    EXPECT_GE(t.goal_seq, last_seq);  // never goes back to an older goal
+    EXPECT_GE(t.goal_utime, last_utime);
+    last_seq = t.goal_seq;
+    last_utime = t.goal_utime;
+  }
+  producer.join();
+  // let the IK thread finish the last one
+  for (int k = 0; k < 20000 && c.telemetry().goal_utime != 2000; ++k) {
+    r.step(c);
+    std::this_thread::yield();
+  }
+  EXPECT_EQ(c.telemetry().goal_utime, 2000);  // the newest goal was not lost
+  const SafetyCounters sc = c.counters();
+  EXPECT_EQ(sc.goals_received, 2000u);
+  EXPECT_GE(sc.goals_accepted, 1u);
+  c.stop();
+}
