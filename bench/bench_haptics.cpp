@@ -37,7 +37,12 @@ const std::shared_ptr<PointCloudModel>& model1e5() {
 
 void BM_ProxyUpdateContact(benchmark::State& st) {
   const auto& model = model1e5();
-  VirtualFixture vf(model);
+  VirtualFixtureConfig cfg;
+  if (st.range(0) == 1) {  // the wider neighbourhood used for real (noisy, ~3 mm footprint) camera clouds
+    cfg.n_neighbors = 32;
+    cfg.search_radius_m = 0.012;
+  }
+  VirtualFixture vf(model, cfg);
   const double r = 0.1, w = 0.25 / r;  // 0.25 m/s on a 0.1 m circle
   double t = 0.0;
   auto hip = [&](double tt) {
@@ -56,7 +61,7 @@ void BM_ProxyUpdateContact(benchmark::State& st) {
   st.counters["points"] = static_cast<double>(model->size());
   st.counters["contact_fraction"] = static_cast<double>(contacts) / static_cast<double>(st.iterations());
 }
-BENCHMARK(BM_ProxyUpdateContact)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_ProxyUpdateContact)->Arg(0)->Arg(1)->Unit(benchmark::kMicrosecond);  // 0: n 12 / 6 mm, 1: n 32 / 12 mm
 
 void BM_ProxyUpdateFreeSpace(benchmark::State& st) {
   const auto& model = model1e5();

@@ -17,6 +17,58 @@ bool finite3(const Eigen::Vector3d& p) { return std::isfinite(p.x()) && std::isf
 }  // namespace
 
 // ---------------------------------------------------------------------------------------------
+void DepthFrameAverager::add(const cv::Mat& d) {
+  if (d.type() != CV_32F)
+    throw std::invalid_argument("DepthFrameAverager::add: depth must be CV_32F (metres), got type " +
+                                std::to_string(d.type()));
+  if (frames_ == 0) {
+    sum_ = cv::Mat::zeros(d.size(), CV_64F);
+    count_ = cv::Mat::zeros(d.size(), CV_32S);
+  } else if (d.size() != sum_.size()) {
+    throw std::invalid_argument("DepthFrameAverager::add: frame " + std::to_string(frames_) + " is " +
+                                std::to_string(d.cols) + "x" + std::to_string(d.rows) + ", expected " +
+                                std::to_string(sum_.cols) + "x" + std::to_string(sum_.rows));
+  }
+  for (int v = 0; v < d.rows; ++v) {
+    const float* z = d.ptr<float>(v);
+    double* s = sum_.ptr<double>(v);
+    int* c = count_.ptr<int>(v);
+    for (int u = 0; u < d.cols; ++u)
+      if (std::isfinite(z[u]) && z[u] > 0.0f) {
+        s[u] += z[u];
+        ++c[u];
+      }
+  }
+  ++frames_;
+}
+
+cv::Mat DepthFrameAverager::mean(int min_count) const {
+  if (frames_ == 0) return cv::Mat();
+  cv::Mat out = cv::Mat::zeros(sum_.size(), CV_32F);
+  for (int v = 0; v < out.rows; ++v)
+    for (int u = 0; u < out.cols; ++u) {
+      const int c = count_.at<int>(v, u);
+      if (c >= std::max(1, min_count)) out.at<float>(v, u) = static_cast<float>(sum_.at<double>(v, u) / c);
+    }
+  return out;
+}
+
+std::vector<Eigen::Vector3d> DepthFrameAverager::points(double fx, double fy, double cx, double cy, int min_count,
+                                                        int stride, double max_depth_m) const {
+  std::vector<Eigen::Vector3d> pts;
+  if (frames_ == 0) return pts;
+  if (!(fx > 0.0 && fy > 0.0) || stride < 1)
+    throw std::invalid_argument("DepthFrameAverager::points: fx = " + std::to_string(fx) + ", fy = " +
+                                std::to_string(fy) + ", stride = " + std::to_string(stride) + " are invalid");
+  const cv::Mat z = mean(min_count);
+  for (int v = 0; v < z.rows; v += stride)
+    for (int u = 0; u < z.cols; u += stride) {
+      const double d = z.at<float>(v, u);
+      if (d > 0.0 && d <= max_depth_m) pts.emplace_back((u - cx) / fx * d, (v - cy) / fy * d, d);
+    }
+  return pts;
+}
+
 PointCloudCompounder::PointCloudCompounder(const CompoundingConfig& cfg) : cfg_(cfg) {
   if (!(cfg.voxel_size_m > 0.0))
     throw std::invalid_argument("CompoundingConfig.voxel_size_m must be > 0, got " +

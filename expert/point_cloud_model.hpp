@@ -8,6 +8,7 @@
 #pragma once
 
 #include <octomap/OcTree.h>
+#include <opencv2/core.hpp>
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
@@ -18,6 +19,28 @@
 #include <vector>
 
 namespace vhmmt::expert {
+
+/// Per-pixel temporal mean of the depth images of a static camera (m, 0 = no return): the first
+/// compounding stage for a fixed RGB-D camera. N frames cut the depth noise by sqrt(N) without
+/// thickening the surface, which 3D voxel averaging of noisy points does when the noise (~4 mm
+/// for a D435 at 1 m) exceeds the voxel.
+class DepthFrameAverager {
+ public:
+  /// depth_m: CV_32F, metres along the optical axis, 0 or non-finite = no return.
+  /// @throws std::invalid_argument for another type or a size different from the first frame.
+  void add(const cv::Mat& depth_m);
+  /// Mean depth of pixels with >= min_count returns (0 elsewhere), CV_32F.
+  cv::Mat mean(int min_count = 1) const;
+  /// Back-projected mean depth in the camera frame r (OpenCV pinhole, pixels), every stride-th
+  /// pixel, pixels farther than max_depth_m dropped.
+  std::vector<Eigen::Vector3d> points(double fx, double fy, double cx, double cy, int min_count = 1, int stride = 1,
+                                      double max_depth_m = 1e9) const;
+  int frames() const { return frames_; }
+
+ private:
+  cv::Mat sum_, count_;  // CV_64F, CV_32S
+  int frames_ = 0;
+};
 
 /// Voxel-grid compounding of depth frames (what the paper did with the ImFusion Suite).
 struct CompoundingConfig {

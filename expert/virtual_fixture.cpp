@@ -48,8 +48,21 @@ bool VirtualFixture::surfaceAt(const Eigen::Vector3d& c, const Eigen::Vector3d& 
   neighbors = model_->nearest(c, cfg_.n_neighbors, cfg_.search_radius_m, scratch_, idx_);
   if (neighbors < cfg_.min_neighbors) return false;
   const PlaneFit f = fitPlane(model_->points(), idx_);
-  if (f.n_points < 3 || f.curvature > cfg_.max_curvature) return false;
+  if (f.n_points < 3) return false;
   normal = f.normal;
+  if (f.curvature > cfg_.max_curvature) {
+    // points but no clear plane (noisy blob, edge): never treat it as free space (the HIP would
+    // fall through); keep the last contact normal, or push away from the points' centroid
+    if (have_normal_) {
+      normal = last_normal_;
+    } else {
+      const Eigen::Vector3d away = from - f.centroid;
+      if (away.norm() < 1e-9) return false;
+      normal = away.normalized();
+    }
+    point = f.centroid + cfg_.surface_offset_m * normal;
+    return true;
+  }
   // Orientation: the cloud has no inside/outside. While in contact keep the previous normal's
   // side; coming from free space the proxy's previous position `from` is outside.
   // The proxy is never inside, so a proxy clearly off the plane tells the side; a proxy on the

@@ -37,7 +37,9 @@ struct VirtualFixtureConfig {
   int max_iterations = 16;
   /// The proxy rides this far above the fitted plane (m); 0: the probe face touches the points.
   double surface_offset_m = 0.0;
-  /// Plane fits with curvature (lambda_min / sum) above this are treated as "no surface".
+  /// Plane fits with curvature (lambda_min / sum) above this are not trusted for the normal:
+  /// the previous contact normal (or the direction from the points' centroid to the proxy) is
+  /// used instead. Points are never ignored, so a noisy patch cannot be fallen through.
   double max_curvature = 0.25;
   /// Convergence: the proxy stops when it is this close to its goal (m).
   double tolerance_m = 1e-6;

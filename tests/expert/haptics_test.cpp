@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <memory>
 #include <algorithm>
 #include <functional>
@@ -162,6 +163,8 @@ TEST(VirtualFixture, ForceAlongNormalOfFlatAndTiltedPlanes) {
       const auto out = drive(vf, vf.last().proxy_m.isZero() ? o + 0.02 * n : vf.proxy() , o + lateral - depth * n, 0.05);
       ASSERT_TRUE(out.in_contact) << "tilt " << tilt_deg << " depth " << depth;
       const double err = angleDeg(out.force_n, n);
+      std::printf("plane tilt %4.0f deg, HIP %.0f mm deep: force %.2f N, %.3f deg off the normal\n", tilt_deg,
+                  depth * 1e3, out.force_n.norm(), err);
       EXPECT_LT(err, 5.0) << "tilt " << tilt_deg << " depth " << depth;
       EXPECT_NEAR(out.force_n.norm(), std::min(cfg.max_force_n, cfg.stiffness_n_per_m * depth),
                   0.1 * cfg.stiffness_n_per_m * depth + 0.05)
@@ -181,6 +184,8 @@ TEST(VirtualFixture, ForceAlongNormalOnCompoundedBoxTop) {
     vf.reset(xy + Vector3d(0, 0, 0.09));
     const auto out = drive(vf, vf.proxy(), xy + Vector3d(0, 0, 0.06 - 0.004), 0.05);
     ASSERT_TRUE(out.in_contact) << xy.transpose();
+    std::printf("compounded box top at (%.3f, %.3f): %.3f deg off the normal\n", xy.x(), xy.y(),
+                angleDeg(out.force_n, Vector3d::UnitZ()));
     EXPECT_LT(angleDeg(out.force_n, Vector3d::UnitZ()), 5.0) << xy.transpose();
     EXPECT_NEAR(out.proxy_m.z(), 0.06, 0.0006);
   }
@@ -210,6 +215,7 @@ TEST(VirtualFixture, NoPopThroughAtHalfMetrePerSecond) {
     drive(vf, vf.proxy(), o - 0.1 * t - 0.01 * n, 0.5, check);
     drive(vf, vf.proxy(), o + 0.1 * t - 0.004 * n, 0.5, check);
     drive(vf, o + 0.1 * t - 0.004 * n, o - 0.1 * t - 0.008 * n, 0.5, check);
+    std::printf("0.5 m/s sweep, tilt %.0f deg: proxy at worst %.3f mm below the surface\n", tilt_deg, -worst * 1e3);
     EXPECT_GT(worst, -0.0005) << "proxy went " << -worst * 1e3 << " mm below the surface, tilt " << tilt_deg;
     EXPECT_EQ(free_ticks, 0) << "HIP below the surface without a restoring force, tilt " << tilt_deg;
   }
