@@ -32,6 +32,7 @@ inline constexpr const char* kHapticState = "HAPTIC_STATE";
 inline constexpr const char* kHapticForce = "HAPTIC_FORCE";
 inline constexpr const char* kLinkStats = "LINK_STATS";
 }  // namespace ch
+using namespace ch;  // comm::kGoalPose works too
 
 inline const std::vector<ChannelInfo>& channelTable() {
   static const std::vector<ChannelInfo> t = {

@@ -6,6 +6,8 @@
 #include <cerrno>
 #include <sstream>
 
+#include "vhmmt_msgs/link_stats_t.hpp"
+
 namespace vhmmt::comm {
 
 unsigned waitReadable(const int* fds, int n, utime_t timeout_us) {
@@ -47,7 +49,7 @@ size_t NetemRelay::pollOnce(utime_t max_wait_us) {
 }
 
 void NetemRelay::run(const std::atomic<bool>& stop, utime_t duration_us, utime_t stats_period_us,
-                     const std::function<void(const NetemRelay&)>& on_stats) {
+                     const std::function<void(NetemRelay&)>& on_stats) {
   const utime_t t0 = clock_.now();
   utime_t next_stats = t0 + stats_period_us;
   while (!stop.load()) {
@@ -60,6 +62,24 @@ void NetemRelay::run(const std::atomic<bool>& stop, utime_t duration_us, utime_t
       if (on_stats) on_stats(*this);
       next_stats += stats_period_us;
     }
+  }
+}
+
+void NetemRelay::publishStats() {
+  for (int dir = 0; dir < 2; ++dir) {
+    const DelayStats& st = dir == 0 ? relay_->e2f().stats() : relay_->f2e().stats();
+    vhmmt_msgs::link_stats_t m{};
+    m.utime = clock_.now();
+    m.source = "netem";
+    m.direction = dir == 0 ? "e2f" : "f2e";
+    m.received = static_cast<int64_t>(st.received);
+    m.delivered = static_cast<int64_t>(st.delivered);
+    m.dropped_loss = static_cast<int64_t>(st.dropped_loss);
+    m.dropped_queue = static_cast<int64_t>(st.dropped_queue);
+    m.bytes = static_cast<int64_t>(st.bytes_out);
+    m.delay_mean_ms = st.meanDelayUs() / 1000.0;
+    expert_->publish(ch::kLinkStats, m);
+    follower_->publish(ch::kLinkStats, m);
   }
 }
 

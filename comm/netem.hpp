@@ -26,7 +26,9 @@ class NetemRelay {
   /// Runs until `stop` is set (or `duration_us` > 0 has passed); calls `on_stats` every
   /// `stats_period_us` (> 0).
   void run(const std::atomic<bool>& stop, utime_t duration_us = 0, utime_t stats_period_us = 0,
-           const std::function<void(const NetemRelay&)>& on_stats = {});
+           const std::function<void(NetemRelay&)>& on_stats = {});
+  /// Publishes one link_stats_t per direction on LINK_STATS on both sides.
+  void publishStats();
 
   Transport& expert() { return *expert_; }
   Transport& follower() { return *follower_; }

@@ -75,6 +75,7 @@ class RejectCounter {
   uint64_t accepted() const { return accepted_; }
   uint64_t rejected(Reject r) const { return counts_[static_cast<int>(r)]; }
   uint64_t rejectedTotal() const;
+  uint64_t total() const { return rejectedTotal(); }  ///< same as rejectedTotal()
   /// "accepted N, rejected M (stale a, nonfinite b, ...)".
   std::string summary() const;
   const std::string& channel() const { return channel_; }

@@ -92,7 +92,7 @@ std::function<int()> setup(CLI::App& app) {
                  "regex of channels relayed expert to follower (default: the channel table's)");
   app.add_option("--f2e-channels", o->f2e_channels,
                  "regex of channels relayed follower to expert (default: the channel table's)");
-  app.add_option("--stats-period-s", o->stats_period_s, "print a stats line every this many seconds (0: only at exit)");
+  app.add_option("--stats-period-s", o->stats_period_s, "print a stats line (and publish LINK_STATS on both sides) every this many seconds (0: only a line at exit)");
   app.add_option("--duration-s", o->duration_s, "exit after this many seconds (0: run until SIGINT/SIGTERM)");
   app.add_option("--ready-file", o->ready_file, "touch this file once subscribed (for scripts)");
 
@@ -141,7 +141,10 @@ std::function<int()> setup(CLI::App& app) {
       if (f) std::fclose(f);
     }
     relay.run(g_stop, vhmmt::fromSeconds(o->duration_s), vhmmt::fromSeconds(o->stats_period_s),
-              [](const NetemRelay& r) { std::cerr << r.statsLine() << std::endl; });
+              [](NetemRelay& r) {
+                std::cerr << r.statsLine() << std::endl;
+                r.publishStats();
+              });
     // deliver what is still in flight? No: a stopped link drops it, as a cut network would.
     std::cout << relay.statsLine() << std::endl;
     return 0;
