@@ -4,6 +4,7 @@
 #include "tools/command.hpp"
 #include "tools/runner/lockstep.hpp"
 #include "tools/runner/scenario.hpp"
+#include "tools/runner/teleop.hpp"
 
 namespace {
 
@@ -31,6 +32,18 @@ std::function<int()> setupRun(CLI::App& app) {
     auto progress = [&](double f) {
       if (!o->quiet) std::cerr << "  " << static_cast<int>(100 * f + 0.5) << " %\n";
     };
+    if (s.teleop.enabled) {
+      const auto t = vhmmt::runner::runTeleop(s, o->out, progress);
+      if (!o->quiet)
+        std::cerr << "done: " << t.run.sim_duration_s << " s simulated in " << t.run.wall_time_s << " s; preview NCC "
+                  << t.preview_ncc_mean << ", haptic force max " << t.haptic_force_max_n << " N, calibration error "
+                  << t.calibration_error_mm << " mm / " << t.calibration_error_deg << " deg\n";
+      if (!t.run.reflex.empty()) {
+        std::cerr << "vhmmt run: the robot stopped: " << t.run.reflex << "\n";
+        return 3;
+      }
+      return 0;
+    }
     const auto r = vhmmt::runner::runLockstep(s, o->out, progress);
     if (!o->quiet) {
       std::cerr << "done: " << r.sim_duration_s << " s simulated in " << r.wall_time_s << " s ("

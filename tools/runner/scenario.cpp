@@ -92,7 +92,7 @@ Scenario loadScenario(const std::string& path) {
   s.force_gain_m_per_ns = g.getDouble("force_gain_m_per_ns", 2e-3, 0.0, 0.01);
   s.max_press_depth_m = g.getDouble("max_press_depth_m", 0.03, 0.0, 0.2);
   double t_prev = -1.0;
-  for (const Config& w : g.child("waypoints", true).elements()) {
+  for (const Config& w : g.child("waypoints", !c.has("teleop")).elements()) {
     Waypoint wp;
     wp.t_s = w.requireDouble("t", 0.0, 36000.0);
     if (wp.t_s <= t_prev) w.fail("t", "waypoint times must increase");
@@ -104,7 +104,56 @@ Scenario loadScenario(const std::string& path) {
     wp.force_n = w.getDouble("force_n", 0.0, 0.0, 40.0);
     s.waypoints.push_back(wp);
   }
-  if (s.waypoints.empty()) g.fail("waypoints", "needs at least one waypoint");
+  if (s.waypoints.empty() && !c.has("teleop")) g.fail("waypoints", "needs at least one waypoint");
+
+  const Config tp = c.child("teleop");
+  if (c.has("teleop")) {
+    auto& t = s.teleop;
+    t.enabled = true;
+    t.mode = tp.getEnum("mode", "vhmmt", {"vhmmt", "mmt"});
+    t.delay_s = tp.getDouble("delay_s", 0.5, 0.0, 10.0);
+    t.jitter_s = tp.getDouble("jitter_s", 0.0, 0.0, 1.0);
+    t.loss = tp.getDouble("loss", 0.0, 0.0, 0.9);
+    t.duration_s = tp.getDouble("duration_s", 20.0, 0.1, 36000.0);
+    const Config sw = tp.child("sweep");
+    if (sw.has("lines_y_m")) {
+      t.sweep_lines_y_m.clear();
+      for (const Config& y : sw.child("lines_y_m").elements()) t.sweep_lines_y_m.push_back(y.asDouble());
+    }
+    auto sx = sw.getVector("x_range_m", 2, {-0.065, 0.065});
+    t.sweep_x_m[0] = sx[0];
+    t.sweep_x_m[1] = sx[1];
+    t.sweep_duration_s = sw.getDouble("pass_duration_s", 5.0, 0.5, 600.0);
+    t.sweep_force_n = sw.getDouble("force_n", 6.0, 0.5, 30.0);
+    t.sweep_hz = sw.getDouble("frame_hz", 30.0, 1.0, 100.0);
+    const Config r = tp.child("rates");
+    t.goal_hz = r.getDouble("goal_hz", 200.0, 1.0, 1000.0);
+    t.state_hz = r.getDouble("state_hz", 100.0, 1.0, 1000.0);
+    t.live_us_hz = r.getDouble("live_us_hz", 10.0, 0.0, 100.0);
+    t.rgb_hz = r.getDouble("rgb_hz", 2.0, 0.0, 30.0);
+    t.console_hz = r.getDouble("console_hz", 10.0, 0.1, 60.0);
+    t.cloud_frames = static_cast<int>(tp.getInt("cloud_frames", 5, 1, 100));
+    const Config ce = tp.child("calibration_error");
+    t.sTr_error_mm = ce.getDouble("sTr_mm", 0.0, 0.0, 100.0);
+    t.sTr_error_deg = ce.getDouble("sTr_deg", 0.0, 0.0, 45.0);
+    t.fTu_error_mm = ce.getDouble("fTu_mm", 0.0, 0.0, 100.0);
+    t.fTu_error_deg = ce.getDouble("fTu_deg", 0.0, 0.0, 45.0);
+    t.press_depth_m = tp.getDouble("press_depth_m", 0.004, 0.0, 0.03);
+    t.console_png_every = static_cast<int>(tp.getInt("console_png_every", 10, 0, 100000));
+    double tprev = -1;
+    for (const Config& w : tp.child("operator_waypoints", true).elements()) {
+      Waypoint wp;
+      wp.t_s = w.requireDouble("t", 0.0, 36000.0);
+      if (wp.t_s <= tprev) w.fail("t", "waypoint times must increase");
+      tprev = wp.t_s;
+      auto xyz = w.getVector("xyz", 3, {});
+      wp.xyz_p = Eigen::Vector3d(xyz[0], xyz[1], xyz[2]);
+      auto rpy = w.getVector("rpy", 3, {0, 0, 0});
+      wp.rpy = Eigen::Vector3d(rpy[0], rpy[1], rpy[2]);
+      t.operator_waypoints.push_back(wp);
+    }
+    if (t.operator_waypoints.empty()) tp.fail("operator_waypoints", "needs at least one waypoint");
+  }
 
   const Config o = c.child("output");
   s.write_frames = o.getBool("frames", true);

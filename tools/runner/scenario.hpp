@@ -30,6 +30,30 @@ struct Rates {
   double video_hz = 10.0;
 };
 
+/// The teleoperation chain (vhmmt run of a scenario with a `teleop:` section): autonomous sweep,
+/// calibration, point-cloud model, then the operator drives the follower over the delayed link.
+struct TeleopSpec {
+  bool enabled = false;
+  std::string mode = "vhmmt";     ///< "vhmmt" (preview shown) or "mmt" (preview covered)
+  double delay_s = 0.5;           ///< one-way delay, each direction
+  double jitter_s = 0.0;
+  double loss = 0.0;
+  double duration_s = 20.0;       ///< teleoperation phase (after sweep and set-up)
+  // autonomous sweep (follower side)
+  std::vector<double> sweep_lines_y_m{-0.012, 0.012};  ///< transverse passes along x at these y (phantom frame)
+  double sweep_x_m[2] = {-0.065, 0.065};
+  double sweep_duration_s = 5.0;  ///< per pass
+  double sweep_force_n = 6.0;
+  double sweep_hz = 30.0;
+  // expert station
+  double goal_hz = 200.0, state_hz = 100.0, live_us_hz = 10.0, rgb_hz = 2.0, console_hz = 10.0;
+  int cloud_frames = 5;
+  double sTr_error_mm = 0.0, sTr_error_deg = 0.0, fTu_error_mm = 0.0, fTu_error_deg = 0.0;
+  double press_depth_m = 0.004;   ///< the operator's hand aims this far below the surface
+  std::vector<Waypoint> operator_waypoints;  ///< probe targets in the phantom frame, teleop time
+  int console_png_every = 10;
+};
+
 struct Scenario {
   std::string source;  ///< the YAML file
   std::string name = "run";
@@ -53,6 +77,7 @@ struct Scenario {
   std::vector<Waypoint> waypoints;
   double force_gain_m_per_ns = 2e-3;  ///< admittance of the force-pressing loop (m/s per N)
   double max_press_depth_m = 0.03;    ///< the force loop moves the goal at most this far below the path
+  TeleopSpec teleop;
   // outputs
   bool write_frames = true;
   bool write_video = true;
