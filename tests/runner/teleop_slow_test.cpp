@@ -7,7 +7,9 @@
 #include <fstream>
 #include <sstream>
 
+#include "comm/lcm_log.hpp"
 #include "tools/runner/teleop.hpp"
+#include "vhmmt_msgs/goal_pose_t.hpp"
 
 using namespace vhmmt;
 namespace fs = std::filesystem;
@@ -35,6 +37,17 @@ TEST(TeleopDemo, DelayedChainWorksEndToEnd) {
   EXPECT_GT(r.preview_coverage_mean, 0.5);
   EXPECT_TRUE(fs::exists(out / "summary.json"));
   EXPECT_TRUE(fs::exists(out / "sweep.nrrd"));
+  // the run's LCM log holds what crossed the link, decodable, goals in send order
+  const auto goals = comm::LogReader::readAll((out / "run.lcm").string(), "GOAL_POSE");
+  EXPECT_EQ(goals.size(), r.goals_sent);
+  int64_t prev_seq = 0;
+  for (const auto& rec : goals) {
+    vhmmt_msgs::goal_pose_t g;
+    ASSERT_TRUE(rec.decode(g));
+    EXPECT_GT(g.seq, prev_seq);
+    prev_seq = g.seq;
+  }
+  EXPECT_FALSE(comm::LogReader::readAll((out / "run.lcm").string(), "US_FRAME").empty());
   // same scenario and seed, same numbers
   const auto r2 = runner::runTeleop(s, (out / "again").string());
   EXPECT_EQ(r.preview_ncc_mean, r2.preview_ncc_mean);

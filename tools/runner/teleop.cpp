@@ -9,6 +9,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "comm/channels.hpp"
+#include "comm/lcm_log.hpp"
 #include "comm/link.hpp"
 #include "comm/validate.hpp"
 #include "expert/calibration.hpp"
@@ -109,6 +110,7 @@ TeleopSummary runTeleop(const Scenario& scen, const std::string& out_dir, const 
   sim::UltrasoundSimulator us(world.phantom());
   sim::UltrasoundFrame usf;
   TeleopSummary out;
+  uint64_t j_lcm_events = 0;
   RunSummary& sum = out.run;
   const utime_t dt = fromSeconds(1.0 / s.rates.control_hz);
   // true on the control tick at which a task at `hz` is due (any rate, not only divisors of 1 kHz)
@@ -200,6 +202,14 @@ TeleopSummary runTeleop(const Scenario& scen, const std::string& out_dir, const 
   lp.jitter_us = fromSeconds(T.jitter_s);
   lp.loss = T.loss;
   comm::LockstepLink link(comm::LinkConfig::symmetric(lp), s.seed, clock);
+
+  // every message that crosses the link, as lcm-logger writes it (lcm-logplayer replays it):
+  // expert-side channels at send, follower-side channels at delivery to the expert
+  std::unique_ptr<comm::LogRecorder> lcm_log;
+  if (s.write_lcm_log) {
+    lcm_log = std::make_unique<comm::LogRecorder>((fs::path(out_dir) / "run.lcm").string(), ".*", &clock);
+    lcm_log->attach(link.expert());
+  }
 
   // follower side: validate goals, hand them to Algorithm 1
   comm::GoalLimits gl;
@@ -456,6 +466,10 @@ TeleopSummary runTeleop(const Scenario& scen, const std::string& out_dir, const 
     }
   }
   rec.close();
+  if (lcm_log) {
+    j_lcm_events = lcm_log->events();
+    lcm_log->close();
+  }
   if (s.write_frames) sim::savePly((fs::path(out_dir) / "cloud.ply").string(), [&] {
     std::vector<Eigen::Vector3f> v;
     for (const auto& p : cloud) v.push_back(p.cast<float>());
@@ -501,6 +515,8 @@ TeleopSummary runTeleop(const Scenario& scen, const std::string& out_dir, const 
   j["measured_delay_e2f_s"] = out.measured_delay_e2f_s;
   j["measured_delay_f2e_s"] = out.measured_delay_f2e_s;
   j["fsm_state_at_end"] = expert::toString(fsm.state());
+  j["lcm_log"] = s.write_lcm_log ? "run.lcm" : "";
+  j["lcm_log_events"] = j_lcm_events;
   j["reflex"] = sum.reflex;
   writeFileAtomic((fs::path(out_dir) / "summary.json").string(), j.dump(2) + "\n");
   return out;
