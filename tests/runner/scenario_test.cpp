@@ -7,6 +7,8 @@
 #include <sstream>
 
 #include "comm/config.hpp"
+#include "comm/lcm_log.hpp"
+#include "vhmmt_msgs/robot_state_t.hpp"
 #include "tools/runner/lockstep.hpp"
 #include "tools/runner/scenario.hpp"
 
@@ -108,4 +110,25 @@ TEST(LockstepRun, SameScenarioAndSeedGiveByteIdenticalStateCsv) {
   EXPECT_GT(ca.size(), 10000u);
   EXPECT_EQ(ca, cb);
   EXPECT_FALSE(fs::exists(base / "a" / "state.csv.tmp"));
+}
+
+TEST(LockstepRun, RecordsAnLcmLogThatLcmLogplayerReplays) {
+  auto s = runner::loadScenario("scenarios/demo.yaml");
+  s.duration_s = 1.0;
+  s.write_video = false;
+  s.rates.rgbd_hz = 0;
+  const fs::path out = fs::temp_directory_path() / "vhmmt_lcmlog_run";
+  fs::remove_all(out);
+  const auto r = runner::runLockstep(s, out.string());
+  const std::string log = (out / "run.lcm").string();
+  const auto states = comm::LogReader::readAll(log, "ROBOT_STATE");
+  const auto frames = comm::LogReader::readAll(log, "US_FRAME");
+  EXPECT_EQ(states.size(), 100u);  // 1 s at state_log_hz 100
+  EXPECT_EQ(frames.size(), r.ultrasound_frames);
+  vhmmt_msgs::robot_state_t m;
+  ASSERT_TRUE(states.back().decode(m));
+  EXPECT_EQ(m.utime, 1000000);
+  EXPECT_EQ(states.back().utime, 1000000);  // logged on the simulated clock
+  // the external tool accepts the file (memq://: nothing leaves the process)
+  EXPECT_EQ(std::system(("lcm-logplayer --lcm-url=memq:// -s 1000 '" + log + "' > /dev/null").c_str()), 0);
 }

@@ -10,10 +10,14 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "comm/channels.hpp"
+#include "comm/lcm_log.hpp"
+#include "comm/transport.hpp"
 #include "expert/console.hpp"
 #include "sim/rgbd_camera.hpp"
 #include "sim/ultrasound.hpp"
 #include "tools/runner/follower.hpp"
+#include "tools/runner/messages.hpp"
 #include "tools/runner/output.hpp"
 
 namespace vhmmt::runner {
@@ -86,6 +90,18 @@ RunSummary runLockstep(const Scenario& s, const std::string& out_dir, const Prog
   }
   if (dt_video > 0 && !us) us = std::make_unique<sim::UltrasoundSimulator>(world.phantom());
 
+  // the follower's streams as they would cross the link, recorded as an LCM log (run.lcm)
+  SimClock log_clock;
+  std::unique_ptr<comm::Transport> log_bus;
+  std::unique_ptr<comm::LogRecorder> lcm_log;
+  vhmmt_msgs::robot_state_t rsm;
+  vhmmt_msgs::us_frame_t usm;
+  if (s.write_lcm_log) {
+    log_bus = std::make_unique<comm::Transport>("memq://");
+    lcm_log = std::make_unique<comm::LogRecorder>((fs::path(out_dir) / "run.lcm").string(), ".*", &log_clock);
+    lcm_log->attach(*log_bus);
+  }
+
   RunSummary sum;
   double depth_offset = 0.0;  // m, along -z_p: the force-pressing admittance
   Eigen::Vector3d goal_w = world.probePose().translation();
@@ -142,6 +158,13 @@ RunSummary runLockstep(const Scenario& s, const std::string& out_dir, const Prog
         ++n_err_free;
       }
       sum.tracking_max_m = std::max(sum.tracking_max_m, e);
+      if (log_bus) {
+        log_clock.set(tn);
+        fillRobotState(rsm, st, tn, static_cast<int64_t>(n_err), 0);
+        log_bus->publish(comm::ch::kRobotState, rsm);
+        while (log_bus->handleTimeout(0) > 0) {
+        }
+      }
       os << fmt(toSeconds(tn));
       double qv[7], dqv[7];
       world.q(qv);
@@ -164,6 +187,13 @@ RunSummary runLockstep(const Scenario& s, const std::string& out_dir, const Prog
       in.noise_seed = sum.ultrasound_frames;
       us->simulate(in, &us_frame);
       if (s.write_frames) sim::saveUltrasoundFrame(framePath(frames_dir, "us", sum.ultrasound_frames, "png"), us_frame);
+      if (log_bus) {
+        log_clock.set(tn);
+        fillUsFrame(usm, us_frame, sTw * us_frame.wTu, tn, static_cast<int64_t>(sum.ultrasound_frames + 1));
+        log_bus->publish(comm::ch::kUsFrame, usm);
+        while (log_bus->handleTimeout(0) > 0) {
+        }
+      }
       ++sum.ultrasound_frames;
     }
     if (rgbd_cam && tn % dt_rgbd == 0) {
@@ -204,6 +234,10 @@ RunSummary runLockstep(const Scenario& s, const std::string& out_dir, const Prog
   }
   csv.commit();
   if (video) video->close();
+  if (log_bus) {
+    sum.lcm_log_events = lcm_log->events();
+    lcm_log->close();
+  }
 
   const ctrl::SafetyCounters sc = f.counters();
   sum.sim_duration_s = world.timeS();
@@ -239,6 +273,8 @@ RunSummary runLockstep(const Scenario& s, const std::string& out_dir, const Prog
   j["control_cycles"] = sum.control_cycles;
   j["ultrasound_frames"] = sum.ultrasound_frames;
   j["rgbd_frames"] = sum.rgbd_frames;
+  j["lcm_log"] = s.write_lcm_log ? "run.lcm" : "";
+  j["lcm_log_events"] = sum.lcm_log_events;
   j["safety"] = {{"goals_received", sc.goals_received}, {"goals_accepted", sc.goals_accepted},
                  {"rejected_invalid", sc.rejected_invalid}, {"rejected_stale", sc.rejected_stale},
                  {"rejected_jump", sc.rejected_jump}, {"rejected_ik", sc.rejected_ik},

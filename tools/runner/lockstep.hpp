@@ -29,6 +29,7 @@ struct RunSummary {
   uint64_t torque_clipped_cycles = 0;
   uint64_t control_cycles = 0;
   uint64_t ultrasound_frames = 0, rgbd_frames = 0;
+  uint64_t lcm_log_events = 0;  ///< messages in DIR/run.lcm
   std::string reflex;  ///< non-empty if the robot stopped the motion
 };
 

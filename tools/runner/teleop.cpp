@@ -24,6 +24,7 @@
 #include "sim/rgbd_camera.hpp"
 #include "sim/ultrasound.hpp"
 #include "tools/runner/follower.hpp"
+#include "tools/runner/messages.hpp"
 #include "tools/runner/output.hpp"
 #include "vhmmt_msgs/goal_pose_t.hpp"
 #include "vhmmt_msgs/rgb_frame_t.hpp"
@@ -35,22 +36,6 @@ namespace fs = std::filesystem;
 using Iso = Eigen::Isometry3d;
 
 namespace {
-
-void putPose(const Iso& T, double* pos, double* quat_wxyz) {
-  const Eigen::Quaterniond q(T.linear());
-  for (int i = 0; i < 3; ++i) pos[i] = T.translation()[i];
-  quat_wxyz[0] = q.w();
-  quat_wxyz[1] = q.x();
-  quat_wxyz[2] = q.y();
-  quat_wxyz[3] = q.z();
-}
-
-Iso getPose(const double* pos, const double* q) {
-  Iso T = Iso::Identity();
-  T.linear() = Eigen::Quaterniond(q[0], q[1], q[2], q[3]).normalized().toRotationMatrix();
-  T.translation() = Eigen::Vector3d(pos[0], pos[1], pos[2]);
-  return T;
-}
 
 /// The force-pressing admittance of scripted follower motion: moves the goal along -z_p until
 /// the measured normal force equals the target.
@@ -363,19 +348,7 @@ TeleopSummary runTeleop(const Scenario& scen, const std::string& out_dir, const 
     // follower -> expert streams
     if (every(tn, T.state_hz)) {
       const auto& st = f.robot().lastState();
-      rsm.utime = tn;
-      rsm.seq = static_cast<int64_t>(++state_seq);
-      for (int i = 0; i < 7; ++i) {
-        rsm.q[i] = st.q[i];
-        rsm.dq[i] = st.dq[i];
-        rsm.tau_J[i] = st.tau_J[i];
-      }
-      putPose(st.sTf(), rsm.position, rsm.orientation);
-      for (int i = 0; i < 6; ++i) rsm.wrench_ext[i] = st.O_F_ext_hat_K[i];
-      for (int i = 0; i < 3; ++i) rsm.contact_force[i] = st.O_F_ext_hat_K[i];
-      rsm.controller_state = 4;
-      rsm.goal_seq = -1;
-      rsm.goals_rejected = static_cast<int64_t>(gv.counter().total());
+      fillRobotState(rsm, st, tn, static_cast<int64_t>(++state_seq), static_cast<int64_t>(gv.counter().total()));
       link.follower().publish(comm::ch::kRobotState, rsm);
       // command tracking: the follower's probe vs what the expert commanded one delay earlier
       const utime_t want = tn - fromSeconds(T.delay_s);
@@ -388,16 +361,7 @@ TeleopSummary runTeleop(const Scenario& scen, const std::string& out_dir, const 
     }
     if (every(tn, T.live_us_hz)) {
       us.simulate(sim::ultrasoundInputFromWorld(world, us_seq), &usf);
-      usm.utime = tn;
-      usm.seq = static_cast<int64_t>(++us_seq);
-      usm.width = usf.image.cols;
-      usm.height = usf.image.rows;
-      usm.spacing[0] = usf.pixel_spacing_lateral_m;
-      usm.spacing[1] = usf.pixel_spacing_axial_m;
-      putPose(f.robot().lastState().sTf() * fTu_true, usm.sTi.position, usm.sTi.orientation);
-      usm.contact_force = c.normal_force_n;
-      usm.num_pixels = usm.width * usm.height;
-      usm.pixels.assign(usf.image.data, usf.image.data + usm.num_pixels);
+      fillUsFrame(usm, usf, f.robot().lastState().sTf() * fTu_true, tn, static_cast<int64_t>(++us_seq));
       link.follower().publish(comm::ch::kUsFrame, usm);
       ++sum.ultrasound_frames;
     }
