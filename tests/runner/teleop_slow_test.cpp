@@ -35,6 +35,10 @@ TEST(TeleopDemo, DelayedChainWorksEndToEnd) {
   EXPECT_LT(r.run.max_contact_force_n, 30.0);
   EXPECT_GE(r.preview_ncc_mean, 0.8);
   EXPECT_GT(r.preview_coverage_mean, 0.5);
+  // the hand-eye calibration from rendered ArUco views lands within the paper's ~1 mm
+  EXPECT_GE(r.calibration_markers_used, 12);
+  EXPECT_LT(r.handeye_error_mm, 1.0);
+  EXPECT_LT(r.handeye_error_deg, 0.1);
   EXPECT_TRUE(fs::exists(out / "summary.json"));
   EXPECT_TRUE(fs::exists(out / "sweep.nrrd"));
   // the run's LCM log holds what crossed the link, decodable, goals in send order

@@ -36,7 +36,8 @@ Eigen::Isometry3d scriptedProbePose(const std::vector<Waypoint>& wps, double t, 
   return T;
 }
 
-Follower::Follower(const Scenario& s, const std::string& out_dir)
+Follower::Follower(const Scenario& s, const std::string& out_dir,
+                   const std::function<void(sim::WorldConfig&)>& customize)
     : kin_(ctrl::Kinematics::fromUrdf(s.urdf_path)) {
   sim::WorldConfig wc;
   wc.urdf_path = s.urdf_path;
@@ -64,6 +65,7 @@ Follower::Follower(const Scenario& s, const std::string& out_dir)
     if (!r0.success) throw std::runtime_error(s.source + ": the first waypoint is unreachable (" + r0.message + ")");
     for (int i = 0; i < 7; ++i) wc.initial_q[i] = r0.q[i];
   }
+  if (customize) customize(wc);
   world_ = std::make_unique<sim::World>(wc);
   sim::RobotConfig rc;
   rc.control_period_s = 1.0 / s.rates.control_hz;

@@ -2,6 +2,7 @@
 // controller (Algorithm 1 or Cartesian impedance), stepped one control period at a time.
 #pragma once
 
+#include <functional>
 #include <memory>
 #include <string>
 
@@ -18,7 +19,9 @@ class Follower {
   /// Builds the world (scene MJCF written to out_dir/scene.xml), robot and controller. Without
   /// robot.initial_q the robot starts at the IK solution of the first waypoint.
   /// @throws std::runtime_error (unreachable first waypoint, model errors).
-  Follower(const Scenario& s, const std::string& out_dir);
+  /// `customize` may add to the scene before it is built (e.g. calibration markers).
+  Follower(const Scenario& s, const std::string& out_dir,
+           const std::function<void(sim::WorldConfig&)>& customize = {});
 
   /// A goal flange pose sTf (base frame) stamped `utime` (robot clock, us).
   void submitGoal(utime_t utime, const Eigen::Isometry3d& sTf);

@@ -133,6 +133,7 @@ Scenario loadScenario(const std::string& path) {
     t.rgb_hz = r.getDouble("rgb_hz", 2.0, 0.0, 30.0);
     t.console_hz = r.getDouble("console_hz", 10.0, 0.1, 60.0);
     t.cloud_frames = static_cast<int>(tp.getInt("cloud_frames", 5, 1, 100));
+    t.calibration_views = static_cast<int>(tp.getInt("calibration_views", 16, 3, 200));
     const Config ce = tp.child("calibration_error");
     t.sTr_error_mm = ce.getDouble("sTr_mm", 0.0, 0.0, 100.0);
     t.sTr_error_deg = ce.getDouble("sTr_deg", 0.0, 0.0, 45.0);

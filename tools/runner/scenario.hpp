@@ -48,6 +48,7 @@ struct TeleopSpec {
   // expert station
   double goal_hz = 200.0, state_hz = 100.0, live_us_hz = 10.0, rgb_hz = 2.0, console_hz = 10.0;
   int cloud_frames = 5;
+  int calibration_views = 16;     ///< robot poses rendered for the ArUco hand-eye calibration
   double sTr_error_mm = 0.0, sTr_error_deg = 0.0, fTu_error_mm = 0.0, fTu_error_deg = 0.0;
   double press_depth_m = 0.004;   ///< the operator's hand aims this far below the surface
   std::vector<Waypoint> operator_waypoints;  ///< probe targets in the phantom frame, teleop time

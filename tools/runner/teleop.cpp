@@ -6,6 +6,7 @@
 #include <cmath>
 #include <filesystem>
 #include <iostream>
+#include <random>
 #include <opencv2/imgproc.hpp>
 
 #include "comm/channels.hpp"
@@ -21,6 +22,7 @@
 #include "expert/sweep_volume.hpp"
 #include "expert/teleop_fsm.hpp"
 #include "expert/virtual_fixture.hpp"
+#include "sim/markers.hpp"
 #include "sim/rgbd_camera.hpp"
 #include "sim/ultrasound.hpp"
 #include "tools/runner/follower.hpp"
@@ -87,7 +89,11 @@ TeleopSummary runTeleop(const Scenario& scen, const std::string& out_dir, const 
   for (ctrl::SafetyConfig* sc : {&s.algorithm1.safety, &s.cartesian.safety})
     sc->goal_max_age_s = std::max(sc->goal_max_age_s, T.delay_s + 3 * T.jitter_s + 0.25);
 
-  Follower f(s, out_dir);
+  // ArUco markers on the robot in known poses (fTai), for the hand-eye calibration
+  const auto placements = sim::defaultRobotMarkers();
+  Follower f(s, out_dir, [&](sim::WorldConfig& wc) {
+    sim::addMarkersTo(wc, sim::buildMarkerAssets(placements, (fs::path(out_dir) / "markers").string()));
+  });
   sim::World& world = f.world();
   const ctrl::Kinematics& kin = f.kinematics();
   const Iso sTw = world.wTs().inverse();
@@ -104,6 +110,37 @@ TeleopSummary runTeleop(const Scenario& scen, const std::string& out_dir, const 
     const auto k = [hz](utime_t t) { return static_cast<int64_t>(std::floor(toSeconds(t) * hz + 1e-9)); };
     return k(now) != k(now - dt);
   };
+
+  // ---- phase 0: hand-eye calibration from rendered marker views at still robot poses (the
+  // robot is placed at each pose: calibration is static), then back to the start pose ----
+  const int cam_id = mj_name2id(world.model(), mjOBJ_CAMERA, "rgbd");
+  sim::RgbdCameraConfig calib_cc;
+  calib_cc.width = 1280;  // the colour stream is calibrated at full resolution
+  calib_cc.height = 960;
+  sim::RgbdCamera calib_cam(world.model(), calib_cc);
+  const auto K_cal = expert::CameraIntrinsics::fromFovy(world.model()->cam_fovy[cam_id] * M_PI / 180.0, 1280, 960);
+  std::vector<expert::MarkerModel> marker_models;
+  for (const auto& p : placements) marker_models.push_back({p.id, p.body, p.size_m, p.bodyTa});
+  expert::HandEyeCalibrator hec(kin, marker_models, K_cal);
+  {
+    double q0[7], dq0[7] = {0, 0, 0, 0, 0, 0, 0};
+    world.q(q0);
+    std::mt19937_64 rng(s.seed);
+    std::uniform_real_distribution<double> u(-1.0, 1.0);
+    sim::RgbdFrame cf;
+    for (int view = 0; view < T.calibration_views; ++view) {
+      ctrl::Vec7 q;
+      q << 0.4 * u(rng), 0.1 + 0.25 * u(rng), 0.3 * u(rng), -2.1 + 0.3 * u(rng), 0.3 * u(rng), 2.1 + 0.3 * u(rng),
+          0.785 + 1.2 * u(rng);
+      world.setJointState(q.data(), dq0);
+      calib_cam.capture(world.model(), world.data(), world.timeUs(), &cf, true, false);
+      out.calibration_markers_used += hec.addView(cf.rgb, q);
+    }
+    world.setJointState(q0, dq0);
+  }
+  if (out.calibration_markers_used < 6)
+    throw std::runtime_error("hand-eye calibration: markers were detected only " + std::to_string(out.calibration_markers_used) + " times");
+  const expert::HandEyeResult he = hec.solve(true);
 
   // ---- phase 1 (follower): the autonomous sweep, frames posed by kinematics + fTu ----
   std::vector<expert::PosedImage> sweep;
@@ -141,15 +178,20 @@ TeleopSummary runTeleop(const Scenario& scen, const std::string& out_dir, const 
   sim::RgbdFrame rgbd;
   cam.capture(world.model(), world.data(), world.timeUs(), &rgbd);
   const Iso sTr_true = sTw * rgbd.wTr;
-  expert::StationCalibration truth{sTr_true, fTu_true};
+  // the station's calibration: the hand-eye estimate and the probe model fTu, plus any error
+  // injected on purpose for a study
+  expert::StationCalibration estimate{he.sTr, fTu_true};
   expert::CalibrationErrorConfig ce;
   ce.sTr_translation_mm = T.sTr_error_mm;
   ce.sTr_rotation_deg = T.sTr_error_deg;
   ce.fTu_translation_mm = T.fTu_error_mm;
   ce.fTu_rotation_deg = T.fTu_error_deg;
   ce.seed = s.seed;
-  const expert::StationCalibration cal = expert::injectCalibrationError(truth, ce);
+  const expert::StationCalibration cal = expert::injectCalibrationError(estimate, ce);
   const expert::PoseError cal_err = expert::poseError(cal.sTr, sTr_true);
+  const expert::PoseError he_err = expert::poseError(he.sTr, sTr_true);
+  out.handeye_error_mm = he_err.translation_mm;
+  out.handeye_error_deg = he_err.rotation_deg;
   out.calibration_error_mm = cal_err.translation_mm;
   out.calibration_error_deg = cal_err.rotation_deg;
 
@@ -466,6 +508,10 @@ TeleopSummary runTeleop(const Scenario& scen, const std::string& out_dir, const 
   j["preview_ncc_samples"] = ncc_n;
   j["calibration_error_mm"] = out.calibration_error_mm;
   j["calibration_error_deg"] = out.calibration_error_deg;
+  j["handeye_error_mm"] = out.handeye_error_mm;
+  j["handeye_error_deg"] = out.handeye_error_deg;
+  j["calibration_views"] = T.calibration_views;
+  j["calibration_markers_used"] = out.calibration_markers_used;
   j["haptic_force_max_n"] = out.haptic_force_max_n;
   j["max_contact_force_n"] = sum.max_contact_force_n;
   j["max_indentation_m"] = sum.max_indentation_m;

@@ -18,7 +18,9 @@ struct TeleopSummary {
   double preview_ncc_mean = 0.0;      ///< preview vs the simulator's true image at the commanded pose, both blurred to anatomy scale (sigma 4 px)
   double preview_ncc_raw_mean = 0.0;  ///< the same without blurring (speckle does not survive compounding)
   double preview_coverage_mean = 0.0;
-  double calibration_error_mm = 0.0, calibration_error_deg = 0.0;  ///< sTr estimate vs truth
+  double calibration_error_mm = 0.0, calibration_error_deg = 0.0;  ///< sTr in use vs truth (estimate + injected)
+  double handeye_error_mm = 0.0, handeye_error_deg = 0.0;  ///< the ArUco hand-eye estimate alone vs truth
+  int calibration_markers_used = 0;
   double haptic_force_max_n = 0.0;
   double command_tracking_rms_m = 0.0;  ///< follower probe vs the commanded pose one delay earlier
   uint64_t goals_sent = 0, goals_rejected = 0, console_frames = 0, sweep_frames = 0;
