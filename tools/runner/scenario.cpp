@@ -6,6 +6,27 @@
 
 namespace vhmmt::runner {
 
+namespace {
+
+/// A list of {t, xyz, rpy[, force_n]} probe waypoints in the phantom frame, times increasing.
+std::vector<Waypoint> readWaypoints(const Config& list, bool with_force) {
+  std::vector<Waypoint> out;
+  for (const Config& w : list.elements()) {
+    Waypoint wp;
+    wp.t_s = w.requireDouble("t", 0.0, 36000.0);
+    if (!out.empty() && wp.t_s <= out.back().t_s) w.fail("t", "waypoint times must increase");
+    auto xyz = w.getVector("xyz", 3, {});
+    wp.xyz_p = Eigen::Vector3d(xyz[0], xyz[1], xyz[2]);
+    auto rpy = w.getVector("rpy", 3, {0, 0, 0});
+    wp.rpy = Eigen::Vector3d(rpy[0], rpy[1], rpy[2]);
+    if (with_force) wp.force_n = w.getDouble("force_n", 0.0, 0.0, 40.0);
+    out.push_back(wp);
+  }
+  return out;
+}
+
+}  // namespace
+
 Scenario loadScenario(const std::string& path) {
   const Config c = Config::load(path);
   Scenario s;
@@ -91,19 +112,7 @@ Scenario loadScenario(const std::string& path) {
   g.getEnum("type", "probe_waypoints", {"probe_waypoints"});
   s.force_gain_m_per_ns = g.getDouble("force_gain_m_per_ns", 2e-3, 0.0, 0.01);
   s.max_press_depth_m = g.getDouble("max_press_depth_m", 0.03, 0.0, 0.2);
-  double t_prev = -1.0;
-  for (const Config& w : g.child("waypoints", !c.has("teleop")).elements()) {
-    Waypoint wp;
-    wp.t_s = w.requireDouble("t", 0.0, 36000.0);
-    if (wp.t_s <= t_prev) w.fail("t", "waypoint times must increase");
-    t_prev = wp.t_s;
-    auto xyz = w.getVector("xyz", 3, {});
-    wp.xyz_p = Eigen::Vector3d(xyz[0], xyz[1], xyz[2]);
-    auto rpy = w.getVector("rpy", 3, {0, 0, 0});
-    wp.rpy = Eigen::Vector3d(rpy[0], rpy[1], rpy[2]);
-    wp.force_n = w.getDouble("force_n", 0.0, 0.0, 40.0);
-    s.waypoints.push_back(wp);
-  }
+  s.waypoints = readWaypoints(g.child("waypoints", !c.has("teleop")), true);
   if (s.waypoints.empty() && !c.has("teleop")) g.fail("waypoints", "needs at least one waypoint");
 
   const Config tp = c.child("teleop");
@@ -141,18 +150,7 @@ Scenario loadScenario(const std::string& path) {
     t.fTu_error_deg = ce.getDouble("fTu_deg", 0.0, 0.0, 45.0);
     t.press_depth_m = tp.getDouble("press_depth_m", 0.004, 0.0, 0.03);
     t.console_png_every = static_cast<int>(tp.getInt("console_png_every", 10, 0, 100000));
-    double tprev = -1;
-    for (const Config& w : tp.child("operator_waypoints", true).elements()) {
-      Waypoint wp;
-      wp.t_s = w.requireDouble("t", 0.0, 36000.0);
-      if (wp.t_s <= tprev) w.fail("t", "waypoint times must increase");
-      tprev = wp.t_s;
-      auto xyz = w.getVector("xyz", 3, {});
-      wp.xyz_p = Eigen::Vector3d(xyz[0], xyz[1], xyz[2]);
-      auto rpy = w.getVector("rpy", 3, {0, 0, 0});
-      wp.rpy = Eigen::Vector3d(rpy[0], rpy[1], rpy[2]);
-      t.operator_waypoints.push_back(wp);
-    }
+    t.operator_waypoints = readWaypoints(tp.child("operator_waypoints", true), false);
     if (t.operator_waypoints.empty()) tp.fail("operator_waypoints", "needs at least one waypoint");
   }
 
