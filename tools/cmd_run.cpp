@@ -28,7 +28,9 @@ std::function<int()> setupRun(CLI::App& app) {
       "video. Same scenario and seed => identical state.csv.");
   return [o]() {
     const auto s = vhmmt::runner::loadScenario(o->scenario);
-    if (!o->quiet) std::cerr << "vhmmt run: " << s.source << " (" << s.duration_s << " s simulated) -> " << o->out << "\n";
+    if (!o->quiet)
+      std::cerr << "vhmmt run: " << s.source << " (" << (s.teleop.enabled ? s.teleop.duration_s : s.duration_s)
+                << " s " << (s.teleop.enabled ? "of teleoperation after calibration and sweep" : "simulated") << ") -> " << o->out << "\n";
     auto progress = [&](double f) {
       if (!o->quiet) std::cerr << "  " << static_cast<int>(100 * f + 0.5) << " %\n";
     };

@@ -30,6 +30,7 @@
 #include "tools/runner/output.hpp"
 #include "vhmmt_msgs/goal_pose_t.hpp"
 #include "vhmmt_msgs/rgb_frame_t.hpp"
+#include "vhmmt_msgs/sweep_frame_t.hpp"
 #include "vhmmt_msgs/robot_state_t.hpp"
 #include "vhmmt_msgs/us_frame_t.hpp"
 
@@ -142,11 +143,51 @@ TeleopSummary runTeleop(const Scenario& scen, const std::string& out_dir, const 
     throw std::runtime_error("hand-eye calibration: markers were detected only " + std::to_string(out.calibration_markers_used) + " times");
   const expert::HandEyeResult he = hec.solve(true);
 
-  // ---- phase 1 (follower): the autonomous sweep, frames posed by kinematics + fTu ----
+  // ---- the link (memq:// pair, delay on the simulated clock) ----
+  SimClock clock;
+  clock.set(world.timeUs());
+  comm::LinkParams lp;
+  lp.delay_us = fromSeconds(T.delay_s);
+  lp.jitter_us = fromSeconds(T.jitter_s);
+  lp.loss = T.loss;
+  comm::LockstepLink link(comm::LinkConfig::symmetric(lp), s.seed, clock);
+
+  // every message that crosses the link, as lcm-logger writes it (lcm-logplayer replays it):
+  // expert-side channels at send, follower-side channels at delivery to the expert
+  std::unique_ptr<comm::LogRecorder> lcm_log;
+  if (s.write_lcm_log) {
+    lcm_log = std::make_unique<comm::LogRecorder>((fs::path(out_dir) / "run.lcm").string(), ".*", &clock);
+    lcm_log->attach(link.expert());
+  }
+
+  // the expert receives the sweep over the link and validates every frame
   std::vector<expert::PosedImage> sweep;
+  comm::InputValidator::Limits il;
+  il.fresh.expected_delay_us = fromSeconds(T.delay_s);
+  il.fresh.max_age_us = fromSeconds(3 * T.jitter_s + 0.25);
+  comm::InputValidator iv(il);
+  bool sweep_complete = false;
+  link.expert().subscribe<vhmmt_msgs::sweep_frame_t>(comm::ch::kSweepFrame, [&](const std::string&, const vhmmt_msgs::sweep_frame_t& m, utime_t) {
+    if (iv.check(m, clock.now()) != comm::Reject::None) return;
+    expert::PosedImage pi;
+    pi.image = cv::Mat(m.frame.height, m.frame.width, CV_8UC1, const_cast<uint8_t*>(m.frame.pixels.data())).clone();
+    pi.sTu = getPose(m.frame.sTi.position, m.frame.sTi.orientation);
+    pi.spacing_lateral_m = m.frame.spacing[0];
+    pi.spacing_axial_m = m.frame.spacing[1];
+    pi.utime = m.frame.utime;
+    sweep.push_back(pi);
+    sweep_complete = sweep_complete || m.last;
+  });
+
+  // ---- phase 1 (follower): the autonomous sweep, frames posed by kinematics + fTu ----
   ForceLoop fl{s.force_gain_m_per_ns, s.max_press_depth_m};
   double force_target = 0.0;
-  for (utime_t now = 0; toSeconds(now) < sweep_end_s; now += dt) {
+  vhmmt_msgs::sweep_frame_t swm;
+  int32_t sweep_sent = 0;
+  utime_t sweep_stop = fromSeconds(sweep_end_s);
+  for (utime_t now = 0; now < sweep_stop + fromSeconds(T.delay_s + 3 * T.jitter_s) + 200000 && !sweep_complete; now += dt) {
+    clock.set(now);
+    const bool sweeping = now < sweep_stop;
     if (every(now, s.rates.goal_hz)) {
       Iso pTu = scriptedProbePose(s.waypoints, toSeconds(now), &force_target);
       pTu.translation().z() -= fl.update(force_target, world.contact().normal_force_n, 1.0 / s.rates.goal_hz);
@@ -154,16 +195,25 @@ TeleopSummary runTeleop(const Scenario& scen, const std::string& out_dir, const 
     }
     if (!f.step()) throw std::runtime_error("sweep stopped by a reflex: " + f.reflex());
     const utime_t tn = now + dt;
-    if (force_target > 0.0 && world.contact().coupled_fraction > 0.99 && every(tn, T.sweep_hz)) {
-      us.simulate(sim::ultrasoundInputFromWorld(world, sweep.size()), &usf);
-      expert::PosedImage pi;
-      pi.image = usf.image.clone();
-      pi.sTu = f.robot().lastState().sTf() * fTu_true;  // the follower's kinematics and probe calibration
-      pi.spacing_lateral_m = usf.pixel_spacing_lateral_m;
-      pi.spacing_axial_m = usf.pixel_spacing_axial_m;
-      pi.utime = tn;
-      sweep.push_back(pi);
+    if (sweeping && force_target > 0.0 && world.contact().coupled_fraction > 0.99 && every(tn, T.sweep_hz)) {
+      us.simulate(sim::ultrasoundInputFromWorld(world, sweep_sent), &usf);
+      // posed by the follower's kinematics and probe calibration
+      fillUsFrame(swm.frame, usf, f.robot().lastState().sTf() * fTu_true, tn, sweep_sent + 1);
+      swm.utime = tn;
+      swm.sweep_id = 1;
+      swm.index = sweep_sent++;
+      swm.count = -1;
+      swm.last = false;
+      link.follower().publish(comm::ch::kSweepFrame, swm);
     }
+    if (now + dt >= sweep_stop && now < sweep_stop && sweep_sent > 0) {
+      swm.utime = tn;  // the end marker: the last frame once more, flagged last
+      swm.index = sweep_sent;
+      swm.count = sweep_sent + 1;
+      swm.last = true;
+      link.follower().publish(comm::ch::kSweepFrame, swm);
+    }
+    link.pump();
   }
   out.sweep_frames = sweep.size();
   if (sweep.size() < 10) throw std::runtime_error("the autonomous sweep recorded only " + std::to_string(sweep.size()) + " frames");
@@ -221,23 +271,6 @@ TeleopSummary runTeleop(const Scenario& scen, const std::string& out_dir, const 
   vfc.search_radius_m = 0.012;
   expert::VirtualFixture fixture(pcm, vfc);
 
-  // ---- the link (memq:// pair, delay on the simulated clock) ----
-  SimClock clock;
-  clock.set(world.timeUs());
-  comm::LinkParams lp;
-  lp.delay_us = fromSeconds(T.delay_s);
-  lp.jitter_us = fromSeconds(T.jitter_s);
-  lp.loss = T.loss;
-  comm::LockstepLink link(comm::LinkConfig::symmetric(lp), s.seed, clock);
-
-  // every message that crosses the link, as lcm-logger writes it (lcm-logplayer replays it):
-  // expert-side channels at send, follower-side channels at delivery to the expert
-  std::unique_ptr<comm::LogRecorder> lcm_log;
-  if (s.write_lcm_log) {
-    lcm_log = std::make_unique<comm::LogRecorder>((fs::path(out_dir) / "run.lcm").string(), ".*", &clock);
-    lcm_log->attach(link.expert());
-  }
-
   // follower side: validate goals, hand them to Algorithm 1
   comm::GoalLimits gl;
   gl.fresh.expected_delay_us = fromSeconds(T.delay_s);
@@ -257,10 +290,6 @@ TeleopSummary runTeleop(const Scenario& scen, const std::string& out_dir, const 
     if (!g.clutch) f.submitGoal(g.utime, last_goal_sTf);
   });
   // expert side: the latest delayed state, live frame and RGB frame
-  comm::InputValidator::Limits il;
-  il.fresh.expected_delay_us = fromSeconds(T.delay_s);
-  il.fresh.max_age_us = fromSeconds(3 * T.jitter_s + 0.25);
-  comm::InputValidator iv(il);
   bool have_state = false;
   Iso sTf_meas = Iso::Identity();
   ctrl::Vec7 q_meas = ctrl::Vec7::Zero();
