@@ -16,13 +16,13 @@
 #include "comm/transport.hpp"
 #include "comm/validate.hpp"
 #include "tools/command.hpp"
+#include "tools/stop_signal.hpp"
 #include "vhmmt_msgs/goal_pose_t.hpp"
 #include "vhmmt_msgs/robot_state_t.hpp"
 
 namespace {
 
-std::atomic<bool> g_stop{false};
-void onSignal(int) { g_stop.store(true); }
+std::atomic<bool>& g_stop = vhmmt::tools::stopRequested();
 
 struct Options {
   std::string url = "udpm://239.255.76.67:7667?ttl=0";
@@ -129,11 +129,7 @@ std::function<int()> setup(CLI::App& app) {
   app.add_option("--wait-state-s", o->wait_state_s, "give up if no state arrives within this")->capture_default_str();
   app.add_option("--json", o->json, "write results as JSON here");
   return [o]() -> int {
-    struct sigaction sa{};
-    sa.sa_handler = onSignal;
-    sigemptyset(&sa.sa_mask);
-    sigaction(SIGINT, &sa, nullptr);
-    sigaction(SIGTERM, &sa, nullptr);
+    vhmmt::tools::installStopHandlers();
     return run(*o);
   };
 }

@@ -17,6 +17,7 @@
 #include "comm/transport.hpp"
 #include "comm/validate.hpp"
 #include "tools/command.hpp"
+#include "tools/stop_signal.hpp"
 #include "tools/runner/follower.hpp"
 #include "tools/runner/scenario.hpp"
 #include "vhmmt_msgs/robot_state_t.hpp"
@@ -24,8 +25,7 @@
 
 namespace {
 
-std::atomic<bool> g_stop{false};
-void onSignal(int) { g_stop.store(true); }
+std::atomic<bool>& g_stop = vhmmt::tools::stopRequested();
 
 struct Options {
   std::string scenario, out = "out/follower";
@@ -197,11 +197,7 @@ std::function<int()> setup(CLI::App& app) {
       ->check(CLI::ExistingFile);
   app.add_option("--ready-file", o->ready_file, "write this file once subscribed");
   return [o]() -> int {
-    struct sigaction sa{};
-    sa.sa_handler = onSignal;
-    sigemptyset(&sa.sa_mask);
-    sigaction(SIGINT, &sa, nullptr);
-    sigaction(SIGTERM, &sa, nullptr);
+    vhmmt::tools::installStopHandlers();
     return run(*o);
   };
 }

@@ -9,11 +9,11 @@
 
 #include "comm/lcm_log.hpp"
 #include "tools/command.hpp"
+#include "tools/stop_signal.hpp"
 
 namespace {
 
-std::atomic<bool> g_stop{false};
-void onSignal(int) { g_stop.store(true); }
+std::atomic<bool>& g_stop = vhmmt::tools::stopRequested();
 
 struct Options {
   std::string url = "udpm://239.255.76.67:7667?ttl=0";
@@ -82,11 +82,7 @@ std::function<int()> setup(CLI::App& app) {
   CLI::App* info = app.add_subcommand("info", "per-channel summary of a log");
   info->add_option("log", o->in, "log file")->required()->check(CLI::ExistingFile);
   return [o, rec]() -> int {
-    struct sigaction sa{};
-    sa.sa_handler = onSignal;
-    sigemptyset(&sa.sa_mask);
-    sigaction(SIGINT, &sa, nullptr);
-    sigaction(SIGTERM, &sa, nullptr);
+    vhmmt::tools::installStopHandlers();
     return rec->parsed() ? runRecord(*o) : runInfo(*o);
   };
 }

@@ -16,12 +16,12 @@
 #include "comm/transport.hpp"
 #include "comm/validate.hpp"
 #include "tools/command.hpp"
+#include "tools/stop_signal.hpp"
 #include "vhmmt_msgs/goal_pose_t.hpp"
 
 namespace {
 
-std::atomic<bool> g_stop{false};
-void onSignal(int) { g_stop.store(true); }
+std::atomic<bool>& g_stop = vhmmt::tools::stopRequested();
 
 struct Options {
   std::string url = "udpm://239.255.76.67:7667?ttl=0";
@@ -210,11 +210,7 @@ std::function<int()> setup(CLI::App& app) {
   recv->add_option("--ready-file", o->ready_file, "write this file once subscribed");
   recv->add_option("--json", o->json, "write the results as JSON here");
   return [o, send]() -> int {
-    struct sigaction sa{};
-    sa.sa_handler = onSignal;
-    sigemptyset(&sa.sa_mask);
-    sigaction(SIGINT, &sa, nullptr);
-    sigaction(SIGTERM, &sa, nullptr);
+    vhmmt::tools::installStopHandlers();
     return send->parsed() ? runSend(*o) : runRecv(*o);
   };
 }

@@ -6,11 +6,11 @@
 
 #include "comm/netem.hpp"
 #include "tools/command.hpp"
+#include "tools/stop_signal.hpp"
 
 namespace {
 
-std::atomic<bool> g_stop{false};
-void onSignal(int) { g_stop.store(true); }
+std::atomic<bool>& g_stop = vhmmt::tools::stopRequested();
 
 /// One link parameter as three options: --NAME (both directions), --NAME-e2f, --NAME-f2e.
 struct Triple {
@@ -129,11 +129,7 @@ std::function<int()> setup(CLI::App& app) {
       }
     }
     NetemRelay relay(o->from, o->to, cfg, o->seed);
-    struct sigaction sa{};
-    sa.sa_handler = onSignal;
-    sigemptyset(&sa.sa_mask);
-    sigaction(SIGINT, &sa, nullptr);
-    sigaction(SIGTERM, &sa, nullptr);
+    vhmmt::tools::installStopHandlers();
     std::cerr << "netem: " << o->from << " -> " << o->to << "\n  e2f (" << cfg.e2f_channels << "): "
               << cfg.e2f.describe() << "\n  f2e (" << cfg.f2e_channels << "): " << cfg.f2e.describe() << "\n";
     if (!o->ready_file.empty()) {
