@@ -2,6 +2,7 @@
 // controller (Algorithm 1 or Cartesian impedance), stepped one control period at a time.
 #pragma once
 
+#include <algorithm>
 #include <functional>
 #include <memory>
 #include <string>
@@ -48,6 +49,19 @@ class Follower {
   std::unique_ptr<ctrl::CartesianImpedanceController> cart_;
   ctrl::ControlCallback callback_;
   std::string reflex_;
+};
+
+/// The force-pressing admittance of scripted follower motion: moves the goal along -z_p until
+/// the measured normal force equals the target.
+struct ForceLoop {
+  double gain, max_depth, offset = 0.0;
+  double update(double target_n, double measured_n, double dt) {
+    if (target_n > 0.0)
+      offset = std::clamp(offset + dt * gain * (target_n - measured_n), -0.01, max_depth);
+    else
+      offset -= std::clamp(offset, -0.02 * dt, 0.02 * dt);
+    return offset;
+  }
 };
 
 /// Orientation of u in p for a waypoint: "probe down" (u's z along -z_p, u's x along x_p) then

@@ -103,7 +103,7 @@ RunSummary runLockstep(const Scenario& s, const std::string& out_dir, const Prog
   }
 
   RunSummary sum;
-  double depth_offset = 0.0;  // m, along -z_p: the force-pressing admittance
+  ForceLoop force_loop{s.force_gain_m_per_ns, s.max_press_depth_m};
   Eigen::Vector3d goal_w = world.probePose().translation();
   double sq_err = 0.0, sq_err_t = 0.0, sq_err_free = 0.0, press_force_sum = 0.0;
   uint64_t n_err = 0, n_err_free = 0, n_press = 0;
@@ -113,16 +113,8 @@ RunSummary runLockstep(const Scenario& s, const std::string& out_dir, const Prog
   for (utime_t t = 0; t < t_end; t += dt_ctrl) {
     if (t % dt_goal == 0) {
       // scripted goal, with the force loop moving it along the normal
-      const double fn = world.contact().normal_force_n;
-      const double dtg = toSeconds(dt_goal);
       Eigen::Isometry3d pTu = scriptedProbePose(s.waypoints, toSeconds(t), &force_target);
-      if (force_target > 0.0) {
-        depth_offset += dtg * s.force_gain_m_per_ns * (force_target - fn);
-        depth_offset = std::clamp(depth_offset, -0.01, s.max_press_depth_m);
-      } else {
-        depth_offset -= std::clamp(depth_offset, -0.02 * dtg, 0.02 * dtg);
-      }
-      pTu.translation().z() -= depth_offset;
+      pTu.translation().z() -= force_loop.update(force_target, world.contact().normal_force_n, toSeconds(dt_goal));
       const Eigen::Isometry3d wTu_goal = world.phantomPose() * pTu;
       goal_w = wTu_goal.translation();
       f.submitGoal(t, sTw * wTu_goal * fTu_inv);

@@ -3,6 +3,7 @@
 #include <nlohmann/json.hpp>
 
 #include <chrono>
+#include <deque>
 #include <cmath>
 #include <filesystem>
 #include <iostream>
@@ -39,19 +40,6 @@ namespace fs = std::filesystem;
 using Iso = Eigen::Isometry3d;
 
 namespace {
-
-/// The force-pressing admittance of scripted follower motion: moves the goal along -z_p until
-/// the measured normal force equals the target.
-struct ForceLoop {
-  double gain, max_depth, offset = 0.0;
-  double update(double target_n, double measured_n, double dt) {
-    if (target_n > 0.0)
-      offset = std::clamp(offset + dt * gain * (target_n - measured_n), -0.01, max_depth);
-    else
-      offset -= std::clamp(offset, -0.02 * dt, 0.02 * dt);
-    return offset;
-  }
-};
 
 double blurredNcc(const cv::Mat& a, const cv::Mat& b, const cv::Mat& mask, double sigma) {
   cv::Mat fa, fb;
@@ -338,7 +326,7 @@ TeleopSummary runTeleop(const Scenario& scen, const std::string& out_dir, const 
   const expert::ImageGeometry geom = expert::ImageGeometry::defaultProbe();
   double ncc_sum = 0, ncc_raw_sum = 0, cov_sum = 0;
   uint64_t ncc_n = 0, seq = 0, state_seq = 0, us_seq = 0, rgb_seq = 0;
-  std::vector<std::pair<utime_t, Iso>> commanded;  // for command-tracking error
+  std::deque<std::pair<utime_t, Iso>> commanded;  // for command-tracking error
   double sq_track = 0;
   uint64_t n_track = 0;
   const utime_t t0 = world.timeUs();
@@ -423,7 +411,7 @@ TeleopSummary runTeleop(const Scenario& scen, const std::string& out_dir, const 
       link.follower().publish(comm::ch::kRobotState, rsm);
       // command tracking: the follower's probe vs what the expert commanded one delay earlier
       const utime_t want = tn - fromSeconds(T.delay_s);
-      while (commanded.size() > 1 && commanded[1].first <= want) commanded.erase(commanded.begin());
+      while (commanded.size() > 1 && commanded[1].first <= want) commanded.pop_front();
       if (!commanded.empty() && commanded.front().first <= want && fsm.state() == expert::TeleopState::Teleoperation) {
         const double e = ((st.sTf() * fTu_true).translation() - (commanded.front().second * fTu_true).translation()).norm();
         sq_track += e * e;
@@ -462,8 +450,8 @@ TeleopSummary runTeleop(const Scenario& scen, const std::string& out_dir, const 
       // the true image at the commanded pose (what the probe would see there now)
       sim::UltrasoundInput in = sim::ultrasoundInputFromWorld(world, 0);
       in.wTu = world.wTs() * sTu_cmd;
-      const cv::Mat truth = us.simulate(in).image;
       if (fsm.state() == expert::TeleopState::Teleoperation && cov > 0.5 && c.in_contact) {
+        const cv::Mat truth = us.simulate(in).image;
         ncc_sum += blurredNcc(preview, truth, preview_mask, 4.0);
         ncc_raw_sum += expert::normalizedCrossCorrelation(preview, truth, preview_mask);
         cov_sum += cov;
