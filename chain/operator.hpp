@@ -1,0 +1,83 @@
+// The Operator port of the expert station: the person (scripted, simulated or human) at the
+// console. It receives what a person at the console perceives and returns what their hand does.
+// It never receives simulator truth: everything in a Percept is either drawn on the console,
+// felt through the haptic device, or known to a trained sonographer before the scan (the
+// phantom's published layout, expressed in the phantom's own frame p).
+//
+// Frames (paper names): s follower base, m master (device) base, h handle, u probe image plane,
+// p phantom (top-surface centre, x along the long axis, z up; see models/phantom/*.yaml).
+#pragma once
+
+#include <Eigen/Geometry>
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+#include <opencv2/core.hpp>
+
+#include "comm/time.hpp"
+#include "expert/console.hpp"
+#include "expert/haptic_device.hpp"
+#include "expert/teleop_fsm.hpp"
+
+namespace vhmmt::chain {
+
+/// An ultrasound image as the console shows it. `image` is empty when the panel shows nothing
+/// (no signal yet, or the preview covered in MMT).
+struct ShownImage {
+  cv::Mat image;                  ///< CV_8UC1, rows axial (depth), cols lateral
+  cv::Mat mask;                   ///< preview only: 255 = covered by the sweep, 0 = empty
+  double spacing_lateral_m = 0.0; ///< pixel size across the array (m)
+  double spacing_axial_m = 0.0;   ///< pixel size in depth (m)
+  double age_s = 0.0;             ///< how old the shown content is (live: one delay or more)
+  std::int64_t seq = 0;           ///< changes when new content is shown
+};
+
+/// What the person at the console perceives at one instant.
+struct Percept {
+  utime_t utime = 0;                         ///< expert-station time
+  expert::ConsoleMode mode = expert::ConsoleMode::kVHMMT;
+  double delay_s_shown = 0.0;                ///< the one-way delay printed in the status bar
+  ShownImage preview;                        ///< re-sliced at the commanded pose (VH-MMT only)
+  ShownImage live_us;                        ///< the delayed live image
+  cv::Mat rgb;                               ///< the delayed RGB stream (BGR), may be empty
+  /// Proprioception and touch: the stylus pose and the force the device renders on the hand.
+  expert::HapticDeviceState device;
+  expert::TeleopState fsm_state = expert::TeleopState::Idle;
+  double alignment_error_rad = 0.0;          ///< printed on screen during alignment
+  double measured_force_n = -1.0;            ///< delayed follower force shown on the console; < 0 unknown
+  /// The 3D panel: the patient model (point cloud, s) and the commanded probe plane drawn on it.
+  const std::vector<Eigen::Vector3d>* points_s = nullptr;
+  Eigen::Isometry3d sTu_commanded = Eigen::Isometry3d::Identity();
+  /// Where the probe is drawn in the delayed camera/3D view (measured, one delay old).
+  Eigen::Isometry3d sTu_measured = Eigen::Isometry3d::Identity();
+  /// The visual-motor mapping a practised operator has learned: a handle motion in m moves the
+  /// drawn probe by sTm (= T_off sTr, shown by the console's aligned views).
+  Eigen::Isometry3d sTm = Eigen::Isometry3d::Identity();
+  /// The device workspace the hand can reach (m, device base), for indexing decisions.
+  Eigen::Vector3d workspace_center_m = Eigen::Vector3d::Zero();
+  Eigen::Vector3d workspace_half_extent_m = Eigen::Vector3d::Zero();
+};
+
+/// What the hand does at one instant.
+struct Action {
+  expert::HandTarget hand;  ///< intended stylus position/orientation (m) and held buttons
+  bool finished = false;    ///< the operator considers the task done (or has given up)
+  std::string step;         ///< current task step label, for overlays and logs
+};
+
+/// The person at the console. Called at the operator's own rate (perception rate); between
+/// calls the device holds the last Action's hand target.
+class Operator {
+ public:
+  virtual ~Operator() = default;
+  virtual Action act(const Percept& p) = 0;
+  /// Per-run results for summary.json (task steps, times, workload proxies, ...).
+  virtual nlohmann::json summary() const { return nlohmann::json::object(); }
+};
+
+using OperatorPtr = std::unique_ptr<Operator>;
+
+}  // namespace vhmmt::chain
