@@ -112,7 +112,21 @@ SdkFrame toSdk(const HapticDeviceState& s);
 /// Pose and buttons from an SDK frame (mm -> m).
 HapticDeviceState fromSdk(const SdkFrame& f, utime_t utime);
 
-class HapticDevice {
+/// The expert station's input device port: the simulated Touch X held by a simulated hand, or a
+/// bridge to a real device (HAPTIC_DEVICE_STATE messages over LCM). One servo tick: render
+/// `force_cmd_n` (N, device base m) and return the new device state; a real device ignores the
+/// hand target (the hand is real).
+class InputDevice {
+ public:
+  virtual ~InputDevice() = default;
+  virtual const HapticDeviceState& step(const HandTarget& target, const Eigen::Vector3d& force_cmd_n) = 0;
+  virtual const HapticDeviceState& state() const = 0;
+  /// Workspace box (device base m) the hand can reach.
+  virtual Eigen::Vector3d workspaceCenter() const = 0;
+  virtual Eigen::Vector3d workspaceHalfExtent() const = 0;
+};
+
+class HapticDevice : public InputDevice {
  public:
   /// @throws std::invalid_argument naming the field for non-positive masses, periods, limits.
   HapticDevice(const HapticDeviceConfig& cfg = {}, const HandConfig& hand = {});
@@ -121,9 +135,11 @@ class HapticDevice {
   void reset(const Eigen::Isometry3d& mTh, utime_t utime = 0);
   /// One servo period: the motor renders force_cmd_n (N, device base; clipped to the peak and
   /// continuous limits) while the hand pulls towards `target`. Returns the new state.
-  const HapticDeviceState& step(const HandTarget& target, const Eigen::Vector3d& force_cmd_n);
+  const HapticDeviceState& step(const HandTarget& target, const Eigen::Vector3d& force_cmd_n) override;
 
-  const HapticDeviceState& state() const { return state_; }
+  const HapticDeviceState& state() const override { return state_; }
+  Eigen::Vector3d workspaceCenter() const override { return cfg_.workspace_center_m; }
+  Eigen::Vector3d workspaceHalfExtent() const override { return cfg_.workspace_half_extent_m; }
   const HapticDeviceConfig& config() const { return cfg_; }
   /// Force clipping alone (no state change): what the motors would render for `cmd`.
   Eigen::Vector3d clipForce(const Eigen::Vector3d& cmd, bool* saturated = nullptr) const;

@@ -130,13 +130,13 @@ class TeleopLoop {
     Eigen::Vector3d hip_s = Eigen::Vector3d::Zero();      ///< HIP in s (m)
   };
   /// fixture may be null (no haptic model yet: zero force).
-  TeleopLoop(HapticDevice& device, TeleopFsm& fsm, VirtualFixture* fixture) : dev_(device), fsm_(fsm), fx_(fixture) {}
+  TeleopLoop(InputDevice& device, TeleopFsm& fsm, VirtualFixture* fixture) : dev_(device), fsm_(fsm), fx_(fixture) {}
   Tick step(const HandTarget& hand, const Eigen::Isometry3d& sTf_measured, bool robot_state_valid);
   void setFixture(VirtualFixture* fixture) { fx_ = fixture; }
   const Tick& last() const { return last_; }
 
  private:
-  HapticDevice& dev_;
+  InputDevice& dev_;
   TeleopFsm& fsm_;
   VirtualFixture* fx_;
   Eigen::Vector3d force_m_ = Eigen::Vector3d::Zero();

@@ -30,10 +30,11 @@ static Eigen::Isometry3d isoFrom(const double* pos, const double* quat_wxyz) {
 
 World::World(const WorldConfig& cfg) : cfg_(cfg) {
   if (!fs::exists(cfg.urdf_path)) throw std::runtime_error("robot model not found: '" + cfg.urdf_path + "'");
-  if (!fs::exists(cfg.phantom_path)) throw std::runtime_error("phantom definition not found: '" + cfg.phantom_path + "'");
+  if (!cfg.phantom && !fs::exists(cfg.phantom_path))
+    throw std::runtime_error("phantom definition not found: '" + cfg.phantom_path + "'");
   if (!(cfg.timestep_s > 0.0 && cfg.timestep_s <= 0.002))
     throw std::runtime_error("world timestep " + std::to_string(cfg.timestep_s) + " s is outside (0, 0.002]");
-  phantom_ = PhantomSpec::load(cfg.phantom_path);
+  phantom_ = cfg.phantom ? *cfg.phantom : PhantomSpec::load(cfg.phantom_path);
   if (cfg.override_contact) phantom_.contact = cfg.contact;
 
   const std::string xml = buildSceneMjcf(cfg_, phantom_);
@@ -65,8 +66,7 @@ World::World(const WorldConfig& cfg) : cfg_(cfg) {
   phantom_mocap_ = m_->body_mocapid[phantom_body_];
 
   // fTu and the probe body frame -> u, from the URDF (the one truth)
-  const auto kin = ctrl::Kinematics::fromUrdf(cfg.urdf_path);
-  fTu_ = kin.fTu();
+  fTu_ = cfg.kinematics ? cfg.kinematics->fTu() : ctrl::Kinematics::fromUrdf(cfg.urdf_path).fTu();
   const int us_body = mj_name2id(m_, mjOBJ_BODY, "us_probe");
   if (us_body < 0) throw std::runtime_error("scene from '" + cfg.urdf_path + "' has no body 'us_probe'");
 

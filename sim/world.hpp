@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "comm/time.hpp"
+#include "controllers/kinematics.hpp"
 #include "sim/phantom.hpp"
 
 namespace vhmmt::sim {
@@ -41,6 +42,10 @@ struct CameraSpec {
 struct WorldConfig {
   std::string urdf_path;
   std::string phantom_path;
+  /// Already-loaded models (loaded once per run and shared): used instead of reading
+  /// phantom_path / the URDF's kinematics again when set.
+  std::shared_ptr<const PhantomSpec> phantom;
+  std::shared_ptr<const ctrl::Kinematics> kinematics;
   double timestep_s = 0.001;
   /// wTs: robot base (follower base frame s) in the world.
   Eigen::Isometry3d wTs = Eigen::Isometry3d::Identity();

@@ -18,8 +18,8 @@
 #include "comm/validate.hpp"
 #include "tools/command.hpp"
 #include "tools/stop_signal.hpp"
-#include "tools/runner/follower.hpp"
-#include "tools/runner/scenario.hpp"
+#include "chain/follower.hpp"
+#include "chain/spec.hpp"
 #include "vhmmt_msgs/robot_state_t.hpp"
 #include "vhmmt_msgs/sm_event_t.hpp"
 
@@ -62,9 +62,9 @@ void fillState(vhmmt_msgs::robot_state_t& m, const vhmmt::ctrl::RobotState& st, 
 
 int run(const Options& o) {
   using namespace vhmmt;
-  const auto s = runner::loadScenario(o.scenario);
+  const auto s = chain::loadScenario(o.scenario);
   std::filesystem::create_directories(o.out);
-  runner::Follower f(s, o.out);
+  chain::Follower f(s, chain::Models::load(s), chain::RigOptions{(std::filesystem::path(o.out) / "scene.xml").string(), std::nullopt, {}});
   const Eigen::Isometry3d sTw = f.world().wTs().inverse();
 
   comm::GoalLimits limits;

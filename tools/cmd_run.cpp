@@ -1,59 +1,73 @@
-// vhmmt run SCENARIO --out DIR: one lockstep run of a scenario.
+// vhmmt run SCENARIO --out DIR: one lockstep run of a scenario (scripted follower run, or the
+// whole teleoperation chain when the scenario has a `teleop:` section).
 #include <iostream>
 
+#include "chain/lockstep.hpp"
+#include "chain/spec.hpp"
+#include "chain/teleop.hpp"
 #include "tools/command.hpp"
-#include "tools/runner/lockstep.hpp"
-#include "tools/runner/scenario.hpp"
-#include "tools/runner/teleop.hpp"
+#include "tools/operators.hpp"
+#include "tools/stop_signal.hpp"
 
 namespace {
 
 struct RunOptions {
   std::string scenario = "scenarios/demo.yaml";
   std::string out = "out/demo";
+  std::string cache = ".vhmmt-cache";
+  bool no_cache = false;
   bool quiet = false;
 };
 
+void report(const vhmmt::chain::RunSummary& r) {
+  std::cerr << "done: " << r.sim_duration_s << " s simulated in " << r.wall_time_s << " s (" << r.realtime_factor
+            << "x real time), max force " << r.follower.max_contact_force_n << " N";
+  if (r.teleop)
+    std::cerr << "; preview NCC " << r.tele.preview_ncc_mean << ", haptic force max " << r.tele.haptic_force_max_n
+              << " N, calibration error " << r.tele.calibration_error_mm << " mm / " << r.tele.calibration_error_deg
+              << " deg";
+  else
+    std::cerr << ", tracking RMS " << r.follower.tracking_rms_m * 1e3 << " mm";
+  std::cerr << (r.interrupted ? " (interrupted)" : "") << "\n";
+}
+
 std::function<int()> setupRun(CLI::App& app) {
   auto o = std::make_shared<RunOptions>();
-  app.add_option("scenario", o->scenario, "scenario YAML (schema: scenarios/README.md)")
-      ->check(CLI::ExistingFile)
-      ->capture_default_str();
+  app.add_option("scenario", o->scenario, "scenario YAML (schema: scenarios/README.md)")->capture_default_str();
   app.add_option("--out,-o", o->out, "output folder (created)")->capture_default_str();
+  app.add_option("--cache", o->cache, "folder of cached phase results (calibration, sweep, patient model)")
+      ->capture_default_str();
+  app.add_flag("--no-cache", o->no_cache, "run every phase again, store nothing");
   app.add_flag("--quiet,-q", o->quiet, "no progress output");
   app.footer(
-      "Writes DIR/summary.json (realtime_factor, max_contact_force_n, tracking_rms_m, "
-      "sim_duration_s, ...), DIR/state.csv (time, q, dq, tau, probe pose, contact force), "
-      "DIR/scene.xml (the generated MuJoCo scene) and, as the scenario asks, DIR/frames/ and a "
-      "video. Same scenario and seed => identical state.csv.");
+      "Writes DIR/summary.json (schema: scenarios/README.md, 'Summary'), DIR/state.csv, DIR/scene.xml and, "
+      "as the scenario's output section asks, frames/, videos and run.lcm. Same scenario and seed => identical "
+      "outputs. SIGINT/SIGTERM stop the run cleanly (summary.json says \"interrupted\": true; exit 130). "
+      "Exit codes: 0 done, 2 bad input, 3 the robot stopped (reflex), 130 interrupted.");
   return [o]() {
-    const auto s = vhmmt::runner::loadScenario(o->scenario);
+    vhmmt::tools::installStopHandlers();
+    const auto s = vhmmt::chain::loadScenario(o->scenario);
     if (!o->quiet)
       std::cerr << "vhmmt run: " << s.source << " (" << (s.teleop.enabled ? s.teleop.duration_s : s.duration_s)
-                << " s " << (s.teleop.enabled ? "of teleoperation after calibration and sweep" : "simulated") << ") -> " << o->out << "\n";
-    auto progress = [&](double f) {
-      if (!o->quiet) std::cerr << "  " << static_cast<int>(100 * f + 0.5) << " %\n";
-    };
+                << " s " << (s.teleop.enabled ? "of teleoperation after calibration and sweep" : "simulated")
+                << ") -> " << o->out << "\n";
+    vhmmt::chain::RunControl ctl;
+    ctl.stop = &vhmmt::tools::stopRequested();
+    if (!o->quiet) ctl.progress = [](double f) { std::cerr << "  " << static_cast<int>(100 * f + 0.5) << " %\n"; };
+    vhmmt::chain::RunSummary r;
     if (s.teleop.enabled) {
-      const auto t = vhmmt::runner::runTeleop(s, o->out, progress);
-      if (!o->quiet)
-        std::cerr << "done: " << t.run.sim_duration_s << " s simulated in " << t.run.wall_time_s << " s; preview NCC "
-                  << t.preview_ncc_mean << ", haptic force max " << t.haptic_force_max_n << " N, calibration error "
-                  << t.calibration_error_mm << " mm / " << t.calibration_error_deg << " deg\n";
-      if (!t.run.reflex.empty()) {
-        std::cerr << "vhmmt run: the robot stopped: " << t.run.reflex << "\n";
-        return 3;
-      }
-      return 0;
+      vhmmt::chain::TeleopOptions to;
+      to.control = ctl;
+      to.cache = vhmmt::chain::PhaseCache(o->no_cache ? "" : o->cache);
+      to.make_operator = vhmmt::tools::operatorFactory();
+      r = vhmmt::chain::runTeleop(s, o->out, to);
+    } else {
+      r = vhmmt::chain::runLockstep(s, o->out, ctl);
     }
-    const auto r = vhmmt::runner::runLockstep(s, o->out, progress);
-    if (!o->quiet) {
-      std::cerr << "done: " << r.sim_duration_s << " s simulated in " << r.wall_time_s << " s ("
-                << r.realtime_factor << "x real time), max force " << r.max_contact_force_n
-                << " N, tracking RMS " << r.tracking_rms_m * 1e3 << " mm\n";
-    }
-    if (!r.reflex.empty()) {
-      std::cerr << "vhmmt run: the robot stopped: " << r.reflex << "\n";
+    if (!o->quiet) report(r);
+    if (r.interrupted) return 130;
+    if (!r.follower.reflex.empty()) {
+      std::cerr << "vhmmt run: the robot stopped: " << r.follower.reflex << "\n";
       return 3;
     }
     return 0;

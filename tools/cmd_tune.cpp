@@ -4,7 +4,7 @@
 #include <iostream>
 
 #include "tools/command.hpp"
-#include "tools/runner/sweep.hpp"
+#include "chain/tuning.hpp"
 
 namespace {
 
@@ -31,13 +31,13 @@ std::function<int()> setupTune(CLI::App& app) {
       "final drift, peak force), DIR/cases/*.yaml (each case as a complete scenario), "
       "DIR/runs/CASE/ (summary.json, state.csv) and DIR/tracking.png.");
   return [o]() {
-    const auto cases = vhmmt::runner::expandSweep(o->sweep, o->out);
+    const auto cases = vhmmt::chain::expandSweep(o->sweep, o->out);
     if (!o->quiet) std::cerr << "vhmmt tune: " << cases.size() << " cases from " << o->sweep << " -> " << o->out << "\n";
-    const auto res = vhmmt::runner::runSweep(cases, o->out, o->jobs, o->quiet);
+    const auto res = vhmmt::chain::runSweep(cases, o->out, o->jobs, o->quiet);
     int rc = 0;
     for (const auto& r : res)
-      if (!r.r.reflex.empty()) {
-        std::cerr << "vhmmt tune: case " << r.c.name << " stopped: " << r.r.reflex << "\n";
+      if (!r.r.follower.reflex.empty()) {
+        std::cerr << "vhmmt tune: case " << r.c.name << " stopped: " << r.r.follower.reflex << "\n";
         rc = 3;
       }
     if (!o->no_plot) {

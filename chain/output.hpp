@@ -6,7 +6,7 @@
 #include <fstream>
 #include <string>
 
-namespace vhmmt::runner {
+namespace vhmmt::chain {
 
 /// Writes `content` to `path` atomically. @throws std::runtime_error naming the path.
 void writeFileAtomic(const std::string& path, const std::string& content);
@@ -26,4 +26,4 @@ class AtomicFile {
   bool committed_ = false;
 };
 
-}  // namespace vhmmt::runner
+}  // namespace vhmmt::chain

@@ -1,28 +1,44 @@
-// The follower side in lockstep: MuJoCo world, the libfranka-like robot and the scenario's
-// controller (Algorithm 1 or Cartesian impedance), stepped one control period at a time.
+// The follower rig: MuJoCo world, the libfranka-like robot and the scenario's controller
+// (Algorithm 1 or Cartesian impedance), stepped one control period at a time. Models are loaded
+// once per run (Models::load) and shared by every rig a run builds (calibration, sweep,
+// teleoperation).
 #pragma once
 
 #include <algorithm>
 #include <functional>
 #include <memory>
+#include <optional>
 #include <string>
 
+#include "chain/spec.hpp"
 #include "controllers/cartesian_impedance.hpp"
 #include "controllers/joint_impedance.hpp"
 #include "sim/robot.hpp"
 #include "sim/world.hpp"
-#include "tools/runner/scenario.hpp"
 
-namespace vhmmt::runner {
+namespace vhmmt::chain {
+
+/// The run's models, loaded once: the URDF's kinematics and the phantom (with the scenario's
+/// contact-stiffness override applied).
+struct Models {
+  std::string urdf_path;
+  std::shared_ptr<const ctrl::Kinematics> kin;
+  std::shared_ptr<const sim::PhantomSpec> phantom;
+  /// @throws vhmmt::ConfigError / std::runtime_error naming the file.
+  static Models load(const Scenario& s);
+};
+
+struct RigOptions {
+  std::string mjcf_out_path;                      ///< where the scene MJCF is written ("" = temp)
+  std::optional<std::array<double, 7>> initial_q; ///< overrides the scenario's start
+  std::function<void(sim::WorldConfig&)> customize;  ///< e.g. calibration markers
+};
 
 class Follower {
  public:
-  /// Builds the world (scene MJCF written to out_dir/scene.xml), robot and controller. Without
-  /// robot.initial_q the robot starts at the IK solution of the first waypoint.
-  /// @throws std::runtime_error (unreachable first waypoint, model errors).
-  /// `customize` may add to the scene before it is built (e.g. calibration markers).
-  Follower(const Scenario& s, const std::string& out_dir,
-           const std::function<void(sim::WorldConfig&)>& customize = {});
+  /// Without robot.initial_q (or opt.initial_q) the robot starts at the IK solution of the
+  /// first waypoint. @throws std::runtime_error (unreachable first waypoint, model errors).
+  Follower(const Scenario& s, const Models& m, const RigOptions& opt = {});
 
   /// A goal flange pose sTf (base frame) stamped `utime` (robot clock, us).
   void submitGoal(utime_t utime, const Eigen::Isometry3d& sTf);
@@ -32,17 +48,18 @@ class Follower {
   sim::World& world() { return *world_; }
   const sim::World& world() const { return *world_; }
   sim::Robot& robot() { return *robot_; }
-  const ctrl::Kinematics& kinematics() const { return kin_; }
+  const ctrl::Kinematics& kinematics() const { return *kin_; }
   ctrl::SafetyCounters counters() const;
   const std::string& reflex() const { return reflex_; }
   utime_t now() const { return world_->timeUs(); }
+  Eigen::Isometry3d sTw() const { return world_->wTs().inverse(); }
   /// Probe pose the given flange goal corresponds to (world frame): wTs sTf fTu.
   Eigen::Isometry3d probeGoalInWorld(const Eigen::Isometry3d& sTf) const {
-    return world_->wTs() * sTf * kin_.fTu();
+    return world_->wTs() * sTf * kin_->fTu();
   }
 
  private:
-  ctrl::Kinematics kin_;
+  std::shared_ptr<const ctrl::Kinematics> kin_;
   std::unique_ptr<sim::World> world_;
   std::unique_ptr<sim::Robot> robot_;
   std::unique_ptr<ctrl::JointImpedanceController> alg1_;
@@ -72,4 +89,4 @@ Eigen::Matrix3d probeOrientation(const Eigen::Vector3d& rpy);
 /// orientation) and the force target of the current segment.
 Eigen::Isometry3d scriptedProbePose(const std::vector<Waypoint>& wps, double t_s, double* force_n);
 
-}  // namespace vhmmt::runner
+}  // namespace vhmmt::chain

@@ -6,7 +6,7 @@
 #include <fstream>
 
 #include "comm/config.hpp"
-#include "tools/runner/sweep.hpp"
+#include "chain/tuning.hpp"
 
 using namespace vhmmt;
 namespace fs = std::filesystem;
@@ -33,14 +33,14 @@ TEST(SweepExpansion, VariantsAreCrossedWithTheGridAndValuesLandInTheCases) {
                                   "grid:\n"
                                   "  - {key: controller.otg_limit_scale, values: [0.25, 0.5]}\n"
                                   "  - {key: seed, values: [1, 2, 3]}\n");
-  const auto cases = runner::expandSweep(sweep, (dir / "out").string());
+  const auto cases = chain::expandSweep(sweep, (dir / "out").string());
   ASSERT_EQ(cases.size(), 2u * 2u * 3u);
-  const auto s = runner::loadScenario(cases[1].scenario_path);  // a, otg 0.5, seed 1
+  const auto s = chain::loadScenario(cases[1].scenario_path);  // a, otg 0.5, seed 1
   EXPECT_EQ(s.controller, "algorithm1");
-  EXPECT_DOUBLE_EQ(s.algorithm1.otg_limits.v_max[0], 0.5 * 2.175);
+  EXPECT_DOUBLE_EQ(s.algorithm1Config().otg_limits.v_max[0], 0.5 * 2.175);
   EXPECT_EQ(s.seed, 1u);
-  EXPECT_EQ(runner::loadScenario(cases.back().scenario_path).controller, "cartesian_impedance");
-  const auto res = runner::runSweep({cases[0], cases[6]}, (dir / "out").string(), 2, true);
+  EXPECT_EQ(chain::loadScenario(cases.back().scenario_path).controller, "cartesian_impedance");
+  const auto res = chain::runSweep({cases[0], cases[6]}, (dir / "out").string(), 2, true);
   ASSERT_EQ(res.size(), 2u);
   std::ifstream csv(dir / "out" / "results.csv");
   std::string line;
@@ -55,9 +55,9 @@ TEST(SweepExpansion, AMisspeltKeyInAVariantIsAnErrorNamingTheGeneratedCase) {
   write(dir / "base.yaml", "goal:\n  waypoints:\n    - {t: 0.0, xyz: [0, 0, 0.03]}\n");
   const std::string sweep =
       write(dir / "sweep.yaml", "base: base.yaml\nvariants:\n  - {name: typo, set: {controller: {K_pp: [1]}}}\n");
-  const auto cases = runner::expandSweep(sweep, (dir / "out").string());
+  const auto cases = chain::expandSweep(sweep, (dir / "out").string());
   try {
-    runner::runSweep(cases, (dir / "out").string(), 1, true);
+    chain::runSweep(cases, (dir / "out").string(), 1, true);
     FAIL() << "expected an error";
   } catch (const ConfigError& e) {
     EXPECT_NE(std::string(e.what()).find("typo.yaml"), std::string::npos) << e.what();
@@ -72,18 +72,18 @@ TEST(SweepExpansion, AMisspeltKeyInAVariantIsAnErrorNamingTheGeneratedCase) {
 TEST(DriftExperiment, CartesianDriftsAndDriftCompensationHelps) {
   const fs::path out = fs::temp_directory_path() / "vhmmt_drift_regression";
   fs::remove_all(out);
-  const auto cases = runner::expandSweep("scenarios/tuning/drift.yaml", out.string());
+  const auto cases = chain::expandSweep("scenarios/tuning/drift.yaml", out.string());
   ASSERT_EQ(cases.size(), 3u);
-  const auto res = runner::runSweep(cases, out.string(), 2, true);
+  const auto res = chain::runSweep(cases, out.string(), 2, true);
   const auto& cart = res[0].r;
   const auto& ke10 = res[1].r;
   const auto& ke0 = res[2].r;
   for (const auto& r : res) {
-    EXPECT_TRUE(r.r.reflex.empty()) << r.c.name << ": " << r.r.reflex;
-    EXPECT_GT(r.r.max_contact_force_n, 12.0) << r.c.name;  // all of them press to ~15 N
+    EXPECT_TRUE(r.r.follower.reflex.empty()) << r.c.name << ": " << r.r.follower.reflex;
+    EXPECT_GT(r.r.follower.max_contact_force_n, 12.0) << r.c.name;  // all of them press to ~15 N
   }
-  EXPECT_GT(cart.tracking_rms_free_m, 10.0 * ke10.tracking_rms_free_m);
-  EXPECT_LT(ke10.tracking_rms_tangential_m, 0.7 * ke0.tracking_rms_tangential_m);
-  EXPECT_LT(ke10.final_drift_m, 0.7 * ke0.final_drift_m);
-  EXPECT_LT(ke10.tracking_rms_free_m, 1e-3);
+  EXPECT_GT(cart.follower.tracking_rms_free_m, 10.0 * ke10.follower.tracking_rms_free_m);
+  EXPECT_LT(ke10.follower.tracking_rms_tangential_m, 0.7 * ke0.follower.tracking_rms_tangential_m);
+  EXPECT_LT(ke10.follower.final_drift_m, 0.7 * ke0.follower.final_drift_m);
+  EXPECT_LT(ke10.follower.tracking_rms_free_m, 1e-3);
 }

@@ -7,9 +7,9 @@
 #include <string>
 #include <vector>
 
-#include "tools/runner/lockstep.hpp"
+#include "chain/lockstep.hpp"
 
-namespace vhmmt::runner {
+namespace vhmmt::chain {
 
 struct SweepCase {
   std::string name;           ///< variant name + grid values
@@ -33,4 +33,4 @@ struct SweepResult {
 std::vector<SweepResult> runSweep(const std::vector<SweepCase>& cases, const std::string& out_dir,
                                   int jobs, bool quiet);
 
-}  // namespace vhmmt::runner
+}  // namespace vhmmt::chain

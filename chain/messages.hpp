@@ -8,7 +8,7 @@
 #include "vhmmt_msgs/robot_state_t.hpp"
 #include "vhmmt_msgs/us_frame_t.hpp"
 
-namespace vhmmt::runner {
+namespace vhmmt::chain {
 
 inline void putPose(const Eigen::Isometry3d& T, double* pos, double* quat_wxyz) {
   const Eigen::Quaterniond q(T.linear());
@@ -59,4 +59,4 @@ inline void fillUsFrame(vhmmt_msgs::us_frame_t& m, const sim::UltrasoundFrame& f
   m.pixels.assign(f.image.data, f.image.data + m.num_pixels);
 }
 
-}  // namespace vhmmt::runner
+}  // namespace vhmmt::chain

@@ -9,8 +9,8 @@
 #include "comm/config.hpp"
 #include "comm/lcm_log.hpp"
 #include "vhmmt_msgs/robot_state_t.hpp"
-#include "tools/runner/lockstep.hpp"
-#include "tools/runner/scenario.hpp"
+#include "chain/lockstep.hpp"
+#include "chain/spec.hpp"
 
 using namespace vhmmt;
 namespace fs = std::filesystem;
@@ -40,7 +40,7 @@ const char* kMinimal =
 
 std::string errorOf(const std::string& text, const std::string& name) {
   try {
-    runner::loadScenario(tmpFile(name, text));
+    chain::loadScenario(tmpFile(name, text));
   } catch (const ConfigError& e) {
     return e.what();
   }
@@ -87,7 +87,7 @@ TEST(ScenarioErrors, NotYamlIsReported) {
 }
 
 TEST(ScenarioDefaults, MinimalScenarioGetsDocumentedDefaults) {
-  const auto s = runner::loadScenario(tmpFile("min.yaml", kMinimal));
+  const auto s = chain::loadScenario(tmpFile("min.yaml", kMinimal));
   EXPECT_EQ(s.rates.physics_hz, 1000.0);
   EXPECT_EQ(s.rates.control_hz, 1000.0);
   EXPECT_EQ(s.controller, "algorithm1");
@@ -97,14 +97,14 @@ TEST(ScenarioDefaults, MinimalScenarioGetsDocumentedDefaults) {
 }
 
 TEST(LockstepRun, SameScenarioAndSeedGiveByteIdenticalStateCsv) {
-  auto s = runner::loadScenario("scenarios/demo.yaml");
+  auto s = chain::loadScenario("scenarios/demo.yaml");
   s.duration_s = 4.0;  // descend and touch: contact, IK and the force loop all take part
-  s.write_frames = s.write_video = s.write_lcm_log = false;
+  s.output.frames = s.output.video = s.output.lcm_log = false;
   const fs::path base = fs::temp_directory_path() / "vhmmt_determinism";
-  const auto a = runner::runLockstep(s, (base / "a").string());
-  const auto b = runner::runLockstep(s, (base / "b").string());
-  EXPECT_TRUE(a.reflex.empty()) << a.reflex;
-  EXPECT_GT(a.max_contact_force_n, 1.0);  // the run does touch the phantom
+  const auto a = chain::runLockstep(s, (base / "a").string());
+  const auto b = chain::runLockstep(s, (base / "b").string());
+  EXPECT_TRUE(a.follower.reflex.empty()) << a.follower.reflex;
+  EXPECT_GT(a.follower.max_contact_force_n, 1.0);  // the run does touch the phantom
   const std::string ca = slurp((base / "a" / "state.csv").string());
   const std::string cb = slurp((base / "b" / "state.csv").string());
   EXPECT_GT(ca.size(), 10000u);
@@ -113,18 +113,18 @@ TEST(LockstepRun, SameScenarioAndSeedGiveByteIdenticalStateCsv) {
 }
 
 TEST(LockstepRun, RecordsAnLcmLogThatLcmLogplayerReplays) {
-  auto s = runner::loadScenario("scenarios/demo.yaml");
+  auto s = chain::loadScenario("scenarios/demo.yaml");
   s.duration_s = 1.0;
-  s.write_video = false;
+  s.output.video = false;
   s.rates.rgbd_hz = 0;
   const fs::path out = fs::temp_directory_path() / "vhmmt_lcmlog_run";
   fs::remove_all(out);
-  const auto r = runner::runLockstep(s, out.string());
+  const auto r = chain::runLockstep(s, out.string());
   const std::string log = (out / "run.lcm").string();
   const auto states = comm::LogReader::readAll(log, "ROBOT_STATE");
   const auto frames = comm::LogReader::readAll(log, "US_FRAME");
   EXPECT_EQ(states.size(), 100u);  // 1 s at state_log_hz 100
-  EXPECT_EQ(frames.size(), r.ultrasound_frames);
+  EXPECT_EQ(frames.size(), r.follower.ultrasound_frames);
   vhmmt_msgs::robot_state_t m;
   ASSERT_TRUE(states.back().decode(m));
   EXPECT_EQ(m.utime, 1000000);

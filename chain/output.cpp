@@ -1,10 +1,10 @@
-#include "tools/runner/output.hpp"
+#include "chain/output.hpp"
 
 #include <cstdio>
 #include <filesystem>
 #include <stdexcept>
 
-namespace vhmmt::runner {
+namespace vhmmt::chain {
 
 void writeFileAtomic(const std::string& path, const std::string& content) {
   AtomicFile f(path);
@@ -34,4 +34,4 @@ void AtomicFile::commit() {
   committed_ = true;
 }
 
-}  // namespace vhmmt::runner
+}  // namespace vhmmt::chain

@@ -1,11 +1,11 @@
-#include "tools/runner/follower.hpp"
+#include "chain/follower.hpp"
 
 #include <filesystem>
+#include <memory>
 
 #include "controllers/ik.hpp"
 
-namespace vhmmt::runner {
-namespace fs = std::filesystem;
+namespace vhmmt::chain {
 
 Eigen::Matrix3d probeOrientation(const Eigen::Vector3d& rpy) {
   const Eigen::Matrix3d down = Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitX()).toRotationMatrix();
@@ -17,6 +17,7 @@ Eigen::Matrix3d probeOrientation(const Eigen::Vector3d& rpy) {
 }
 
 Eigen::Isometry3d scriptedProbePose(const std::vector<Waypoint>& wps, double t, double* force_n) {
+  if (wps.empty()) throw std::invalid_argument("scriptedProbePose: no waypoints");
   size_t i = 0;
   while (i + 1 < wps.size() && wps[i + 1].t_s <= t) ++i;
   const Waypoint& a = wps[i];
@@ -36,36 +37,49 @@ Eigen::Isometry3d scriptedProbePose(const std::vector<Waypoint>& wps, double t, 
   return T;
 }
 
-Follower::Follower(const Scenario& s, const std::string& out_dir,
-                   const std::function<void(sim::WorldConfig&)>& customize)
-    : kin_(ctrl::Kinematics::fromUrdf(s.urdf_path)) {
+Models Models::load(const Scenario& s) {
+  Models m;
+  m.urdf_path = s.urdf_path;
+  m.kin = std::make_shared<const ctrl::Kinematics>(ctrl::Kinematics::fromUrdf(s.urdf_path));
+  sim::PhantomSpec ph = sim::PhantomSpec::load(s.phantom_path);
+  if (s.contact_stiffness_n_per_m > 0) ph.contact.stiffness_n_per_m = s.contact_stiffness_n_per_m;
+  m.phantom = std::make_shared<const sim::PhantomSpec>(std::move(ph));
+  return m;
+}
+
+namespace {
+
+/// The start configuration: IK of the first waypoint from the home pose.
+std::array<double, 7> startAtFirstWaypoint(const Scenario& s, const Models& m, const Eigen::Isometry3d& wTs) {
+  double f0;
+  const Eigen::Isometry3d sTf0 =
+      wTs.inverse() * m.phantom->wTp * scriptedProbePose(s.waypoints, 0.0, &f0) * m.kin->fTu().inverse();
+  ctrl::Vec7 home;
+  for (int i = 0; i < 7; ++i) home[i] = s.initial_q[i];
+  ctrl::IkConfig ikc = s.algorithm1.ik;
+  ikc.joint_margin_rad = s.safety.joint_margin_rad;
+  const ctrl::InverseKinematics ik(*m.kin, ikc);
+  const ctrl::IkResult r0 = ik.solve(sTf0, home, s.seed);
+  if (!r0.success) throw std::runtime_error(s.source + ": the first waypoint is unreachable (" + r0.message + ")");
+  std::array<double, 7> q;
+  for (int i = 0; i < 7; ++i) q[i] = r0.q[i];
+  return q;
+}
+
+}  // namespace
+
+Follower::Follower(const Scenario& s, const Models& m, const RigOptions& opt) : kin_(m.kin) {
   sim::WorldConfig wc;
-  wc.urdf_path = s.urdf_path;
-  wc.phantom_path = s.phantom_path;
+  wc.urdf_path = m.urdf_path;
+  wc.phantom = m.phantom;
+  wc.kinematics = m.kin;
   wc.timestep_s = 1.0 / s.rates.physics_hz;
   wc.initial_q = s.initial_q;
   wc.friction.scale = s.friction_scale;
-  wc.mjcf_out_path = (fs::path(out_dir) / "scene.xml").string();
-  const sim::PhantomSpec ph = sim::PhantomSpec::load(s.phantom_path);
-  if (s.contact_stiffness_n_per_m > 0) {
-    wc.override_contact = true;
-    wc.contact = ph.contact;
-    wc.contact.stiffness_n_per_m = s.contact_stiffness_n_per_m;
-  }
-  if (!s.initial_q_given) {
-    // start at the first waypoint: IK from the home pose
-    double f0;
-    const Eigen::Isometry3d sTf0 = wc.wTs.inverse() * ph.wTp * scriptedProbePose(s.waypoints, 0.0, &f0) * kin_.fTu().inverse();
-    ctrl::Vec7 home;
-    for (int i = 0; i < 7; ++i) home[i] = s.initial_q[i];
-    ctrl::IkConfig ikc = s.algorithm1.ik;
-    ikc.joint_margin_rad = s.algorithm1.safety.joint_margin_rad;
-    const ctrl::InverseKinematics ik(kin_, ikc);
-    const ctrl::IkResult r0 = ik.solve(sTf0, home, s.seed);
-    if (!r0.success) throw std::runtime_error(s.source + ": the first waypoint is unreachable (" + r0.message + ")");
-    for (int i = 0; i < 7; ++i) wc.initial_q[i] = r0.q[i];
-  }
-  if (customize) customize(wc);
+  wc.mjcf_out_path = opt.mjcf_out_path;
+  if (opt.initial_q) wc.initial_q = *opt.initial_q;
+  else if (!s.initial_q_given) wc.initial_q = startAtFirstWaypoint(s, m, wc.wTs);
+  if (opt.customize) opt.customize(wc);
   world_ = std::make_unique<sim::World>(wc);
   sim::RobotConfig rc;
   rc.control_period_s = 1.0 / s.rates.control_hz;
@@ -73,16 +87,13 @@ Follower::Follower(const Scenario& s, const std::string& out_dir,
   rc.seed = s.seed;
   robot_ = std::make_unique<sim::Robot>(*world_, rc);
   if (s.controller == "cartesian_impedance") {
-    auto cfg = s.cartesian;
-    cfg.period_s = rc.control_period_s;
-    cfg.surface_normal = (wc.wTs.inverse().linear() * ph.wTp.linear()).col(2);
+    auto cfg = s.cartesianConfig();
+    cfg.surface_normal = (wc.wTs.inverse().linear() * m.phantom->wTp.linear()).col(2);
     for (int i = 0; i < 7; ++i) cfg.q_rest[i] = wc.initial_q[i];
-    cart_ = std::make_unique<ctrl::CartesianImpedanceController>(kin_, robot_->model(), cfg);
+    cart_ = std::make_unique<ctrl::CartesianImpedanceController>(*kin_, robot_->model(), cfg);
     callback_ = cart_->callback();
   } else {
-    auto cfg = s.algorithm1;
-    cfg.period_s = rc.control_period_s;
-    alg1_ = std::make_unique<ctrl::JointImpedanceController>(kin_, robot_->model(), cfg);
+    alg1_ = std::make_unique<ctrl::JointImpedanceController>(*kin_, robot_->model(), s.algorithm1Config());
     callback_ = alg1_->callback();
   }
 }
@@ -105,4 +116,4 @@ bool Follower::step() {
 
 ctrl::SafetyCounters Follower::counters() const { return alg1_ ? alg1_->counters() : cart_->counters(); }
 
-}  // namespace vhmmt::runner
+}  // namespace vhmmt::chain

@@ -1,4 +1,4 @@
-#include "tools/runner/sweep.hpp"
+#include "chain/tuning.hpp"
 
 #include <yaml-cpp/yaml.h>
 
@@ -11,9 +11,9 @@
 #include <thread>
 
 #include "comm/config.hpp"
-#include "tools/runner/output.hpp"
+#include "chain/output.hpp"
 
-namespace vhmmt::runner {
+namespace vhmmt::chain {
 namespace fs = std::filesystem;
 
 namespace {
@@ -144,7 +144,7 @@ std::vector<SweepResult> runSweep(const std::vector<SweepCase>& cases, const std
   for (size_t i = 0; i < cases.size(); ++i) {
     res[i].c = cases[i];
     res[i].s = loadScenario(cases[i].scenario_path);
-    res[i].s.write_video = false;
+    res[i].s.output.video = false;
   }
   std::atomic<size_t> next{0};
   std::mutex mtx;
@@ -163,8 +163,8 @@ std::vector<SweepResult> runSweep(const std::vector<SweepCase>& cases, const std
       ++done;
       if (!quiet)
         std::cerr << "  [" << done << "/" << res.size() << "] " << res[i].c.name << ": tracking RMS "
-                  << res[i].r.tracking_rms_m * 1e3 << " mm, final drift " << res[i].r.final_drift_m * 1e3
-                  << " mm, peak force " << res[i].r.max_contact_force_n << " N\n";
+                  << res[i].r.follower.tracking_rms_m * 1e3 << " mm, final drift " << res[i].r.follower.final_drift_m * 1e3
+                  << " mm, peak force " << res[i].r.follower.max_contact_force_n << " N\n";
     }
   };
   std::vector<std::thread> pool;
@@ -191,23 +191,23 @@ std::vector<SweepResult> runSweep(const std::vector<SweepCase>& cases, const std
     csv << x.c.name << "," << x.s.controller << "," << (cart ? "" : vec(x.s.algorithm1.k)) << ","
         << (cart ? "" : vec(x.s.algorithm1.d)) << "," << (cart ? "" : vec(x.s.algorithm1.k_e)) << ","
         << (cart ? fmt(x.s.cartesian.k_trans) : "") << "," << (cart ? fmt(x.s.cartesian.k_rot) : "") << ","
-        << fmt(x.r.tracking_rms_m) << "," << fmt(x.r.tracking_rms_tangential_m) << "," << fmt(x.r.tracking_rms_free_m)
-        << "," << fmt(x.r.tracking_max_m) << "," << fmt(x.r.final_error_m) << "," << fmt(x.r.final_drift_m) << "," << fmt(x.r.max_contact_force_n) << "," << fmt(x.r.mean_press_force_n) << ","
-        << x.r.ik_failures << "," << (x.r.reflex.empty() ? "" : "\"" + x.r.reflex + "\"");
+        << fmt(x.r.follower.tracking_rms_m) << "," << fmt(x.r.follower.tracking_rms_tangential_m) << "," << fmt(x.r.follower.tracking_rms_free_m)
+        << "," << fmt(x.r.follower.tracking_max_m) << "," << fmt(x.r.follower.final_error_m) << "," << fmt(x.r.follower.final_drift_m) << "," << fmt(x.r.follower.max_contact_force_n) << "," << fmt(x.r.follower.mean_press_force_n) << ","
+        << x.r.follower.safety.rejected_ik << "," << (x.r.follower.reflex.empty() ? "" : "\"" + x.r.follower.reflex + "\"");
     for (const auto& p : x.c.params) csv << "," << p.second;
     csv << "\n";
     nlohmann::json j = {{"case", x.c.name},
                         {"controller", x.s.controller},
                         {"run_dir", x.c.out_dir},
-                        {"tracking_rms_m", x.r.tracking_rms_m},
-                        {"tracking_rms_free_m", x.r.tracking_rms_free_m},
-                        {"tracking_max_m", x.r.tracking_max_m},
-                        {"final_error_m", x.r.final_error_m},
-                        {"final_drift_m", x.r.final_drift_m},
-                        {"tracking_rms_tangential_m", x.r.tracking_rms_tangential_m},
-                        {"peak_force_n", x.r.max_contact_force_n},
-                        {"mean_press_force_n", x.r.mean_press_force_n},
-                        {"reflex", x.r.reflex}};
+                        {"tracking_rms_m", x.r.follower.tracking_rms_m},
+                        {"tracking_rms_free_m", x.r.follower.tracking_rms_free_m},
+                        {"tracking_max_m", x.r.follower.tracking_max_m},
+                        {"final_error_m", x.r.follower.final_error_m},
+                        {"final_drift_m", x.r.follower.final_drift_m},
+                        {"tracking_rms_tangential_m", x.r.follower.tracking_rms_tangential_m},
+                        {"peak_force_n", x.r.follower.max_contact_force_n},
+                        {"mean_press_force_n", x.r.follower.mean_press_force_n},
+                        {"reflex", x.r.follower.reflex}};
     for (const auto& p : x.c.params) j["params"][p.first] = p.second;
     js.push_back(j);
   }
@@ -216,4 +216,4 @@ std::vector<SweepResult> runSweep(const std::vector<SweepCase>& cases, const std
   return res;
 }
 
-}  // namespace vhmmt::runner
+}  // namespace vhmmt::chain

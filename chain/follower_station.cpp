@@ -1,0 +1,114 @@
+#include "chain/follower_station.hpp"
+
+#include <opencv2/imgproc.hpp>
+
+#include "chain/messages.hpp"
+#include "comm/channels.hpp"
+
+namespace vhmmt::chain {
+
+FollowerStation::FollowerStation(Follower& rig, comm::Transport& bus, const Clock& clock,
+                                 const FollowerStationConfig& cfg)
+    : rig_(rig), bus_(bus), clock_(clock), cfg_(cfg), hold_timer_(cfg.hold_goal_hz), gv_([&] {
+        comm::GoalLimits gl;
+        gl.fresh = cfg.goal_freshness;
+        return gl;
+      }()) {
+  const sim::World& w = rig_.world();
+  if (cfg_.streams.live_us_hz > 0) us_ = std::make_unique<sim::UltrasoundSimulator>(w.phantom());
+  if (cfg_.streams.rgb_hz > 0) {
+    sim::RgbdCameraConfig cc;
+    cc.width = cfg_.camera_width;
+    cc.height = cfg_.camera_height;
+    cc.noise.seed = cfg_.seed;
+    cam_ = std::make_unique<sim::RgbdCamera>(w.model(), cc);
+  }
+  streams_.add("ROBOT_STATE", cfg_.streams.state_hz, [this](utime_t t) { publishState(t); });
+  streams_.add("US_FRAME", cfg_.streams.live_us_hz, [this](utime_t t) { publishUs(t); });
+  streams_.add("RGB_FRAME", cfg_.streams.rgb_hz, [this](utime_t t) { publishRgb(t); });
+  bus_.subscribe<vhmmt_msgs::goal_pose_t>(comm::ch::kGoalPose,
+                                          [this](const std::string&, const vhmmt_msgs::goal_pose_t& g, utime_t) {
+                                            onGoal(g, clock_.now());
+                                          });
+}
+
+void FollowerStation::holdCurrentPose(utime_t now) {
+  hold_sTf_ = rig_.robot().lastState().sTf();
+  const Eigen::Quaterniond q0(hold_sTf_.linear());
+  gv_.setReference(hold_sTf_.translation(), Eigen::Vector4d(q0.w(), q0.x(), q0.y(), q0.z()), now);
+  rig_.submitGoal(now, hold_sTf_);
+}
+
+void FollowerStation::onGoal(const vhmmt_msgs::goal_pose_t& g, utime_t now) {
+  if (gv_.check(g, now) != comm::Reject::None) return;
+  has_goal_ = true;
+  goal_age_.add(toSeconds(now - g.utime));
+  if (g.clutch) return;  // indexing: the follower stays where it is
+  // accepted goals enter the controller stamped with their arrival: the link validator owns the
+  // link's freshness window, the controller's own age check then guards the follower's queue
+  rig_.submitGoal(now, getPose(g.position, g.orientation));
+  last_goal_seq_ = g.seq;
+}
+
+bool FollowerStation::step(utime_t now) {
+  // before the first goal, keep re-issuing the hold goal so that the watchdog stays quiet
+  if (!has_goal_ && hold_timer_.due(now)) rig_.submitGoal(now, hold_sTf_);
+  if (!rig_.step()) {
+    fig_.reflex = rig_.reflex();
+    return false;
+  }
+  accumulate();
+  streams_.tick(rig_.now());
+  return true;
+}
+
+void FollowerStation::accumulate() {
+  ++fig_.control_cycles;
+  const sim::ContactState& c = rig_.world().contact();
+  fig_.max_contact_force_n = std::max(fig_.max_contact_force_n, c.normal_force_n);
+  fig_.max_indentation_m = std::max(fig_.max_indentation_m, c.indentation_m);
+}
+
+void FollowerStation::publishState(utime_t tn) {
+  fillRobotState(rsm_, rig_.robot().lastState(), tn, ++state_seq_, static_cast<int64_t>(gv_.counter().total()));
+  rsm_.goal_seq = last_goal_seq_;
+  bus_.publish(comm::ch::kRobotState, rsm_);
+}
+
+void FollowerStation::publishUs(utime_t tn) {
+  us_->simulate(sim::ultrasoundInputFromWorld(rig_.world(), static_cast<uint64_t>(us_seq_)), &usf_);
+  fillUsFrame(usm_, usf_, rig_.robot().lastState().sTf() * rig_.kinematics().fTu(), tn, ++us_seq_);
+  bus_.publish(comm::ch::kUsFrame, usm_);
+  ++fig_.ultrasound_frames;
+}
+
+void FollowerStation::publishRgb(utime_t tn) {
+  cam_->capture(rig_.world().model(), rig_.world().data(), tn, &rgbd_, true, false);
+  cv::Mat bgr;
+  cv::cvtColor(rgbd_.rgb, bgr, cv::COLOR_RGB2BGR);
+  rgbm_.utime = tn;
+  rgbm_.seq = ++rgb_seq_;
+  rgbm_.fx = rgbd_.intrinsics.fx;
+  rgbm_.fy = rgbd_.intrinsics.fy;
+  rgbm_.cx = rgbd_.intrinsics.cx;
+  rgbm_.cy = rgbd_.intrinsics.cy;
+  putPose(cfg_.sTr_published, rgbm_.sTr.position, rgbm_.sTr.orientation);
+  rgbm_.width = bgr.cols;
+  rgbm_.height = bgr.rows;
+  rgbm_.num_bytes = static_cast<int32_t>(bgr.total() * 3);
+  rgbm_.data.assign(bgr.data, bgr.data + rgbm_.num_bytes);
+  bus_.publish(comm::ch::kRgbFrame, rgbm_);
+  ++fig_.rgbd_frames;
+}
+
+FollowerFigures FollowerStation::figures() const {
+  FollowerFigures f = fig_;
+  f.safety = rig_.counters();
+  f.torque_clipped_cycles = rig_.robot().clippedCycles();
+  for (int r = 1; r < static_cast<int>(comm::Reject::kCount); ++r)
+    if (const uint64_t n = gv_.counter().rejected(static_cast<comm::Reject>(r)))
+      f.goal_rejections[comm::rejectName(static_cast<comm::Reject>(r))] = n;
+  return f;
+}
+
+}  // namespace vhmmt::chain

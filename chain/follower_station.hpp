@@ -1,0 +1,81 @@
+// FollowerStation: the patient side as one part with LCM ports, the same in lockstep (a
+// memq:// side of comm::LockstepLink on the simulated clock) and in real time (udpm).
+//   In:  GOAL_POSE (validated: fresh, finite, in the workspace, no jump; counted by reason).
+//   Out: ROBOT_STATE (goal_seq = the last goal handed to the controller), US_FRAME, RGB_FRAME,
+//        SWEEP_FRAME (during the autonomous sweep).
+// A sensor renders only when its stream is on (rate > 0).
+#pragma once
+
+#include <map>
+#include <memory>
+#include <string>
+
+#include "chain/follower.hpp"
+#include "chain/scheduler.hpp"
+#include "chain/summary.hpp"
+#include "comm/transport.hpp"
+#include "comm/validate.hpp"
+#include "sim/rgbd_camera.hpp"
+#include "sim/ultrasound.hpp"
+#include "vhmmt_msgs/goal_pose_t.hpp"
+#include "vhmmt_msgs/rgb_frame_t.hpp"
+#include "vhmmt_msgs/robot_state_t.hpp"
+#include "vhmmt_msgs/sweep_frame_t.hpp"
+#include "vhmmt_msgs/us_frame_t.hpp"
+
+namespace vhmmt::chain {
+
+struct FollowerStationConfig {
+  FollowerStreams streams;
+  comm::FreshnessLimits goal_freshness;  ///< from freshness(LinkSpec)
+  int camera_width = 320, camera_height = 240;
+  uint64_t seed = 1;
+  double hold_goal_hz = 100.0;  ///< before the first goal: the hold goal is re-issued at this rate
+  Eigen::Isometry3d sTr_published = Eigen::Isometry3d::Identity();  ///< RGB_FRAME.sTr as calibrated
+};
+
+class FollowerStation {
+ public:
+  /// The rig and the bus must outlive the station.
+  FollowerStation(Follower& rig, comm::Transport& bus, const Clock& clock, const FollowerStationConfig& cfg);
+  /// One control period starting at `now` (goals that arrived are already handed over by the
+  /// bus handler), then the streams due at the end of the period. False if the robot stopped.
+  bool step(utime_t now);
+  /// Holds the current flange pose until the first goal arrives (called before teleoperation).
+  void holdCurrentPose(utime_t now);
+  Follower& rig() { return rig_; }
+  FollowerFigures figures() const;
+  const comm::GoalValidator& goalValidator() const { return gv_; }
+  bool hasGoal() const { return has_goal_; }
+  const AgeStats& goalAge() const { return goal_age_; }  ///< accepted goals, as received
+  /// Contact metrics each control cycle.
+  void accumulate();
+
+ private:
+  void onGoal(const vhmmt_msgs::goal_pose_t& g, utime_t now);
+  void publishState(utime_t tn);
+  void publishUs(utime_t tn);
+  void publishRgb(utime_t tn);
+
+  Follower& rig_;
+  comm::Transport& bus_;
+  const Clock& clock_;
+  FollowerStationConfig cfg_;
+  RateTimer hold_timer_;
+  comm::GoalValidator gv_;
+  std::unique_ptr<sim::UltrasoundSimulator> us_;
+  std::unique_ptr<sim::RgbdCamera> cam_;
+  sim::UltrasoundFrame usf_;
+  sim::RgbdFrame rgbd_;
+  Scheduler streams_;
+  int64_t last_goal_seq_ = -1, state_seq_ = 0, us_seq_ = 0, rgb_seq_ = 0;
+  bool has_goal_ = false;
+  Eigen::Isometry3d hold_sTf_ = Eigen::Isometry3d::Identity();
+  FollowerFigures fig_;
+  AgeStats goal_age_;
+  vhmmt_msgs::robot_state_t rsm_;
+  vhmmt_msgs::us_frame_t usm_;
+  vhmmt_msgs::rgb_frame_t rgbm_;
+};
+
+}  // namespace vhmmt::chain

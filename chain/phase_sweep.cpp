@@ -1,0 +1,228 @@
+// Autonomous sweep phase: transverse passes along x at each configured y, pressing at the sweep
+// force; frames posed by the follower's kinematics and probe calibration fTu, sent over the
+// delayed link as SWEEP_FRAME and validated by the expert, who keeps what arrives.
+#include <sstream>
+
+#include "chain/messages.hpp"
+#include "chain/phase_bytes.hpp"
+#include "chain/phases.hpp"
+#include "chain/scheduler.hpp"
+#include "comm/channels.hpp"
+#include "comm/link.hpp"
+#include "comm/validate.hpp"
+#include "sim/ultrasound.hpp"
+#include "vhmmt_msgs/sweep_frame_t.hpp"
+
+namespace vhmmt::chain {
+using Iso = Eigen::Isometry3d;
+
+namespace {
+
+/// The sweep as scripted probe waypoints (phantom frame), and the time it ends.
+std::vector<Waypoint> sweepPath(const SweepSpec& sw, double* end_s) {
+  std::vector<Waypoint> w;
+  double t = 0.0;
+  const double rz = M_PI / 2;  // transverse: the array across the vessels
+  const double h = sw.approach_height_m;
+  for (double y : sw.lines_y_m) {
+    auto add = [&](double dt, double x, double z, double f) {
+      t += dt;
+      w.push_back({w.empty() ? 0.0 : t, Eigen::Vector3d(x, y, z), Eigen::Vector3d(0, 0, rz), f});
+    };
+    add(0.0, sw.x_range_m[0], h, 0.0);
+    add(1.5, sw.x_range_m[0], -0.001, sw.force_n);
+    add(1.0, sw.x_range_m[0], -0.001, sw.force_n);
+    add(sw.pass_duration_s, sw.x_range_m[1], -0.001, sw.force_n);
+    add(1.0, sw.x_range_m[1], h, 0.0);
+  }
+  *end_s = t + 0.5;
+  return w;
+}
+
+expert::PosedImage fromMsg(const vhmmt_msgs::sweep_frame_t& m) {
+  expert::PosedImage pi;
+  pi.image = cv::Mat(m.frame.height, m.frame.width, CV_8UC1, const_cast<uint8_t*>(m.frame.pixels.data())).clone();
+  pi.sTu = getPose(m.frame.sTi.position, m.frame.sTi.orientation);
+  pi.spacing_lateral_m = m.frame.spacing[0];
+  pi.spacing_axial_m = m.frame.spacing[1];
+  pi.utime = m.frame.utime;
+  return pi;
+}
+
+class SweepRun {
+ public:
+  SweepRun(const Scenario& s, const Models& m, const std::string& out_dir)
+      : s_(s), path_(sweepPath(s.teleop.sweep, &end_s_)), rig_(s, withPath(s, path_), m, out_dir),
+        link_(linkConfig(s.teleop.link), s.seed, clock_), us_(rig_.follower.world().phantom()),
+        iv_([&] {
+          comm::InputValidator::Limits l;
+          l.fresh = freshness(s.teleop.link);
+          return l;
+        }()),
+        force_loop_{s.force_gain_m_per_ns, s.max_press_depth_m}, goal_timer_(s.rates.goal_hz),
+        frame_timer_(s.teleop.sweep.frame_hz) {
+    link_.expert().subscribe<vhmmt_msgs::sweep_frame_t>(comm::ch::kSweepFrame, [this](const std::string&, const vhmmt_msgs::sweep_frame_t& f, utime_t) {
+      if (iv_.check(f, clock_.now()) != comm::Reject::None) return;
+      result_.frames.push_back(fromMsg(f));
+      complete_ = complete_ || f.last;
+    });
+  }
+
+  SweepResult run() {
+    const utime_t dt = fromSeconds(1.0 / s_.rates.control_hz);
+    const utime_t stop = fromSeconds(end_s_);
+    const comm::FreshnessLimits fl = freshness(s_.teleop.link);
+    const utime_t give_up = stop + fl.expected_delay_us + fl.max_age_us;
+    for (utime_t now = 0; now < give_up && !complete_; now += dt) {
+      clock_.set(now);
+      step(now, now < stop, now + dt >= stop && now < stop);
+      link_.pump();
+    }
+    if (result_.frames.size() < 10)
+      throw std::runtime_error("the autonomous sweep recorded only " + std::to_string(result_.frames.size()) + " frames");
+    rig_.follower.world().q(result_.q_end.data());
+    return std::move(result_);
+  }
+
+ private:
+  static Scenario withPath(const Scenario& s, const std::vector<Waypoint>& path) {
+    Scenario x = s;
+    x.waypoints = path;
+    return x;
+  }
+  static comm::LinkConfig linkConfig(const LinkSpec& l) {
+    comm::LinkParams lp;
+    lp.delay_us = fromSeconds(l.delay_s);
+    lp.jitter_us = fromSeconds(l.jitter_s);
+    lp.loss = l.loss;
+    lp.burst = l.burst;
+    return comm::LinkConfig::symmetric(lp);
+  }
+
+  void step(utime_t now, bool sweeping, bool last) {
+    sim::World& w = rig_.follower.world();
+    if (goal_timer_.due(now)) {
+      Iso pTu = scriptedProbePose(path_, toSeconds(now), &force_target_);
+      pTu.translation().z() -= force_loop_.update(force_target_, w.contact().normal_force_n, 1.0 / s_.rates.goal_hz);
+      rig_.follower.submitGoal(now, rig_.follower.sTw() * w.phantomPose() * pTu * rig_.follower.kinematics().fTu().inverse());
+    }
+    if (!rig_.follower.step()) throw std::runtime_error("sweep stopped by a reflex: " + rig_.follower.reflex());
+    const utime_t tn = rig_.follower.now();
+    if (sweeping && force_target_ > 0.0 && w.contact().coupled_fraction > 0.99 && frame_timer_.due(tn)) publish(tn, false);
+    if (last && sent_ > 0) publish(tn, true);
+  }
+
+  void publish(utime_t tn, bool last) {
+    if (!last) {
+      us_.simulate(sim::ultrasoundInputFromWorld(rig_.follower.world(), static_cast<uint64_t>(sent_)), &usf_);
+      fillUsFrame(msg_.frame, usf_, rig_.follower.robot().lastState().sTf() * rig_.follower.kinematics().fTu(), tn,
+                  sent_ + 1);
+    }
+    msg_.utime = tn;  // the end marker repeats the last frame, flagged last
+    msg_.sweep_id = 1;
+    msg_.index = last ? sent_ : sent_++;
+    msg_.count = last ? sent_ + 1 : -1;
+    msg_.last = last;
+    link_.follower().publish(comm::ch::kSweepFrame, msg_);
+  }
+
+  struct Rig {
+    Rig(const Scenario& s, const Scenario& with_path, const Models& m, const std::string& out_dir)
+        : follower(with_path, m, markerRig(out_dir, "scene.xml")) {}
+    Follower follower;
+  };
+
+  const Scenario& s_;
+  double end_s_ = 0.0;
+  std::vector<Waypoint> path_;
+  Rig rig_;
+  SimClock clock_;
+  comm::LockstepLink link_;
+  sim::UltrasoundSimulator us_;
+  sim::UltrasoundFrame usf_;
+  comm::InputValidator iv_;
+  ForceLoop force_loop_;
+  RateTimer goal_timer_, frame_timer_;
+  double force_target_ = 0.0;
+  vhmmt_msgs::sweep_frame_t msg_;
+  int32_t sent_ = 0;
+  bool complete_ = false;
+  SweepResult result_;
+};
+
+std::string sweepInputs(const Scenario& s) {
+  std::ostringstream o;
+  o.precision(17);
+  const SweepSpec& w = s.teleop.sweep;
+  for (double y : w.lines_y_m) o << y << ",";
+  o << w.x_range_m[0] << " " << w.x_range_m[1] << " " << w.pass_duration_s << " " << w.force_n << " " << w.frame_hz
+    << " " << w.approach_height_m;
+  const LinkSpec& l = s.teleop.link;
+  o << "|" << l.delay_s << " " << l.jitter_s << " " << l.loss << " " << l.burst << " " << l.freshness_margin_s;
+  const auto& a = s.algorithm1;
+  o << "|" << s.controller << " " << a.k.transpose() << " " << a.d.transpose() << " " << a.k_e.transpose() << " "
+    << s.otg_limit_scale << " " << a.feedforward_goal_velocity << " " << a.ik_latency_us << " " << a.friction.scale;
+  const auto& c = s.cartesian;
+  o << "|" << c.k_trans << " " << c.k_trans_normal << " " << c.k_rot << " " << c.k_rot_normal << " "
+    << c.damping_ratio << " " << c.k_null;
+  const auto& f = s.safety;
+  o << "|" << f.force_limit_n << " " << f.goal_max_age_s << " " << f.goal_timeout_s << " " << f.max_goal_jump_m
+    << " " << f.joint_margin_rad;
+  o << "|" << s.rates.physics_hz << " " << s.rates.control_hz << " " << s.rates.goal_hz << " " << s.friction_scale
+    << " " << s.limit_rate << " " << s.force_gain_m_per_ns << " " << s.max_press_depth_m << " "
+    << s.initial_q_given;
+  for (double q : s.initial_q) o << " " << q;
+  return o.str();
+}
+
+void store(const PhaseCache& cache, const std::string& key, const SweepResult& r) {
+  Bytes b;
+  for (double q : r.q_end) b.put(q);
+  b.put(static_cast<uint64_t>(r.frames.size()));
+  for (const auto& f : r.frames) {
+    b.putIso(f.sTu);
+    b.put(f.spacing_lateral_m);
+    b.put(f.spacing_axial_m);
+    b.put(f.utime);
+    b.put(static_cast<int32_t>(f.image.rows));
+    b.put(static_cast<int32_t>(f.image.cols));
+    b.b.append(reinterpret_cast<const char*>(f.image.data), f.image.total());
+  }
+  cache.put(key, b.b);
+}
+
+SweepResult load(const std::string& bytes) {
+  Bytes b{bytes};
+  SweepResult r;
+  for (double& q : r.q_end) q = b.get<double>();
+  const auto n = b.get<uint64_t>();
+  for (uint64_t i = 0; i < n; ++i) {
+    expert::PosedImage f;
+    f.sTu = b.getIso();
+    f.spacing_lateral_m = b.get<double>();
+    f.spacing_axial_m = b.get<double>();
+    f.utime = b.get<decltype(f.utime)>();
+    const int rows = b.get<int32_t>(), cols = b.get<int32_t>();
+    if (rows <= 0 || cols <= 0 || b.pos + static_cast<size_t>(rows) * cols > b.b.size())
+      throw std::runtime_error("phase cache: sweep frame " + std::to_string(i) + " is truncated");
+    f.image = cv::Mat1b(rows, cols);
+    std::memcpy(f.image.data, b.b.data() + b.pos, static_cast<size_t>(rows) * cols);
+    b.pos += static_cast<size_t>(rows) * cols;
+    r.frames.push_back(f);
+  }
+  r.cached = true;
+  return r;
+}
+
+}  // namespace
+
+SweepResult sweepPhase(const Scenario& s, const Models& m, const std::string& out_dir, const PhaseCache& cache) {
+  const std::string key = phaseKey("sweep", s, sweepInputs(s));
+  if (auto hit = cache.get(key)) return load(*hit);
+  SweepRun run(s, m, out_dir);
+  SweepResult r = run.run();
+  store(cache, key, r);
+  return r;
+}
+
+}  // namespace vhmmt::chain

@@ -1,0 +1,36 @@
+#include "chain/scripted_operator.hpp"
+
+#include <algorithm>
+
+#include "chain/follower.hpp"
+
+namespace vhmmt::chain {
+
+ScriptedOperator::ScriptedOperator(std::vector<Waypoint> waypoints, const Eigen::Isometry3d& sTp_script,
+                                   double align_time_s, double press_depth_m)
+    : wps_(std::move(waypoints)), sTp_(sTp_script), align_s_(align_time_s), press_m_(press_depth_m) {}
+
+Action ScriptedOperator::act(const Percept& p) {
+  Action a;
+  if (start_ < 0) start_ = p.utime;
+  if (p.fsm_state != expert::TeleopState::Teleoperation) {
+    // alignment: the stylus at the workspace centre, oriented like the probe on the screen
+    const Eigen::Isometry3d want = p.sTm.inverse() * p.sTu_measured;
+    a.hand.position_m = p.workspace_center_m;
+    a.hand.orientation = Eigen::Quaterniond(want.linear());
+    a.step = "alignment";
+    return a;
+  }
+  // the script's clock: time since the phase started, less the time allowed for alignment
+  const double t = std::max(0.0, toSeconds(p.utime - start_) - align_s_);
+  double force;
+  Eigen::Isometry3d pTu = scriptedProbePose(wps_, t, &force);
+  if (pTu.translation().z() < 0.002) pTu.translation().z() -= press_m_;
+  const Eigen::Isometry3d mTh = p.sTm.inverse() * sTp_ * pTu;
+  a.hand.position_m = mTh.translation();
+  a.hand.orientation = Eigen::Quaterniond(mTh.linear());
+  a.step = "script";
+  return a;
+}
+
+}  // namespace vhmmt::chain

@@ -1,0 +1,29 @@
+// The scripted operator: today's waypoint script behind the Operator port. During alignment it
+// holds the stylus at the workspace centre, turned like the probe it sees on the console; in
+// teleoperation it follows probe waypoints given in the phantom frame p, through the
+// visual-motor mapping sTm it has learned (waypoints at or below the surface aim press_depth
+// deeper, so the fixture is pressed). It is a script, not a model of a person: it is told where
+// the phantom is (sTp_script) and never looks at the images.
+#pragma once
+
+#include <vector>
+
+#include "chain/operator.hpp"
+#include "chain/spec.hpp"
+
+namespace vhmmt::chain {
+
+class ScriptedOperator : public Operator {
+ public:
+  ScriptedOperator(std::vector<Waypoint> waypoints, const Eigen::Isometry3d& sTp_script, double align_time_s,
+                   double press_depth_m);
+  Action act(const Percept& p) override;
+
+ private:
+  std::vector<Waypoint> wps_;
+  Eigen::Isometry3d sTp_;
+  double align_s_, press_m_;
+  utime_t start_ = -1;
+};
+
+}  // namespace vhmmt::chain

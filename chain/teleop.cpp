@@ -1,0 +1,305 @@
+#include "chain/teleop.hpp"
+
+#include <chrono>
+#include <deque>
+#include <filesystem>
+
+#include <opencv2/imgproc.hpp>
+
+#include "chain/expert_station.hpp"
+#include "chain/follower_station.hpp"
+#include "chain/scripted_operator.hpp"
+#include "comm/config.hpp"
+#include "comm/lcm_log.hpp"
+#include "comm/link.hpp"
+#include "expert/image_metrics.hpp"
+#include "sim/rgbd_camera.hpp"
+#include "sim/ultrasound.hpp"
+
+namespace vhmmt::chain {
+namespace fs = std::filesystem;
+using Iso = Eigen::Isometry3d;
+using Clock_ = std::chrono::steady_clock;
+
+OperatorPtr makeScriptedOperator(const Scenario& s, const OperatorContext& ctx) {
+  if (s.teleop.operator_type != "scripted")
+    throw ConfigError(s.source + ": key 'operator.type': '" + s.teleop.operator_type +
+                      "' is not available here (known: scripted)");
+  return std::make_unique<ScriptedOperator>(s.teleop.operator_waypoints, ctx.sTp_script, s.teleop.expert.align_time_s,
+                                            s.teleop.expert.press_depth_m);
+}
+
+namespace {
+
+comm::LinkConfig linkConfig(const LinkSpec& l) {
+  comm::LinkParams lp;
+  lp.delay_us = fromSeconds(l.delay_s);
+  lp.jitter_us = fromSeconds(l.jitter_s);
+  lp.loss = l.loss;
+  lp.burst = l.burst;
+  return comm::LinkConfig::symmetric(lp);
+}
+
+/// Preview fidelity against the simulator's true image at the commanded pose (evaluation only).
+struct PreviewEval {
+  sim::World* world;
+  sim::UltrasoundSimulator* us;
+  double ncc = 0, ncc_raw = 0, cov = 0;
+  uint64_t n = 0;
+  void operator()(utime_t, const Iso& sTu, const cv::Mat& preview, const cv::Mat& mask, double coverage, bool teleop) {
+    if (!teleop || coverage <= 0.5 || !world->contact().in_contact) return;
+    sim::UltrasoundInput in = sim::ultrasoundInputFromWorld(*world, 0);
+    in.wTu = world->wTs() * sTu;
+    const cv::Mat truth = us->simulate(in).image;
+    cv::Mat fa, fb;
+    cv::GaussianBlur(preview, fa, cv::Size(), 4.0);
+    cv::GaussianBlur(truth, fb, cv::Size(), 4.0);
+    ncc += expert::normalizedCrossCorrelation(fa, fb, mask);
+    ncc_raw += expert::normalizedCrossCorrelation(preview, truth, mask);
+    cov += coverage;
+    ++n;
+  }
+};
+
+/// Follower probe vs the probe pose the expert commanded one delay earlier.
+struct CommandTracking {
+  utime_t delay_us;
+  Iso fTu;
+  std::deque<std::pair<utime_t, Iso>> commanded;
+  double sq = 0;
+  uint64_t n = 0;
+  void sample(utime_t now, const Iso& sTf_now) {
+    const utime_t want = now - delay_us;
+    while (commanded.size() > 1 && commanded[1].first <= want) commanded.pop_front();
+    if (commanded.empty() || commanded.front().first > want) return;
+    const double e = ((sTf_now * fTu).translation() - (commanded.front().second * fTu).translation()).norm();
+    sq += e * e;
+    ++n;
+  }
+};
+
+/// Everything the lockstep teleoperation phase owns.
+class TeleopRun {
+ public:
+  TeleopRun(const Scenario& s, const std::string& out, const TeleopOptions& opt);
+  RunSummary run();
+
+ private:
+  void prepare();
+  void buildExpert();
+  bool tick(utime_t now);
+  void finish(RunSummary& sum);
+
+  const Scenario& s_;
+  std::string out_;
+  const TeleopOptions& opt_;
+  Clock_::time_point wall0_ = Clock_::now();
+  Models models_;
+  CalibrationResult calib_;
+  SweepResult sweep_;
+  PatientModelResult patient_;
+  std::unique_ptr<Follower> rig_;
+  Iso sTr_true_ = Iso::Identity();
+  ExpertModels em_;
+  SimClock clock_;
+  std::unique_ptr<comm::LockstepLink> link_;
+  std::unique_ptr<comm::LogRecorder> log_;
+  std::unique_ptr<FollowerStation> follower_;
+  std::unique_ptr<expert::HapticDevice> device_;
+  OperatorPtr op_;
+  std::unique_ptr<expert::ConsoleRecorder> rec_;
+  std::unique_ptr<ExpertStation> expert_;
+  std::unique_ptr<sim::UltrasoundSimulator> eval_us_;
+  PreviewEval eval_{};
+  CommandTracking track_{};
+  RateTimer track_timer_;
+  RunSummary sum_;
+};
+
+TeleopRun::TeleopRun(const Scenario& s, const std::string& out, const TeleopOptions& opt)
+    : s_(s), out_(out), opt_(opt), models_(Models::load(s)), track_timer_(s.teleop.streams.state_hz) {}
+
+void TeleopRun::prepare() {
+  const TeleopSpec& T = s_.teleop;
+  auto lap = [this, t = Clock_::now()](const char* what) mutable {
+    const auto now = Clock_::now();
+    sum_.tele.phase_wall_s[what] = std::chrono::duration<double>(now - t).count();
+    t = now;
+  };
+  calib_ = calibrationPhase(s_, models_, out_, opt_.cache);
+  lap("calibration");
+  sweep_ = sweepPhase(s_, models_, out_, opt_.cache);
+  lap("sweep");
+  RigOptions ro = markerRig(out_, "scene.xml");
+  ro.initial_q = sweep_.q_end;
+  rig_ = std::make_unique<Follower>(s_, models_, ro);
+  // the truth, for the summary's calibration error only
+  sim::RgbdCamera truth_cam(rig_->world().model(), sim::RgbdCameraConfig{});
+  sTr_true_ = rig_->sTw() * truth_cam.wTr(rig_->world().data());
+  expert::CalibrationErrorConfig ce;
+  ce.sTr_translation_mm = T.calibration.sTr_error_mm;
+  ce.sTr_rotation_deg = T.calibration.sTr_error_deg;
+  ce.fTu_translation_mm = T.calibration.fTu_error_mm;
+  ce.fTu_rotation_deg = T.calibration.fTu_error_deg;
+  ce.seed = s_.seed;
+  em_.cal = expert::injectCalibrationError({calib_.sTr_estimate, models_.kin->fTu()}, ce);
+  em_.kin = models_.kin;
+  lap("teleop_rig");
+  em_.volume = std::make_shared<expert::SweepVolume>(
+      expert::SweepVolume::fromSweep(sweep_.frames, T.sweep.volume_spacing_m, T.sweep.volume_margin_m));
+  // the scan area's surface: the mean probe-face position over the sweep (expert-side data)
+  Eigen::Vector3d scan_centre = Eigen::Vector3d::Zero();
+  for (const auto& f : sweep_.frames) scan_centre += f.sTu.translation() / static_cast<double>(sweep_.frames.size());
+  lap("sweep_volume");
+  patient_ = patientModelPhase(s_, *rig_, em_.cal.sTr, scan_centre, opt_.cache);
+  em_.pcm = std::make_shared<expert::PointCloudModel>();
+  em_.pcm->build(patient_.cloud_s);
+  lap("patient_model");
+}
+
+void TeleopRun::buildExpert() {
+  const TeleopSpec& T = s_.teleop;
+  link_ = std::make_unique<comm::LockstepLink>(linkConfig(T.link), s_.seed, clock_);
+  if (s_.output.lcm_log) {
+    log_ = std::make_unique<comm::LogRecorder>((fs::path(out_) / "run.lcm").string(), ".*", &clock_);
+    log_->attach(link_->expert());
+  }
+  FollowerStationConfig fc;
+  fc.streams = T.streams;
+  fc.goal_freshness = freshness(T.link);
+  fc.camera_width = s_.output.camera_width;
+  fc.camera_height = s_.output.camera_height;
+  fc.seed = s_.seed;
+  fc.sTr_published = em_.cal.sTr;
+  fc.hold_goal_hz = s_.rates.goal_hz;
+  follower_ = std::make_unique<FollowerStation>(*rig_, link_->follower(), clock_, fc);
+  follower_->holdCurrentPose(0);
+  device_ = std::make_unique<expert::HapticDevice>();
+  device_->reset(Iso::Identity(), 0);
+  OperatorContext ctx;
+  ctx.sTp_script = rig_->sTw() * models_.phantom->wTp;
+  ctx.phantom_path = s_.phantom_path;
+  ctx.seed = s_.seed;
+  op_ = opt_.make_operator ? opt_.make_operator(s_, ctx) : makeScriptedOperator(s_, ctx);
+  if (s_.output.video || s_.output.frames) {
+    expert::RecorderConfig rc;
+    rc.dir = (fs::path(out_) / "console").string();
+    rc.png_every = s_.output.frames ? T.expert.console_png_every : 0;
+    rc.fps = T.expert.console_hz;
+    rc.video_name = s_.output.video ? "console.mp4" : "";
+    rec_ = std::make_unique<expert::ConsoleRecorder>(rc);
+  }
+  expert_ = std::make_unique<ExpertStation>(T, em_, link_->expert(), clock_, *device_, *op_, rec_.get());
+  eval_us_ = std::make_unique<sim::UltrasoundSimulator>(rig_->world().phantom());
+  eval_ = PreviewEval{&rig_->world(), eval_us_.get()};
+  expert_->setPreviewHook([this](utime_t t, const Iso& sTu, const cv::Mat& p, const cv::Mat& m, double c, bool on) {
+    eval_(t, sTu, p, m, c, on);
+  });
+  track_ = CommandTracking{fromSeconds(T.link.delay_s), models_.kin->fTu(), {}, 0, 0};
+  expert_->on_goal = [this](utime_t t, const Iso& sTf) { track_.commanded.emplace_back(t, sTf); };
+}
+
+bool TeleopRun::tick(utime_t now) {
+  clock_.set(now);
+  expert_->tick(now);
+  link_->pump();
+  if (!follower_->step(now)) return false;
+  link_->pump();
+  if (track_timer_.due(rig_->now()) && expert_->fsm().state() == expert::TeleopState::Teleoperation)
+    track_.sample(rig_->now(), rig_->robot().lastState().sTf());
+  return true;
+}
+
+RunSummary TeleopRun::run() {
+  prepare();
+  buildExpert();
+  sum_.tele.wall_to_teleop_s = std::chrono::duration<double>(Clock_::now() - wall0_).count();
+  const utime_t dt = fromSeconds(1.0 / s_.rates.control_hz);
+  const utime_t t_end = fromSeconds(s_.teleop.duration_s);
+  int last_decile = -1;
+  utime_t now = 0;
+  for (; now < t_end; now += dt) {
+    if (opt_.control.stopRequested()) {
+      sum_.interrupted = true;
+      break;
+    }
+    if (!tick(now) || expert_->finished()) break;
+    const int decile = static_cast<int>(10 * toSeconds(now) / s_.teleop.duration_s);
+    if (opt_.control.progress && decile != last_decile) opt_.control.progress(toSeconds(now) / s_.teleop.duration_s);
+    last_decile = decile;
+  }
+  sum_.tele.teleop_duration_s = toSeconds(now);
+  finish(sum_);
+  return sum_;
+}
+
+void TeleopRun::finish(RunSummary& sum) {
+  if (rec_) rec_->close();
+  if (log_) {
+    sum.lcm_log_events = log_->events();
+    log_->close();
+    sum.lcm_log = "run.lcm";
+  }
+  if (s_.output.frames) {
+    em_.volume->saveNrrd((fs::path(out_) / "sweep.nrrd").string());
+    std::vector<Eigen::Vector3f> v;
+    for (const auto& p : patient_.cloud_s) v.push_back(p.cast<float>());
+    sim::savePly((fs::path(out_) / "cloud.ply").string(), v, {}, true);
+  }
+  sum.scenario = s_.source;
+  sum.name = s_.name;
+  sum.seed = s_.seed;
+  sum.controller = s_.controller;
+  sum.follower = follower_->figures();
+  sum.teleop = true;
+  TeleopFigures& t = sum.tele;
+  t.mode = s_.teleop.mode;
+  t.preview_ncc_samples = eval_.n;
+  t.preview_ncc_mean = eval_.n ? eval_.ncc / eval_.n : 0.0;
+  t.preview_ncc_raw_mean = eval_.n ? eval_.ncc_raw / eval_.n : 0.0;
+  t.preview_coverage_mean = eval_.n ? eval_.cov / eval_.n : 0.0;
+  const expert::PoseError ce = expert::poseError(em_.cal.sTr, sTr_true_);
+  const expert::PoseError he = expert::poseError(calib_.sTr_estimate, sTr_true_);
+  t.calibration_error_mm = ce.translation_mm;
+  t.calibration_error_deg = ce.rotation_deg;
+  t.handeye_error_mm = he.translation_mm;
+  t.handeye_error_deg = he.rotation_deg;
+  t.calibration_markers_used = calib_.markers_used;
+  const ExpertFigures& ef = expert_->figures();
+  t.haptic_force_max_n = ef.haptic_force_max_n;
+  t.goals_sent = ef.goals_sent;
+  t.console_frames = ef.console_frames;
+  t.sweep_frames = sweep_.frames.size();
+  t.cloud_points = patient_.cloud_s.size();
+  t.fsm_state_at_end = expert::toString(expert_->fsm().state());
+  t.command_tracking_rms_m = track_.n ? std::sqrt(track_.sq / track_.n) : 0.0;
+  t.phases_cached = {{"calibration", calib_.cached}, {"sweep", sweep_.cached}, {"patient_model", patient_.cached}};
+  LinkFigures& l = sum.link;
+  const auto &e2f = link_->statsE2F(), &f2e = link_->statsF2E();
+  // as the receivers measured them from the message time stamps
+  l.delay_e2f_mean_s = follower_->goalAge().mean();
+  l.delay_e2f_max_s = follower_->goalAge().max;
+  l.delay_f2e_mean_s = expert_->stateAge().mean();
+  l.delay_f2e_max_s = expert_->stateAge().max;
+  l.e2f_sent = e2f.received;
+  l.e2f_delivered = e2f.delivered;
+  l.f2e_sent = f2e.received;
+  l.f2e_delivered = f2e.delivered;
+  l.stale_inputs = ef.inputs_rejected;
+  sum.task = op_->summary();
+  sum.sim_duration_s = toSeconds(rig_->now());
+  sum.wall_time_s = std::chrono::duration<double>(Clock_::now() - wall0_).count();
+  sum.realtime_factor = sum.sim_duration_s / std::max(1e-9, sum.wall_time_s);
+}
+
+}  // namespace
+
+RunSummary runTeleop(const Scenario& s, const std::string& out_dir, const TeleopOptions& opt) {
+  fs::create_directories(out_dir);
+  TeleopRun run(s, out_dir, opt);
+  RunSummary sum = run.run();
+  writeSummary(out_dir, sum);
+  return sum;
+}
+
+}  // namespace vhmmt::chain

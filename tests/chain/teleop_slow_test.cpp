@@ -1,0 +1,72 @@
+// The whole VH-MMT chain in lockstep (scenarios/teleop_demo.yaml, shortened): the delayed link
+// is exact, no goal is rejected, the haptic fixture pushes back, the re-sliced preview matches
+// the simulator's true image at the commanded pose, and the run is reproducible.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include "comm/lcm_log.hpp"
+#include "chain/teleop.hpp"
+#include "vhmmt_msgs/goal_pose_t.hpp"
+
+using namespace vhmmt;
+namespace fs = std::filesystem;
+
+TEST(TeleopDemo, DelayedChainWorksEndToEndAndTheCacheChangesNothing) {
+  auto s = chain::loadScenario("scenarios/teleop_demo.yaml");
+  s.teleop.duration_s = 8.0;  // alignment, descent onto the vessel, part of the sweep along it
+  s.teleop.sweep.lines_y_m = {0.0};
+  s.teleop.sweep.pass_duration_s = 4.0;
+  s.output.video = false;
+  const fs::path out = fs::temp_directory_path() / "vhmmt_teleop_test";
+  fs::remove_all(out);
+  const auto r = chain::runTeleop(s, out.string());
+  EXPECT_TRUE(r.follower.reflex.empty()) << r.follower.reflex;
+  EXPECT_GT(r.tele.sweep_frames, 50u);
+  // measured by the receivers from message time stamps
+  EXPECT_NEAR(r.link.delay_e2f_mean_s, 0.5, 1e-6);
+  EXPECT_NEAR(r.link.delay_f2e_mean_s, 0.5, 1.1e-3);  // states stamped at the end of the period
+  EXPECT_GT(r.tele.goals_sent, 1000u);
+  EXPECT_TRUE(r.follower.goal_rejections.empty());
+  EXPECT_EQ(r.follower.safety.rejected_jump + r.follower.safety.rejected_ik, 0u);
+  EXPECT_GT(r.tele.haptic_force_max_n, 0.5);          // the operator touched the virtual fixture
+  EXPECT_LT(r.tele.haptic_force_max_n, 7.9 + 1e-9);   // never above the Touch X peak
+  EXPECT_GT(r.follower.max_contact_force_n, 2.0);     // ... and the follower touched the phantom
+  EXPECT_LT(r.follower.max_contact_force_n, 30.0);
+  EXPECT_GE(r.tele.preview_ncc_mean, 0.8);
+  EXPECT_GT(r.tele.preview_coverage_mean, 0.5);
+  // the hand-eye calibration from rendered ArUco views lands within the paper's ~1 mm
+  EXPECT_GE(r.tele.calibration_markers_used, 12);
+  EXPECT_LT(r.tele.handeye_error_mm, 1.0);
+  EXPECT_LT(r.tele.handeye_error_deg, 0.1);
+  EXPECT_TRUE(fs::exists(out / "summary.json"));
+  EXPECT_TRUE(fs::exists(out / "sweep.nrrd"));
+  // the run's LCM log holds what crossed the link, decodable, goals in send order
+  const auto goals = comm::LogReader::readAll((out / "run.lcm").string(), "GOAL_POSE");
+  EXPECT_EQ(goals.size(), r.tele.goals_sent);
+  int64_t prev_seq = 0;
+  for (const auto& rec : goals) {
+    vhmmt_msgs::goal_pose_t g;
+    ASSERT_TRUE(rec.decode(g));
+    EXPECT_GT(g.seq, prev_seq);
+    prev_seq = g.seq;
+  }
+  EXPECT_FALSE(comm::LogReader::readAll((out / "run.lcm").string(), "US_FRAME").empty());
+  // same scenario and seed, same numbers, whether the phases run or come from the cache
+  chain::TeleopOptions cached;
+  cached.cache = chain::PhaseCache((out / "cache").string());
+  const auto r2 = chain::runTeleop(s, (out / "store").string(), cached);
+  const auto r3 = chain::runTeleop(s, (out / "hit").string(), cached);
+  EXPECT_FALSE(r2.tele.phases_cached.at("sweep"));
+  EXPECT_TRUE(r3.tele.phases_cached.at("sweep"));
+  EXPECT_TRUE(r3.tele.phases_cached.at("calibration"));
+  EXPECT_TRUE(r3.tele.phases_cached.at("patient_model"));
+  for (const auto* x : {&r2, &r3}) {
+    EXPECT_EQ(r.tele.preview_ncc_mean, x->tele.preview_ncc_mean);
+    EXPECT_EQ(r.tele.haptic_force_max_n, x->tele.haptic_force_max_n);
+    EXPECT_EQ(r.follower.max_contact_force_n, x->follower.max_contact_force_n);
+    EXPECT_EQ(r.tele.command_tracking_rms_m, x->tele.command_tracking_rms_m);
+  }
+}
