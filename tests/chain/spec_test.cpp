@@ -1,0 +1,190 @@
+// One spec: every default has one home (the field initialisers in chain/spec.hpp). An empty
+// scenario equals default-constructed structs, and scenarios/README.md states the same defaults.
+#include <gtest/gtest.h>
+
+#include <fstream>
+#include <functional>
+#include <map>
+#include <regex>
+#include <sstream>
+
+#include "chain/spec.hpp"
+#include "comm/config.hpp"
+
+using namespace vhmmt;
+
+namespace {
+
+const char* kMinimal = "goal:\n  waypoints:\n    - {t: 0, xyz: [0, 0, 0.02]}\n";
+const char* kMinimalTeleop = "teleop:\n  operator_waypoints:\n    - {t: 0, xyz: [0, 0, 0.02]}\n";
+
+std::string num(double v) {
+  std::ostringstream o;
+  o << v;
+  return o.str();
+}
+std::string list(std::initializer_list<double> v) {
+  std::string s;
+  for (double x : v) s += (s.empty() ? "" : ", ") + num(x);
+  return s;
+}
+
+/// README key -> the default as the structs hold it (text as the README writes it).
+std::map<std::string, std::string> structDefaults() {
+  const chain::Scenario d;
+  const chain::TeleopSpec& t = d.teleop;
+  const auto& a = d.algorithm1;
+  return {
+      {"name", "`" + d.name + "`"}, {"duration_s", num(d.duration_s)}, {"seed", num(d.seed)},
+      {"rates.physics_hz", num(d.rates.physics_hz)}, {"rates.control_hz", num(d.rates.control_hz)},
+      {"rates.goal_hz", num(d.rates.goal_hz)}, {"rates.state_log_hz", num(d.rates.state_log_hz)},
+      {"rates.ultrasound_hz", num(d.rates.ultrasound_hz)}, {"rates.rgbd_hz", num(d.rates.rgbd_hz)},
+      {"rates.video_hz", num(d.rates.video_hz)}, {"robot.friction_scale", num(d.friction_scale)},
+      {"robot.limit_rate", d.limit_rate ? "true" : "false"},
+      {"controller.type", "`" + d.controller + "`"}, {"controller.K_e", num(a.k_e[0]) + " (all joints)"},
+      {"controller.otg_limit_scale", num(d.otg_limit_scale)},
+      {"controller.ik_latency_us", num(static_cast<double>(a.ik_latency_us))},
+      {"controller.friction_compensation_scale", num(a.friction.scale)},
+      {"safety.force_limit_n", num(d.safety.force_limit_n)}, {"safety.goal_max_age_s", num(d.safety.goal_max_age_s)},
+      {"safety.goal_timeout_s", num(d.safety.goal_timeout_s)}, {"safety.max_goal_jump_m", num(d.safety.max_goal_jump_m)},
+      {"safety.joint_margin_rad", num(d.safety.joint_margin_rad)},
+      {"goal.force_gain_m_per_ns", num(d.force_gain_m_per_ns)}, {"goal.max_press_depth_m", num(d.max_press_depth_m)},
+      {"output.frames", "true"}, {"output.video", "true"}, {"output.lcm_log", "true"}, {"output.state_csv", "true"},
+      {"teleop.mode", "`" + t.mode + "`"}, {"teleop.duration_s", num(t.duration_s)},
+      {"teleop.delay_s", num(t.link.delay_s)}, {"teleop.jitter_s", num(t.link.jitter_s)},
+      {"teleop.loss", num(t.link.loss)}, {"teleop.burst", num(t.link.burst)},
+      {"teleop.freshness_margin_s", num(t.link.freshness_margin_s)},
+      {"teleop.sweep.lines_y_m", list({t.sweep.lines_y_m[0], t.sweep.lines_y_m[1]})},
+      {"teleop.sweep.x_range_m", list({t.sweep.x_range_m[0], t.sweep.x_range_m[1]})},
+      {"teleop.sweep.pass_duration_s", num(t.sweep.pass_duration_s)}, {"teleop.sweep.force_n", num(t.sweep.force_n)},
+      {"teleop.sweep.frame_hz", num(t.sweep.frame_hz)}, {"teleop.sweep.approach_height_m", num(t.sweep.approach_height_m)},
+      {"teleop.sweep.volume_spacing_m", num(t.sweep.volume_spacing_m)},
+      {"teleop.sweep.volume_margin_m", num(t.sweep.volume_margin_m)},
+      {"teleop.calibration_views", num(t.calibration.views)}, {"teleop.calibration.width", num(t.calibration.width)},
+      {"teleop.calibration.height", num(t.calibration.height)},
+      {"teleop.calibration.min_detections", num(t.calibration.min_detections)},
+      {"teleop.calibration_error.sTr_mm", num(t.calibration.sTr_error_mm)},
+      {"teleop.cloud_frames", num(t.patient.cloud_frames)},
+      {"teleop.patient_model.crop_below_m", list({t.patient.crop_below_m[0], t.patient.crop_below_m[1], t.patient.crop_below_m[2]})},
+      {"teleop.patient_model.crop_above_m", list({t.patient.crop_above_m[0], t.patient.crop_above_m[1], t.patient.crop_above_m[2]})},
+      {"teleop.patient_model.voxel_size_m", num(t.patient.voxel_size_m)},
+      {"teleop.patient_model.fixture_neighbors", num(t.patient.fixture_neighbors)},
+      {"teleop.patient_model.fixture_search_radius_m", num(t.patient.fixture_search_radius_m)},
+      {"teleop.rates.haptic_hz", num(t.expert.haptic_hz)}, {"teleop.rates.goal_hz", num(t.expert.goal_hz)},
+      {"teleop.rates.console_hz", num(t.expert.console_hz)}, {"teleop.rates.operator_hz", num(t.expert.operator_hz)},
+      {"teleop.rates.state_hz", num(t.streams.state_hz)}, {"teleop.rates.live_us_hz", num(t.streams.live_us_hz)},
+      {"teleop.rates.rgb_hz", num(t.streams.rgb_hz)}, {"teleop.console.width", num(t.expert.console_width)},
+      {"teleop.console.height", num(t.expert.console_height)},
+      {"teleop.console_png_every", num(t.expert.console_png_every)},
+      {"teleop.align_time_s", num(t.expert.align_time_s)}, {"teleop.press_depth_m", num(t.expert.press_depth_m)},
+      {"operator.type", "`" + t.operator_type + "`"},
+  };
+}
+
+/// "8.0" and "8", "0.10" and "0.1" are the same default: numbers compare as numbers.
+std::string normalised(const std::string& text) {
+  std::stringstream in(text);
+  std::string tok, out;
+  while (std::getline(in, tok, ',')) {
+    tok.erase(0, tok.find_first_not_of(' '));
+    char* end = nullptr;
+    const double v = std::strtod(tok.c_str(), &end);
+    out += (out.empty() ? "" : ", ") + ((end && *end == '\0' && !tok.empty()) ? num(v) : tok);
+  }
+  return out;
+}
+
+}  // namespace
+
+TEST(Spec, AnEmptyScenarioEqualsTheDefaultStructs) {
+  const chain::Scenario d;
+  const chain::Scenario s = chain::parseScenario(kMinimal, "minimal.yaml");
+  EXPECT_EQ(s.name, d.name);
+  EXPECT_EQ(s.duration_s, d.duration_s);
+  EXPECT_EQ(s.seed, d.seed);
+  EXPECT_EQ(s.rates.goal_hz, d.rates.goal_hz);
+  EXPECT_EQ(s.rates.state_log_hz, d.rates.state_log_hz);
+  EXPECT_EQ(s.otg_limit_scale, d.otg_limit_scale);
+  EXPECT_EQ(s.algorithm1.k, d.algorithm1.k);
+  EXPECT_EQ(s.algorithm1.d, d.algorithm1.d);
+  EXPECT_EQ(s.algorithm1.k_e, d.algorithm1.k_e);
+  EXPECT_EQ(s.algorithm1.ik_latency_us, d.algorithm1.ik_latency_us);
+  EXPECT_EQ(s.algorithm1.friction.scale, d.algorithm1.friction.scale);
+  EXPECT_EQ(s.cartesian.k_trans, d.cartesian.k_trans);
+  EXPECT_EQ(s.safety.force_limit_n, d.safety.force_limit_n);
+  EXPECT_EQ(s.safety.goal_max_age_s, d.safety.goal_max_age_s);
+  EXPECT_EQ(s.force_gain_m_per_ns, d.force_gain_m_per_ns);
+  EXPECT_EQ(s.output.camera_width, d.output.camera_width);
+  EXPECT_FALSE(s.teleop.enabled);
+  // the OTG limits the follower builds come from otg_limit_scale, not from a loader constant
+  EXPECT_DOUBLE_EQ(s.algorithm1Config().otg_limits.v_max[0], d.otg_limit_scale * 2.175);
+}
+
+TEST(Spec, AnEmptyTeleopSectionEqualsTheDefaultTeleopSpec) {
+  const chain::TeleopSpec d;
+  const chain::TeleopSpec t = chain::parseScenario(kMinimalTeleop, "teleop.yaml").teleop;
+  EXPECT_TRUE(t.enabled);
+  EXPECT_EQ(t.mode, d.mode);
+  EXPECT_EQ(t.link.delay_s, d.link.delay_s);
+  EXPECT_EQ(t.link.freshness_margin_s, d.link.freshness_margin_s);
+  EXPECT_EQ(t.sweep.lines_y_m, d.sweep.lines_y_m);
+  EXPECT_EQ(t.sweep.x_range_m, d.sweep.x_range_m);
+  EXPECT_EQ(t.calibration.views, d.calibration.views);
+  EXPECT_EQ(t.calibration.width, d.calibration.width);
+  EXPECT_EQ(t.patient.crop_below_m, d.patient.crop_below_m);
+  EXPECT_EQ(t.patient.fixture_neighbors, d.patient.fixture_neighbors);
+  EXPECT_EQ(t.expert.goal_hz, d.expert.goal_hz);
+  EXPECT_EQ(t.expert.operator_hz, d.expert.operator_hz);
+  EXPECT_EQ(t.streams.live_us_hz, d.streams.live_us_hz);
+  EXPECT_EQ(t.operator_type, "scripted");
+}
+
+TEST(Spec, TheReadmeTableStatesTheStructDefaults) {
+  std::ifstream f("scenarios/README.md");
+  ASSERT_TRUE(f) << "run from the source root";
+  const auto want = structDefaults();
+  const std::regex row(R"(^\| `([a-zA-Z0-9_.]+)` \| ([^|]+) \|)");
+  std::map<std::string, std::string> seen;
+  std::string line;
+  while (std::getline(f, line)) {
+    std::smatch m;
+    if (!std::regex_search(line, m, row)) continue;
+    std::string def = m[2].str();
+    def.erase(def.find_last_not_of(' ') + 1);
+    seen[m[1].str()] = def;
+  }
+  for (const auto& [key, value] : want) {
+    ASSERT_TRUE(seen.count(key)) << "scenarios/README.md has no row for `" << key << "`";
+    EXPECT_EQ(normalised(seen.at(key)), normalised(value)) << "scenarios/README.md default of `" << key << "`";
+  }
+}
+
+TEST(Spec, FreshnessIsDerivedFromTheLinkInOnePlace) {
+  chain::LinkSpec l;
+  l.delay_s = 1.0;
+  l.jitter_s = 0.02;
+  l.freshness_margin_s = 0.1;
+  const comm::FreshnessLimits f = chain::freshness(l);
+  EXPECT_EQ(f.expected_delay_us, 1000000);
+  EXPECT_EQ(f.max_age_us, 160000);
+}
+
+TEST(Spec, RatesTheSchedulerCannotHonourAreRejected) {
+  const std::string bad = std::string(kMinimal) + "rates: {control_hz: 500, goal_hz: 800}\n";
+  try {
+    chain::parseScenario(bad, "fast.yaml");
+    FAIL() << "accepted a goal rate above the control rate";
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("goal_hz"), std::string::npos) << e.what();
+  }
+}
+
+TEST(Spec, AnEmptySweepLineListIsAnErrorNotAnOutOfBoundsRead) {
+  const std::string bad = std::string(kMinimalTeleop) + "  sweep: {lines_y_m: []}\n";
+  try {
+    chain::parseScenario(bad, "lines.yaml");
+    FAIL() << "accepted an empty sweep";
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("lines_y_m"), std::string::npos) << e.what();
+  }
+}
