@@ -9,7 +9,8 @@ namespace vhmmt::chain {
 
 FollowerStation::FollowerStation(Follower& rig, comm::Transport& bus, const Clock& clock,
                                  const FollowerStationConfig& cfg)
-    : rig_(rig), bus_(bus), clock_(clock), cfg_(cfg), hold_timer_(cfg.hold_goal_hz), gv_([&] {
+    : rig_(rig), bus_(bus), clock_(clock), cfg_(cfg), hold_timer_(cfg.hold_goal_hz),
+      period_us_(fromSeconds(rig.robot().config().control_period_s)), gv_([&] {
         comm::GoalLimits gl;
         gl.fresh = cfg.goal_freshness;
         return gl;
@@ -32,11 +33,11 @@ FollowerStation::FollowerStation(Follower& rig, comm::Transport& bus, const Cloc
                                           });
 }
 
-void FollowerStation::holdCurrentPose(utime_t now) {
+void FollowerStation::holdCurrentPose() {
   hold_sTf_ = rig_.robot().lastState().sTf();
   const Eigen::Quaterniond q0(hold_sTf_.linear());
-  gv_.setReference(hold_sTf_.translation(), Eigen::Vector4d(q0.w(), q0.x(), q0.y(), q0.z()), now);
-  rig_.submitGoal(now, hold_sTf_);
+  gv_.setReference(hold_sTf_.translation(), Eigen::Vector4d(q0.w(), q0.x(), q0.y(), q0.z()), clock_.now());
+  rig_.submitGoal(rig_.now(), hold_sTf_);
 }
 
 void FollowerStation::onGoal(const vhmmt_msgs::goal_pose_t& g, utime_t now) {
@@ -44,21 +45,22 @@ void FollowerStation::onGoal(const vhmmt_msgs::goal_pose_t& g, utime_t now) {
   has_goal_ = true;
   goal_age_.add(toSeconds(now - g.utime));
   if (g.clutch) return;  // indexing: the follower stays where it is
-  // accepted goals enter the controller stamped with their arrival: the link validator owns the
-  // link's freshness window, the controller's own age check then guards the follower's queue
-  rig_.submitGoal(now, getPose(g.position, g.orientation));
+  // accepted goals enter the controller stamped with their arrival on the robot's clock: the
+  // link validator owns the link's freshness window, the controller's own age check then guards
+  // the follower's queue
+  rig_.submitGoal(rig_.now(), getPose(g.position, g.orientation));
   last_goal_seq_ = g.seq;
 }
 
 bool FollowerStation::step(utime_t now) {
   // before the first goal, keep re-issuing the hold goal so that the watchdog stays quiet
-  if (!has_goal_ && hold_timer_.due(now)) rig_.submitGoal(now, hold_sTf_);
+  if (!has_goal_ && hold_timer_.due(now)) rig_.submitGoal(rig_.now(), hold_sTf_);
   if (!rig_.step()) {
     fig_.reflex = rig_.reflex();
     return false;
   }
   accumulate();
-  streams_.tick(rig_.now());
+  streams_.tick(now + period_us_);  // the state measured at the end of the period
   return true;
 }
 

@@ -38,11 +38,12 @@ class FollowerStation {
  public:
   /// The rig and the bus must outlive the station.
   FollowerStation(Follower& rig, comm::Transport& bus, const Clock& clock, const FollowerStationConfig& cfg);
-  /// One control period starting at `now` (goals that arrived are already handed over by the
-  /// bus handler), then the streams due at the end of the period. False if the robot stopped.
+  /// One control period starting at `now` (station clock; goals that arrived are already handed
+  /// over by the bus handler), then the streams due at the end of the period, stamped with the
+  /// station clock (`now` + period). False if the robot stopped.
   bool step(utime_t now);
   /// Holds the current flange pose until the first goal arrives (called before teleoperation).
-  void holdCurrentPose(utime_t now);
+  void holdCurrentPose();
   Follower& rig() { return rig_; }
   FollowerFigures figures() const;
   const comm::GoalValidator& goalValidator() const { return gv_; }
@@ -62,6 +63,7 @@ class FollowerStation {
   const Clock& clock_;
   FollowerStationConfig cfg_;
   RateTimer hold_timer_;
+  utime_t period_us_;
   comm::GoalValidator gv_;
   std::unique_ptr<sim::UltrasoundSimulator> us_;
   std::unique_ptr<sim::RgbdCamera> cam_;

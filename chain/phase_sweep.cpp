@@ -53,7 +53,7 @@ class SweepRun {
  public:
   SweepRun(const Scenario& s, const Models& m, const std::string& out_dir)
       : s_(s), path_(sweepPath(s.teleop.sweep, &end_s_)), rig_(s, withPath(s, path_), m, out_dir),
-        link_(linkConfig(s.teleop.link), s.seed, clock_), us_(rig_.follower.world().phantom()),
+        link_(chain::linkConfig(s.teleop.link), s.seed, clock_), us_(rig_.follower.world().phantom()),
         iv_([&] {
           comm::InputValidator::Limits l;
           l.fresh = freshness(s.teleop.link);
@@ -90,15 +90,6 @@ class SweepRun {
     x.waypoints = path;
     return x;
   }
-  static comm::LinkConfig linkConfig(const LinkSpec& l) {
-    comm::LinkParams lp;
-    lp.delay_us = fromSeconds(l.delay_s);
-    lp.jitter_us = fromSeconds(l.jitter_s);
-    lp.loss = l.loss;
-    lp.burst = l.burst;
-    return comm::LinkConfig::symmetric(lp);
-  }
-
   void step(utime_t now, bool sweeping, bool last) {
     sim::World& w = rig_.follower.world();
     if (goal_timer_.due(now)) {

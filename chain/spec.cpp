@@ -13,6 +13,15 @@ comm::FreshnessLimits freshness(const LinkSpec& l) {
   return f;
 }
 
+comm::LinkConfig linkConfig(const LinkSpec& l) {
+  comm::LinkParams lp;
+  lp.delay_us = fromSeconds(l.delay_s);
+  lp.jitter_us = fromSeconds(l.jitter_s);
+  lp.loss = l.loss;
+  lp.burst = l.burst;
+  return comm::LinkConfig::symmetric(lp);
+}
+
 ctrl::JointImpedanceConfig Scenario::algorithm1Config() const {
   ctrl::JointImpedanceConfig a = algorithm1;
   a.otg_limits = ctrl::JointMotionLimits{}.scaled(otg_limit_scale, otg_limit_scale, otg_limit_scale);

@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "comm/time.hpp"
+#include "comm/link.hpp"
 #include "comm/validate.hpp"
 #include "controllers/cartesian_impedance.hpp"
 #include "controllers/joint_impedance.hpp"
@@ -51,6 +52,8 @@ struct LinkSpec {
 /// The freshness window of every message that crosses the link: expected delay, and allowed
 /// lateness 3 jitter + margin. The one place this window is computed.
 comm::FreshnessLimits freshness(const LinkSpec& l);
+/// The delay lines (each direction alike) the link spec describes: lockstep and `vhmmt netem`.
+comm::LinkConfig linkConfig(const LinkSpec& l);
 
 /// The follower's autonomous sweep (before teleoperation; the paper recorded it once).
 struct SweepSpec {

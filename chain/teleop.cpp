@@ -8,6 +8,7 @@
 
 #include "chain/expert_station.hpp"
 #include "chain/follower_station.hpp"
+#include "chain/prepare.hpp"
 #include "chain/scripted_operator.hpp"
 #include "comm/config.hpp"
 #include "comm/lcm_log.hpp"
@@ -30,15 +31,6 @@ OperatorPtr makeScriptedOperator(const Scenario& s, const OperatorContext& ctx) 
 }
 
 namespace {
-
-comm::LinkConfig linkConfig(const LinkSpec& l) {
-  comm::LinkParams lp;
-  lp.delay_us = fromSeconds(l.delay_s);
-  lp.jitter_us = fromSeconds(l.jitter_s);
-  lp.loss = l.loss;
-  lp.burst = l.burst;
-  return comm::LinkConfig::symmetric(lp);
-}
 
 /// Preview fidelity against the simulator's true image at the commanded pose (evaluation only).
 struct PreviewEval {
@@ -94,13 +86,7 @@ class TeleopRun {
   std::string out_;
   const TeleopOptions& opt_;
   Clock_::time_point wall0_ = Clock_::now();
-  Models models_;
-  CalibrationResult calib_;
-  SweepResult sweep_;
-  PatientModelResult patient_;
-  std::unique_ptr<Follower> rig_;
-  Iso sTr_true_ = Iso::Identity();
-  ExpertModels em_;
+  PreparedChain p_;
   SimClock clock_;
   std::unique_ptr<comm::LockstepLink> link_;
   std::unique_ptr<comm::LogRecorder> log_;
@@ -117,44 +103,11 @@ class TeleopRun {
 };
 
 TeleopRun::TeleopRun(const Scenario& s, const std::string& out, const TeleopOptions& opt)
-    : s_(s), out_(out), opt_(opt), models_(Models::load(s)), track_timer_(s.teleop.streams.state_hz) {}
+    : s_(s), out_(out), opt_(opt), track_timer_(s.teleop.streams.state_hz) {}
 
 void TeleopRun::prepare() {
-  const TeleopSpec& T = s_.teleop;
-  auto lap = [this, t = Clock_::now()](const char* what) mutable {
-    const auto now = Clock_::now();
-    sum_.tele.phase_wall_s[what] = std::chrono::duration<double>(now - t).count();
-    t = now;
-  };
-  calib_ = calibrationPhase(s_, models_, out_, opt_.cache);
-  lap("calibration");
-  sweep_ = sweepPhase(s_, models_, out_, opt_.cache);
-  lap("sweep");
-  RigOptions ro = markerRig(out_, "scene.xml");
-  ro.initial_q = sweep_.q_end;
-  rig_ = std::make_unique<Follower>(s_, models_, ro);
-  // the truth, for the summary's calibration error only
-  sim::RgbdCamera truth_cam(rig_->world().model(), sim::RgbdCameraConfig{});
-  sTr_true_ = rig_->sTw() * truth_cam.wTr(rig_->world().data());
-  expert::CalibrationErrorConfig ce;
-  ce.sTr_translation_mm = T.calibration.sTr_error_mm;
-  ce.sTr_rotation_deg = T.calibration.sTr_error_deg;
-  ce.fTu_translation_mm = T.calibration.fTu_error_mm;
-  ce.fTu_rotation_deg = T.calibration.fTu_error_deg;
-  ce.seed = s_.seed;
-  em_.cal = expert::injectCalibrationError({calib_.sTr_estimate, models_.kin->fTu()}, ce);
-  em_.kin = models_.kin;
-  lap("teleop_rig");
-  em_.volume = std::make_shared<expert::SweepVolume>(
-      expert::SweepVolume::fromSweep(sweep_.frames, T.sweep.volume_spacing_m, T.sweep.volume_margin_m));
-  // the scan area's surface: the mean probe-face position over the sweep (expert-side data)
-  Eigen::Vector3d scan_centre = Eigen::Vector3d::Zero();
-  for (const auto& f : sweep_.frames) scan_centre += f.sTu.translation() / static_cast<double>(sweep_.frames.size());
-  lap("sweep_volume");
-  patient_ = patientModelPhase(s_, *rig_, em_.cal.sTr, scan_centre, opt_.cache);
-  em_.pcm = std::make_shared<expert::PointCloudModel>();
-  em_.pcm->build(patient_.cloud_s);
-  lap("patient_model");
+  p_ = prepareChain(s_, out_, opt_.cache);
+  sum_.tele.phase_wall_s = p_.wall_s;
 }
 
 void TeleopRun::buildExpert() {
@@ -170,14 +123,14 @@ void TeleopRun::buildExpert() {
   fc.camera_width = s_.output.camera_width;
   fc.camera_height = s_.output.camera_height;
   fc.seed = s_.seed;
-  fc.sTr_published = em_.cal.sTr;
+  fc.sTr_published = p_.expert.cal.sTr;
   fc.hold_goal_hz = s_.rates.goal_hz;
-  follower_ = std::make_unique<FollowerStation>(*rig_, link_->follower(), clock_, fc);
-  follower_->holdCurrentPose(0);
+  follower_ = std::make_unique<FollowerStation>(*p_.rig, link_->follower(), clock_, fc);
+  follower_->holdCurrentPose();
   device_ = std::make_unique<expert::HapticDevice>();
   device_->reset(Iso::Identity(), 0);
   OperatorContext ctx;
-  ctx.sTp_script = rig_->sTw() * models_.phantom->wTp;
+  ctx.sTp_script = p_.rig->sTw() * p_.models.phantom->wTp;
   ctx.phantom_path = s_.phantom_path;
   ctx.seed = s_.seed;
   op_ = opt_.make_operator ? opt_.make_operator(s_, ctx) : makeScriptedOperator(s_, ctx);
@@ -189,13 +142,13 @@ void TeleopRun::buildExpert() {
     rc.video_name = s_.output.video ? "console.mp4" : "";
     rec_ = std::make_unique<expert::ConsoleRecorder>(rc);
   }
-  expert_ = std::make_unique<ExpertStation>(T, em_, link_->expert(), clock_, *device_, *op_, rec_.get());
-  eval_us_ = std::make_unique<sim::UltrasoundSimulator>(rig_->world().phantom());
-  eval_ = PreviewEval{&rig_->world(), eval_us_.get()};
+  expert_ = std::make_unique<ExpertStation>(T, p_.expert, link_->expert(), clock_, *device_, *op_, rec_.get());
+  eval_us_ = std::make_unique<sim::UltrasoundSimulator>(p_.rig->world().phantom());
+  eval_ = PreviewEval{&p_.rig->world(), eval_us_.get()};
   expert_->setPreviewHook([this](utime_t t, const Iso& sTu, const cv::Mat& p, const cv::Mat& m, double c, bool on) {
     eval_(t, sTu, p, m, c, on);
   });
-  track_ = CommandTracking{fromSeconds(T.link.delay_s), models_.kin->fTu(), {}, 0, 0};
+  track_ = CommandTracking{fromSeconds(T.link.delay_s), p_.models.kin->fTu(), {}, 0, 0};
   expert_->on_goal = [this](utime_t t, const Iso& sTf) { track_.commanded.emplace_back(t, sTf); };
 }
 
@@ -205,8 +158,8 @@ bool TeleopRun::tick(utime_t now) {
   link_->pump();
   if (!follower_->step(now)) return false;
   link_->pump();
-  if (track_timer_.due(rig_->now()) && expert_->fsm().state() == expert::TeleopState::Teleoperation)
-    track_.sample(rig_->now(), rig_->robot().lastState().sTf());
+  if (track_timer_.due(p_.rig->now()) && expert_->fsm().state() == expert::TeleopState::Teleoperation)
+    track_.sample(p_.rig->now(), p_.rig->robot().lastState().sTf());
   return true;
 }
 
@@ -241,9 +194,9 @@ void TeleopRun::finish(RunSummary& sum) {
     sum.lcm_log = "run.lcm";
   }
   if (s_.output.frames) {
-    em_.volume->saveNrrd((fs::path(out_) / "sweep.nrrd").string());
+    p_.expert.volume->saveNrrd((fs::path(out_) / "sweep.nrrd").string());
     std::vector<Eigen::Vector3f> v;
-    for (const auto& p : patient_.cloud_s) v.push_back(p.cast<float>());
+    for (const auto& p : p_.patient.cloud_s) v.push_back(p.cast<float>());
     sim::savePly((fs::path(out_) / "cloud.ply").string(), v, {}, true);
   }
   sum.scenario = s_.source;
@@ -258,22 +211,22 @@ void TeleopRun::finish(RunSummary& sum) {
   t.preview_ncc_mean = eval_.n ? eval_.ncc / eval_.n : 0.0;
   t.preview_ncc_raw_mean = eval_.n ? eval_.ncc_raw / eval_.n : 0.0;
   t.preview_coverage_mean = eval_.n ? eval_.cov / eval_.n : 0.0;
-  const expert::PoseError ce = expert::poseError(em_.cal.sTr, sTr_true_);
-  const expert::PoseError he = expert::poseError(calib_.sTr_estimate, sTr_true_);
+  const expert::PoseError ce = expert::poseError(p_.expert.cal.sTr, p_.sTr_true);
+  const expert::PoseError he = expert::poseError(p_.calib.sTr_estimate, p_.sTr_true);
   t.calibration_error_mm = ce.translation_mm;
   t.calibration_error_deg = ce.rotation_deg;
   t.handeye_error_mm = he.translation_mm;
   t.handeye_error_deg = he.rotation_deg;
-  t.calibration_markers_used = calib_.markers_used;
+  t.calibration_markers_used = p_.calib.markers_used;
   const ExpertFigures& ef = expert_->figures();
   t.haptic_force_max_n = ef.haptic_force_max_n;
   t.goals_sent = ef.goals_sent;
   t.console_frames = ef.console_frames;
-  t.sweep_frames = sweep_.frames.size();
-  t.cloud_points = patient_.cloud_s.size();
+  t.sweep_frames = p_.sweep.frames.size();
+  t.cloud_points = p_.patient.cloud_s.size();
   t.fsm_state_at_end = expert::toString(expert_->fsm().state());
   t.command_tracking_rms_m = track_.n ? std::sqrt(track_.sq / track_.n) : 0.0;
-  t.phases_cached = {{"calibration", calib_.cached}, {"sweep", sweep_.cached}, {"patient_model", patient_.cached}};
+  t.phases_cached = {{"calibration", p_.calib.cached}, {"sweep", p_.sweep.cached}, {"patient_model", p_.patient.cached}};
   LinkFigures& l = sum.link;
   const auto &e2f = link_->statsE2F(), &f2e = link_->statsF2E();
   // as the receivers measured them from the message time stamps
@@ -287,7 +240,7 @@ void TeleopRun::finish(RunSummary& sum) {
   l.f2e_delivered = f2e.delivered;
   l.stale_inputs = ef.inputs_rejected;
   sum.task = op_->summary();
-  sum.sim_duration_s = toSeconds(rig_->now());
+  sum.sim_duration_s = toSeconds(p_.rig->now());
   sum.wall_time_s = std::chrono::duration<double>(Clock_::now() - wall0_).count();
   sum.realtime_factor = sum.sim_duration_s / std::max(1e-9, sum.wall_time_s);
 }

@@ -14,4 +14,7 @@ add_library(vhmmt_lcmtypes INTERFACE)
 add_dependencies(vhmmt_lcmtypes lcmtypes_gen)
 target_include_directories(vhmmt_lcmtypes INTERFACE ${LCM_OUT})
 target_link_libraries(vhmmt_lcmtypes INTERFACE PkgConfig::LCM)
+# lcm-gen's double decoder writes doubles through int64_t pointers: with strict aliasing at -O3
+# GCC 12 may drop those stores (decoded doubles read back as 0). Every consumer compiles without it.
+target_compile_options(vhmmt_lcmtypes INTERFACE -fno-strict-aliasing)
 add_library(vhmmt::lcmtypes ALIAS vhmmt_lcmtypes)

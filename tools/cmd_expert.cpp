@@ -15,7 +15,11 @@
 #include "comm/channels.hpp"
 #include "comm/transport.hpp"
 #include "comm/validate.hpp"
+#include "chain/realtime.hpp"
+#include "chain/spec.hpp"
+#include "comm/config.hpp"
 #include "tools/command.hpp"
+#include "tools/operators.hpp"
 #include "tools/stop_signal.hpp"
 #include "vhmmt_msgs/goal_pose_t.hpp"
 #include "vhmmt_msgs/robot_state_t.hpp"
@@ -25,6 +29,8 @@ namespace {
 std::atomic<bool>& g_stop = vhmmt::tools::stopRequested();
 
 struct Options {
+  std::string scenario, out = "out/expert", cache = ".vhmmt-cache", device = "sim", ready_file;
+  double station_duration_s = 0.0;
   std::string url = "udpm://239.255.76.67:7667?ttl=0";
   double rate_hz = 100.0, duration_s = 5.0, radius_m = 0.01, period_s = 4.0;
   double expected_delay_ms = 0.0, max_age_ms = 200.0, wait_state_s = 30.0;
@@ -113,11 +119,39 @@ int run(const Options& o) {
   return states > 0 ? 0 : 1;
 }
 
+/// The expert station in real time (a scenario with a teleop: section).
+int runStation(const Options& o) {
+  const auto s = vhmmt::chain::loadScenario(o.scenario);
+  if (!s.teleop.enabled) throw vhmmt::ConfigError(o.scenario + ": the expert station needs a 'teleop' section");
+  vhmmt::chain::RealtimeOptions ro;
+  ro.url = o.url;
+  ro.control.stop = &vhmmt::tools::stopRequested();
+  ro.cache = vhmmt::chain::PhaseCache(o.cache);
+  ro.duration_s = o.station_duration_s;
+  ro.ready_file = o.ready_file;
+  ro.make_operator = vhmmt::tools::operatorFactory();
+  ro.device = o.device;
+  const auto r = vhmmt::chain::runExpertRealtime(s, o.out, ro);
+  std::cout << "expert: " << r.tele.goals_sent << " goals sent, " << r.tele.console_frames << " console frames, "
+            << "haptic force max " << r.tele.haptic_force_max_n << " N, state age " << r.link.delay_f2e_mean_s
+            << " s, state " << r.tele.fsm_state_at_end << std::endl;
+  return r.link.f2e_delivered > 0 ? 0 : 1;
+}
+
 std::function<int()> setup(CLI::App& app) {
   auto o = std::make_shared<Options>();
   app.description(
-      "Minimal real-time expert for link tests: waits for ROBOT_STATE, streams GOAL_POSE tracing a "
-      "circle around the start pose, validates states and measures the goal-to-state round trip.");
+      "Real-time expert process. With --scenario (a teleop scenario): the ExpertStation (device -> FSM -> "
+      "mapping -> fixture at the haptic rate, sweep volume and preview, console, the scenario's operator) "
+      "on the wall clock; writes OUT/console/ and OUT/summary.json. Without --scenario: a minimal link "
+      "probe that streams GOAL_POSE on a circle and measures the goal-to-state round trip.");
+  app.add_option("--scenario", o->scenario, "teleop scenario YAML: run the expert station")->check(CLI::ExistingFile);
+  app.add_option("--out", o->out, "output folder (station mode)")->capture_default_str();
+  app.add_option("--cache", o->cache, "phase cache folder shared with the follower (station mode)")->capture_default_str();
+  app.add_option("--device", o->device, "station mode: sim (Touch X + hand) or lcm (HAPTIC_STATE from a device bridge)")
+      ->check(CLI::IsMember({"sim", "lcm"}))->capture_default_str();
+  app.add_option("--station-duration-s", o->station_duration_s, "station mode: stop after this (0: teleop.duration_s)");
+  app.add_option("--ready-file", o->ready_file, "station mode: write this file once running");
   app.add_option("--url", o->url, "expert-side LCM URL (udpm: keep ttl=0)")->capture_default_str();
   app.add_option("--rate-hz", o->rate_hz, "goal rate")->check(CLI::Range(0.1, 1e4))->capture_default_str();
   app.add_option("--duration-s", o->duration_s, "how long to send goals")->capture_default_str();
@@ -130,10 +164,10 @@ std::function<int()> setup(CLI::App& app) {
   app.add_option("--json", o->json, "write results as JSON here");
   return [o]() -> int {
     vhmmt::tools::installStopHandlers();
-    return run(*o);
+    return o->scenario.empty() ? run(*o) : runStation(*o);
   };
 }
 
 }  // namespace
 
-VHMMT_COMMAND(expert, "minimal real-time expert process for link tests (circle goals, RTT)", setup);
+VHMMT_COMMAND(expert, "real-time expert station (or, without --scenario, a link probe)", setup);

@@ -19,6 +19,7 @@
 #include "tools/command.hpp"
 #include "tools/stop_signal.hpp"
 #include "chain/follower.hpp"
+#include "chain/realtime.hpp"
 #include "chain/spec.hpp"
 #include "vhmmt_msgs/robot_state_t.hpp"
 #include "vhmmt_msgs/sm_event_t.hpp"
@@ -34,6 +35,7 @@ struct Options {
   double duration_s = 0.0, state_hz = 500.0;
   double expected_delay_ms = 0.0, max_age_ms = 200.0;
   std::string ready_file;
+  std::string cache = ".vhmmt-cache";
 };
 
 struct Goal {
@@ -60,9 +62,25 @@ void fillState(vhmmt_msgs::robot_state_t& m, const vhmmt::ctrl::RobotState& st, 
   for (int i = 0; i < 3; ++i) m.contact_force[i] = f[i];
 }
 
+/// The follower station in real time (a scenario with a teleop: section).
+int runStation(const vhmmt::chain::Scenario& s, const Options& o) {
+  vhmmt::chain::RealtimeOptions ro;
+  ro.url = o.url;
+  ro.control.stop = &g_stop;
+  ro.cache = vhmmt::chain::PhaseCache(o.cache);
+  ro.duration_s = o.duration_s;
+  ro.ready_file = o.ready_file;
+  const auto r = vhmmt::chain::runFollowerRealtime(s, o.out, ro);
+  std::cout << "follower: " << r.follower.control_cycles << " control cycles, max contact force "
+            << r.follower.max_contact_force_n << " N, goal age " << r.link.delay_e2f_mean_s << " s"
+            << (r.follower.reflex.empty() ? "" : "; stopped: " + r.follower.reflex) << std::endl;
+  return r.follower.reflex.empty() ? 0 : 3;
+}
+
 int run(const Options& o) {
   using namespace vhmmt;
   const auto s = chain::loadScenario(o.scenario);
+  if (s.teleop.enabled) return runStation(s, o);
   std::filesystem::create_directories(o.out);
   chain::Follower f(s, chain::Models::load(s), chain::RigOptions{(std::filesystem::path(o.out) / "scene.xml").string(), std::nullopt, {}});
   const Eigen::Isometry3d sTw = f.world().wTs().inverse();
@@ -182,7 +200,9 @@ int run(const Options& o) {
 std::function<int()> setup(CLI::App& app) {
   auto o = std::make_shared<Options>();
   app.description(
-      "Real-time follower process: the scenario's simulated robot and controller at the control rate "
+      "Real-time follower process. A teleop scenario runs the FollowerStation (the same code as in "
+      "lockstep: validated goals, ROBOT_STATE, US_FRAME, RGB_FRAME at the scenario's rates; the delay and "
+      "freshness come from the scenario's link). Otherwise: the scenario's simulated robot and controller at the control rate "
       "on the wall clock, goals from GOAL_POSE (validated: age, seq, finite, unit quaternion, workspace, "
       "jump), states on ROBOT_STATE. Prints a summary on exit (SIGINT/SIGTERM or --duration-s).");
   app.add_option("--scenario", o->scenario, "scenario YAML")->required()->check(CLI::ExistingFile);
@@ -196,6 +216,7 @@ std::function<int()> setup(CLI::App& app) {
   app.add_option("--goal-limits", o->goal_limits, "YAML with goal validation limits (docs/link.md)")
       ->check(CLI::ExistingFile);
   app.add_option("--ready-file", o->ready_file, "write this file once subscribed");
+  app.add_option("--cache", o->cache, "phase cache folder shared with the expert (teleop scenarios)")->capture_default_str();
   return [o]() -> int {
     vhmmt::tools::installStopHandlers();
     return run(*o);

@@ -5,6 +5,7 @@
 #include <iostream>
 
 #include "comm/netem.hpp"
+#include "chain/spec.hpp"
 #include "tools/command.hpp"
 #include "tools/stop_signal.hpp"
 
@@ -29,7 +30,7 @@ struct Triple {
 struct Options {
   std::string from = "udpm://239.255.76.67:7667?ttl=0";
   std::string to = "udpm://239.255.76.68:7668?ttl=0";
-  std::string config;
+  std::string config, scenario;
   Triple delay_ms, jitter_ms, loss, burst, bandwidth_kbps, queue_kb;
   bool reorder = false, reorder_e2f = false, reorder_f2e = false;
   std::string jitter_dist = "uniform";
@@ -71,6 +72,8 @@ std::function<int()> setup(CLI::App& app) {
       "Keep udpm URLs at ttl=0 (traffic stays on this host).");
   app.add_option("--from", o->from, "expert-side LCM URL")->capture_default_str();
   app.add_option("--to", o->to, "follower-side LCM URL")->capture_default_str();
+  app.add_option("--scenario", o->scenario, "take the link (delay, jitter, loss, bursts) from this teleop scenario")
+      ->check(CLI::ExistingFile);
   app.add_option("--config", o->config,
                  "YAML with link settings (keys as in docs/link.md, optionally under 'link:'); options override it")
       ->check(CLI::ExistingFile);
@@ -99,7 +102,11 @@ std::function<int()> setup(CLI::App& app) {
   return [o]() -> int {
     using namespace vhmmt::comm;
     LinkConfig cfg;
-    if (!o->config.empty()) {
+    if (!o->scenario.empty()) {  // the scenario's teleop link: the one home of its delay
+      const auto s = vhmmt::chain::loadScenario(o->scenario);
+      if (!s.teleop.enabled) throw vhmmt::ConfigError(o->scenario + ": no 'teleop' section (no link)");
+      cfg = vhmmt::chain::linkConfig(s.teleop.link);
+    } else if (!o->config.empty()) {
       vhmmt::Config c = vhmmt::Config::load(o->config);
       if (c.has("link")) {  // e.g. a scenario file: only its link section is ours
         vhmmt::Config l = c.child("link");

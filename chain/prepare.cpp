@@ -1,0 +1,53 @@
+#include "chain/prepare.hpp"
+
+#include <chrono>
+
+#include "sim/rgbd_camera.hpp"
+
+namespace vhmmt::chain {
+using Clock_ = std::chrono::steady_clock;
+using Iso = Eigen::Isometry3d;
+
+PreparedChain prepareChain(const Scenario& s, const std::string& out_dir, const PhaseCache& cache, bool expert_side) {
+  PreparedChain p;
+  p.models = Models::load(s);
+  const TeleopSpec& T = s.teleop;
+  auto lap = [&p, t = Clock_::now()](const char* what) mutable {
+    const auto now = Clock_::now();
+    p.wall_s[what] = std::chrono::duration<double>(now - t).count();
+    t = now;
+  };
+  p.calib = calibrationPhase(s, p.models, out_dir, cache);
+  lap("calibration");
+  p.sweep = sweepPhase(s, p.models, out_dir, cache);
+  lap("sweep");
+  RigOptions ro = markerRig(out_dir, "scene.xml");
+  ro.initial_q = p.sweep.q_end;
+  p.rig = std::make_unique<Follower>(s, p.models, ro);
+  // the truth, for the summary's calibration error only
+  sim::RgbdCamera truth_cam(p.rig->world().model(), sim::RgbdCameraConfig{});
+  p.sTr_true = p.rig->sTw() * truth_cam.wTr(p.rig->world().data());
+  expert::CalibrationErrorConfig ce;
+  ce.sTr_translation_mm = T.calibration.sTr_error_mm;
+  ce.sTr_rotation_deg = T.calibration.sTr_error_deg;
+  ce.fTu_translation_mm = T.calibration.fTu_error_mm;
+  ce.fTu_rotation_deg = T.calibration.fTu_error_deg;
+  ce.seed = s.seed;
+  p.expert.cal = expert::injectCalibrationError({p.calib.sTr_estimate, p.models.kin->fTu()}, ce);
+  p.expert.kin = p.models.kin;
+  lap("teleop_rig");
+  if (!expert_side) return p;
+  p.expert.volume = std::make_shared<expert::SweepVolume>(
+      expert::SweepVolume::fromSweep(p.sweep.frames, T.sweep.volume_spacing_m, T.sweep.volume_margin_m));
+  // the scan area's surface: the mean probe-face position over the sweep (expert-side data)
+  Eigen::Vector3d scan_centre = Eigen::Vector3d::Zero();
+  for (const auto& f : p.sweep.frames) scan_centre += f.sTu.translation() / static_cast<double>(p.sweep.frames.size());
+  lap("sweep_volume");
+  p.patient = patientModelPhase(s, *p.rig, p.expert.cal.sTr, scan_centre, cache);
+  p.expert.pcm = std::make_shared<expert::PointCloudModel>();
+  p.expert.pcm->build(p.patient.cloud_s);
+  lap("patient_model");
+  return p;
+}
+
+}  // namespace vhmmt::chain

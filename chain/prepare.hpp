@@ -1,0 +1,33 @@
+// Everything a teleoperation run has before the expert takes over: the phases (cached), the
+// follower rig at the sweep's end pose, and the expert station's models (calibration with any
+// injected error, sweep volume, patient model). The lockstep run and both real-time processes
+// start from this, so they share one sweep and one calibration through the cache.
+#pragma once
+
+#include <map>
+#include <memory>
+#include <string>
+
+#include "chain/expert_station.hpp"
+#include "chain/follower.hpp"
+#include "chain/phases.hpp"
+
+namespace vhmmt::chain {
+
+struct PreparedChain {
+  Models models;
+  CalibrationResult calib;
+  SweepResult sweep;
+  PatientModelResult patient;
+  std::unique_ptr<Follower> rig;      ///< the teleoperation rig (robot at the sweep's end pose)
+  ExpertModels expert;                ///< what the expert station holds
+  Eigen::Isometry3d sTr_true = Eigen::Isometry3d::Identity();  ///< truth, for the summary only
+  std::map<std::string, double> wall_s;  ///< wall time of each step
+};
+
+/// `expert_side` = false stops after the rig (the follower process needs no sweep volume or
+/// patient model). @throws on model, configuration or phase errors (messages name the phase).
+PreparedChain prepareChain(const Scenario& s, const std::string& out_dir, const PhaseCache& cache,
+                           bool expert_side = true);
+
+}  // namespace vhmmt::chain
