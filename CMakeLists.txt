@@ -48,6 +48,7 @@ add_subdirectory(comm)         # vhmmt::comm
 add_subdirectory(controllers)  # vhmmt::controllers  (Eigen, urdfdom; never MuJoCo)
 add_subdirectory(sim)          # vhmmt::sim          (MuJoCo, OSMesa)
 add_subdirectory(expert)       # vhmmt::expert
+add_subdirectory(study)        # vhmmt::study        (batch user studies: scheduler, statistics, report)
 add_subdirectory(chain)        # vhmmt::chain        (the teleoperation chain as stations)
 add_subdirectory(tools)        # the vhmmt CLI
 
