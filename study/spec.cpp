@@ -431,13 +431,12 @@ Study expandStudy(const StudySpec& spec) {
         uint64_t seed = mixSeed(mixSeed(spec.seed, si + 1), static_cast<uint64_t>(rep) + 1);
         if (spec.seed_mode == "per_case") seed = mixSeed(seed, static_cast<uint64_t>(order[pos]) + 1);
         sc["seed"] = std::to_string(seed & 0x7fffffff);
-        sc["name"] = spec.name + "_" + c.label;
         if (!spec.subjects.seed_key.empty()) setDotted(sc, spec.subjects.seed_key, YAML::Node(std::to_string(sub.seed)));
         if (!spec.subjects.into.empty())
           for (const auto& kv : sub.params) setDotted(sc, spec.subjects.into + "." + kv.first.as<std::string>(), kv.second);
         if (!spec.order_key.empty()) setDotted(sc, spec.order_key, YAML::Node(std::to_string(pos)));
-        const std::string canon = canonicalText(sc);
-        c.id = hex16(fnv1a64(canon));
+        c.id = hex16(fnv1a64(canonicalText(sc)));  // the label (`name`) is not part of the id
+        sc["name"] = spec.name + "_" + c.label;
         auto [it, fresh] = seen.emplace(c.id, c.label);
         if (!fresh) throw ConfigError(spec.source + ": cases '" + it->second + "' and '" + c.label + "' resolve to the same scenario");
         YAML::Emitter e;

@@ -77,7 +77,7 @@ struct StudySpec {
 /// One run: a resolved scenario.
 struct Case {
   int index = 0;  ///< position in the study's canonical order (subject, repetition, order position)
-  std::string id;  ///< 16 hex digits: FNV-1a 64 of `canonical`
+  std::string id;  ///< 16 hex digits: FNV-1a 64 of the canonical resolved scenario (without `name`)
   std::string label;  ///< e.g. s03_r1_mmt_500
   int subject = 0, repetition = 0, position = 0;
   std::string subject_id, condition;

@@ -1,0 +1,180 @@
+// Study files: strict reading (errors name file, key and value), case expansion with
+// deterministic content-hash ids, Williams Latin squares, seeded shuffles, subject draws.
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <set>
+
+#include "comm/config.hpp"
+#include "study/spec.hpp"
+
+using namespace vhmmt::study;
+namespace fs = std::filesystem;
+
+namespace {
+
+const std::string kBase = "name: b\nduration_s: 1.0\nseed: 1\ncontroller:\n  type: algorithm1\n  otg_limit_scale: 0.5\n";
+const std::string kStudy =
+    "name: t\nbase: base.yaml\nseed: 3\nsubjects:\n  count: 4\n  into: robot\n  seed_key: operator.subject_seed\n"
+    "  params:\n    - {key: friction_scale, dist: uniform, min: 0.8, max: 1.2}\n"
+    "    - {key: extra, dist: normal, mean: 1.0, sd: 5.0, min: 0.0, max: 2.0}\n"
+    "conditions:\n  - {name: a, set: {controller.otg_limit_scale: 0.3}}\n  - {name: b, set: {controller.otg_limit_scale: 0.8}}\n"
+    "  - {name: c, set: {teleop.delay_s: 1.0}}\n"
+    "measures:\n  - {name: m, path: tracking_rms_m}\ncomparisons:\n  - {name: ab, a: a, b: b}\n";
+
+struct TempDir {
+  fs::path p = fs::temp_directory_path() / ("vhmmt_spec_" + std::to_string(::getpid()) + "_" + std::to_string(counter()++));
+  TempDir() { fs::create_directories(p); }
+  ~TempDir() { fs::remove_all(p); }
+  static int& counter() {
+    static int c = 0;
+    return c;
+  }
+  std::string write(const std::string& name, const std::string& text) const {
+    std::ofstream(p / name) << text;
+    return (p / name).string();
+  }
+};
+
+Study expand(const std::string& study, const std::string& base = kBase) {
+  TempDir d;
+  d.write("base.yaml", base);
+  return expandStudy(loadStudy(d.write("s.yaml", study)));
+}
+
+std::string errorOf(const std::string& study) {
+  try {
+    expand(study);
+  } catch (const vhmmt::ConfigError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+}  // namespace
+
+TEST(StudySpec, ExpandsSubjectsTimesConditionsWithStableIds) {
+  const auto a = expand(kStudy), b = expand(kStudy);
+  ASSERT_EQ(a.cases.size(), 12u);
+  std::set<std::string> ids;
+  for (size_t i = 0; i < a.cases.size(); ++i) {
+    EXPECT_EQ(a.cases[i].id, b.cases[i].id);
+    EXPECT_EQ(a.cases[i].yaml, b.cases[i].yaml);
+    ids.insert(a.cases[i].id);
+  }
+  EXPECT_EQ(ids.size(), 12u);
+  EXPECT_EQ(a.digest, b.digest);
+}
+
+TEST(StudySpec, IdIsAHashOfTheResolvedScenarioNotOfItsKeyOrder) {
+  const std::string reordered = "controller:\n  otg_limit_scale: 0.5\n  type: algorithm1\nseed: 1\nduration_s: 1.0\nname: b\n";
+  const auto a = expand(kStudy), b = expand(kStudy, reordered);
+  for (size_t i = 0; i < a.cases.size(); ++i) EXPECT_EQ(a.cases[i].id, b.cases[i].id);
+  // a changed factor value changes exactly that condition's ids
+  std::string changed = kStudy;
+  changed.replace(changed.find("0.8}}"), 3, "0.9");
+  const auto c = expand(changed);
+  for (size_t i = 0; i < a.cases.size(); ++i) EXPECT_EQ(a.cases[i].id == c.cases[i].id, a.cases[i].condition != "b") << i;
+}
+
+TEST(StudySpec, WritesFactorsSubjectParametersAndPairedSeeds) {
+  const auto st = expand(kStudy);
+  std::map<std::string, std::set<std::string>> seeds_by_subject;
+  for (const auto& c : st.cases) {
+    const YAML::Node y = YAML::Load(c.yaml);
+    const double f = y["robot"]["friction_scale"].as<double>(), e = y["robot"]["extra"].as<double>();
+    EXPECT_GE(f, 0.8);
+    EXPECT_LT(f, 1.2);
+    EXPECT_GE(e, 0.0);
+    EXPECT_LE(e, 2.0);
+    EXPECT_TRUE(y["operator"]["subject_seed"].IsDefined());
+    if (c.condition == "a") {
+      EXPECT_DOUBLE_EQ(y["controller"]["otg_limit_scale"].as<double>(), 0.3);
+    }
+    if (c.condition == "c") {
+      EXPECT_DOUBLE_EQ(y["teleop"]["delay_s"].as<double>(), 1.0);
+    }
+    EXPECT_EQ(y["controller"]["type"].as<std::string>(), "algorithm1");  // base kept
+    seeds_by_subject[c.subject_id].insert(y["seed"].as<std::string>() + "/" + y["robot"]["friction_scale"].as<std::string>());
+  }
+  std::set<std::string> all;
+  for (const auto& [s, set] : seeds_by_subject) {
+    EXPECT_EQ(set.size(), 1u) << s << ": paired seeds and one draw per subject";
+    all.insert(*set.begin());
+  }
+  EXPECT_EQ(all.size(), 4u);
+}
+
+TEST(StudySpec, WilliamsSquareBalancesPositionsAndCarryOver) {
+  for (int n : {4, 5}) {
+    const int rows = n % 2 ? 2 * n : n;
+    std::map<std::pair<int, int>, int> pos, pairs;
+    for (int s = 0; s < rows; ++s) {
+      const auto o = conditionOrder("latin_square", n, s, 1);
+      ASSERT_EQ(std::set<int>(o.begin(), o.end()).size(), static_cast<size_t>(n));
+      for (int j = 0; j < n; ++j) ++pos[{o[j], j}];
+      for (int j = 0; j + 1 < n; ++j) ++pairs[{o[j], o[j + 1]}];
+    }
+    for (const auto& [k, v] : pos) EXPECT_EQ(v, rows / n) << "n " << n;
+    EXPECT_EQ(pairs.size(), static_cast<size_t>(n * (n - 1)));
+    for (const auto& [k, v] : pairs) EXPECT_EQ(v, rows / n) << "n " << n;
+  }
+}
+
+TEST(StudySpec, ShuffleIsASeededPermutation) {
+  const auto a = conditionOrder("shuffle", 7, 2, 11), b = conditionOrder("shuffle", 7, 2, 11);
+  EXPECT_EQ(a, b);
+  EXPECT_EQ(std::set<int>(a.begin(), a.end()).size(), 7u);
+  bool differs = false;
+  for (int s = 0; s < 5; ++s) differs |= conditionOrder("shuffle", 7, s, 11) != a;
+  EXPECT_TRUE(differs);
+}
+
+TEST(StudySpec, SubjectsFromAFile) {
+  TempDir d;
+  d.write("base.yaml", kBase);
+  d.write("subjects.yaml", "subjects:\n  - {id: alice, seed: 5, params: {friction_scale: 0.9}}\n  - {id: bob, params: {friction_scale: 1.1}}\n");
+  std::string s = kStudy;
+  s.replace(s.find("  count: 4\n"), 11, "  file: subjects.yaml\n");
+  s.erase(s.find("  params:"), s.find("conditions:") - s.find("  params:"));
+  const auto st = expandStudy(loadStudy(d.write("s.yaml", s)));
+  ASSERT_EQ(st.cases.size(), 6u);
+  EXPECT_EQ(st.cases[0].subject_id, "alice");
+  EXPECT_EQ(YAML::Load(st.cases[0].yaml)["operator"]["subject_seed"].as<int>(), 5);
+  EXPECT_DOUBLE_EQ(YAML::Load(st.cases[5].yaml)["robot"]["friction_scale"].as<double>(), 1.1);
+}
+
+TEST(StudySpec, ErrorsNameFileKeyAndValue) {
+  auto bad = [](std::string from, std::string to) {
+    std::string s = kStudy;
+    s.replace(s.find(from), from.size(), to);
+    return errorOf(s);
+  };
+  std::string e = bad("{name: ab, a: a, b: b}", "{name: ab, a: a, b: zz}");
+  EXPECT_NE(e.find("s.yaml"), std::string::npos) << e;
+  EXPECT_NE(e.find("comparisons"), std::string::npos) << e;
+  EXPECT_NE(e.find("zz"), std::string::npos) << e;
+  e = bad("dist: uniform", "dist: gamma");
+  EXPECT_NE(e.find("subjects.params"), std::string::npos) << e;
+  EXPECT_NE(e.find("gamma"), std::string::npos) << e;
+  e = bad("seed: 3", "sede: 3");
+  EXPECT_NE(e.find("sede"), std::string::npos) << e;
+  e = bad("base: base.yaml", "base: nowhere.yaml");
+  EXPECT_NE(e.find("base"), std::string::npos) << e;
+  EXPECT_NE(e.find("nowhere.yaml"), std::string::npos) << e;
+  e = bad("controller.otg_limit_scale: 0.3", "controller..x: 0.3");
+  EXPECT_NE(e.find("controller..x"), std::string::npos) << e;
+  e = bad("{name: b,", "{name: a,");
+  EXPECT_NE(e.find("listed twice"), std::string::npos) << e;
+  e = bad("count: 4", "count: 0");
+  EXPECT_NE(e.find("subjects.count"), std::string::npos) << e;
+}
+
+TEST(StudySpec, IdenticalCasesAreAnError) {
+  std::string s = kStudy;
+  s.replace(s.find("{teleop.delay_s: 1.0}"), 21, "{controller.otg_limit_scale: 0.3}");
+  EXPECT_NE(errorOf(s).find("resolve to the same scenario"), std::string::npos);
+}
