@@ -208,7 +208,7 @@ std::vector<const Case*> prepare(const Study& st, const RunOptions& o, RunStats&
 /// One lock per shard: two processes never run the same shard in the same folder.
 int lockShard(const RunOptions& o) {
   const std::string p = o.out_dir + "/.lock-shard-" + std::to_string(o.shard) + "-of-" + std::to_string(o.shards);
-  const int fd = ::open(p.c_str(), O_RDWR | O_CREAT, 0644);
+  const int fd = ::open(p.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);  // not inherited by cases
   if (fd < 0 || ::flock(fd, LOCK_EX | LOCK_NB) != 0)
     throw std::runtime_error(o.out_dir + ": shard " + std::to_string(o.shard) + "/" + std::to_string(o.shards) +
                              " is being run by another process");
