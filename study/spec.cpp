@@ -159,10 +159,10 @@ Distribution readDistribution(const Config& p) {
   Distribution d;
   d.kind = p.getEnum("dist", "fixed", {"fixed", "normal", "uniform", "lognormal", "choice"});
   if (d.kind == "fixed") {
-    d.value = p.opaque("value");
+    d.value = p.has("value") ? p.opaque("value") : YAML::Node();
     if (!d.value.IsDefined() || d.value.IsNull()) p.fail("value", "dist 'fixed' needs a value");
   } else if (d.kind == "choice") {
-    const YAML::Node v = p.opaque("values");
+    const YAML::Node v = p.has("values") ? p.opaque("values") : YAML::Node();
     if (!v.IsSequence() || v.size() == 0) p.fail("values", "dist 'choice' needs a non-empty list");
     for (const auto& e : v) d.choices.push_back(e);
   } else if (d.kind == "uniform") {
@@ -194,6 +194,20 @@ SubjectsSpec readSubjects(const Config& c) {
   return s;
 }
 
+/// `set`: a map of dotted scenario keys to values (checked when the case scenario is loaded).
+YAML::Node readSet(const Config& e) {
+  if (!e.has("set")) return YAML::Node(YAML::NodeType::Undefined);
+  const YAML::Node set = e.opaque("set");
+  if (set.IsDefined() && !set.IsNull() && !set.IsMap()) e.fail("set", "must be a map of dotted scenario keys to values");
+  if (set.IsMap())
+    for (const auto& kv : set) {
+      const std::string key = kv.first.as<std::string>();
+      if (!validDotted(key)) e.fail("set", "'" + key + "' is not a dotted scenario key");
+      if (!kv.second.IsDefined() || kv.second.IsNull()) e.fail("set." + key, "needs a value");
+    }
+  return set;
+}
+
 void readConditions(const Config& c, StudySpec& s) {
   std::set<std::string> names;
   for (const Config& e : c.child("conditions", true).elements()) {
@@ -201,14 +215,7 @@ void readConditions(const Config& c, StudySpec& s) {
     k.name = e.requireString("name");
     if (!validDotted(k.name) || k.name.find('.') != std::string::npos) e.fail("name", "'" + k.name + "': use letters, digits and _");
     if (!names.insert(k.name).second) e.fail("name", "condition '" + k.name + "' is listed twice");
-    k.set = e.opaque("set");
-    if (k.set.IsDefined() && !k.set.IsNull() && !k.set.IsMap()) e.fail("set", "must be a map of dotted scenario keys to values");
-    if (k.set.IsMap())
-      for (const auto& kv : k.set) {
-        const std::string key = kv.first.as<std::string>();
-        if (!validDotted(key)) e.fail("set", "'" + key + "' is not a dotted scenario key");
-        if (!kv.second.IsDefined() || kv.second.IsNull()) e.fail("set." + key, "needs a value");
-      }
+    k.set = readSet(e);
     s.conditions.push_back(k);
   }
   if (s.conditions.empty()) c.fail("conditions", "needs at least one condition");
@@ -243,7 +250,7 @@ void readAnalysis(const Config& c, StudySpec& s) {
     t.name = e.requireString("name");
     t.title = e.getString("title", t.name);
     t.layout = e.getEnum("layout", t.layout, {"conditions", "comparisons"});
-    const YAML::Node ms = e.opaque("measures");
+    const YAML::Node ms = e.has("measures") ? e.opaque("measures") : YAML::Node();
     if (!ms.IsSequence() || ms.size() == 0) e.fail("measures", "needs a list of measure names");
     for (const auto& m : ms) {
       if (!m.IsScalar() || !hasMeasure(s, m.Scalar())) e.fail("measures", "'" + (m.IsScalar() ? m.Scalar() : std::string("?")) + "' is not a measure of this study");
@@ -312,6 +319,7 @@ StudySpec loadStudy(const std::string& path) {
   if (!validDotted(s.name) || s.name.find('.') != std::string::npos) c.fail("name", "'" + s.name + "': use letters, digits and _");
   s.base = c.getPath("base", "");
   if (s.base.empty()) c.fail("base", "required: the base scenario");
+  s.set = readSet(c);
   s.repetitions = static_cast<int>(c.getInt("repetitions", s.repetitions, 1, 1000));
   s.order = c.getEnum("order", s.order, {"latin_square", "shuffle", "fixed"});
   s.order_key = c.has("order_key") ? checkedKey(c, "order_key", true) : s.order_key;
@@ -360,7 +368,7 @@ std::vector<Subject> makeSubjects(const StudySpec& s) {
       sub.id = e.requireString("id");
       if (!ids.insert(sub.id).second) e.fail("id", "subject '" + sub.id + "' is listed twice");
       sub.seed = static_cast<uint64_t>(e.getInt("seed", static_cast<int64_t>(mixSeed(s.seed, out.size() + 1) & 0x7fffffff), 0, INT64_MAX));
-      const YAML::Node p = e.opaque("params");
+      const YAML::Node p = e.has("params") ? e.opaque("params") : YAML::Node();
       if (p.IsDefined() && !p.IsNull() && !p.IsMap()) e.fail("params", "must be a map of parameter -> value");
       if (p.IsMap() && s.subjects.into.empty()) e.fail("params", "subject parameters need subjects.into in " + s.source);
       if (p.IsMap()) sub.params = YAML::Clone(p);
@@ -426,6 +434,8 @@ Study expandStudy(const StudySpec& spec) {
         c.condition = cond.name;
         c.label = sub.id + "_r" + std::to_string(rep + 1) + "_" + cond.name;
         YAML::Node sc = YAML::Clone(base);
+        if (spec.set.IsMap())
+          for (const auto& kv : spec.set) setDotted(sc, kv.first.as<std::string>(), kv.second);
         if (cond.set.IsMap())
           for (const auto& kv : cond.set) setDotted(sc, kv.first.as<std::string>(), kv.second);
         uint64_t seed = mixSeed(mixSeed(spec.seed, si + 1), static_cast<uint64_t>(rep) + 1);

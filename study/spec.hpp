@@ -60,6 +60,7 @@ struct StudySpec {
   std::string source;  ///< the study file
   std::string name = "study";
   std::string base;  ///< base scenario path (resolved)
+  YAML::Node set;    ///< map: dotted scenario key -> value, applied to every case before its condition
   std::vector<Condition> conditions;
   SubjectsSpec subjects;
   int repetitions = 1;

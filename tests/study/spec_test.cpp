@@ -18,7 +18,7 @@ namespace {
 
 const std::string kBase = "name: b\nduration_s: 1.0\nseed: 1\ncontroller:\n  type: algorithm1\n  otg_limit_scale: 0.5\n";
 const std::string kStudy =
-    "name: t\nbase: base.yaml\nseed: 3\nsubjects:\n  count: 4\n  into: robot\n  seed_key: operator.subject_seed\n"
+    "name: t\nbase: base.yaml\nseed: 3\nset: {output.video: false}\nsubjects:\n  count: 4\n  into: robot\n  seed_key: operator.subject_seed\n"
     "  params:\n    - {key: friction_scale, dist: uniform, min: 0.8, max: 1.2}\n"
     "    - {key: extra, dist: normal, mean: 1.0, sd: 5.0, min: 0.0, max: 2.0}\n"
     "conditions:\n  - {name: a, set: {controller.otg_limit_scale: 0.3}}\n  - {name: b, set: {controller.otg_limit_scale: 0.8}}\n"
@@ -98,6 +98,7 @@ TEST(StudySpec, WritesFactorsSubjectParametersAndPairedSeeds) {
       EXPECT_DOUBLE_EQ(y["teleop"]["delay_s"].as<double>(), 1.0);
     }
     EXPECT_EQ(y["controller"]["type"].as<std::string>(), "algorithm1");  // base kept
+    EXPECT_FALSE(y["output"]["video"].as<bool>());                        // study-wide `set`
     seeds_by_subject[c.subject_id].insert(y["seed"].as<std::string>() + "/" + y["robot"]["friction_scale"].as<std::string>());
   }
   std::set<std::string> all;
