@@ -179,3 +179,27 @@ TEST(StudySpec, IdenticalCasesAreAnError) {
   s.replace(s.find("{teleop.delay_s: 1.0}"), 21, "{controller.otg_limit_scale: 0.3}");
   EXPECT_NE(errorOf(s).find("resolve to the same scenario"), std::string::npos);
 }
+
+TEST(StudySpec, ShippedStudyFilesLoad) {
+  // scenarios/studies/*.yaml name ../task_paper.yaml (the simulated sonographer's task); a
+  // stand-in base next to copies of the files checks everything else, the paper reference included
+  TempDir d;
+  fs::create_directories(d.p / "studies");
+  fs::copy_file(VHMMT_SOURCE_DIR "/scenarios/teleop_demo.yaml", d.p / "task_paper.yaml");
+  for (const auto& e : fs::directory_iterator(VHMMT_SOURCE_DIR "/scenarios/studies"))
+    if (e.path().extension() == ".yaml") fs::copy_file(e.path(), d.p / "studies" / e.path().filename());
+  const std::map<std::string, size_t> cases{{"paper", 75}, {"delay_curve", 112}, {"calibration_error", 56}, {"tissue_stiffness", 64}};
+  for (const auto& [name, n] : cases) {
+    SCOPED_TRACE(name);
+    const auto st = expandStudy(loadStudy((d.p / "studies" / (name + ".yaml")).string()));
+    EXPECT_EQ(st.cases.size(), n);
+    const YAML::Node y = YAML::Load(st.cases[0].yaml);
+    EXPECT_EQ(y["operator"]["type"].as<std::string>(), "sonographer");
+    EXPECT_TRUE(y["operator"]["subject_seed"].IsDefined());
+    EXPECT_TRUE(y["teleop"]["mode"].IsDefined());
+  }
+  const auto paper = loadStudy((d.p / "studies" / "paper.yaml").string());
+  EXPECT_EQ(paper.paper["conditions"].size(), 27u);
+  EXPECT_EQ(paper.paper["comparisons"].size(), 12u);
+  EXPECT_EQ(paper.comparisons.size(), 3u);
+}
