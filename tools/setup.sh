@@ -17,6 +17,8 @@ PKGS=(
   libgtest-dev libgmock-dev libbenchmark-dev
   ffmpeg python3 python3-numpy python3-matplotlib python3-scipy
   iproute2 util-linux
+  libboost-math-dev
+  slurm-wlm munge
 )
 
 missing=()
