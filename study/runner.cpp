@@ -248,12 +248,6 @@ RunStats runStudy(const Study& st, const RunOptions& opt) {
   auto busy_since = Clock::now();
   if (!o.quiet) progress(r, todo.size(), 0, t0, tty, false);
   while ((next < todo.size() || !running.empty()) && !g_stop) {
-    while (running.size() < static_cast<size_t>(o.jobs) && next < todo.size()) {
-      const Case* c = todo[next++];
-      if (running.empty()) busy_since = Clock::now();
-      const std::string tmp = o.out_dir + "/runs/" + c->id + ".tmp";
-      running.push_back({spawnCase(o.vhmmt_exe, o.out_dir + "/cases/" + c->id + ".yaml", tmp), c, Clock::now()});
-    }
     bool changed = false;
     for (auto it = running.begin(); it != running.end();) {
       int status = 0;
@@ -269,12 +263,18 @@ RunStats runStudy(const Study& st, const RunOptions& opt) {
       if (running.empty()) r.busy_wall_s += std::chrono::duration<double>(Clock::now() - busy_since).count();
       changed = true;
     }
+    while (running.size() < static_cast<size_t>(o.jobs) && next < todo.size()) {
+      const Case* c = todo[next++];
+      if (running.empty()) busy_since = Clock::now();
+      const std::string tmp = o.out_dir + "/runs/" + c->id + ".tmp";
+      running.push_back({spawnCase(o.vhmmt_exe, o.out_dir + "/cases/" + c->id + ".yaml", tmp), c, Clock::now()});
+    }
     const bool tick = Clock::now() - last_print > std::chrono::seconds(tty ? 1 : 30);
     if (!o.quiet && (changed || tick)) {
       progress(r, todo.size(), running.size(), t0, tty, false);
       last_print = Clock::now();
     }
-    if (!changed) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    if (!changed) std::this_thread::sleep_for(std::chrono::milliseconds(50));  // cases take seconds
   }
   if (g_stop) {
     if (!running.empty()) r.busy_wall_s += std::chrono::duration<double>(Clock::now() - busy_since).count();
