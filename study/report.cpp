@@ -1,5 +1,6 @@
 #include "study/report.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdlib>
@@ -320,6 +321,31 @@ std::string readFile(const fs::path& p) {
   return ss.str();
 }
 
+/// DIR/report.html (PNGs embedded as base64) and DIR/report.md (PNGs linked).
+void writePage(const fs::path& d, const std::string& name, std::string md, const std::vector<Table>& tables) {
+  const fs::path rep = d / "report";
+  const auto p0 = md.find("\n\n") + 2, p1 = md.find("\n\n", p0);
+  std::string html = "<!DOCTYPE html>\n<html><head><meta charset=\"utf-8\"><title>vhmmt study " + esc(name) +
+                     "</title>\n<style>body{font-family:sans-serif;max-width:1200px;margin:auto}table{border-collapse:"
+                     "collapse;margin-bottom:1em}td,th{border:1px solid #999;padding:2px 6px;font-size:13px}"
+                     "img{max-width:100%}</style></head><body>\n<h1>vhmmt study " + esc(name) + "</h1>\n<p>" +
+                     esc(md.substr(p0, p1 - p0)) + "</p>\n";
+  for (const auto& tb : tables) html += toHtml(tb);
+  md += "\n";
+  std::vector<fs::path> pngs;
+  for (const auto& e : fs::directory_iterator(rep))
+    if (e.path().extension() == ".png") pngs.push_back(e.path());
+  std::sort(pngs.begin(), pngs.end());
+  for (const auto& p : pngs) {
+    html += "<h2>" + esc(p.stem().string()) + "</h2>\n<img alt=\"" + esc(p.stem().string()) + "\" src=\"data:image/png;base64," +
+            base64(readFile(p)) + "\">\n";
+    md += "![" + p.stem().string() + "](report/" + p.filename().string() + ")\n\n";
+  }
+  html += "</body></html>\n";
+  writeAtomic((d / "report.html").string(), html);
+  writeAtomic((d / "report.md").string(), md);
+}
+
 }  // namespace
 
 ReportTiming writeReport(const std::string& dir, const std::string& plot_script, bool quiet) {
@@ -362,26 +388,7 @@ ReportTiming writeReport(const std::string& dir, const std::string& plot_script,
   }
   tm.plots_s = secondsSince(t);
   t = Clock::now();
-  std::string html = "<!DOCTYPE html>\n<html><head><meta charset=\"utf-8\"><title>vhmmt study " + esc(c.manifest["name"]) +
-                     "</title>\n<style>body{font-family:sans-serif;max-width:1200px;margin:auto}table{border-collapse:"
-                     "collapse;margin-bottom:1em}td,th{border:1px solid #999;padding:2px 6px;font-size:13px}"
-                     "img{max-width:100%}</style></head><body>\n<h1>vhmmt study " + esc(c.manifest["name"]) + "</h1>\n<p>" +
-                     esc(md.substr(md.find("\n\n") + 2, md.find("\n\n", md.find("\n\n") + 2) - md.find("\n\n") - 2)) + "</p>\n";
-  for (const auto& tb : tables) html += toHtml(tb);
-  md += "\n";
-  std::vector<fs::path> pngs;
-  if (fs::exists(rep))
-    for (const auto& e : fs::directory_iterator(rep))
-      if (e.path().extension() == ".png") pngs.push_back(e.path());
-  std::sort(pngs.begin(), pngs.end());
-  for (const auto& p : pngs) {
-    html += "<h2>" + esc(p.stem().string()) + "</h2>\n<img alt=\"" + esc(p.stem().string()) + "\" src=\"data:image/png;base64," +
-            base64(readFile(p)) + "\">\n";
-    md += "![" + p.stem().string() + "](report/" + p.filename().string() + ")\n\n";
-  }
-  html += "</body></html>\n";
-  writeAtomic((d / "report.html").string(), html);
-  writeAtomic((d / "report.md").string(), md);
+  writePage(d, c.manifest["name"], md, tables);
   tm.html_s = secondsSince(t);
   return tm;
 }
