@@ -12,6 +12,16 @@ fail() { echo "FAIL: $*" >&2; exit 1; }
 if [ "$(id -u)" -ne 0 ]; then
   echo "SKIP: slurm_slow_test needs root to start munged, slurmctld and slurmd"; exit 77
 fi
+# The cluster lives in a network namespace of its own (private ports, nothing reachable from
+# outside, also inside CI's namespace). glibc's getaddrinfo(AI_ADDRCONFIG), which Slurm uses,
+# returns nothing when 127.0.0.1 is the only address: give lo a second one.
+if [ -z "${VHMMT_SLURM_NETNS:-}" ] && command -v unshare > /dev/null && unshare -n true 2> /dev/null; then
+  exec unshare -n env VHMMT_SLURM_NETNS=1 bash "$0" "$@"
+fi
+if [ -n "${VHMMT_SLURM_NETNS:-}" ]; then
+  ip link set lo up
+  ip addr add 127.0.0.2/8 dev lo 2> /dev/null || true
+fi
 for p in munged slurmctld slurmd sbatch sinfo; do
   command -v "$p" > /dev/null || fail "$p missing: run tools/setup.sh (slurm-wlm, munge)"
 done
@@ -20,7 +30,7 @@ chmod 700 "$T"
 PIDS=()
 cleanup() {
   set +e
-  [ -f "$T/slurm.conf" ] && SLURM_CONF="$T/slurm.conf" scancel --quiet --full --user=root 2>/dev/null
+  [ -f "$T/slurm.conf" ] && SLURM_CONF="$T/slurm.conf" timeout 10 scancel --quiet --full --user=root 2>/dev/null
   for ((i = ${#PIDS[@]} - 1; i >= 0; i--)); do kill "${PIDS[$i]}" 2>/dev/null; done
   for p in "${PIDS[@]}"; do
     for _ in $(seq 1 50); do kill -0 "$p" 2>/dev/null || break; sleep 0.1; done
@@ -29,6 +39,7 @@ cleanup() {
   [ "${KEEP:-0}" = 1 ] || rm -rf "$T"
 }
 trap cleanup EXIT
+trap 'exit 1' INT TERM
 
 # munge: a fresh key and private socket
 mkdir -p "$T/munge" "$T/state" "$T/spool" "$T/out" && chmod 700 "$T/munge"
@@ -78,8 +89,9 @@ export SLURM_CONF="$T/slurm.conf"
 slurmctld -D -i -f "$SLURM_CONF" > "$T/slurmctld.out" 2>&1 & PIDS+=($!)
 slurmd -D -f "$SLURM_CONF" > "$T/slurmd.out" 2>&1 & PIDS+=($!)
 up=0
-for _ in $(seq 1 120); do
-  if sinfo -h -o '%T' 2>/dev/null | grep -qE '^(idle|mixed)'; then up=1; break; fi
+for _ in $(seq 1 90); do
+  if timeout 5 sinfo -h -o '%T' 2>/dev/null | grep -qE '^(idle|mixed)'; then up=1; break; fi
+  for p in "${PIDS[@]}"; do kill -0 "$p" 2>/dev/null || break 2; done  # a daemon died: stop waiting
   sleep 0.5
 done
 if [ $up != 1 ]; then
@@ -91,7 +103,7 @@ echo "slurm up: $(sinfo -h -o '%N %T %c CPUs')"
 
 # the study as an array of 2 shards + merge, waited for
 S=$(realpath tests/study/data/mini.yaml)
-VHMMT="$V" tools/slurm/submit_study.sh "$S" "$T/out/cluster" 2 --wait
+VHMMT="$V" timeout 900 tools/slurm/submit_study.sh "$S" "$T/out/cluster" 2 --wait || fail "the Slurm jobs failed: $(cat "$T"/out/cluster/slurm/*.out 2>/dev/null | tail -20)"
 [ -s "$T/out/cluster/report.html" ] || fail "the merge job wrote no report"
 [ "$(ls "$T/out/cluster/shards")" = "$(printf '1\n2')" ] || fail "expected shard folders 1 and 2"
 for i in 1 2; do [ "$(ls "$T/out/cluster/shards/$i/results" | wc -l)" = 3 ] || fail "shard $i should hold 3 results"; done
