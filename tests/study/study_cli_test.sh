@@ -28,6 +28,13 @@ set +e
 set -e
 [ "$rc_p" = 1 ] || fail "merging one of two shards should report missing cases (exit 1), got $rc_p"
 "$V" study merge --out "$T/m" "$T/sA" "$T/sB" --no-plot -q
+# a shard of another study is refused (exit 2, naming the folder and the digest)
+sed -e 's/count: 3/count: 2/' -e "s|base: demo_1s.yaml|base: $PWD/tests/study/data/demo_1s.yaml|" "$S" > "$T/other.yaml"
+"$V" study "$T/other.yaml" --out "$T/other" --shard 1/2 --runner "$F" -q
+set +e
+"$V" study merge --out "$T/m" "$T/other" --no-plot -q 2> "$T/other.err"; rc_o=$?
+set -e
+[ "$rc_o" = 2 ] && grep -q "$T/other: key 'digest'" "$T/other.err" || fail "merging another study: rc $rc_o, $(cat "$T/other.err")"
 for f in results.csv stats.json report/table_conditions.csv report/table_comparisons.md; do
   cmp "$T/j1/$f" "$T/j3/$f" || fail "$f differs between --jobs 1 and --jobs 3"
   cmp "$T/j1/$f" "$T/m/$f" || fail "$f differs between the local run and the merged shards"
