@@ -9,7 +9,7 @@ foreach(src ${TEST_SRC})
   set(target test_${area}_${name})
   string(REGEX REPLACE "_test$" "" target ${target})
   add_executable(${target} ${src})
-  target_link_libraries(${target} PRIVATE vhmmt::chain vhmmt::sim vhmmt::expert vhmmt::controllers vhmmt::comm
+  target_link_libraries(${target} PRIVATE vhmmt::study vhmmt::chain vhmmt::sim vhmmt::expert vhmmt::controllers vhmmt::comm
                         GTest::gtest GTest::gtest_main GTest::gmock)
   target_compile_definitions(${target} PRIVATE VHMMT_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
                              VHMMT_BIN_DIR="${CMAKE_BINARY_DIR}/bin")
@@ -32,5 +32,5 @@ foreach(sh ${TEST_SH})
   if(name MATCHES "_slow_test$")
     list(APPEND labels slow)
   endif()
-  set_tests_properties(sh_${area}_${name} PROPERTIES LABELS "${labels}" TIMEOUT 600)
+  set_tests_properties(sh_${area}_${name} PROPERTIES LABELS "${labels}" TIMEOUT 600 SKIP_RETURN_CODE 77)
 endforeach()
