@@ -50,6 +50,7 @@ add_subdirectory(sim)          # vhmmt::sim          (MuJoCo, OSMesa)
 add_subdirectory(expert)       # vhmmt::expert
 add_subdirectory(chain)        # vhmmt::chain        (the teleoperation chain as stations)
 add_subdirectory(regress)      # vhmmt::regress      (physics regression: cases, goldens, probes)
+add_subdirectory(video)        # vhmmt::video        (videos replayed from run logs)
 add_subdirectory(tools)        # the vhmmt CLI
 
 if(VHMMT_BUILD_TESTS)

@@ -9,7 +9,7 @@ foreach(src ${TEST_SRC})
   set(target test_${area}_${name})
   string(REGEX REPLACE "_test$" "" target ${target})
   add_executable(${target} ${src})
-  target_link_libraries(${target} PRIVATE vhmmt::regress vhmmt::runner vhmmt::sim vhmmt::expert vhmmt::controllers vhmmt::comm
+  target_link_libraries(${target} PRIVATE vhmmt::regress vhmmt::video vhmmt::runner vhmmt::sim vhmmt::expert vhmmt::controllers vhmmt::comm
                         GTest::gtest GTest::gtest_main GTest::gmock)
   target_compile_definitions(${target} PRIVATE VHMMT_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
                              VHMMT_BIN_DIR="${CMAKE_BINARY_DIR}/bin")

@@ -1,0 +1,123 @@
+// vhmmt::video: a frame replayed from a run's LCM log (joint angles only, no simulation)
+// matches the frame the run rendered live through the same camera; the MP4 is H.264 with the
+// requested size and frame count (ffprobe); timeline interpolation; bad specs are refused.
+#include <gtest/gtest.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <opencv2/imgcodecs.hpp>
+
+#include "comm/config.hpp"
+#include "tools/runner/lockstep.hpp"
+#include "video/compose.hpp"
+#include "video/timeline.hpp"
+
+namespace vhmmt::video {
+namespace {
+namespace fs = std::filesystem;
+
+std::string shell(const std::string& cmd) {
+  std::string out;
+  FILE* p = popen(cmd.c_str(), "r");
+  if (!p) return out;
+  char buf[256];
+  while (std::fgets(buf, sizeof(buf), p)) out += buf;
+  pclose(p);
+  return out;
+}
+
+class Replay : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    dir_ = fs::temp_directory_path() / ("vhmmt_video_" + std::to_string(::getpid()));
+    fs::create_directories(dir_);
+    const fs::path scen = dir_ / "live.yaml";
+    std::FILE* f = std::fopen(scen.c_str(), "w");
+    std::fputs(
+        "name: live\nduration_s: 2.0\nseed: 1\n"
+        "rates: {state_log_hz: 100, ultrasound_hz: 10, rgbd_hz: 2, video_hz: 0}\n"
+        "goal:\n  waypoints:\n"
+        "    - {t: 0.0, xyz: [-0.045, 0.010, 0.060], rpy: [0, 0, 1.5708]}\n"
+        "    - {t: 2.0, xyz: [0.020, 0.010, 0.005], rpy: [0, 0, 1.2]}\n"
+        "output: {frames: true, video: false, lcm_log: true}\n",
+        f);
+    std::fclose(f);
+    runner::runLockstep(runner::loadScenario(scen.string()), (dir_ / "run").string());
+  }
+  static void TearDownTestSuite() { fs::remove_all(dir_); }
+  static fs::path dir_;
+};
+fs::path Replay::dir_;
+
+TEST_F(Replay, ReplayedFrameMatchesTheLiveRenderedOne) {
+  VideoSpec spec;
+  spec.width = 320;
+  spec.height = 240;
+  spec.encoder.fps = 10;
+  spec.camera = "rgbd";  // the scene's RGB-D camera, through which the run rendered frames/rgb_*.png
+  spec.overlay = spec.progress_bar = false;
+  spec.png_at_s = {1.0};
+  spec.png_dir = dir_.string();
+  const VideoStats st = renderVideo({{(dir_ / "run" / "run.lcm").string()}}, spec, (dir_ / "replay.mp4").string());
+  ASSERT_EQ(st.pngs.size(), 1u);
+  // frames/rgb_K.png is the live render at (K + 1) * 0.5 s (rgbd_hz 2, first capture after one period)
+  const cv::Mat replayed = cv::imread(st.pngs[0]), live = cv::imread((dir_ / "run/frames/rgb_000001.png").string());
+  ASSERT_FALSE(replayed.empty());
+  ASSERT_EQ(replayed.size(), live.size());
+  cv::Mat diff;
+  cv::absdiff(replayed, live, diff);
+  const double mean = cv::mean(diff.reshape(1))[0];
+  std::printf("replayed vs live frame at 1.0 s: mean |diff| %.3f grey levels\n", mean);
+  EXPECT_LT(mean, 0.5);
+  // and it is not trivially equal to any frame: the arm moved between 0.5 s and 1.0 s
+  const cv::Mat earlier = cv::imread((dir_ / "run/frames/rgb_000000.png").string());
+  cv::absdiff(replayed, earlier, diff);
+  EXPECT_GT(cv::mean(diff.reshape(1))[0], 4 * mean + 0.05);
+
+  const std::string probe = shell("ffprobe -v error -select_streams v:0 -count_frames -show_entries "
+                                  "stream=codec_name,width,height,pix_fmt,nb_read_frames -of csv=p=0 '" +
+                                  (dir_ / "replay.mp4").string() + "'");
+  EXPECT_EQ(probe, "h264,320,240,yuv420p,21\n") << probe;  // 0.0 .. 2.0 s at 10 fps
+  EXPECT_EQ(st.frames, 21);
+}
+
+TEST_F(Replay, TimelineInterpolatesLoggedJointAngles) {
+  const Timeline tl = Timeline::load((dir_ / "run" / "run.lcm").string());
+  ASSERT_GE(tl.states.size(), 150u);
+  EXPECT_EQ(tl.us.size(), 20u);
+  const auto& a = tl.states[50];
+  const auto& b = tl.states[51];
+  const ctrl::Vec7 mid = tl.qAt((a.t + b.t) / 2);
+  EXPECT_LT((mid - 0.5 * (a.q + b.q)).norm(), 1e-12);
+  EXPECT_EQ(tl.qAt(a.t), a.q);
+  EXPECT_EQ(tl.qAt(-1000000), tl.states.front().q);  // clamped
+  EXPECT_EQ(tl.stateSeen(a.at)->t, a.t);
+  EXPECT_EQ(tl.stateSeen(tl.states.front().at - 1), nullptr);
+}
+
+TEST_F(Replay, BadSpecsAreRefused) {
+  VideoSpec spec;
+  spec.width = 2560;
+  const std::vector<Source> one{{(dir_ / "run" / "run.lcm").string()}};
+  EXPECT_THROW(renderVideo(one, spec, (dir_ / "x.mp4").string()), ConfigError);
+  spec.width = 640;
+  spec.layout = Layout::kSideBySide;
+  EXPECT_THROW(renderVideo(one, spec, (dir_ / "x.mp4").string()), ConfigError);
+  EXPECT_THROW(parseLayout("mosaic"), ConfigError);
+  EXPECT_THROW(CameraPath::parse("0:overview,0:side"), ConfigError);
+  EXPECT_THROW(CameraPath::parse("0:overview,x"), ConfigError);
+  EXPECT_THROW(cameraPreset("fisheye"), ConfigError);
+  EXPECT_THROW(Timeline::load((dir_ / "live.yaml").string()), std::runtime_error);
+  EXPECT_FALSE(fs::exists(dir_ / "x.mp4"));
+}
+
+TEST(CameraPathTest, MovesBetweenKeyFrames) {
+  const CameraPath p = CameraPath::parse("0:overview,10:side");
+  const CameraPose a = cameraPreset("overview"), b = cameraPreset("side");
+  EXPECT_DOUBLE_EQ(p.at(-1).azimuth_deg, a.azimuth_deg);
+  EXPECT_DOUBLE_EQ(p.at(5).azimuth_deg, 0.5 * (a.azimuth_deg + b.azimuth_deg));
+  EXPECT_DOUBLE_EQ(p.at(20).distance_m, b.distance_m);
+}
+
+}  // namespace
+}  // namespace vhmmt::video

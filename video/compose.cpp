@@ -1,0 +1,242 @@
+#include "video/compose.hpp"
+
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <optional>
+
+#include "comm/config.hpp"
+#include "expert/console.hpp"
+#include "expert/reslice.hpp"
+#include "controllers/kinematics.hpp"
+#include "expert/teleop_fsm.hpp"
+#include "video/timeline.hpp"
+
+namespace vhmmt::video {
+namespace fs = std::filesystem;
+using Clock = std::chrono::steady_clock;
+
+Layout parseLayout(const std::string& s) {
+  if (s == "scene") return Layout::kScene;
+  if (s == "console") return Layout::kConsole;
+  if (s == "side-by-side") return Layout::kSideBySide;
+  throw ConfigError("option --layout: '" + s + "' is not one of scene, console, side-by-side");
+}
+
+namespace {
+
+double ms(Clock::duration d) { return std::chrono::duration<double, std::milli>(d).count(); }
+
+/// What the overlay shows for one run at one moment.
+struct Status {
+  double t_s = 0, delay_s = 0, force_n = 0;
+  std::string state, label;
+};
+
+void drawOverlay(cv::Mat& img, const Status& st) {
+  const double scale = std::max(0.45, img.rows / 1080.0 * 0.9);
+  const int bar = static_cast<int>(34 * scale + 6);
+  cv::Mat roi = img(cv::Rect(0, 0, img.cols, std::min(bar, img.rows)));
+  roi *= 0.35;  // darken, keep the scene visible beneath
+  char text[256];
+  std::snprintf(text, sizeof(text), "%s%st %6.2f s   delay %.2f s   force %5.1f N   %s", st.label.c_str(),
+                st.label.empty() ? "" : "   ", st.t_s, st.delay_s, st.force_n, st.state.c_str());
+  cv::putText(img, text, cv::Point(int(10 * scale), int(bar * 0.68)), cv::FONT_HERSHEY_SIMPLEX, 0.7 * scale,
+              cv::Scalar(255, 255, 255), std::max(1, int(std::round(1.5 * scale))), cv::LINE_AA);
+}
+
+void drawProgressBar(cv::Mat& img, double frac) {
+  const int h = std::max(4, img.rows / 120);
+  const cv::Rect all(0, img.rows - h, img.cols, h);
+  img(all) *= 0.3;
+  cv::rectangle(img, cv::Rect(0, img.rows - h, int(std::round(frac * img.cols)), h), cv::Scalar(40, 170, 255),
+                cv::FILLED);
+}
+
+/// One run replayed: its timeline, a scene view or console of the panel size, the sweep volume.
+class RunView {
+ public:
+  RunView(const Source& src, const std::string& panel, cv::Size size) : src_(src), tl_(Timeline::load(src.log_path)) {
+    readSummary();
+    if (panel == "scene") {
+      scene_ = std::make_unique<SceneView>(src_.scene_xml, size.width, size.height);
+    } else {
+      expert::ConsoleConfig cc;
+      cc.width = size.width;
+      cc.height = size.height;
+      console_ = std::make_unique<expert::ExpertConsole>(cc);
+      if (!tl_.sweep.empty()) vol_.emplace(expert::SweepVolume::fromSweep(tl_.sweep, 0.0003, 0.002));
+      fTu_ = probeInFlange();
+    }
+  }
+  const Timeline& timeline() const { return tl_; }
+  const Source& source() const { return src_; }
+
+  /// Frame at run time t (us): BGR, panel size; status for the overlay.
+  const cv::Mat& frame(utime_t t, const CameraPose& cam, Status* st) {
+    *st = status(t);
+    if (scene_) return scene_->render(tl_.qAt(t), cam);
+    return console_->compose(consoleInput(t, *st));
+  }
+
+ private:
+  void readSummary() {
+    const fs::path dir = fs::path(src_.log_path).parent_path();
+    if (src_.scene_xml.empty()) src_.scene_xml = (dir / "scene.xml").string();
+    std::ifstream in(dir / "summary.json");
+    const auto j = in ? nlohmann::json::parse(in, nullptr, false) : nlohmann::json();
+    if (!j.is_object()) return;
+    if (src_.label.empty()) src_.label = j.value("name", "");
+    if (j.contains("mode") && j["mode"].is_string()) src_.mode = j["mode"];
+    if (src_.delay_s < 0 && j.contains("delay_s") && j["delay_s"].is_number()) src_.delay_s = j["delay_s"];
+  }
+
+  /// fTu from a US frame and the state sampled at the same follower time (both logged).
+  Eigen::Isometry3d probeInFlange() const {
+    for (const auto& u : tl_.us) {
+      const StateSample& s = tl_.stateAt(u.t);
+      if (s.t == u.t) return s.sTf.inverse() * u.sTi;
+    }
+    return Eigen::Isometry3d::Identity();
+  }
+
+  Status status(utime_t t) const {
+    Status st;
+    st.t_s = toSeconds(t);
+    st.label = src_.label;
+    st.force_n = tl_.stateAt(t).force_n;
+    const StateSample* seen = tl_.stateSeen(t);
+    st.delay_s = src_.delay_s >= 0 ? src_.delay_s : seen ? toSeconds(seen->at - seen->t) : 0.0;
+    const GoalSample* g = tl_.goalSeen(t);
+    st.state = g ? expert::toString(static_cast<expert::TeleopState>(g->mode)) : "scripted";
+    return st;
+  }
+
+  expert::ConsoleInput consoleInput(utime_t t, const Status& st);
+
+  Source src_;
+  Timeline tl_;
+  std::unique_ptr<SceneView> scene_;
+  std::unique_ptr<expert::ExpertConsole> console_;
+  std::optional<expert::SweepVolume> vol_;
+  Eigen::Isometry3d fTu_ = Eigen::Isometry3d::Identity();
+  cv::Mat1b preview_, mask_;
+  ctrl::Kinematics kin_ = ctrl::Kinematics::fromUrdf(std::string(VHMMT_SOURCE_DIR) + "/models/panda/panda_probe.urdf");
+};
+
+expert::ConsoleInput RunView::consoleInput(utime_t t, const Status& st) {
+  expert::ConsoleInput ci;
+  ci.mode = src_.mode == "mmt" ? expert::ConsoleMode::kMMT : expert::ConsoleMode::kVHMMT;
+  ci.time_s = st.t_s;
+  ci.delay_s = st.delay_s;
+  ci.state = st.state;
+  ci.note = src_.label + " (replayed from " + fs::path(src_.log_path).filename().string() + ")";
+  const StateSample* s = tl_.stateSeen(t);
+  ci.measured_force_n = s ? s->force_n : -1.0;
+  const GoalSample* g = tl_.goalSeen(t);
+  ci.force_n = g ? g->force_n : 0.0;
+  if (const ImageSample* u = tl_.imageSeen(tl_.us, t)) {
+    ci.live_us = &u->image;
+    ci.live_us_age_s = toSeconds(t - u->t);
+    ci.us_spacing_lateral_m = u->spacing_lateral_m;
+  }
+  if (const ImageSample* r = tl_.imageSeen(tl_.rgb, t)) ci.rgb = &r->image;
+  if (g) {
+    ci.has_probe = true;
+    ci.probe_sTu = g->sTf * fTu_;
+    if (vol_) {
+      ci.preview_coverage = expert::reslice(*vol_, ci.probe_sTu, expert::ImageGeometry::defaultProbe(), preview_, mask_);
+      ci.preview = &preview_;
+      ci.preview_mask = &mask_;
+      ci.sweep_box = &vol_->grid();
+    }
+  }
+  if (s)  // the delayed measured robot: joint positions from the logged joint angles
+    for (const auto& P : kin_.linkPoses(s->q)) ci.robot_measured_s.push_back(P.translation());
+  return ci;
+}
+
+void checkSpec(const std::vector<Source>& sources, const VideoSpec& spec) {
+  const size_t want = spec.layout == Layout::kSideBySide ? 2 : 1;
+  if (sources.size() != want)
+    throw ConfigError("layout " + std::string(spec.layout == Layout::kSideBySide ? "side-by-side needs 2 runs" : "scene/console needs 1 run") +
+                      ", got " + std::to_string(sources.size()));
+  if (spec.width < 320 || spec.height < 180 || spec.width > 1920 || spec.height > 1080 || spec.width % 4 || spec.height % 2)
+    throw ConfigError("option --size: " + std::to_string(spec.width) + "x" + std::to_string(spec.height) +
+                      " must lie within 320x180 .. 1920x1080, width a multiple of 4, height even");
+  if (spec.panel != "scene" && spec.panel != "console")
+    throw ConfigError("option --panel: '" + spec.panel + "' is not scene or console");
+}
+
+}  // namespace
+
+VideoStats renderVideo(const std::vector<Source>& sources, const VideoSpec& spec, const std::string& out_mp4,
+                       const VideoProgress& progress) {
+  checkSpec(sources, spec);
+  const bool sbs = spec.layout == Layout::kSideBySide;
+  const std::string panel = spec.layout == Layout::kScene ? "scene" : spec.layout == Layout::kConsole ? "console" : spec.panel;
+  const cv::Size psize(sbs ? spec.width / 2 : spec.width, spec.height);
+  std::vector<std::unique_ptr<RunView>> views;
+  for (const auto& s : sources) views.push_back(std::make_unique<RunView>(s, panel, psize));
+  std::optional<CameraPath> path;
+  if (!spec.camera_path.empty()) path = CameraPath::parse(spec.camera_path);
+  const CameraPose fixed = cameraPreset(spec.camera);
+  const Timeline& tl0 = views[0]->timeline();
+  // default start: the log's first state, down to a whole frame period (frames at k / fps)
+  const double t0 = spec.t_start_s >= 0 ? spec.t_start_s : std::floor(toSeconds(tl0.t_begin) * spec.encoder.fps) / spec.encoder.fps;
+  double t1 = spec.t_end_s;
+  if (t1 < 0) {  // the span all runs cover
+    t1 = toSeconds(tl0.t_end);
+    for (const auto& v : views) t1 = std::min(t1, toSeconds(v->timeline().t_end));
+  }
+  if (t1 <= t0) throw ConfigError("options --from/--to: empty window [" + std::to_string(t0) + ", " + std::to_string(t1) + "] s");
+  const int64_t n = std::max<int64_t>(1, int64_t(std::floor((t1 - t0) * spec.encoder.fps)) + 1);
+
+  FfmpegWriter writer(out_mp4, spec.width, spec.height, spec.encoder);
+  VideoStats stats;
+  cv::Mat canvas(spec.height, spec.width, CV_8UC3);
+  std::vector<bool> png_done(spec.png_at_s.size(), false);
+  Clock::duration t_render{}, t_enc{};
+  const auto wall0 = Clock::now();
+  for (int64_t k = 0; k < n; ++k) {
+    const double ts = t0 + k / spec.encoder.fps;
+    const CameraPose cam = path ? path->at(ts - t0) : fixed;
+    for (size_t i = 0; i < views.size(); ++i) {
+      Status st;
+      const auto a = Clock::now();
+      const cv::Mat& f = views[i]->frame(fromSeconds(ts), cam, &st);
+      t_render += Clock::now() - a;
+      cv::Mat dst = canvas(cv::Rect(int(i) * psize.width, 0, psize.width, psize.height));
+      f.copyTo(dst);
+      if (spec.overlay && panel == "scene") drawOverlay(dst, st);
+    }
+    if (sbs) cv::line(canvas, {psize.width, 0}, {psize.width, spec.height}, cv::Scalar(255, 255, 255), 2);
+    if (spec.progress_bar) drawProgressBar(canvas, n > 1 ? double(k) / double(n - 1) : 1.0);
+    for (size_t p = 0; p < spec.png_at_s.size(); ++p)
+      if (!png_done[p] && ts + 0.5 / spec.encoder.fps > spec.png_at_s[p]) {
+        png_done[p] = true;
+        char name[64];
+        std::snprintf(name, sizeof(name), "frame_%.3f.png", spec.png_at_s[p]);
+        const std::string pth = (fs::path(spec.png_dir) / name).string();
+        expert::writeImageAtomic(pth, canvas);
+        stats.pngs.push_back(pth);
+      }
+    const auto b = Clock::now();
+    writer.write(canvas);
+    t_enc += Clock::now() - b;
+    if (progress) progress(double(k + 1) / double(n));
+  }
+  writer.close();
+  stats.frames = n;
+  stats.render_ms_per_frame = ms(t_render) / n;
+  stats.encode_ms_per_frame = ms(t_enc) / n;
+  stats.total_ms_per_frame = ms(Clock::now() - wall0) / n;
+  return stats;
+}
+
+}  // namespace vhmmt::video

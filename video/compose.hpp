@@ -1,0 +1,62 @@
+// `vhmmt video`: frames of one or two runs replayed from their LCM logs, composed into a
+// layout with overlays, encoded to H.264.
+//   scene:        the follower scene (SceneView) at the follower's time, overlays on top
+//   console:      the expert console (expert::ExpertConsole) as the expert saw it: delayed
+//                 live US and RGB, the re-sliced preview from the logged sweep at the logged
+//                 goal (VH-MMT; covered in MMT), the delayed measured robot in the 3D view
+//   side-by-side: two runs, each half showing `panel` (scene or console), labelled
+#pragma once
+
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "video/encoder.hpp"
+#include "video/scene_view.hpp"
+
+namespace vhmmt::video {
+
+enum class Layout { kScene, kConsole, kSideBySide };
+/// "scene", "console", "side-by-side". @throws vhmmt::ConfigError naming the value.
+Layout parseLayout(const std::string& s);
+
+/// One run to show: its log, the scene MJCF it was simulated in, a label, the console mode.
+struct Source {
+  std::string log_path;
+  std::string scene_xml;       ///< default: scene.xml next to the log
+  std::string label;           ///< default: the run's name from summary.json next to the log
+  std::string mode = "vhmmt";  ///< console: "vhmmt" shows the preview, "mmt" covers it (default: summary.json)
+  double delay_s = -1;         ///< shown in the overlay; < 0: measured from the log
+};
+
+struct VideoSpec {
+  Layout layout = Layout::kScene;
+  std::string panel = "scene";   ///< side-by-side: what each half shows (scene or console)
+  int width = 1280, height = 720;
+  double t_start_s = -1, t_end_s = -1;  ///< window in run time (s); < 0: the log's span
+  std::string camera = "overview";      ///< preset (scene_view.hpp)
+  std::string camera_path;              ///< "T:PRESET,..."; overrides camera
+  bool overlay = true;                  ///< time, delay, force, FSM state, label
+  bool progress_bar = true;             ///< a timeline bar along the bottom of the video
+  EncoderConfig encoder;
+  std::vector<double> png_at_s;         ///< also write the frames nearest these run times as PNG
+  std::string png_dir;                  ///< where (frame_T.png)
+};
+
+struct VideoStats {
+  int64_t frames = 0;
+  double render_ms_per_frame = 0;   ///< scene rendering (OSMesa) or console composition, per frame
+  double encode_ms_per_frame = 0;   ///< piping to ffmpeg (includes waiting for the encoder)
+  double total_ms_per_frame = 0;
+  std::vector<std::string> pngs;
+};
+
+/// Progress: fraction of frames done (0..1).
+using VideoProgress = std::function<void(double)>;
+
+/// Renders `sources` (1, or 2 for side-by-side) into out_mp4. @throws vhmmt::ConfigError for bad
+/// specs, std::runtime_error for unreadable logs/scenes or encoder failures.
+VideoStats renderVideo(const std::vector<Source>& sources, const VideoSpec& spec, const std::string& out_mp4,
+                       const VideoProgress& progress = {});
+
+}  // namespace vhmmt::video
