@@ -48,7 +48,7 @@ CaseOutcome runCase(const RegressionCase& c, const std::vector<Override>& sets, 
   const std::string scen = (dir / "scenario.yaml").string(), run = (dir / "run").string();
   writeOverridden(c.scenario_path, sets, scen);
   fs::remove(fs::path(run) / "summary.json");
-  const std::string self = fs::read_symlink("/proc/self/exe").string();
+  const std::string self = vhmmt::tools::selfExecutable();
   const std::string cmd = quoted(self) + (c.probe.empty() ? " run -q " : " probe " + c.probe + " ") + quoted(scen) +
                           " --out " + quoted(run) + " > " + quoted((dir / "log.txt").string()) + " 2>&1";
   const auto t0 = std::chrono::steady_clock::now();

@@ -31,7 +31,7 @@ void parseSize(const std::string& s, VideoSpec* spec) {
 
 /// Runs a scenario with `vhmmt run` into DIR and returns DIR/run.lcm.
 std::string runScenario(const std::string& scenario, const fs::path& dir, bool quiet) {
-  const std::string self = fs::read_symlink("/proc/self/exe").string();
+  const std::string self = vhmmt::tools::selfExecutable();
   const std::string cmd = "'" + self + "' run " + (quiet ? "-q '" : "'") + scenario + "' --out '" + dir.string() + "'";
   if (!quiet) std::cerr << "vhmmt video: running " << scenario << " -> " << dir.string() << "\n";
   if (std::system(cmd.c_str()) != 0) throw std::runtime_error("vhmmt video: the run failed: " + cmd);
@@ -54,7 +54,7 @@ void addOptions(CLI::App& app, VideoOptions& o) {
       ->check(CLI::ExistingFile);
   app.add_option("--out,-o", o.out, "output MP4 (H.264); scenario runs go to OUT_DIR/run_NAME/")->capture_default_str();
   app.add_option("--layout", o.layout, "scene, console or side-by-side")->capture_default_str();
-  app.add_option("--panel", o.spec.panel, "side-by-side: what each half shows (scene or console)")->capture_default_str();
+  app.add_option("--panel", o.spec.panel, "side-by-side: what each half shows (scene, console, or both: console above scene)")->capture_default_str();
   app.add_option("--size", o.size, "WIDTHxHEIGHT, up to 1920x1080")->capture_default_str();
   app.add_option("--fps", o.spec.encoder.fps, "frames per second")->check(CLI::Range(1.0, 120.0))->capture_default_str();
   app.add_option("--crf", o.spec.encoder.crf, "x264 quality (lower is better)")->check(CLI::Range(0, 51))->capture_default_str();

@@ -4,6 +4,7 @@
 #pragma once
 
 #include <CLI/CLI.hpp>
+#include <filesystem>
 #include <functional>
 #include <string>
 #include <vector>
@@ -19,6 +20,16 @@ struct CommandEntry {
 };
 
 std::vector<CommandEntry>& commandRegistry();
+
+/// This program's path, for commands that run other commands as subprocesses (vhmmt check,
+/// vhmmt video). If the binary was rebuilt while running, the kernel marks the link
+/// " (deleted)": the rebuilt file at the same path is used.
+inline std::string selfExecutable() {
+  std::string p = std::filesystem::read_symlink("/proc/self/exe").string();
+  const std::string del = " (deleted)";
+  if (p.size() > del.size() && p.compare(p.size() - del.size(), del.size(), del) == 0) p.resize(p.size() - del.size());
+  return p;
+}
 
 struct CommandRegistrar {
   CommandRegistrar(const char* name, const char* help, CommandSetup setup) {

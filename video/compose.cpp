@@ -63,12 +63,13 @@ class RunView {
  public:
   RunView(const Source& src, const std::string& panel, cv::Size size) : src_(src), tl_(Timeline::load(src.log_path)) {
     readSummary();
-    if (panel == "scene") {
-      scene_ = std::make_unique<SceneView>(src_.scene_xml, size.width, size.height);
-    } else {
+    // "both": the console above the scene, each half the panel's height
+    const cv::Size part = panel == "both" ? cv::Size(size.width, size.height / 2) : size;
+    if (panel != "console") scene_ = std::make_unique<SceneView>(src_.scene_xml, part.width, part.height);
+    if (panel != "scene") {
       expert::ConsoleConfig cc;
-      cc.width = size.width;
-      cc.height = size.height;
+      cc.width = part.width;
+      cc.height = part.height;
       console_ = std::make_unique<expert::ExpertConsole>(cc);
       if (!tl_.sweep.empty()) vol_.emplace(expert::SweepVolume::fromSweep(tl_.sweep, 0.0003, 0.002));
       fTu_ = probeInFlange();
@@ -77,11 +78,20 @@ class RunView {
   const Timeline& timeline() const { return tl_; }
   const Source& source() const { return src_; }
 
-  /// Frame at run time t (us): BGR, panel size; status for the overlay.
-  const cv::Mat& frame(utime_t t, const CameraPose& cam, Status* st) {
-    *st = status(t);
-    if (scene_) return scene_->render(tl_.qAt(t), cam);
-    return console_->compose(consoleInput(t, *st));
+  /// Frame at run time t (us): BGR, panel size, the scene part with the overlay if asked.
+  const cv::Mat& frame(utime_t t, const CameraPose& cam, bool overlay) {
+    const Status st = status(t);
+    cv::Mat scene, console;
+    if (scene_) {
+      scene = scene_->render(tl_.qAt(t), cam);
+      if (overlay) drawOverlay(scene, st);
+    }
+    if (console_) console = console_->compose(consoleInput(t, st));
+    if (scene_ && console_)
+      cv::vconcat(console, scene, out_);
+    else
+      (scene_ ? scene : console).copyTo(out_);
+    return out_;
   }
 
  private:
@@ -126,6 +136,7 @@ class RunView {
   std::optional<expert::SweepVolume> vol_;
   Eigen::Isometry3d fTu_ = Eigen::Isometry3d::Identity();
   cv::Mat1b preview_, mask_;
+  cv::Mat out_;
   ctrl::Kinematics kin_ = ctrl::Kinematics::fromUrdf(std::string(VHMMT_SOURCE_DIR) + "/models/panda/panda_probe.urdf");
 };
 
@@ -169,8 +180,8 @@ void checkSpec(const std::vector<Source>& sources, const VideoSpec& spec) {
   if (spec.width < 320 || spec.height < 180 || spec.width > 1920 || spec.height > 1080 || spec.width % 4 || spec.height % 2)
     throw ConfigError("option --size: " + std::to_string(spec.width) + "x" + std::to_string(spec.height) +
                       " must lie within 320x180 .. 1920x1080, width a multiple of 4, height even");
-  if (spec.panel != "scene" && spec.panel != "console")
-    throw ConfigError("option --panel: '" + spec.panel + "' is not scene or console");
+  if (spec.panel != "scene" && spec.panel != "console" && spec.panel != "both")
+    throw ConfigError("option --panel: '" + spec.panel + "' is not scene, console or both");
 }
 
 }  // namespace
@@ -207,13 +218,10 @@ VideoStats renderVideo(const std::vector<Source>& sources, const VideoSpec& spec
     const double ts = t0 + k / spec.encoder.fps;
     const CameraPose cam = path ? path->at(ts - t0) : fixed;
     for (size_t i = 0; i < views.size(); ++i) {
-      Status st;
       const auto a = Clock::now();
-      const cv::Mat& f = views[i]->frame(fromSeconds(ts), cam, &st);
+      const cv::Mat& f = views[i]->frame(fromSeconds(ts), cam, spec.overlay);
       t_render += Clock::now() - a;
-      cv::Mat dst = canvas(cv::Rect(int(i) * psize.width, 0, psize.width, psize.height));
-      f.copyTo(dst);
-      if (spec.overlay && panel == "scene") drawOverlay(dst, st);
+      f.copyTo(canvas(cv::Rect(int(i) * psize.width, 0, psize.width, psize.height)));
     }
     if (sbs) cv::line(canvas, {psize.width, 0}, {psize.width, spec.height}, cv::Scalar(255, 255, 255), 2);
     if (spec.progress_bar) drawProgressBar(canvas, n > 1 ? double(k) / double(n - 1) : 1.0);

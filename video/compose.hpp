@@ -4,7 +4,8 @@
 //   console:      the expert console (expert::ExpertConsole) as the expert saw it: delayed
 //                 live US and RGB, the re-sliced preview from the logged sweep at the logged
 //                 goal (VH-MMT; covered in MMT), the delayed measured robot in the 3D view
-//   side-by-side: two runs, each half showing `panel` (scene or console), labelled
+//   side-by-side: two runs, each half showing `panel` (scene, console, or both: the console above
+//                 the scene), labelled
 #pragma once
 
 #include <functional>
@@ -31,7 +32,7 @@ struct Source {
 
 struct VideoSpec {
   Layout layout = Layout::kScene;
-  std::string panel = "scene";   ///< side-by-side: what each half shows (scene or console)
+  std::string panel = "both";    ///< side-by-side: what each half shows (scene, console, both)
   int width = 1280, height = 720;
   double t_start_s = -1, t_end_s = -1;  ///< window in run time (s); < 0: the log's span
   std::string camera = "overview";      ///< preset (scene_view.hpp)

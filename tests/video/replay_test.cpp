@@ -45,6 +45,11 @@ class Replay : public ::testing::Test {
     runner::runLockstep(runner::loadScenario(scen.string()), (dir_ / "run").string());
   }
   static void TearDownTestSuite() { fs::remove_all(dir_); }
+  static Source runSource() {
+    Source s;
+    s.log_path = (dir_ / "run" / "run.lcm").string();
+    return s;
+  }
   static fs::path dir_;
 };
 fs::path Replay::dir_;
@@ -58,7 +63,7 @@ TEST_F(Replay, ReplayedFrameMatchesTheLiveRenderedOne) {
   spec.overlay = spec.progress_bar = false;
   spec.png_at_s = {1.0};
   spec.png_dir = dir_.string();
-  const VideoStats st = renderVideo({{(dir_ / "run" / "run.lcm").string()}}, spec, (dir_ / "replay.mp4").string());
+  const VideoStats st = renderVideo({runSource()}, spec, (dir_ / "replay.mp4").string());
   ASSERT_EQ(st.pngs.size(), 1u);
   // frames/rgb_K.png is the live render at (K + 1) * 0.5 s (rgbd_hz 2, first capture after one period)
   const cv::Mat replayed = cv::imread(st.pngs[0]), live = cv::imread((dir_ / "run/frames/rgb_000001.png").string());
@@ -98,7 +103,7 @@ TEST_F(Replay, TimelineInterpolatesLoggedJointAngles) {
 TEST_F(Replay, BadSpecsAreRefused) {
   VideoSpec spec;
   spec.width = 2560;
-  const std::vector<Source> one{{(dir_ / "run" / "run.lcm").string()}};
+  const std::vector<Source> one{runSource()};
   EXPECT_THROW(renderVideo(one, spec, (dir_ / "x.mp4").string()), ConfigError);
   spec.width = 640;
   spec.layout = Layout::kSideBySide;
