@@ -103,7 +103,7 @@ def fmt_rows(f):
         ("one MuJoCo step of the scene (the performance check's reference)", "%.2f us CPU" % (cpu_ms(f["reference"]) * 1e3),
          "`build/bin/bench_reference`"),
         ("physics + joint impedance control, 1 s simulated in contact", "%.1f us CPU per simulated ms (%.0fx real time)"
-         % (ph["us_per_sim_ms"], ph["realtime_factor"]), "`build/bin/bench_physics`"),
+         % (ph["us_per_sim_ms"] * 1e6, ph["realtime_factor"]), "`build/bin/bench_physics`"),  # the counter is in s per simulated ms
         ("demo scenario end to end (10 s; Algorithm 1, US 10 Hz, RGB-D 2 Hz, video 10 Hz)",
          "%.1fx real time (%.1fx without images)" % (f["demo"]["realtime_factor"], f["demo_no_images"]["realtime_factor"]),
          "`%s scenarios/demo.yaml --out out/demo` (without images: every image rate 0)" % run),
