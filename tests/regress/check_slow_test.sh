@@ -59,4 +59,4 @@ g = json.load(open(sys.argv[1])); g['metrics'][1]['rel_tol'] = 'x'; json.dump(g,
 PY
 rc=0; "$BIN/vhmmt" check "$T/suite" --out "$T/e" -q 2> "$T/e3" || rc=$?
 [ "$rc" = 2 ] && grep -q "golden.json: key 'metrics\[1\].rel_tol'" "$T/e3"
-echo "check_test: ok"
+echo "check_slow_test: ok"
