@@ -41,86 +41,149 @@ std::vector<float> gaussKernel(double sigma_px, int half) {
   return k;
 }
 
-constexpr int kHashBits = 11;  // tabulation hash period: 2048 cells (205 mm) per axis
+constexpr int kHashBits = 11;  // tabulation hash period: 2048 cells (0.6 m at 0.3 mm) per axis
 constexpr uint32_t kHashMask = (1u << kHashBits) - 1;
+constexpr int kExpLut = 512;
 
-
-struct ScatterRowArgs {
-  int W;
-  float P[3], ex[3];  // row origin and lateral axis in p
-  float x0, dx;       // lateral position of column 0, spacing
-  float inv_s;        // 1 / lattice spacing
-  float hx, hy, zbot, ztop;
-  float bg, wall, lumen, smin;
-  const uint8_t* vcls;
-  const float* cosang;
-  const uint32_t* tx;
-  const uint32_t* ty;
-  const uint32_t* tz;
-  const float* gauss;  // interleaved re, im
-  uint32_t gmask;
-  uint8_t* cls;
+struct SplatGrid {
   float* re;
   float* im;
-  int32_t* cx;  // scratch, W each
-  int32_t* cy;
-  int32_t* cz;
-  float* refl;
+  int stride, ncol, nrow, nz;
+  float fx0, inv_dx, pad, z0, zinv;
+  const float* zlut;   // undeformed depth -> fine row
+  const float* elut;   // exp(-q)
+  const float* gauss;  // complex Gaussian amplitudes
 };
 
-// pass 1 of a row (vectorises): lattice cell, inside-the-block test, reflectivity, attenuation
-// class (0 gel/wall, 1 lumen = blood, 3 outside = air)
-__attribute__((target_clones("avx2", "default"), optimize("no-trapping-math"))) void cellRow(
+struct SplatRun {
+  int n, ib0;
+  uint32_t hak;        // hash of the cell's a and k indices
+  const uint32_t* tb;  // hash table of p axis b
+  int sha, shb, shk;
+  float base[3], step[3];     // u (x, y, z0) of the cell centre at ib = ib0, step per ib
+  float ja[3], jb[3], jk[3];  // u offset of a full-cell jitter along p axes a, b, k
+  const float* reach;  // per image row: elevational |y| limit, weight amplitude, 1/(2 sigma^2)
+  const float* amp;
+  const float* i2s;
+  int rows, os;
+};
+
+constexpr int kRunMax = 256;  // cells per splat batch
+
+// pass 1 of a run (vectorises, gathers): jittered scatterer position -> fine-grid coordinates,
+// elevational weight x complex amplitude; a cell outside the slab or the grid gets weight 0
+__attribute__((target_clones("avx2", "default"), optimize("no-trapping-math"))) void runWeights(
+    const SplatRun& c, const SplatGrid& g, int n, float* __restrict fc_out, float* __restrict fr_out,
+    float* __restrict ar_out, float* __restrict ai_out) {
+  constexpr float kj = 1.0f / 1024.0f, kj0 = 0.5f - 0.5f / 1024.0f;
+  const float inv_os = 1.0f / float(c.os);
+  const float nz = float(g.nz) - 1e-3f, ncol = float(g.ncol) - 1e-3f, nrow = float(g.nrow) - 1e-3f;
+  const uint32_t* __restrict tb = c.tb;
+  const float* __restrict zlut = g.zlut;
+  const float* __restrict elut = g.elut;
+  const float* __restrict gauss = g.gauss;
+  const float* __restrict reach = c.reach;
+  const float* __restrict amp = c.amp;
+  const float* __restrict i2s = c.i2s;
+  const int rows1 = c.rows - 1;
+  for (int t = 0; t < n; ++t) {
+    const uint32_t hs = c.hak ^ tb[uint32_t(c.ib0 + t) & kHashMask];
+    const float ja = float(int((hs >> c.sha) & 1023u)) * kj - kj0;
+    const float jb = float(int((hs >> c.shb) & 1023u)) * kj - kj0;
+    const float jk = float(int((hs >> c.shk) & 1023u)) * kj - kj0;
+    const float ft = float(t);
+    const float y = c.base[1] + ft * c.step[1] + ja * c.ja[1] + jb * c.jb[1] + jk * c.jk[1];
+    const float x = c.base[0] + ft * c.step[0] + ja * c.ja[0] + jb * c.jb[0] + jk * c.jk[0];
+    const float z = c.base[2] + ft * c.step[2] + ja * c.ja[2] + jb * c.jb[2] + jk * c.jk[2];
+    const float fc = x * g.inv_dx + g.fx0;
+    const float zi = (z - g.z0) * g.zinv;
+    const float zic0 = zi > 0.0f ? zi : 0.0f;
+    const float zic = zic0 < nz ? zic0 : nz;
+    const int zk = int(zic);
+    const float frr = zlut[zk] + (zic - float(zk)) * (zlut[zk + 1] - zlut[zk]);
+    const float fr = frr + g.pad;
+    const int row0 = int(frr * inv_os);
+    const int row1 = row0 > 0 ? row0 : 0;
+    const int row = row1 < rows1 ? row1 : rows1;
+    const float q0 = y * y * i2s[row];
+    const float q = q0 < float(kExpLut) ? q0 : float(kExpLut);
+    const int qi = int(q);
+    const bool ok = (zi >= 0.0f) & (zi <= nz) & (fc >= 0.0f) & (fc <= ncol) & (fr >= 0.0f) & (fr <= nrow) &
+                    (y <= reach[row]) & (-y <= reach[row]);
+    const float okf = ok ? 1.0f : 0.0f;
+    const float w = okf * amp[row] * (elut[qi] + (q - float(qi)) * (elut[qi + 1] - elut[qi]));
+    const int gi = int(((hs * 0x9E3779B1u) >> (32 - kGaussTableBits)) * 2u);
+    fc_out[t] = okf * fc;
+    fr_out[t] = okf * fr;
+    ar_out[t] = w * gauss[gi];
+    ai_out[t] = w * gauss[gi + 1];
+  }
+}
+
+// a run of lattice cells along p axis b (the one closest to the image's lateral axis, so that
+// consecutive cells land on different pixels): weights (vectorised), then a bilinear splat of
+// each complex amplitude onto the fine grid
+void splatRun(const SplatRun& c, const SplatGrid& g) {
+  alignas(32) float fc[kRunMax], fr[kRunMax], ar[kRunMax], ai[kRunMax];
+  SplatRun part = c;
+  for (int done = 0; done < c.n; done += kRunMax) {
+    const int n = std::min(kRunMax, c.n - done);
+    part.ib0 = c.ib0 + done;
+    for (int q = 0; q < 3; ++q) part.base[q] = c.base[q] + float(done) * c.step[q];
+    runWeights(part, g, n, fc, fr, ar, ai);
+    for (int t = 0; t < n; ++t) {
+      const int c0 = int(fc[t]), r0 = int(fr[t]);
+      const float u = fc[t] - float(c0), v = fr[t] - float(r0);
+      float* __restrict pr = g.re + size_t(r0) * g.stride + c0;
+      float* __restrict pi = g.im + size_t(r0) * g.stride + c0;
+      const float w10 = (1 - u) * v, w11 = u * v, w00 = (1 - u) - w10, w01 = u - w11;
+      pr[0] += w00 * ar[t];
+      pi[0] += w00 * ai[t];
+      pr[1] += w01 * ar[t];
+      pi[1] += w01 * ai[t];
+      pr[g.stride] += w10 * ar[t];
+      pi[g.stride] += w10 * ai[t];
+      pr[g.stride + 1] += w11 * ar[t];
+      pi[g.stride + 1] += w11 * ai[t];
+    }
+  }
+}
+
+// [lo, hi] of integer t with |p + t s| <= r (all integers if s ~ 0 and |p| <= r)
+bool runRange(double p, double s, double r, int* lo, int* hi) {
+  if (std::abs(s) < 1e-12) return std::abs(p) <= r;
+  double t0 = (-r - p) / s, t1 = (r - p) / s;
+  if (t0 > t1) std::swap(t0, t1);
+  *lo = std::max(*lo, int(std::ceil(t0)));
+  *hi = std::min(*hi, int(std::floor(t1)));
+  return *lo <= *hi;
+}
+
+// one image row: reflectivity (0 outside the block) and amplitude transmission per pixel
+// (gel / blood attenuation, refraction loss on walls at grazing incidence, 0 in air)
+__attribute__((target_clones("avx2", "default"), optimize("no-trapping-math"))) void tissueRow(
     int W, float x0, float dx, float P0, float P1, float P2, float e0, float e1, float e2, float hx, float hy,
-    float ztop, float zbot, float inv_s, float bg, float dl, float wall, float smin, const uint8_t* __restrict vcls,
-    const float* __restrict cosang, uint8_t* __restrict cls, float* __restrict rf, int32_t* __restrict cx,
-    int32_t* __restrict cy, int32_t* __restrict cz) {
+    float ztop, float zbot, float bg, float dl, float wall, float smin, float s_gel, float s_blood, float k_shadow,
+    const uint8_t* __restrict vcls, const float* __restrict cosang, float* __restrict rf, float* __restrict st) {
   for (int j = 0; j < W; ++j) {
     const float xj = x0 + static_cast<float>(j) * dx;
     const float p0 = P0 + xj * e0, p1 = P1 + xj * e1, p2 = P2 + xj * e2;
     const float ins = (p0 <= hx && p0 >= -hx && p1 <= hy && p1 >= -hy && p2 <= ztop && p2 >= zbot) ? 1.0f : 0.0f;
     const int vc = vcls[j];
-    const float rw = wall * (smin + (1.0f - smin) * cosang[j]);
+    const float ca = cosang[j];
+    const float rw = wall * (smin + (1.0f - smin) * ca);
     const float r = bg + (vc == 2 ? dl : 0.0f) + (vc == 1 ? rw - bg : 0.0f);
     rf[j] = ins * r;
-    cls[j] = static_cast<uint8_t>((vc >> 1) | (ins > 0.5f ? 0 : 3));
-    // floor for |v| < 65536 cells (6.5 m at 0.1 mm), written out: no call inside the loop
-    cx[j] = static_cast<int32_t>(p0 * inv_s + 65536.0f) - 65536;
-    cy[j] = static_cast<int32_t>(p1 * inv_s + 65536.0f) - 65536;
-    cz[j] = static_cast<int32_t>(p2 * inv_s + 65536.0f) - 65536;
-  }
-}
-
-// reflectivity x tissue-fixed scatterer (tabulation hash of the lattice cell) for one row
-void scatterRow(const ScatterRowArgs& a) {
-  const int W = a.W;
-  cellRow(W, a.x0, a.dx, a.P[0], a.P[1], a.P[2], a.ex[0], a.ex[1], a.ex[2], a.hx, a.hy, a.ztop, a.zbot, a.inv_s,
-          a.bg, a.lumen - a.bg, a.wall, a.smin, a.vcls, a.cosang, a.cls, a.refl, a.cx, a.cy, a.cz);
-  const uint32_t* __restrict tx = a.tx;
-  const uint32_t* __restrict ty = a.ty;
-  const uint32_t* __restrict tz = a.tz;
-  const float* __restrict gauss = a.gauss;
-  const int32_t* __restrict cx = a.cx;
-  const int32_t* __restrict cy = a.cy;
-  const int32_t* __restrict cz = a.cz;
-  const float* __restrict rf = a.refl;
-  float* __restrict re = a.re;
-  float* __restrict im = a.im;
-  // pass 2: tabulation hash of the cell -> complex Gaussian amplitude
-  for (int j = 0; j < W; ++j) {
-    const uint32_t h = tx[static_cast<uint32_t>(cx[j]) & kHashMask] ^ ty[static_cast<uint32_t>(cy[j]) & kHashMask] ^
-                       tz[static_cast<uint32_t>(cz[j]) & kHashMask];
-    const uint32_t g = (h & a.gmask) * 2u;
-    re[j] = gauss[g] * rf[j];
-    im[j] = gauss[g + 1] * rf[j];
+    const float g = (1.0f - ca) * (1.0f - ca);
+    const float sw = s_gel * (1.0f - k_shadow * g);
+    st[j] = ins * (vc == 2 ? s_blood : (vc == 1 ? sw : s_gel));
   }
 }
 
 // out = sum_t k[t] in[j + t - hw] (complex), in padded by >= hw on both sides
-__attribute__((target_clones("avx2", "default"), optimize("no-trapping-math"))) void lateralRow(int W, int hw, const float* __restrict k,
-                                                                   const float* __restrict ir,
-                                                                   const float* __restrict ii,
-                                                                   float* __restrict orr, float* __restrict oi) {
+__attribute__((target_clones("avx2", "default"), optimize("no-trapping-math"))) void lateralRow(
+    int W, int hw, const float* __restrict k, const float* __restrict ir, const float* __restrict ii,
+    float* __restrict orr, float* __restrict oi) {
   for (int j = 0; j < W; ++j) orr[j] = oi[j] = 0.0f;
   for (int t = -hw; t <= hw; ++t) {
     const float w = k[t + hw];
@@ -131,63 +194,71 @@ __attribute__((target_clones("avx2", "default"), optimize("no-trapping-math"))) 
   }
 }
 
+// out[j] = sum_t k[t] in[t * stride + j] over n columns (complex): the axial filter of one row
+__attribute__((target_clones("avx2", "default"), optimize("no-trapping-math"))) void axialRow(
+    int n, int taps, size_t stride, const float* __restrict k, const float* __restrict ir,
+    const float* __restrict ii, float* __restrict orr, float* __restrict oi) {
+  for (int j = 0; j < n; ++j) orr[j] = oi[j] = 0.0f;
+  for (int t = 0; t < taps; ++t) {
+    const float w = k[t];
+    const float* __restrict sr = ir + t * stride;
+    const float* __restrict si = ii + t * stride;
+    for (int j = 0; j < n; ++j) {
+      orr[j] += w * sr[j];
+      oi[j] += w * si[j];
+    }
+  }
+}
+
 struct OutputRowArgs {
-  int W, KAW;
-  size_t stride;
-  const float* ax_kernel;
-  const float* tre;  // first of the KAW input rows (already offset to column 0)
-  const float* tim;
-  float* iqr;
-  float* iqi;
-  float tgc;
+  int W;
+  const float* iqr;  // lateral-filtered IQ of the row
+  const float* iqi;
+  float gain;        // TGC x focal gain
+  float tgc;         // noise and reverberation see the TGC only
   const float* nr;
   const float* ni;
-  const uint8_t* cls;
+  float rev_c, rev_u;     // reverberation band amplitude of this row (coupled, uncoupled face)
+  const float* rev_tex;   // per-column texture of the reverberation
+  const float* col_cpl;   // per-column coupling
+  const float* step;      // per-pixel transmission of this row
   float* col_att;
-  const float* step;
+  float* pw;              // scratch: power
   const uint8_t* lut;
   uint8_t* img;
   float* env;
 };
 
-// axial PSF, attenuation, TGC, coupling, noise, log compression (LUT) for one row
+// attenuation, TGC, coupling, reverberation, noise, log compression (LUT) for one row
 __attribute__((target_clones("avx2", "default"), optimize("no-trapping-math"))) void outputRow(const OutputRowArgs& a) {
   const int W = a.W;
-  float* __restrict iqr = a.iqr;
-  float* __restrict iqi = a.iqi;
-  for (int j = 0; j < W; ++j) iqr[j] = iqi[j] = 0.0f;
-  for (int t = 0; t < a.KAW; ++t) {
-    const float w = a.ax_kernel[t];
-    const float* __restrict sr = a.tre + t * a.stride;
-    const float* __restrict si = a.tim + t * a.stride;
-    for (int j = 0; j < W; ++j) {
-      iqr[j] += w * sr[j];
-      iqi[j] += w * si[j];
-    }
-  }
+  const float* __restrict iqr = a.iqr;
+  const float* __restrict iqi = a.iqi;
   const float* __restrict nr = a.nr;
   const float* __restrict ni = a.ni;
-  const uint8_t* __restrict cls = a.cls;
+  const float* __restrict st = a.step;
+  const float* __restrict cpl = a.col_cpl;
+  const float* __restrict tex = a.rev_tex;
   float* __restrict col_att = a.col_att;
+  float* __restrict pw = a.pw;
+  const float gain = a.gain, tgc = a.tgc;
+  for (int j = 0; j < W; ++j) {
+    const float g = col_att[j] * gain;
+    const float rev = tgc * tex[j] * (a.rev_c * cpl[j] + a.rev_u * (1.0f - cpl[j]));
+    const float re = iqr[j] * g + nr[j] * tgc + rev;
+    const float im = iqi[j] * g + ni[j] * tgc;
+    pw[j] = re * re + im * im;
+    col_att[j] *= st[j];
+  }
   const uint8_t* __restrict lut = a.lut;
   uint8_t* __restrict img = a.img;
-  const float tgc = a.tgc;
-  const float s0 = a.step[0], s1 = a.step[1];
-  for (int j = 0; j < W; ++j) {
-    const float g = col_att[j] * tgc;
-    const float re = iqr[j] * g + nr[j] * tgc;
-    const float im = iqi[j] * g + ni[j] * tgc;
-    iqr[j] = re * re + im * im;  // power
-    const int c = cls[j];
-    col_att[j] *= c == 0 ? s0 : (c == 1 ? s1 : 0.0f);
-  }
   for (int j = 0; j < W; ++j) {
     uint32_t bits;
-    std::memcpy(&bits, &iqr[j], sizeof bits);
-    img[j] = lut[bits >> 17];
+    std::memcpy(&bits, &pw[j], sizeof bits);
+    img[j] = lut[bits >> kLutShift];
   }
   if (a.env)
-    for (int j = 0; j < W; ++j) a.env[j] = std::sqrt(iqr[j]);
+    for (int j = 0; j < W; ++j) a.env[j] = std::sqrt(pw[j]);
 }
 
 void writeMatrixJson(std::ostream& o, const Eigen::Isometry3d& T) {
@@ -226,49 +297,34 @@ UltrasoundSimulator::UltrasoundSimulator(const PhantomSpec& phantom, const Ultra
   check(cfg.display_sigma_px >= 0 && cfg.display_sigma_px < 4, "display_sigma_px",
         cfg.display_sigma_px, "must be in [0, 4)");
 
+  check(cfg.apodization_widening >= 1 && cfg.apodization_widening <= 3, "apodization_widening",
+        cfg.apodization_widening, "must be in [1, 3]");
+  check(cfg.elevation_aperture_m > 1e-4 && cfg.elevation_aperture_m < 0.05, "elevation_aperture_m",
+        cfg.elevation_aperture_m, "must be in (0.1, 50) mm");
+  check(cfg.elevation_focus_m > 1e-3, "elevation_focus_m", cfg.elevation_focus_m, "must be > 1 mm");
+  check(cfg.elevation_extent_sigmas >= 1 && cfg.elevation_extent_sigmas <= 4, "elevation_extent_sigmas",
+        cfg.elevation_extent_sigmas, "must be in [1, 4]");
+  check(cfg.axial_oversample >= 1 && cfg.axial_oversample <= 7 && cfg.axial_oversample % 2 == 1,
+        "axial_oversample", cfg.axial_oversample, "must be odd, in [1, 7]");
+  check(cfg.scatterer_jitter >= 0 && cfg.scatterer_jitter <= 1, "scatterer_jitter", cfg.scatterer_jitter,
+        "must be in [0, 1]");
+  check(cfg.reverb_spacing_m > 1e-5 && cfg.reverb_bounces >= 0 && cfg.reverb_bounces <= 64, "reverb_spacing_m",
+        cfg.reverb_spacing_m, "needs spacing > 0.01 mm and 0..64 bounces");
+  check(cfg.edge_shadow_db_per_mm >= 0 && cfg.edge_shadow_db_per_mm <= 60, "edge_shadow_db_per_mm",
+        cfg.edge_shadow_db_per_mm, "must be in [0, 60]");
+  for (double v : cfg.tgc_slider_db)
+    check(std::abs(v) <= 60, "tgc_slider_db", v, "each slider must be within +-60 dB");
+
   W_ = cfg.lateral_px;
   H_ = cfg.axial_px;
+  OS_ = cfg.axial_oversample;
+  HF_ = H_ * OS_;
   dx_ = cfg.width_m / W_;
   dz_ = cfg.depth_m / H_;
-  const double c = phantom.tissue.speed_of_sound_mps;
-  const double f0 = cfg.center_frequency_hz;
-  const double lambda = c / f0;
-
-  // axial: pulse-echo Gaussian envelope; -6 dB bandwidth B f0 -> sigma_t = sqrt(2 ln 2)/(pi B f0)
-  const double sigma_t = std::sqrt(2.0 * std::log(2.0)) / (M_PI * cfg.fractional_bandwidth * f0);
-  ax_sigma_m_ = 0.5 * c * sigma_t;
-  const double ds = cfg.display_sigma_px;
-  const double sa_px = std::sqrt(std::pow(ax_sigma_m_ / dz_, 2) + ds * ds);
-  KA_ = std::max(1, static_cast<int>(std::ceil(3.0 * sa_px)));
-  ax_kernel_ = gaussKernel(std::max(sa_px, 1e-3), KA_);
-
-  // lateral: two-way beam = transmit (fixed focus, geometric spread off focus) x receive
-  // (dynamic focus at F# >= receive_f_number_min until the active aperture is full)
-  const double a_act = std::min(cfg.active_elements * cfg.element_pitch_m, cfg.width_m);
-  const double zf = cfg.transmit_focus_m;
-  lat_sigma_m_.resize(H_);
-  std::vector<double> sl_px(H_);
-  KL_ = 1;
-  for (int i = 0; i < H_; ++i) {
-    const double z = (i + 0.5) * dz_;
-    const double fnum_rx = std::max(cfg.receive_f_number_min, z / a_act);
-    const double s_rx = 1.02 * lambda * fnum_rx / 2.3548;
-    const double fwhm_f = 1.02 * lambda * zf / a_act;
-    const double spread = 0.5 * a_act * std::abs(z - zf) / zf;
-    const double s_tx = std::sqrt(fwhm_f * fwhm_f + spread * spread) / 2.3548;
-    const double s = 1.0 / std::sqrt(1.0 / (s_tx * s_tx) + 1.0 / (s_rx * s_rx));
-    lat_sigma_m_[i] = s;
-    sl_px[i] = std::sqrt(std::pow(s / dx_, 2) + ds * ds);
-    KL_ = std::max(KL_, static_cast<int>(std::ceil(3.0 * sl_px[i])));
-  }
-  lat_kernel_.assign(static_cast<size_t>(H_) * (2 * KL_ + 1), 0.0f);
-  lat_half_.resize(H_);
-  for (int i = 0; i < H_; ++i) {
-    const int h = std::max(1, static_cast<int>(std::ceil(3.0 * sl_px[i])));
-    lat_half_[i] = h;
-    const auto k = gaussKernel(std::max(sl_px[i], 1e-3), h);
-    std::copy(k.begin(), k.end(), lat_kernel_.begin() + static_cast<size_t>(i) * (2 * KL_ + 1));
-  }
+  dzf_ = dz_ / OS_;
+  buildKernels();
+  buildElevation();
+  buildReverb();
 
   // tissue-fixed scatterer amplitudes: circular complex Gaussian, E|a|^2 = 1
   std::mt19937 rng(cfg.speckle_seed);
@@ -276,13 +332,15 @@ UltrasoundSimulator::UltrasoundSimulator(const PhantomSpec& phantom, const Ultra
   gauss_.resize(2u << kGaussTableBits);
   for (float& g : gauss_) g = nd(rng);
   std::uniform_int_distribution<uint32_t> ud;
-  for (auto* t : {&hash_x_, &hash_y_, &hash_z_}) {
-    t->resize(1u << kHashBits);
-    for (uint32_t& v : *t) v = ud(rng);
+  for (auto& t : hash_) {
+    t.resize(1u << kHashBits);
+    for (uint32_t& v : t) v = ud(rng);
   }
   // electronic noise field (power noise_floor_db re. the gel background, before TGC)
   const float bg = static_cast<float>(phantom.tissue.background_echo);
-  const float namp = static_cast<float>(std::pow(10.0, cfg.noise_floor_db / 20.0)) * std::max(bg, 1e-6f);
+  const float namp = cfg.electronic_noise
+                         ? static_cast<float>(std::pow(10.0, cfg.noise_floor_db / 20.0)) * std::max(bg, 1e-6f)
+                         : 0.0f;
   std::mt19937 nrng(cfg.speckle_seed ^ 0xA5A5A5A5u);
   const size_t nn = static_cast<size_t>(W_) * H_ + kNoisePad;
   noise_re_.resize(nn);
@@ -291,26 +349,142 @@ UltrasoundSimulator::UltrasoundSimulator(const PhantomSpec& phantom, const Ultra
     noise_re_[k] = namp * nd(nrng);
     noise_im_[k] = namp * nd(nrng);
   }
-
   for (const auto& v : phantom.vessels)
     for (size_t k = 0; k + 1 < v.centerline.size(); ++k)
       segments_.push_back({v.centerline[k], v.centerline[k + 1], v.radius_m, v.wall_thickness_m,
                            v.compliance});
 
-  stride_ = W_ + 2 * KL_;
-  const size_t padded = static_cast<size_t>(H_ + 2 * KA_) * stride_;
-  re_.assign(padded, 0.0f);
-  im_.assign(padded, 0.0f);
-  tre_.assign(padded, 0.0f);
-  tim_.assign(padded, 0.0f);
+  stride_ = W_ + 2 * KL_ + 1;
+  PADF_ = KA_ + 2;
+  const size_t fine = static_cast<size_t>(HF_ + 2 * PADF_) * stride_;
+  // one buffer; the imaginary part starts 176 B after a 4 KiB boundary of the real part so that
+  // the splat's paired stores do not alias in the store buffer (4K aliasing)
+  fine_n_ = fine;
+  fgrid_.assign(2 * fine + 1024 + 44, 0.0f);
+  fre_p_ = fgrid_.data();
+  fim_p_ = fgrid_.data() + ((fine + 1023) / 1024) * 1024 + 44;
+  rowr_.assign(stride_, 0.0f);
+  rowi_.assign(stride_, 0.0f);
   cosang_.assign(static_cast<size_t>(W_) * H_, 0.0f);
-  cls_.assign(static_cast<size_t>(W_) * H_, 0);
   vcls_.assign(static_cast<size_t>(W_) * H_, 0);
+  refl_.assign(static_cast<size_t>(W_) * H_, 0.0f);
+  step_.assign(static_cast<size_t>(W_) * H_, 0.0f);
   iqr_.assign(W_, 0.0f);
   iqi_.assign(W_, 0.0f);
   row_z0_.resize(H_);
   col_att_.resize(W_);
+  col_cpl_.resize(W_);
   buildLut();
+}
+
+void UltrasoundSimulator::buildKernels() {
+  const double c = phantom_.tissue.speed_of_sound_mps;
+  const double f0 = cfg_.center_frequency_hz;
+  const double lambda = c / f0;
+  const double ds = cfg_.display_sigma_px;
+  // The scatterers are splatted bilinearly (a 1-sample tent: variance 1/6 sample^2); the filters
+  // supply the rest of the PSF, so tent (x) filter = pulse/beam (x) display filter.
+  // axial: pulse-echo Gaussian envelope; -6 dB bandwidth B f0 -> sigma_t = sqrt(2 ln 2)/(pi B f0)
+  const double sigma_t = std::sqrt(2.0 * std::log(2.0)) / (M_PI * cfg_.fractional_bandwidth * f0);
+  ax_sigma_m_ = 0.5 * c * sigma_t;
+  const double sa2 = std::pow(ax_sigma_m_ / dzf_, 2) + std::pow(ds * OS_, 2) - 1.0 / 6.0;
+  const double sa_px = std::sqrt(std::max(sa2, 0.05));
+  KA_ = std::max(1, static_cast<int>(std::ceil(3.0 * sa_px)));
+  ax_kernel_ = gaussKernel(sa_px, KA_);
+
+  // lateral: two-way beam = transmit (fixed focus, geometric spread off focus) x receive
+  // (dynamic focus at F# >= receive_f_number_min until the active aperture is full), widened by
+  // the apodization
+  const double a_act = std::min(cfg_.active_elements * cfg_.element_pitch_m, cfg_.width_m);
+  const double zf = cfg_.transmit_focus_m;
+  lat_sigma_m_.resize(H_);
+  std::vector<double> sl_px(H_);
+  KL_ = 1;
+  for (int i = 0; i < H_; ++i) {
+    const double z = (i + 0.5) * dz_;
+    const double fnum_rx = std::max(cfg_.receive_f_number_min, z / a_act);
+    const double s_rx = 1.02 * lambda * fnum_rx / 2.3548;
+    const double fwhm_f = 1.02 * lambda * zf / a_act;
+    const double spread = 0.5 * a_act * std::abs(z - zf) / zf;
+    const double s_tx = std::sqrt(fwhm_f * fwhm_f + spread * spread) / 2.3548;
+    const double s = cfg_.apodization_widening / std::sqrt(1.0 / (s_tx * s_tx) + 1.0 / (s_rx * s_rx));
+    lat_sigma_m_[i] = s;
+    sl_px[i] = std::sqrt(std::max(std::pow(s / dx_, 2) + ds * ds - 1.0 / 6.0, 0.05));
+    KL_ = std::max(KL_, static_cast<int>(std::ceil(3.0 * sl_px[i])));
+  }
+  lat_kernel_.assign(static_cast<size_t>(H_) * (2 * KL_ + 1), 0.0f);
+  lat_half_.resize(H_);
+  for (int i = 0; i < H_; ++i) {
+    const int h = std::max(1, static_cast<int>(std::ceil(3.0 * sl_px[i])));
+    lat_half_[i] = h;
+    const auto k = gaussKernel(sl_px[i], h);
+    std::copy(k.begin(), k.end(), lat_kernel_.begin() + static_cast<size_t>(i) * (2 * KL_ + 1));
+  }
+}
+
+void UltrasoundSimulator::buildElevation() {
+  // two-way elevational beam of the lens-focused element height A_y (same one-way beam on
+  // transmit and receive: sigma_2way = sigma_1way / sqrt(2)); weights normalised so that the
+  // mean speckle power is background_echo^2 whatever the slice thickness
+  const double lambda = phantom_.tissue.speed_of_sound_mps / cfg_.center_frequency_hz;
+  const double ay = cfg_.elevation_aperture_m, zf = cfg_.elevation_focus_m;
+  const double h = cfg_.lattice_spacing_m;
+  const double area = dx_ * dzf_;  // area of one fine-grid sample
+  elev_sigma_m_.resize(H_);
+  elev_amp_.resize(H_);
+  elev_inv2s2_.resize(H_);
+  elev_reach_.resize(H_);
+  focal_amp_.resize(H_);
+  double s_min = 1e9;
+  for (int i = 0; i < H_; ++i) {
+    const double z = (i + 0.5) * dz_;
+    const double fwhm_f = 1.02 * lambda * zf / ay;
+    const double spread = 0.5 * ay * std::abs(z - zf) / zf;
+    const double s = std::sqrt(fwhm_f * fwhm_f + spread * spread) / (2.3548 * std::sqrt(2.0));
+    elev_sigma_m_[i] = s;
+    s_min = std::min(s_min, s);
+    if (cfg_.elevation_profile) {
+      elev_amp_[i] = float(std::sqrt(h * h * h / (s * std::sqrt(M_PI) * area)));
+      elev_inv2s2_[i] = float(0.5 / (s * s));
+      elev_reach_[i] = float(cfg_.elevation_extent_sigmas * s);
+    } else {  // one cell thick, uniform: integral of w^2 over y is h
+      elev_amp_[i] = float(std::sqrt(h * h / area));
+      elev_inv2s2_[i] = 0.0f;
+      elev_reach_[i] = float(0.5 * h);
+    }
+  }
+  for (int i = 0; i < H_; ++i)
+    focal_amp_[i] = cfg_.focal_gain ? float(std::sqrt(s_min / elev_sigma_m_[i])) : 1.0f;
+  const double qmax = 0.5 * cfg_.elevation_extent_sigmas * cfg_.elevation_extent_sigmas;
+  exp_lut_.resize(kExpLut + 2);
+  for (int k = 0; k < kExpLut + 2; ++k) exp_lut_[k] = float(std::exp(-qmax * k / kExpLut));
+  exp_lut_scale_ = float(kExpLut / qmax);
+  elev_i2s_lut_.resize(H_);
+  for (int i = 0; i < H_; ++i) elev_i2s_lut_[i] = elev_inv2s2_[i] * exp_lut_scale_;
+}
+
+void UltrasoundSimulator::buildReverb() {
+  // bands at n * spacing below the face, each shaped like the axial PSF (display filter incl.)
+  rev_c_.assign(H_, 0.0f);
+  rev_u_.assign(H_, 0.0f);
+  rev_tex_.assign(W_, 0.0f);
+  if (!cfg_.reverberation) return;
+  const double bg = phantom_.tissue.background_echo;
+  const double s = std::sqrt(ax_sigma_m_ * ax_sigma_m_ + std::pow(cfg_.display_sigma_px * dz_, 2));
+  for (int i = 0; i < H_; ++i) {
+    const double z = (i + 0.5) * dz_;
+    for (int n = 1; n <= cfg_.reverb_bounces; ++n) {
+      const double b = std::exp(-0.5 * std::pow((z - n * cfg_.reverb_spacing_m) / s, 2));
+      rev_c_[i] += float(bg * cfg_.reverb_coupled_amplitude *
+                         std::pow(10.0, -cfg_.reverb_coupled_decay_db * (n - 1) / 20.0) * b);
+      rev_u_[i] += float(bg * cfg_.reverb_uncoupled_amplitude *
+                         std::pow(10.0, -cfg_.reverb_uncoupled_decay_db * (n - 1) / 20.0) * b);
+    }
+  }
+  // lens-fixed texture across the array (element-to-element sensitivity): 1 +- 25 %
+  std::mt19937 rng(cfg_.speckle_seed ^ 0x0badf00du);
+  std::normal_distribution<float> nd(1.0f, 0.25f);
+  for (float& t : rev_tex_) t = std::max(0.0f, nd(rng));
 }
 
 void UltrasoundSimulator::buildLut() {
@@ -374,20 +548,8 @@ UltrasoundFrame UltrasoundSimulator::simulate(const UltrasoundInput& in) {
   return f;
 }
 
-void UltrasoundSimulator::simulate(const UltrasoundInput& in, UltrasoundFrame* out) {
-  if (!out) throw std::invalid_argument("UltrasoundSimulator::simulate: null output frame");
-  const int W = W_, H = H_;
-  const Eigen::Isometry3d pTu = in.wTp.inverse() * in.wTu;
-  const Eigen::Isometry3d uTp = pTu.inverse();
-  const Eigen::Matrix3d R = pTu.linear();
-  const Eigen::Vector3d o = pTu.translation();
-  const Eigen::Vector3d ex = R.col(0), ez = R.col(2);
-
-  // indentation along the beam: the undeformed surface z_p = 0 lies at u z = -delta
-  double delta = 0.0;
-  if (ez.z() < -1e-3) delta = o.z() / ez.z();
-  const double delta_c = std::clamp(delta, 0.0, 0.8 * cfg_.strain_decay_m);
-
+void UltrasoundSimulator::mapRows(double delta_c) {
+  const int H = H_;
   // rows: image depth z -> undeformed depth along the beam (invert z = d - delta + u(d))
   {
     const double hb = phantom_.size_m.z(), lam = cfg_.strain_decay_m;
@@ -415,9 +577,15 @@ void UltrasoundSimulator::simulate(const UltrasoundInput& in, UltrasoundFrame* o
     }
   }
 
+}
+
+void UltrasoundSimulator::classifyVessels(const Eigen::Isometry3d& pTu, double delta_c, double force) {
+  const int W = W_;
+  const Eigen::Isometry3d uTp = pTu.inverse();
+  const Eigen::Vector3d o = pTu.translation();
+  const Eigen::Vector3d ex = pTu.linear().col(0), ez = pTu.linear().col(2);
   // ---- vessels: class per pixel (0 none, 1 wall, 2 lumen) and wall incidence ----
   std::fill(vcls_.begin(), vcls_.end(), 0);
-  const double force = in.contact.in_contact ? std::max(0.0, in.contact.normal_force_n) : 0.0;
   const float exf[3] = {float(ex.x()), float(ex.y()), float(ex.z())};
   const float ezf[3] = {float(ez.x()), float(ez.y()), float(ez.z())};
   for (const Segment& s : segments_) {
@@ -510,113 +678,234 @@ void UltrasoundSimulator::simulate(const UltrasoundInput& in, UltrasoundFrame* o
     }
   }
 
-  // ---- reflectivity x tissue-fixed scatterers -> padded complex field ----
+}
+
+void UltrasoundSimulator::reflectivityRows(const Eigen::Isometry3d& pTu) {
+  const Eigen::Vector3d o = pTu.translation();
+  const Eigen::Vector3d ex = pTu.linear().col(0), ez = pTu.linear().col(2);
+  const double fmhz = cfg_.center_frequency_hz * 1e-6;
+  const double a_gel_db = 2.0 * phantom_.tissue.attenuation_db_per_cm_mhz * fmhz * dz_ * 100.0;  // per row
+  const double a_blood_db = 2.0 * cfg_.blood_attenuation_db_per_cm_mhz * fmhz * dz_ * 100.0;
+  const double shadow_db = cfg_.edge_shadow ? cfg_.edge_shadow_db_per_mm * dz_ * 1e3 : 0.0;
+  const float s_gel = float(std::pow(10.0, -a_gel_db / 20.0)), s_blood = float(std::pow(10.0, -a_blood_db / 20.0));
+  const float k_sh = float(1.0 - std::pow(10.0, -shadow_db / 20.0));
   const float bg = float(phantom_.tissue.background_echo);
-  const float wall = float(phantom_.tissue.wall_echo);
-  const float lumen = float(phantom_.tissue.lumen_echo);
-  const float smin = float(cfg_.wall_specular_min);
-  const float inv_s = float(1.0 / cfg_.lattice_spacing_m);
   const float hx = float(0.5 * phantom_.size_m.x()), hy = float(0.5 * phantom_.size_m.y());
-  const float zbot = float(-phantom_.size_m.z()), ztop = float(cfg_.coupling_gel_m);
-  ScatterRowArgs sa;
-  sa.W = W;
-  for (int k = 0; k < 3; ++k) sa.ex[k] = exf[k];
-  sa.x0 = float(-0.5 * cfg_.width_m + 0.5 * dx_);
-  sa.dx = float(dx_);
-  sa.inv_s = inv_s;
-  sa.hx = hx;
-  sa.hy = hy;
-  sa.zbot = zbot;
-  sa.ztop = ztop;
-  sa.bg = bg;
-  sa.wall = wall;
-  sa.lumen = lumen;
-  sa.smin = smin;
-  sa.tx = hash_x_.data();
-  sa.ty = hash_y_.data();
-  sa.tz = hash_z_.data();
-  sa.gauss = gauss_.data();
-  sa.gmask = (1u << kGaussTableBits) - 1;
-  std::vector<int32_t>& cell = cell_scratch_;
-  cell.resize(3 * static_cast<size_t>(W));
-  refl_scratch_.resize(W);
-  sa.cx = cell.data();
-  sa.cy = cell.data() + W;
-  sa.cz = cell.data() + 2 * W;
-  sa.refl = refl_scratch_.data();
-  for (int i = 0; i < H; ++i) {
-    const Eigen::Vector3d Pi = o + double(row_z0_[i]) * ez;
-    sa.P[0] = float(Pi.x());
-    sa.P[1] = float(Pi.y());
-    sa.P[2] = float(Pi.z());
-    sa.vcls = &vcls_[static_cast<size_t>(i) * W];
-    sa.cosang = &cosang_[static_cast<size_t>(i) * W];
-    sa.cls = &cls_[static_cast<size_t>(i) * W];
-    sa.re = &re_[static_cast<size_t>(i + KA_) * stride_ + KL_];
-    sa.im = &im_[static_cast<size_t>(i + KA_) * stride_ + KL_];
-    scatterRow(sa);
+  for (int i = 0; i < H_; ++i) {
+    const Eigen::Vector3d P = o + double(row_z0_[i]) * ez;
+    const size_t r = static_cast<size_t>(i) * W_;
+    tissueRow(W_, float(-0.5 * cfg_.width_m + 0.5 * dx_), float(dx_), float(P.x()), float(P.y()), float(P.z()),
+              float(ex.x()), float(ex.y()), float(ex.z()), hx, hy, float(cfg_.coupling_gel_m),
+              float(-phantom_.size_m.z()), bg, float(phantom_.tissue.lumen_echo) - bg,
+              float(phantom_.tissue.wall_echo), float(cfg_.wall_specular_min), s_gel, s_blood, k_sh, &vcls_[r],
+              &cosang_[r], &refl_[r], &step_[r]);
   }
+}
 
-  // ---- lateral PSF (depth-dependent), per row ----
-  const int KW = 2 * KL_ + 1;
-  for (int i = 0; i < H; ++i) {
-    const size_t row = static_cast<size_t>(i + KA_) * stride_ + KL_;
-    lateralRow(W, lat_half_[i], &lat_kernel_[static_cast<size_t>(i) * KW], &re_[row], &im_[row], &tre_[row],
-               &tim_[row]);
+void UltrasoundSimulator::buildDepthLut() {
+  // undeformed u-depth z0 -> fractional fine row, by inverting the monotone row_z0_
+  const int M = 4 * H_;
+  const float z_lo = row_z0_[0] - float(2 * dz_), z_hi = row_z0_[H_ - 1] + float(2 * dz_);
+  zlut_.resize(M + 2);
+  zlut_z0_ = z_lo;
+  zlut_inv_ = float(M / (z_hi - z_lo));
+  int i = 0;
+  for (int m = 0; m < M + 2; ++m) {
+    const float z0 = z_lo + float(m) / zlut_inv_;
+    while (i + 2 < H_ && row_z0_[i + 1] < z0) ++i;
+    const float a = (z0 - row_z0_[i]) / std::max(row_z0_[i + 1] - row_z0_[i], 1e-9f);  // extrapolates at the ends
+    zlut_[m] = (float(i) + a + 0.5f) * float(OS_) - 0.5f;
   }
+}
 
-  // ---- axial PSF, attenuation along each scan line, TGC, coupling, noise, log compression ----
-  const int n_lat = static_cast<int>(in.contact.lateral_coupling.size());
-  for (int j = 0; j < W; ++j) {
+void UltrasoundSimulator::splatScatterers(const Eigen::Isometry3d& pTu) {
+  std::fill(fre_p_, fre_p_ + fine_n_, 0.0f);
+  std::fill(fim_p_, fim_p_ + fine_n_, 0.0f);
+  const Eigen::Matrix3d R = pTu.linear();
+  const Eigen::Vector3d o = pTu.translation(), ex = R.col(0), ey = R.col(1), ez = R.col(2);
+  // walk the lattice cells of the slab |y_u| <= reach(z): every cell once, whatever the plane
+  // orientation. Runs go along the p axis b closest to the image's lateral axis.
+  int b = 0;
+  for (int q = 1; q < 3; ++q)
+    if (std::abs(ex[q]) > std::abs(ex[b])) b = q;
+  const int a = (b + 1) % 3, k = (b + 2) % 3;
+  const double h = cfg_.lattice_spacing_m, jit = cfg_.scatterer_jitter;
+  const double reach_max = *std::max_element(elev_reach_.begin(), elev_reach_.end());
+  const double xr = 0.5 * cfg_.width_m + (KL_ + 1) * dx_;
+  const double zlo = row_z0_[0] - (PADF_ - 1) * dzf_, zhi = row_z0_[H_ - 1] + (PADF_ - 1) * dzf_;
+  Eigen::Vector3d lo = Eigen::Vector3d::Constant(1e9), hi = Eigen::Vector3d::Constant(-1e9);
+  for (double x : {-xr, xr})
+    for (double z : {zlo, zhi})
+      for (double y : {-reach_max, reach_max}) {
+        const Eigen::Vector3d p = o + x * ex + y * ey + z * ez;
+        lo = lo.cwiseMin(p);
+        hi = hi.cwiseMax(p);
+      }
+  // u coordinates of cell centres: U0 + ia Ua + ib Ub + ik Uk
+  const Eigen::Vector3d U0 = R.transpose() * (Eigen::Vector3d::Constant(0.5 * h) - o);
+  const Eigen::Vector3d Ua = h * R.row(a).transpose(), Ub = h * R.row(b).transpose(), Uk = h * R.row(k).transpose();
+  const Eigen::Vector3d jm = 0.5 * jit * (Ua.cwiseAbs() + Ub.cwiseAbs() + Uk.cwiseAbs());  // jitter reach
+  const double zmid = 0.5 * (zlo + zhi), zhalf = 0.5 * (zhi - zlo);
+  const int sh[3] = {0, 10, 20};  // jitter bits per p axis
+  SplatGrid sp;
+  sp.re = fre_p_;
+  sp.im = fim_p_;
+  sp.stride = stride_;
+  sp.fx0 = float(0.5 * W_ - 0.5 + KL_);
+  sp.inv_dx = float(1.0 / dx_);
+  sp.ncol = stride_ - 1;
+  sp.nrow = HF_ + 2 * PADF_ - 1;
+  sp.pad = float(PADF_);
+  sp.zlut = zlut_.data();
+  sp.nz = int(zlut_.size()) - 1;
+  sp.z0 = zlut_z0_;
+  sp.zinv = zlut_inv_;
+  sp.elut = exp_lut_.data();
+  sp.gauss = gauss_.data();
+  SplatRun run;
+  run.tb = hash_[b].data();
+  run.sha = sh[a];
+  run.shb = sh[b];
+  run.shk = sh[k];
+  run.reach = elev_reach_.data();
+  run.amp = elev_amp_.data();
+  run.i2s = elev_i2s_lut_.data();
+  run.rows = H_;
+  run.os = OS_;
+  for (int q = 0; q < 3; ++q) {
+    run.step[q] = float(Ub[q]);
+    run.ja[q] = float(jit * Ua[q]);
+    run.jb[q] = float(jit * Ub[q]);
+    run.jk[q] = float(jit * Uk[q]);
+  }
+  auto reachAt = [&](double z0) {
+    const int r = std::clamp(int(std::floor(z0 / dz_ + 0.5)), 0, H_ - 1);
+    return double(elev_reach_[std::clamp(r - 1, 0, H_ - 1)]) > double(elev_reach_[std::min(r + 1, H_ - 1)])
+               ? double(elev_reach_[std::clamp(r - 1, 0, H_ - 1)])
+               : double(elev_reach_[std::min(r + 1, H_ - 1)]);
+  };
+  const int ib_lo = int(std::floor(lo[b] / h)) - 1, ib_hi = int(std::floor(hi[b] / h)) + 1;
+  for (int ia = int(std::floor(lo[a] / h)) - 1; ia <= int(std::floor(hi[a] / h)) + 1; ++ia) {
+    const uint32_t ha = hash_[a][uint32_t(ia) & kHashMask];
+    for (int ik = int(std::floor(lo[k] / h)) - 1; ik <= int(std::floor(hi[k] / h)) + 1; ++ik) {
+      const Eigen::Vector3d P = U0 + double(ia) * Ua + double(ik) * Uk;
+      int i0 = ib_lo, i1 = ib_hi;
+      if (!runRange(P.x(), Ub.x(), xr + jm.x(), &i0, &i1) || !runRange(P.z() - zmid, Ub.z(), zhalf + jm.z(), &i0, &i1))
+        continue;
+      // the slice half-thickness is convex in depth: its maximum over the run is at an end
+      const double reach_run = std::max(reachAt(P.z() + i0 * Ub.z()), reachAt(P.z() + i1 * Ub.z()));
+      if (!runRange(P.y(), Ub.y(), reach_run + jm.y(), &i0, &i1)) continue;
+      run.n = i1 - i0 + 1;
+      run.ib0 = i0;
+      run.hak = ha ^ hash_[k][uint32_t(ik) & kHashMask];
+      const Eigen::Vector3d B = P + double(i0) * Ub;
+      for (int q = 0; q < 3; ++q) run.base[q] = float(B[q]);
+      splatRun(run, sp);
+    }
+  }
+}
+
+void UltrasoundSimulator::applyReflectivity() {
+  // scatterer strength x the local reflectivity of the image pixel the fine sample lies in
+  for (int r = 0; r < HF_ + 2 * PADF_; ++r) {
+    const int i = std::clamp((r - PADF_) / OS_ - (r < PADF_ ? 1 : 0), 0, H_ - 1);
+    const float* rf = &refl_[static_cast<size_t>(i) * W_];
+    float* fr = &fre_p_[static_cast<size_t>(r) * stride_];
+    float* fi = &fim_p_[static_cast<size_t>(r) * stride_];
+    for (int m = 0; m < stride_; ++m) {
+      const float w = rf[std::clamp(m - KL_, 0, W_ - 1)];
+      fr[m] *= w;
+      fi[m] *= w;
+    }
+  }
+}
+
+void UltrasoundSimulator::columnCoupling(const ContactState& contact) {
+  const int n_lat = static_cast<int>(contact.lateral_coupling.size());
+  for (int j = 0; j < W_; ++j) {
     double cpl = 0.0;
-    if (in.contact.in_contact) {
+    if (contact.in_contact) {
       if (n_lat >= 2) {
         const double x = -0.5 * cfg_.width_m + (j + 0.5) * dx_;
         const double s = std::clamp((x + 0.5 * cfg_.probe_face_lateral_m) / cfg_.probe_face_lateral_m, 0.0, 1.0) *
                          (n_lat - 1);
         const int k0 = std::min(n_lat - 2, static_cast<int>(s));
         const double a = s - k0;
-        cpl = (1 - a) * in.contact.lateral_coupling[k0] + a * in.contact.lateral_coupling[k0 + 1];
+        cpl = (1 - a) * contact.lateral_coupling[k0] + a * contact.lateral_coupling[k0 + 1];
       } else if (n_lat == 1) {
-        cpl = in.contact.lateral_coupling[0];
+        cpl = contact.lateral_coupling[0];
       } else {
-        cpl = in.contact.coupled_fraction > 0.0 ? in.contact.coupled_fraction : 1.0;
+        cpl = contact.coupled_fraction > 0.0 ? contact.coupled_fraction : 1.0;
       }
     }
-    col_att_[j] = static_cast<float>(std::clamp(cpl, 0.0, 1.0));
+    col_att_[j] = col_cpl_[j] = static_cast<float>(std::clamp(cpl, 0.0, 1.0));
   }
-  const double fmhz = cfg_.center_frequency_hz * 1e-6;
-  const double a_gel_db = 2.0 * phantom_.tissue.attenuation_db_per_cm_mhz * fmhz * dz_ * 100.0;  // per row
-  const double a_blood_db = 2.0 * cfg_.blood_attenuation_db_per_cm_mhz * fmhz * dz_ * 100.0;
-  const float step[4] = {float(std::pow(10.0, -a_gel_db / 20.0)), float(std::pow(10.0, -a_blood_db / 20.0)),
-                         0.0f, 0.0f};
+}
+
+void UltrasoundSimulator::formImage(uint64_t noise_seed, UltrasoundFrame* out) {
+  const int W = W_, H = H_;
   out->image.create(H, W, CV_8UC1);
   const bool keep = cfg_.keep_envelope;
   if (keep) out->envelope.create(H, W, CV_32F);
   else out->envelope.release();
-  const size_t noff = static_cast<size_t>((in.noise_seed * 0x9E3779B97F4A7C15ull) >> 40) % kNoisePad;
+  const size_t noff = static_cast<size_t>((noise_seed * 0x9E3779B97F4A7C15ull) >> 40) % kNoisePad;
+  const double fmhz = cfg_.center_frequency_hz * 1e-6;
+  const double a_gel_db = 2.0 * phantom_.tissue.attenuation_db_per_cm_mhz * fmhz * dz_ * 100.0;
+  const double tgc_db_per_row = cfg_.tgc_compensation * a_gel_db;
+  const auto& sl = cfg_.tgc_slider_db;
+  const int KW = 2 * KL_ + 1;
   OutputRowArgs oa;
   oa.W = W;
-  oa.KAW = 2 * KA_ + 1;
-  oa.stride = static_cast<size_t>(stride_);
-  oa.ax_kernel = ax_kernel_.data();
   oa.iqr = iqr_.data();
   oa.iqi = iqi_.data();
+  oa.rev_tex = rev_tex_.data();
+  oa.col_cpl = col_cpl_.data();
   oa.col_att = col_att_.data();
-  oa.step = step;
   oa.lut = lut_.data();
-  const double tgc_db_per_row = cfg_.tgc_compensation * a_gel_db;
+  std::vector<float>& pw = rowr_;  // reused after the lateral filter has read it
   for (int i = 0; i < H; ++i) {
-    oa.tre = &tre_[static_cast<size_t>(i) * stride_ + KL_];
-    oa.tim = &tim_[static_cast<size_t>(i) * stride_ + KL_];
-    oa.tgc = float(std::pow(10.0, tgc_db_per_row * i / 20.0));
+    const size_t top = static_cast<size_t>(i * OS_ + (OS_ - 1) / 2 + PADF_ - KA_) * stride_;
+    axialRow(stride_, 2 * KA_ + 1, stride_, ax_kernel_.data(), &fre_p_[top], &fim_p_[top], rowr_.data(), rowi_.data());
+    lateralRow(W, lat_half_[i], &lat_kernel_[static_cast<size_t>(i) * KW], &rowr_[KL_], &rowi_[KL_], iqr_.data(),
+               iqi_.data());
+    double tgc_db = tgc_db_per_row * i;
+    if (sl.size() == 1) tgc_db += sl[0];
+    if (sl.size() >= 2) {
+      const double s = std::clamp((i + 0.5) / H, 0.0, 1.0) * (sl.size() - 1);
+      const size_t k0 = std::min(sl.size() - 2, static_cast<size_t>(s));
+      tgc_db += sl[k0] + (s - k0) * (sl[k0 + 1] - sl[k0]);
+    }
+    oa.tgc = float(std::pow(10.0, tgc_db / 20.0));
+    oa.gain = oa.tgc * focal_amp_[i];
     oa.nr = &noise_re_[noff + static_cast<size_t>(i) * W];
     oa.ni = &noise_im_[noff + static_cast<size_t>(i) * W];
-    oa.cls = &cls_[static_cast<size_t>(i) * W];
+    oa.rev_c = rev_c_[i];
+    oa.rev_u = rev_u_[i];
+    oa.step = &step_[static_cast<size_t>(i) * W];
+    oa.pw = pw.data();
     oa.img = out->image.ptr<uint8_t>(i);
     oa.env = keep ? out->envelope.ptr<float>(i) : nullptr;
     outputRow(oa);
   }
+}
+
+void UltrasoundSimulator::simulate(const UltrasoundInput& in, UltrasoundFrame* out) {
+  if (!out) throw std::invalid_argument("UltrasoundSimulator::simulate: null output frame");
+  const Eigen::Isometry3d pTu = in.wTp.inverse() * in.wTu;
+  const Eigen::Vector3d o = pTu.translation(), ez = pTu.linear().col(2);
+  // indentation along the beam: the undeformed surface z_p = 0 lies at u z = -delta
+  double delta = 0.0;
+  if (ez.z() < -1e-3) delta = o.z() / ez.z();
+  const double delta_c = std::clamp(delta, 0.0, 0.8 * cfg_.strain_decay_m);
+  const double force = in.contact.in_contact ? std::max(0.0, in.contact.normal_force_n) : 0.0;
+  mapRows(delta_c);
+  classifyVessels(pTu, delta_c, force);
+  reflectivityRows(pTu);
+  buildDepthLut();
+  splatScatterers(pTu);
+  applyReflectivity();
+  columnCoupling(in.contact);
+  formImage(in.noise_seed, out);
 
   out->wTu = in.wTu;
   out->wTp = in.wTp;

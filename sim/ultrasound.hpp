@@ -55,21 +55,51 @@ struct UltrasoundConfig {
   int active_elements = 64;           ///< sub-aperture used per scan line
   double transmit_focus_m = 0.025;
   double receive_f_number_min = 1.5;  ///< dynamic receive aperture grows until it is full
+  /// Lateral beam widening by the apodization of the transmit and receive apertures (a Hann-like
+  /// window widens the main lobe of a uniform aperture by ~1.3-1.6x).
+  double apodization_widening = 1.3;
   /// Display anti-alias filter (pixels, Gaussian sigma) added in quadrature to the PSF: the
   /// scanner low-passes the envelope before decimating to display pixels.
   double display_sigma_px = 0.5;
+  // elevational beam (acoustic lens): the slice has a thickness
+  bool elevation_profile = true;  ///< off: the slice is one scatterer cell thick, uniform weight
+  double elevation_aperture_m = 0.004;  ///< element height
+  double elevation_focus_m = 0.020;     ///< lens focus
+  double elevation_extent_sigmas = 2.0;  ///< scatterers beyond this many two-way sigmas are skipped
+  /// Scatterers are splatted onto rows dz / axial_oversample apart (odd; 3 gives >= 2 samples
+  /// per FWHM of the axial pulse), then filtered and decimated to the image rows.
+  int axial_oversample = 3;
+  /// Focal zone brightness: echo power scales with the elevational beam's concentration,
+  /// sigma_y(focus) / sigma_y(z).
+  bool focal_gain = true;
   // probe face (for the contact pressure and the coupling columns)
   double probe_face_lateral_m = 0.040;
   double probe_face_elevational_m = 0.010;
   // signal chain
   double dynamic_range_db = 50.0;
   double gain_db = -15.0;         ///< mean gel background power sits at gain_db (0 dB = white)
-  double tgc_compensation = 1.0;  ///< fraction of the gel's round-trip attenuation the TGC undoes
-  double noise_floor_db = -90.0;  ///< electronic noise power before TGC, re. gel background
+  double tgc_compensation = 0.9;  ///< fraction of the gel's round-trip attenuation the TGC undoes
+  /// Extra TGC gain (dB) at equally spaced depths from 0 to depth_m (the scanner's sliders,
+  /// linearly interpolated); empty = none.
+  std::vector<double> tgc_slider_db;
+  bool electronic_noise = true;
+  double noise_floor_db = -70.0;  ///< electronic noise power before TGC, re. gel background
   double blood_attenuation_db_per_cm_mhz = 0.15;
   double wall_specular_min = 0.35;  ///< wall echo at grazing incidence / at normal incidence
-  // tissue-fixed scatterer lattice
-  double lattice_spacing_m = 1.0e-4;
+  // reverberation in the lens under the probe face; ring-down when uncoupled
+  bool reverberation = true;
+  double reverb_spacing_m = 0.0009;       ///< apparent depth of one lens round trip
+  int reverb_bounces = 12;
+  double reverb_coupled_amplitude = 0.6;  ///< first band, coupled column, re. gel background
+  double reverb_coupled_decay_db = 6.0;   ///< per bounce
+  double reverb_uncoupled_amplitude = 4.0;  ///< first band, air at the face (ring-down)
+  double reverb_uncoupled_decay_db = 2.5;
+  // refraction shadows below vessel edges (grazing incidence on the wall)
+  bool edge_shadow = true;
+  double edge_shadow_db_per_mm = 6.0;  ///< loss per mm of wall path at grazing incidence
+  // tissue-fixed scatterers: one per lattice cell, jittered inside it
+  double lattice_spacing_m = 2.5e-4;
+  double scatterer_jitter = 1.0;  ///< 1 = uniform over the cell, 0 = at the cell centre
   uint32_t speckle_seed = 0x5eed1234u;
   // compression
   double strain_decay_m = 0.015;  ///< decay length of the axial displacement below the probe
@@ -125,6 +155,8 @@ class UltrasoundSimulator {
   /// excluded.
   double lateralPsfSigma(int row) const { return lat_sigma_m_[row]; }
   double axialPsfSigma() const { return ax_sigma_m_; }
+  /// Two-way elevational beam sigma (m) at image row i (the slice thickness).
+  double elevationPsfSigma(int row) const { return elev_sigma_m_[row]; }
 
   /// Contact pressure (Pa) at undeformed depth d (m) below the surface for normal force F (N):
   /// F / ((L + d)(B + d)), L x B the probe face.
@@ -146,34 +178,58 @@ class UltrasoundSimulator {
   };
 
   void buildLut();
+  void buildKernels();
+  void buildElevation();
+  void buildReverb();
   double displacement(double d, double delta) const;  // axial displacement at depth d
+  void mapRows(double delta_c);
+  void classifyVessels(const Eigen::Isometry3d& pTu, double delta_c, double force);
+  void reflectivityRows(const Eigen::Isometry3d& pTu);
+  void buildDepthLut();
+  void splatScatterers(const Eigen::Isometry3d& pTu);
+  void applyReflectivity();
+  void columnCoupling(const ContactState& contact);
+  void formImage(uint64_t noise_seed, UltrasoundFrame* out);
 
   PhantomSpec phantom_;
   UltrasoundConfig cfg_;
   int W_, H_;        // image columns, rows
-  int KL_, KA_;      // lateral / axial kernel half widths (max)
-  int stride_;       // padded row stride of the scratch buffers
-  double dx_, dz_;
+  int OS_, HF_;      // axial oversampling, fine rows
+  int KL_, KA_;      // lateral half width (max, image px) / axial half width (fine rows)
+  int PADF_;         // fine-grid padding rows
+  int stride_;       // padded row stride of the fine grid (KL_ + W + KL_ + 1)
+  double dx_, dz_, dzf_;
   double ax_sigma_m_;
-  std::vector<double> lat_sigma_m_;
+  std::vector<double> lat_sigma_m_, elev_sigma_m_;
   std::vector<float> lat_kernel_;  // H_ x (2 KL_ + 1), unit L2 norm per row
   std::vector<int> lat_half_;      // per-row half width
-  std::vector<float> ax_kernel_;   // 2 KA_ + 1, unit L2 norm
+  std::vector<float> ax_kernel_;   // 2 KA_ + 1 (fine rows), unit L2 norm
+  std::vector<float> elev_amp_, elev_inv2s2_, elev_reach_;  // per image row
+  std::vector<float> exp_lut_;     // exp(-q), q in [0, q_max]
+  float exp_lut_scale_ = 0.0f;
+  std::vector<float> elev_i2s_lut_;  // elev_inv2s2_ x exp LUT scale
+  std::vector<float> focal_amp_;   // per row amplitude factor (focal gain)
+  std::vector<float> rev_c_, rev_u_, rev_tex_;  // reverberation: row profiles, column texture
   std::vector<float> gauss_;                // complex Gaussian table (re, im interleaved)
-  std::vector<uint32_t> hash_x_, hash_y_, hash_z_;  // tabulation hash of lattice cell indices
+  std::vector<uint32_t> hash_[3];           // tabulation hash of lattice cell indices, per p axis
   std::vector<float> noise_re_, noise_im_;  // complex Gaussian noise field
   std::vector<uint8_t> lut_;                // power (float bits >> 17) -> grey
   std::vector<Segment> segments_;
   // scratch
-  std::vector<float> re_, im_, tre_, tim_;  // padded complex fields
+  std::vector<float> fgrid_;                // fine complex scatterer grid (padded): re, then im
+  size_t fine_n_ = 0;
+  float* fre_p_ = nullptr;
+  float* fim_p_ = nullptr;
+  std::vector<float> rowr_, rowi_;          // one axially filtered row (padded)
   std::vector<float> cosang_;               // wall incidence |cos| per pixel
   std::vector<uint8_t> vcls_;               // vessel class: 0 none, 1 wall, 2 lumen
-  std::vector<uint8_t> cls_;                // attenuation class: 0 gel/wall, 1 lumen, 3 outside
+  std::vector<float> refl_;                 // reflectivity per pixel
+  std::vector<float> step_;                 // per-pixel amplitude transmission (attenuation, shadow)
   std::vector<float> iqr_, iqi_;            // one row of IQ
-  std::vector<int32_t> cell_scratch_;       // one row of lattice cell indices (x, y, z)
-  std::vector<float> refl_scratch_;         // one row of reflectivity
   std::vector<float> row_z0_;               // undeformed u-depth per row
-  std::vector<float> col_att_;              // per-column amplitude factor (attenuation/coupling)
+  std::vector<float> zlut_;                 // undeformed u-depth -> fine row
+  float zlut_z0_ = 0.0f, zlut_inv_ = 0.0f;
+  std::vector<float> col_att_, col_cpl_;    // per-column amplitude factor / coupling
 };
 
 /// The simulator's input from the scene's current state (World::forward or step done):

@@ -107,6 +107,10 @@ TEST_F(UltrasoundTest, RigidVesselStaysRound) {
 TEST_F(UltrasoundTest, HomogeneousEnvelopeIsRayleighLike) {
   UltrasoundConfig cfg;
   cfg.keep_envelope = true;
+  cfg.focal_gain = false;       // depth-independent mean (the statistics pool all depths)
+  cfg.tgc_compensation = 1.0;
+  cfg.electronic_noise = false;
+  cfg.reverberation = false;
   UltrasoundSimulator us(ph_, cfg);
   // transverse view at x = -0.04, lateral span y in [-0.049, -0.011]: no vessel there
   const ContactState c = fullContact(1.0, k());
@@ -195,12 +199,15 @@ TEST_F(UltrasoundTest, MovingThePhantomMovesItsAnatomy) {
 TEST_F(UltrasoundTest, ProbeOffTheGelGivesABlackImage) {
   UltrasoundSimulator us(ph_);
   ContactState off;  // not in contact
+  // no tissue echo: below the ring-down of the lens (first ~10 mm) only TGC-amplified noise,
+  // black at mid depth
+  const int r12 = int(0.012 / us.pixelSpacingAxial()), r30 = int(0.030 / us.pixelSpacingAxial());
   const UltrasoundFrame f = us.simulate(input(probeOnTop(0.0, 0.0, -0.005, true), off));
-  EXPECT_LT(cv::mean(f.image)[0], 1.0);
-  EXPECT_LT(cv::countNonZero(f.image > 20), int(0.005 * f.image.total()));
+  EXPECT_LT(cv::mean(f.image.rowRange(r12, r30))[0], 1.0);
+  EXPECT_LT(cv::countNonZero(f.image.rowRange(r12, r30) > 20), int(0.005 * f.image.total()));
   // hovering 5 mm above the gel although the contact says "coupled": the air gap blocks it
   const UltrasoundFrame g = us.simulate(input(probeOnTop(0.0, 0.0, -0.005, true), fullContact(0.0, k())));
-  EXPECT_LT(cv::mean(g.image)[0], 1.0);
+  EXPECT_LT(cv::mean(g.image.rowRange(r12, r30))[0], 1.0);
 }
 
 TEST_F(UltrasoundTest, PartialContactDarkensTheUncoupledColumns) {
@@ -209,8 +216,9 @@ TEST_F(UltrasoundTest, PartialContactDarkensTheUncoupledColumns) {
   for (size_t i = 0; i < c.lateral_coupling.size(); ++i) c.lateral_coupling[i] = i < 3 ? 0.0 : 1.0;
   const UltrasoundFrame f = us.simulate(input(probeOnTop(-0.04, -0.03, c.indentation_m, true), c));
   const int W = f.image.cols;
-  const double left = cv::mean(f.image.colRange(0, W / 5))[0];
-  const double right = cv::mean(f.image.colRange(W / 2, W))[0];
+  const cv::Mat mid = f.image.rowRange(int(0.012 / f.pixel_spacing_axial_m), int(0.030 / f.pixel_spacing_axial_m));
+  const double left = cv::mean(mid.colRange(0, W / 5))[0];
+  const double right = cv::mean(mid.colRange(W / 2, W))[0];
   std::printf("partial contact: uncoupled side mean %.1f, coupled side mean %.1f\n", left, right);
   EXPECT_LT(left, 2.0);
   EXPECT_GT(right, 100.0);
@@ -222,8 +230,9 @@ TEST_F(UltrasoundTest, TiltedProbeAtTheBlockEdgeIsBlackBeyondTheGel) {
   const ContactState c = fullContact(2.0, k());
   const UltrasoundFrame f = us.simulate(input(probeOnTop(0.075, -0.03, c.indentation_m, false), c));
   const int W = f.image.cols;
-  EXPECT_GT(cv::mean(f.image.colRange(10, W / 2 - 10))[0], 100.0);
-  EXPECT_LT(cv::mean(f.image.colRange(W / 2 + 10, W))[0], 2.0);
+  const cv::Mat mid = f.image.rowRange(int(0.012 / f.pixel_spacing_axial_m), int(0.030 / f.pixel_spacing_axial_m));
+  EXPECT_GT(cv::mean(mid.colRange(10, W / 2 - 10))[0], 100.0);
+  EXPECT_LT(cv::mean(mid.colRange(W / 2 + 10, W))[0], 2.0);
 }
 
 TEST_F(UltrasoundTest, SavesPngWithJsonSidecar) {
