@@ -57,13 +57,13 @@ struct UltrasoundConfig {
   double receive_f_number_min = 1.5;  ///< dynamic receive aperture grows until it is full
   /// Lateral beam widening by the apodization of the transmit and receive apertures (a Hann-like
   /// window widens the main lobe of a uniform aperture by ~1.3-1.6x).
-  double apodization_widening = 1.3;
+  double apodization_widening = 1.5;
   /// Display anti-alias filter (pixels, Gaussian sigma) added in quadrature to the PSF: the
   /// scanner low-passes the envelope before decimating to display pixels.
   double display_sigma_px = 0.5;
   // elevational beam (acoustic lens): the slice has a thickness
   bool elevation_profile = true;  ///< off: the slice is one scatterer cell thick, uniform weight
-  double elevation_aperture_m = 0.004;  ///< element height
+  double elevation_aperture_m = 0.0028;  ///< element height
   double elevation_focus_m = 0.020;     ///< lens focus
   double elevation_extent_sigmas = 2.0;  ///< scatterers beyond this many two-way sigmas are skipped
   /// Scatterers are splatted onto rows dz / axial_oversample apart (odd; 3 gives >= 2 samples
@@ -90,7 +90,7 @@ struct UltrasoundConfig {
   bool reverberation = true;
   double reverb_spacing_m = 0.0009;       ///< apparent depth of one lens round trip
   int reverb_bounces = 12;
-  double reverb_coupled_amplitude = 0.6;  ///< first band, coupled column, re. gel background
+  double reverb_coupled_amplitude = 1.0;  ///< first band, coupled column, re. gel background
   double reverb_coupled_decay_db = 6.0;   ///< per bounce
   double reverb_uncoupled_amplitude = 4.0;  ///< first band, air at the face (ring-down)
   double reverb_uncoupled_decay_db = 2.5;
