@@ -19,9 +19,19 @@ Eigen::Isometry3d probeOnTop(double x, double y, double indentation_m, bool tran
   return T;
 }
 
+/// Model parts, switched off one at a time (state.range(2)) to give the cost of each.
+enum Off { kNone, kElevation, kFocalGain, kNoise, kReverb, kShadow, kOversample, kAllEffects };
+
 void run(benchmark::State& state, bool transverse, bool keep_envelope) {
   const PhantomSpec ph = PhantomSpec::load(std::string(VHMMT_SOURCE_DIR) + "/models/phantom/branched_vessel.yaml");
   UltrasoundConfig cfg;
+  const int off = state.range(2);
+  if (off == kElevation || off == kAllEffects) cfg.elevation_profile = false;
+  if (off == kFocalGain || off == kAllEffects) cfg.focal_gain = false;
+  if (off == kNoise || off == kAllEffects) cfg.electronic_noise = false;
+  if (off == kReverb || off == kAllEffects) cfg.reverberation = false;
+  if (off == kShadow || off == kAllEffects) cfg.edge_shadow = false;
+  if (off == kOversample || off == kAllEffects) cfg.axial_oversample = 1;
   cfg.lateral_px = static_cast<int>(state.range(0));
   cfg.axial_px = static_cast<int>(state.range(1));
   cfg.keep_envelope = keep_envelope;
@@ -51,8 +61,20 @@ void BM_UltrasoundWithEnvelope(benchmark::State& s) { run(s, true, true); }
 
 }  // namespace
 
-BENCHMARK(BM_UltrasoundTransverse)->Args({256, 384})->Args({512, 768})->Unit(benchmark::kMicrosecond);
-BENCHMARK(BM_UltrasoundLongitudinal)->Args({256, 384})->Unit(benchmark::kMicrosecond);
-BENCHMARK(BM_UltrasoundWithEnvelope)->Args({256, 384})->Unit(benchmark::kMicrosecond);
+// third argument: the part switched off (0 none = everything on, 1 elevational profile, 2 focal
+// gain, 3 electronic noise, 4 reverberation, 5 edge shadows, 6 axial oversampling, 7 all of them)
+BENCHMARK(BM_UltrasoundTransverse)
+    ->Args({256, 384, kNone})
+    ->Args({256, 384, kElevation})
+    ->Args({256, 384, kFocalGain})
+    ->Args({256, 384, kNoise})
+    ->Args({256, 384, kReverb})
+    ->Args({256, 384, kShadow})
+    ->Args({256, 384, kOversample})
+    ->Args({256, 384, kAllEffects})
+    ->Args({512, 768, kNone})
+    ->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_UltrasoundLongitudinal)->Args({256, 384, kNone})->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_UltrasoundWithEnvelope)->Args({256, 384, kNone})->Unit(benchmark::kMicrosecond);
 
 BENCHMARK_MAIN();

@@ -356,6 +356,7 @@ void SweepVolume::saveNrrd(const std::string& path) const {
     f << "# vhmmt sweep volume. Space = follower base frame s in mm, written as RAS.\n";
     f << "# 0 = empty (not swept), 1..255 = compounded B-mode intensity.\n";
     f << "type: uint8\ndimension: 3\nspace: right-anterior-superior\n";
+    f << "space units: \"mm\" \"mm\" \"mm\"\n";
     f << "sizes: " << grid_.nx << " " << grid_.ny << " " << grid_.nz << "\n";
     std::snprintf(buf, sizeof(buf),
                   "space directions: (%.12g,%.12g,%.12g) (%.12g,%.12g,%.12g) (%.12g,%.12g,%.12g)\n",

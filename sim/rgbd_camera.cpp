@@ -182,7 +182,7 @@ std::vector<Eigen::Vector3f> depthToPointCloud(const cv::Mat& depth, const Camer
 }
 
 void savePly(const std::string& path, const std::vector<Eigen::Vector3f>& points,
-             const std::vector<std::array<uint8_t, 3>>& colors, bool binary) {
+             const std::vector<std::array<uint8_t, 3>>& colors, bool binary, const std::string& frame) {
   const bool col = !colors.empty();
   if (col && colors.size() != points.size())
     throw std::invalid_argument("savePly(" + path + "): " + std::to_string(colors.size()) + " colours for " +
@@ -192,7 +192,8 @@ void savePly(const std::string& path, const std::vector<Eigen::Vector3f>& points
     std::ofstream o(tmp, std::ios::binary);
     if (!o) throw std::runtime_error("savePly: cannot write " + path);
     o << "ply\nformat " << (binary ? "binary_little_endian" : "ascii") << " 1.0\n";
-    o << "comment vhmmt RGB-D point cloud, camera frame r (x right, y down, z forward), metres\n";
+    o << "comment vhmmt point cloud, metres\n";
+    o << "comment frame " << frame << "\n";
     o << "element vertex " << points.size() << "\n";
     o << "property float x\nproperty float y\nproperty float z\n";
     if (col) o << "property uchar red\nproperty uchar green\nproperty uchar blue\n";

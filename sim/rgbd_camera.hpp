@@ -101,8 +101,10 @@ std::vector<Eigen::Vector3f> depthToPointCloud(const cv::Mat& depth, const Camer
                                                std::vector<std::array<uint8_t, 3>>* colors = nullptr);
 
 /// Writes points (and optional per-point colours, same count) as PLY, ASCII or binary little
-/// endian. Atomic (temp file + rename). @throws std::runtime_error naming the path.
+/// endian; the header names `frame`, the frame the points are expressed in (and metres).
+/// Atomic (temp file + rename). @throws std::runtime_error naming the path.
 void savePly(const std::string& path, const std::vector<Eigen::Vector3f>& points,
-             const std::vector<std::array<uint8_t, 3>>& colors = {}, bool binary = true);
+             const std::vector<std::array<uint8_t, 3>>& colors = {}, bool binary = true,
+             const std::string& frame = "camera frame r (x right, y down, z forward)");
 
 }  // namespace vhmmt::sim

@@ -920,6 +920,41 @@ void UltrasoundSimulator::simulate(const UltrasoundInput& in, UltrasoundFrame* o
   out->in_contact = in.contact.in_contact;
 }
 
+uint32_t pngCrc32(const uint8_t* data, size_t n) {
+  static const auto table = [] {
+    std::vector<uint32_t> t(256);
+    for (uint32_t i = 0; i < 256; ++i) {
+      uint32_t c = i;
+      for (int k = 0; k < 8; ++k) c = (c & 1u) ? 0xEDB88320u ^ (c >> 1) : c >> 1;
+      t[i] = c;
+    }
+    return t;
+  }();
+  uint32_t c = 0xFFFFFFFFu;
+  for (size_t i = 0; i < n; ++i) c = table[(c ^ data[i]) & 0xFFu] ^ (c >> 8);
+  return c ^ 0xFFFFFFFFu;
+}
+
+bool writePngWithPixelSize(const std::string& path, const cv::Mat& image, double dx_m, double dy_m) {
+  std::vector<uint8_t> png;
+  if (!cv::imencode(".png", image, png) || png.size() < 33) return false;
+  // pHYs right after IHDR (8-byte signature + 25-byte IHDR chunk): pixels per metre, unit 1
+  auto be32 = [](std::vector<uint8_t>& v, uint32_t x) {
+    for (int s = 24; s >= 0; s -= 8) v.push_back(uint8_t(x >> s));
+  };
+  std::vector<uint8_t> chunk;
+  be32(chunk, 9);
+  for (char ch : {'p', 'H', 'Y', 's'}) chunk.push_back(uint8_t(ch));
+  be32(chunk, uint32_t(std::lround(1.0 / dx_m)));
+  be32(chunk, uint32_t(std::lround(1.0 / dy_m)));
+  chunk.push_back(1);
+  be32(chunk, pngCrc32(chunk.data() + 4, chunk.size() - 4));
+  png.insert(png.begin() + 33, chunk.begin(), chunk.end());
+  std::ofstream o(path, std::ios::binary);
+  o.write(reinterpret_cast<const char*>(png.data()), std::streamsize(png.size()));
+  return bool(o);
+}
+
 void saveUltrasoundFrame(const std::string& path_png, const UltrasoundFrame& f) {
   if (f.image.empty()) throw std::runtime_error("saveUltrasoundFrame(" + path_png + "): empty image");
   std::string base = path_png;
@@ -928,7 +963,8 @@ void saveUltrasoundFrame(const std::string& path_png, const UltrasoundFrame& f) 
   if (dot != std::string::npos && (slash == std::string::npos || dot > slash)) base = base.substr(0, dot);
   const std::string json_path = base + ".json";
   const std::string tmp_png = base + ".tmp.png";
-  if (!cv::imwrite(tmp_png, f.image) || std::rename(tmp_png.c_str(), path_png.c_str()) != 0) {
+  if (!writePngWithPixelSize(tmp_png, f.image, f.pixel_spacing_lateral_m, f.pixel_spacing_axial_m) ||
+      std::rename(tmp_png.c_str(), path_png.c_str()) != 0) {
     std::remove(tmp_png.c_str());
     throw std::runtime_error("saveUltrasoundFrame: cannot write " + path_png);
   }
@@ -942,6 +978,8 @@ void saveUltrasoundFrame(const std::string& path_png, const UltrasoundFrame& f) 
     o << "  \"rows\": " << f.image.rows << ",\n  \"cols\": " << f.image.cols << ",\n";
     o << "  \"pixel_spacing_m\": {\"lateral\": " << f.pixel_spacing_lateral_m
       << ", \"axial\": " << f.pixel_spacing_axial_m << "},\n";
+    o << "  \"pixel_aspect\": " << f.pixel_spacing_axial_m / f.pixel_spacing_lateral_m
+      << ",\n  \"png_phys\": \"pHYs chunk, pixels per metre: x = 1 / lateral, y = 1 / axial\",\n";
     o << "  \"width_m\": " << f.width_m << ",\n  \"depth_m\": " << f.depth_m << ",\n";
     o << "  \"image_plane\": \"u frame x-z plane; row 0 at the probe face (z = 0), column 0 at x = "
          "-width/2; pixel (i, j) centred at x = -width/2 + (j + 0.5) dx, z = (i + 0.5) dz\",\n";

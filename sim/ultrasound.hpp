@@ -244,7 +244,13 @@ inline UltrasoundInput ultrasoundInputFromWorld(const World& world, uint64_t noi
   return in;
 }
 
-/// Writes the B-mode image as PNG and a JSON sidecar (same path, extension .json) with wTu, wTp,
+/// CRC-32 (ISO 3309, as PNG chunks use it) of n bytes.
+uint32_t pngCrc32(const uint8_t* data, size_t n);
+/// Writes `image` as PNG with a pHYs chunk: dx_m, dy_m = pixel size (m) along columns / rows,
+/// stored as pixels per metre. Not atomic. Returns false if encoding or writing fails.
+bool writePngWithPixelSize(const std::string& path, const cv::Mat& image, double dx_m, double dy_m);
+
+/// Writes the B-mode image as PNG (pHYs chunk: the true pixel size) and a JSON sidecar (same path, extension .json) with wTu, wTp,
 /// pTu (4x4 row-major), time_us, pixel spacing (m), width/depth (m), force (N), indentation (m),
 /// in_contact. Atomic (temp file + rename). @throws std::runtime_error naming the path.
 void saveUltrasoundFrame(const std::string& path_png, const UltrasoundFrame& frame);

@@ -114,6 +114,13 @@ TEST(SweepVolume, NrrdRoundTrip) {
   EXPECT_EQ(n.encoding, "raw");
   EXPECT_EQ(n.space, "right-anterior-superior");
   EXPECT_TRUE(n.space_directions_mm.isApprox(Eigen::Matrix3d::Identity() * 0.4, 1e-9));
+  {  // the unit is a header field, not only a comment (3D Slicer reads 'space units')
+    std::ifstream in(path, std::ios::binary);
+    std::string line, header;
+    while (std::getline(in, line) && !line.empty()) header += line + "\n";
+    EXPECT_NE(header.find("space units: \"mm\" \"mm\" \"mm\"\n"), std::string::npos);
+    EXPECT_NE(header.find("space directions: "), std::string::npos);
+  }
   EXPECT_TRUE(n.space_origin_mm.isApprox(grid.sTv.translation() * 1000.0, 1e-9));
   EXPECT_EQ(n.data.size(), grid.voxelCount());
   for (int t = 0; t < 50; ++t) {

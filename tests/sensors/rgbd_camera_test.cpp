@@ -221,10 +221,12 @@ TEST_F(RgbdCameraTest, PlyExportAsciiAndBinary) {
   const auto dir = std::filesystem::temp_directory_path();
   for (bool binary : {false, true}) {
     const std::string path = (dir / (binary ? "vhmmt_rgbd_b.ply" : "vhmmt_rgbd_a.ply")).string();
-    savePly(path, pts, col, binary);
+    savePly(path, pts, col, binary, binary ? "world frame w" : "camera frame r (x right, y down, z forward)");
     std::ifstream in(path, std::ios::binary);
     std::string line, header;
     while (std::getline(in, line) && line != "end_header") header += line + "\n";
+    // the header names the frame the points are in
+    EXPECT_NE(header.find(binary ? "comment frame world frame w\n" : "comment frame camera frame r"), std::string::npos);
     EXPECT_NE(header.find("element vertex " + std::to_string(pts.size())), std::string::npos);
     EXPECT_NE(header.find(binary ? "binary_little_endian" : "ascii"), std::string::npos);
     if (binary) {

@@ -270,6 +270,41 @@ TEST_F(UltrasoundTest, SavesPngWithJsonSidecar) {
                std::runtime_error);
 }
 
+TEST(UltrasoundPng, CarriesItsPixelSizeInAPhysChunk) {
+  // the CRC is the standard one (check value of "123456789")
+  const char* chk = "123456789";
+  EXPECT_EQ(pngCrc32(reinterpret_cast<const uint8_t*>(chk), 9), 0xCBF43926u);
+  PhantomSpec ph = PhantomSpec::load(test::phantomPath());
+  UltrasoundSimulator us(ph);
+  UltrasoundInput in;
+  in.wTp = ph.wTp;
+  in.wTu = ph.wTp * probeOnTop(-0.03, 0.0, 0.0003, true);
+  in.contact = fullContact(2.0, 6000.0);
+  const UltrasoundFrame f = us.simulate(in);
+  const auto path = std::filesystem::temp_directory_path() / "vhmmt_us_phys.png";
+  saveUltrasoundFrame(path.string(), f);
+  std::ifstream is(path, std::ios::binary);
+  std::vector<uint8_t> b((std::istreambuf_iterator<char>(is)), std::istreambuf_iterator<char>());
+  auto be32 = [&](size_t o) { return uint32_t(b[o]) << 24 | uint32_t(b[o + 1]) << 16 | uint32_t(b[o + 2]) << 8 | b[o + 3]; };
+  bool found = false;
+  for (size_t o = 8; o + 12 <= b.size();) {  // walk the chunks
+    const uint32_t len = be32(o);
+    const std::string type(b.begin() + o + 4, b.begin() + o + 8);
+    ASSERT_LE(o + 12 + len, b.size());
+    EXPECT_EQ(pngCrc32(&b[o + 4], len + 4), be32(o + 8 + len)) << "chunk " << type;
+    if (type == "pHYs") {
+      found = true;
+      ASSERT_EQ(len, 9u);
+      EXPECT_NEAR(1.0 / be32(o + 8), f.pixel_spacing_lateral_m, 1e-7);   // 6737 px/m
+      EXPECT_NEAR(1.0 / be32(o + 12), f.pixel_spacing_axial_m, 1e-7);    // 7680 px/m
+      EXPECT_EQ(b[o + 16], 1);                                            // unit: metre
+    }
+    o += 12 + len;
+  }
+  EXPECT_TRUE(found);
+  EXPECT_EQ(cv::norm(cv::imread(path.string(), cv::IMREAD_GRAYSCALE), f.image, cv::NORM_INF), 0.0);
+}
+
 TEST_F(UltrasoundTest, RejectsBadConfig) {
   UltrasoundConfig cfg;
   cfg.depth_m = -1.0;

@@ -497,7 +497,7 @@ TeleopSummary runTeleop(const Scenario& scen, const std::string& out_dir, const 
     std::vector<Eigen::Vector3f> v;
     for (const auto& p : cloud) v.push_back(p.cast<float>());
     return v;
-  }(), {}, true);
+  }(), {}, true, "follower robot base frame s");
 
   out.preview_ncc_mean = ncc_n ? ncc_sum / ncc_n : 0.0;
   out.preview_ncc_raw_mean = ncc_n ? ncc_raw_sum / ncc_n : 0.0;
