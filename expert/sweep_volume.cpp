@@ -186,6 +186,31 @@ inline void SweepVolume::add(size_t v, float value, float w) {
   weight_[v] += w;
 }
 
+bool SweepVolume::splat(const Eigen::Vector3d& q, float val, float w) {
+  const int n[3] = {grid_.nx, grid_.ny, grid_.nz};
+  const size_t sy = size_t(grid_.nx), sz = size_t(grid_.nx) * size_t(grid_.ny);
+  if (config_.splatting != Splatting::kTrilinear) {
+    const long i = std::lround(q.x()), j = std::lround(q.y()), k = std::lround(q.z());
+    if (i < 0 || j < 0 || k < 0 || i >= n[0] || j >= n[1] || k >= n[2]) return false;
+    add(size_t(i) + sy * size_t(j) + sz * size_t(k), val, w);
+    return true;
+  }
+  const double fx = std::floor(q.x()), fy = std::floor(q.y()), fz = std::floor(q.z());
+  const int i = int(fx), j = int(fy), k = int(fz);
+  if (i < 0 || j < 0 || k < 0 || i + 1 >= n[0] || j + 1 >= n[1] || k + 1 >= n[2]) return false;
+  const float ax = float(q.x() - fx), ay = float(q.y() - fy), az = float(q.z() - fz);
+  const size_t v = size_t(i) + sy * size_t(j) + sz * size_t(k);
+  const float wx[2] = {(1 - ax) * w, ax * w}, wy[2] = {1 - ay, ay}, wz[2] = {1 - az, az};
+  for (int dz = 0; dz < 2; ++dz)
+    for (int dy = 0; dy < 2; ++dy) {
+      const float wyz = wy[dy] * wz[dz];
+      const size_t vb = v + dy * sy + dz * sz;
+      add(vb, val, wx[0] * wyz);
+      add(vb + 1, val, wx[1] * wyz);
+    }
+  return true;
+}
+
 void SweepVolume::integrate(const PosedImage& frame) {
   if (frame.image.empty()) throw std::invalid_argument("SweepVolume::integrate: empty image");
   const ImageGeometry g = frame.geometry();
@@ -214,42 +239,27 @@ void SweepVolume::integrate(const PosedImage& frame) {
     bhi[a] = std::min(n[a] - 1, int(std::ceil(hi[a])) + 1);
     if (blo[a] > bhi[a]) any = false;
   }
+  // elevational samples of the slice profile (Gaussian, to 2.5 sigma), one voxel apart
+  const double sig = config_.slice_sigma_m * inv_h;  // voxels
+  const int M = sig > 0.0 ? int(std::floor(2.5 * sig)) : 0;
+  const Eigen::Vector3d de = vTu.linear().col(1);  // one voxel along u y, in voxels
+  std::vector<float> we(2 * M + 1, 1.0f);
+  double wsum = 0.0;
+  for (int m = -M; m <= M; ++m) wsum += we[m + M] = float(sig > 0.0 ? std::exp(-0.5 * m * m / (sig * sig)) : 1.0);
+  for (float& w : we) w = float(w / wsum);
+  for (int a = 0; a < 3; ++a) {
+    blo[a] = std::max(0, blo[a] - M - 1);
+    bhi[a] = std::min(n[a] - 1, bhi[a] + M + 1);
+  }
   size_t in = 0, out = 0;
   if (any) {
-    const size_t sy = size_t(grid_.nx), sz = size_t(grid_.nx) * size_t(grid_.ny);
-    const bool tri = config_.splatting == Splatting::kTrilinear;
     for (int r = 0; r < g.height; ++r) {
       const uint8_t* px = frame.image.ptr<uint8_t>(r);
       Eigen::Vector3d q = q00 + r * dr;
       for (int c = 0; c < g.width; ++c, q += dc) {
-        const float val = px[c];
-        if (tri) {
-          const double fx = std::floor(q.x()), fy = std::floor(q.y()), fz = std::floor(q.z());
-          const int i = int(fx), j = int(fy), k = int(fz);
-          if (i < 0 || j < 0 || k < 0 || i + 1 >= n[0] || j + 1 >= n[1] || k + 1 >= n[2]) {
-            ++out;
-            continue;
-          }
-          ++in;
-          const float ax = float(q.x() - fx), ay = float(q.y() - fy), az = float(q.z() - fz);
-          const size_t v = size_t(i) + sy * size_t(j) + sz * size_t(k);
-          const float wx[2] = {1 - ax, ax}, wy[2] = {1 - ay, ay}, wz[2] = {1 - az, az};
-          for (int dz = 0; dz < 2; ++dz)
-            for (int dy = 0; dy < 2; ++dy) {
-              const float wyz = wy[dy] * wz[dz];
-              const size_t vb = v + dy * sy + dz * sz;
-              add(vb, val, wx[0] * wyz);
-              add(vb + 1, val, wx[1] * wyz);
-            }
-        } else {
-          const long i = std::lround(q.x()), j = std::lround(q.y()), k = std::lround(q.z());
-          if (i < 0 || j < 0 || k < 0 || i >= n[0] || j >= n[1] || k >= n[2]) {
-            ++out;
-            continue;
-          }
-          ++in;
-          add(size_t(i) + sy * size_t(j) + sz * size_t(k), val, 1.0f);
-        }
+        bool inside = false;
+        for (int m = -M; m <= M; ++m) inside |= splat(q + double(m) * de, float(px[c]), we[m + M]);
+        ++(inside ? in : out);
       }
     }
     if (in > 0) {

@@ -97,6 +97,12 @@ enum class Splatting {
 
 struct SweepVolumeConfig {
   Splatting splatting = Splatting::kTrilinear;
+  /// Slice thickness used in compounding: each pixel is spread along its frame's elevational
+  /// axis (u y) with a Gaussian of this sigma (m), sampled every voxel to 2.5 sigma, so that
+  /// frames ~0.9 mm apart fill the voxels between them without stripes (a Gaussian summed over
+  /// frames d apart ripples by exp(-pi^2 sigma^2 / d^2): 3 % at sigma = 0.6 d; the probe's slice
+  /// is ~0.8 mm FWHM at its elevation focus, docs/ultrasound.md). 0 = an infinitely thin plane.
+  double slice_sigma_m = 0.0005;
   /// 0 = plain mean compounding over all frames. In (0, 1]: "latest wins" weighting — the first
   /// time a new frame touches a voxel, the voxel's accumulated sum and weight are multiplied by
   /// (1 - latest_weight); 1 replaces old content by the newest frame entirely.
@@ -187,6 +193,8 @@ class SweepVolume {
   }
   void touch(int i, int j, int k);
   void add(size_t v, float value, float w);
+  /// Adds one pixel at continuous voxel position q; false if it lies outside the grid.
+  bool splat(const Eigen::Vector3d& q, float value, float w);
 
   VolumeGrid grid_;
   SweepVolumeConfig config_;

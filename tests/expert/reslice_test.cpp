@@ -66,8 +66,8 @@ TEST(Reslice, PixelsBeyondTheSweptRegionAreMarkedEmpty) {
     for (int c = 0; c < g.width; ++c) {
       const Eigen::Vector3d p = sTu * g.pixelToProbe(c, r);
       // swept slab: |y| <= 15 mm, widened with depth by the +-4 deg rocking, + 1 mm for the
-      // hole-fill radius and interpolation support
-      const double edge = 0.015 + std::abs(p.z()) * std::tan(4 * kDeg);
+      // hole-fill radius and interpolation support, + the slice half-thickness of compounding
+      const double edge = 0.015 + std::abs(p.z()) * std::tan(4 * kDeg) + 2.5 * SweepVolumeConfig{}.slice_sigma_m;
       if (std::abs(p.y()) > edge + 0.0010) {
         ++outside_total;
         outside_valid += res.mask(r, c) != 0;

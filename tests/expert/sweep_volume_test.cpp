@@ -74,6 +74,7 @@ TEST(SweepVolume, MarkerVoxelAppearsWhereThePoseSays) {
   for (Splatting sp : {Splatting::kNearest, Splatting::kTrilinear}) {
     SweepVolumeConfig cfg;
     cfg.splatting = sp;
+    cfg.slice_sigma_m = 0.0;  // a thin plane: the marker stays one voxel
     SweepVolume vol(VolumeGrid::fromSweep(frames, 0.0003, 0.002, sRv), cfg);
     for (const auto& f : frames) vol.integrate(f);
     vol.refresh();
@@ -148,6 +149,7 @@ TEST(SweepVolume, HoleFillingClosesGapsBetweenSparseFrames) {
     SweepVolumeConfig cfg;
     cfg.splatting = Splatting::kNearest;
     cfg.fill_radius_vox = radius;
+    cfg.slice_sigma_m = 0.0;  // thin frames: the gaps hole filling has to close
     const SweepVolume vol = SweepVolume::fromSweep(frames, 0.0003, 0.001, cfg);
     // a plane half-way between two frames
     return reslice(vol, downwardProbe({0, 0.0005, 0}), g).coverage;
@@ -228,4 +230,79 @@ TEST(SweepVolume, FramesOutsideTheGridAreDroppedAndCounted) {
   SweepVolumeConfig bad;
   bad.latest_weight = 2.0;
   EXPECT_THROW(SweepVolume(vol.grid(), bad), std::invalid_argument);
+}
+
+namespace {
+/// Speckle-like, tissue-fixed field: 48 plane waves with wavelengths 0.5-2 mm in random
+/// directions (fixed seed), so the tissue has structure finer than the frame spacing.
+struct FineField {
+  std::vector<Eigen::Vector3d> k;
+  std::vector<double> ph;
+  FineField() {
+    uint32_t s = 12345u;
+    auto u = [&] { return (s = s * 1664525u + 1013904223u) / 4294967296.0; };
+    for (int i = 0; i < 48; ++i) {
+      Eigen::Vector3d d(u() - 0.5, u() - 0.5, u() - 0.5);
+      k.push_back(d.normalized() * (6.283185307179586 / (0.0005 + 0.0015 * u())));
+      ph.push_back(6.283185307179586 * u());
+    }
+  }
+  double operator()(const Eigen::Vector3d& p) const {
+    double v = 0.0;
+    for (size_t i = 0; i < k.size(); ++i) v += std::cos(k[i].dot(p) + ph[i]);
+    return std::clamp(128.0 + 12.0 * v, 1.0, 255.0);
+  }
+};
+
+/// What a probe with a slice sees: the field averaged over the elevational beam (Gaussian,
+/// sigma 0.34 mm, the simulator's two-way beam at its elevation focus; u y = -s.y here).
+struct SliceField {
+  FineField f;
+  double operator()(const Eigen::Vector3d& p) const {
+    double v = 0.0, w = 0.0;
+    for (int m = -4; m <= 4; ++m) {
+      const double y = 0.00025 * m, g = std::exp(-0.5 * y * y / (0.00034 * 0.00034));
+      v += g * f(p + Eigen::Vector3d(0, y, 0));
+      w += g;
+    }
+    return v / w;
+  }
+};
+
+/// Stripes: relative amplitude of the Fourier component at the frame spacing of the speckle
+/// variance (per column) along a slice that crosses the frames: a periodic modulation
+/// var(y) = v0 (1 + a cos(2 pi y / d)) gives a. The slice is 16 mm long (18 frame periods).
+double stripeAmplitude(const SweepVolume& vol, double frame_step_m) {
+  const ImageGeometry g = ImageGeometry::centred(160, 100, 0.0001, 0.0001);
+  const ResliceResult r = reslice(vol, downwardProbe({0.0, 0.0, -0.001}, 90 * 3.14159265358979 / 180, 0.0), g);
+  std::vector<double> prof(g.width);
+  double mean = 0.0;
+  for (int c = 0; c < g.width; ++c) {
+    cv::Scalar m, sd;
+    cv::meanStdDev(r.image.col(c), m, sd);
+    mean += (prof[c] = sd[0] * sd[0]) / g.width;
+  }
+  double re = 0.0, im = 0.0;
+  for (int c = 0; c < g.width; ++c) {
+    const double ph = 2 * 3.14159265358979 * c * g.spacing_lateral_m / frame_step_m;
+    re += (prof[c] - mean) * std::cos(ph);
+    im += (prof[c] - mean) * std::sin(ph);
+  }
+  return 2.0 * std::hypot(re, im) / g.width / mean;
+}
+}  // namespace
+
+TEST(SweepVolume, SliceThicknessRemovesStripesAtTheFrameSpacing) {
+  // frames 0.87 mm apart into 0.3 mm voxels (what the teleop sweep does)
+  const double step = 0.00087;
+  const ImageGeometry g = ImageGeometry::centred(96, 64, 0.0002, 0.0002);
+  const auto frames = linearSweep(SliceField(), -0.010, 0.010, step, g);
+  SweepVolumeConfig thin;
+  thin.slice_sigma_m = 0.0;
+  const double with = stripeAmplitude(SweepVolume::fromSweep(frames, 0.0003, 0.002), step);
+  const double without = stripeAmplitude(SweepVolume::fromSweep(frames, 0.0003, 0.002, thin), step);
+  std::printf("speckle-variance modulation at the frame spacing: thin planes %.3f, slice thickness %.3f\n",
+              without, with);
+  EXPECT_GT(without, 0.2);  // the stripes the test must see when they are there
+  EXPECT_LT(with, 0.1);     // stated threshold: < 10 % periodic modulation
 }
