@@ -127,7 +127,11 @@ void ExpertConsole::drawUsPanel(const cv::Rect& r, const char* title, const cv::
     text(canvas_, "no signal", {body.x + body.width / 2 - 40, body.y + body.height / 2}, 0.6, kGrey);
     return;
   }
-  const cv::Rect dst = fitRect(body, img->cols, img->rows);
+  // true aspect: fit the image's physical size (um), not its pixel count
+  const bool metric = in.us_spacing_lateral_m > 0 && in.us_spacing_axial_m > 0;
+  const cv::Rect dst = metric ? fitRect(body, int(std::lround(img->cols * in.us_spacing_lateral_m * 1e6)),
+                                        int(std::lround(img->rows * in.us_spacing_axial_m * 1e6)))
+                              : fitRect(body, img->cols, img->rows);
   cv::Mat bgr, scaled;
   toBgr(*img, bgr);
   cv::resize(bgr, scaled, dst.size(), 0, 0, cv::INTER_LINEAR);

@@ -62,8 +62,12 @@ struct ConsoleInput {
   const cv::Mat* live_us = nullptr;       ///< delayed live ultrasound
   double live_us_age_s = -1;              ///< age of the shown live frame; < 0 = not shown
   const cv::Mat* rgb = nullptr;           ///< delayed RGB stream
-  /// Lateral pixel spacing of the US images (m), for the guides; 0 = guides at +-10 % width.
+  /// Lateral pixel spacing of the US images (m), for the guides and the true aspect; 0 =
+  /// guides at +-10 % width, square pixels.
   double us_spacing_lateral_m = 0.038 / 256;
+  /// Axial pixel spacing of the US images (m): images are drawn at their true aspect
+  /// (dz / dx = 0.88 for the default probe); 0 = square pixels.
+  double us_spacing_axial_m = 0.050 / 384;
 
   const std::vector<Eigen::Vector3d>* points_s = nullptr;  ///< patient point cloud (s, m)
   std::vector<Eigen::Vector3d> robot_commanded_s;  ///< joint positions base..flange (s), ghost

@@ -4,6 +4,8 @@
 
 #include <gtest/gtest.h>
 
+#include <opencv2/imgproc.hpp>
+
 #include <cstdio>
 #include <filesystem>
 #include <memory>
@@ -86,6 +88,44 @@ TEST(Console, ComposesAllPanelsAtTheConfiguredSize) {
   ConsoleConfig tiny;
   tiny.width = tiny.height = 100;
   EXPECT_THROW(ExpertConsole{tiny}, std::invalid_argument);
+}
+
+/// Bounding box of the largest bright blob (the vessel; not the panel's title text).
+cv::Rect largestBright(const cv::Mat3b& panel) {
+  cv::Mat1b grey, bright;
+  cv::cvtColor(panel, grey, cv::COLOR_BGR2GRAY);
+  cv::threshold(grey, bright, 200, 255, cv::THRESH_BINARY);
+  std::vector<std::vector<cv::Point>> cs;
+  cv::findContours(bright, cs, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_NONE);
+  cv::Rect best;
+  for (const auto& c : cs)
+    if (cv::boundingRect(c).area() > best.area()) best = cv::boundingRect(c);
+  return best;
+}
+
+TEST(Console, UltrasoundIsDrawnAtItsTrueAspect) {
+  // a circular vessel of radius 4 mm in a 256 x 384 image of 0.148 x 0.130 mm pixels: an
+  // ellipse in pixels, a circle on the screen (within 2 %)
+  Scene sc;
+  const double dx = 0.038 / 256, dz = 0.050 / 384, r = 0.004;
+  sc.live.setTo(40);
+  cv::ellipse(sc.live, cv::Point(128, 192), cv::Size(int(std::lround(r / dx)), int(std::lround(r / dz))), 0, 0, 360,
+              cv::Scalar(250), cv::FILLED);
+  ConsoleInput in = sc.input(ConsoleMode::kVHMMT);
+  in.us_spacing_lateral_m = dx;
+  in.us_spacing_axial_m = dz;
+  ConsoleConfig cfg;
+  cfg.draw_centre_guides = false;
+  ExpertConsole con(cfg);
+  const cv::Rect bb = largestBright(con.compose(in)(con.liveRect()));
+  ASSERT_GT(bb.width, 20);
+  const double aspect = double(bb.height) / bb.width;
+  std::printf("vessel on screen: %d x %d px, aspect %.3f\n", bb.width, bb.height, aspect);
+  EXPECT_NEAR(aspect, 1.0, 0.02);
+  // square pixels (the old drawing) would make it 14 % too tall
+  in.us_spacing_axial_m = 0.0;
+  const cv::Rect sq = largestBright(con.compose(in)(con.liveRect()));
+  EXPECT_GT(double(sq.height) / sq.width, 1.1);
 }
 
 TEST(Console, PreviewIsCoveredInConventionalMmt) {
