@@ -9,12 +9,16 @@
 //    lateral, y elevational, z along the beam into tissue). Pixel (row i, col j) is centred at
 //    u = (-width/2 + (j + 0.5) dx, 0, (i + 0.5) dz): row 0 touches the probe face, column 0 is at
 //    u's -x side.
-//  - Echo: an IQ-domain COLE-style convolution. Complex scatterer amplitudes come from a
-//    tissue-fixed lattice in the phantom frame p (hash of the lattice cell, so the same tissue
-//    point looks the same from any view), scaled by the local reflectivity (gel background,
-//    bright vessel walls with a specular angle term, anechoic lumen), then convolved with a
-//    separable Gaussian PSF: the baseband envelope of a Gaussian-modulated pulse axially and a
+//  - Echo: tissue-fixed point scatterers (one per cell of a lattice fixed in the phantom frame p,
+//    position jittered over the cell and complex Gaussian amplitude from a hash of the cell, so
+//    the same tissue looks the same from any view, with no lattice artefacts), scaled by the
+//    local reflectivity (gel background, bright vessel walls with a specular angle term,
+//    anechoic lumen), weighted by the two-way elevational beam of the lens (slice thickness) and
+//    splatted at their continuous positions onto an axially oversampled grid, then filtered by
+//    a separable Gaussian PSF: the baseband envelope of a Gaussian-modulated pulse axially and a
 //    depth-dependent two-way (transmit x receive) Gaussian beam laterally.
+//  - Focal-zone brightness, partial TGC with sliders, electronic noise floor, lens reverberation
+//    and ring-down when uncoupled, refraction shadows below vessel edges: config switches.
 //  - Frequency-dependent attenuation along each scan line (gel and blood rates: posterior
 //    enhancement below lumens), time-gain compensation of the gel rate, additive electronic
 //    noise amplified by the TGC, log compression over a dynamic range through a lookup table.
