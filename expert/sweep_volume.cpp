@@ -211,7 +211,7 @@ bool SweepVolume::splat(const Eigen::Vector3d& q, float val, float w) {
   return true;
 }
 
-void SweepVolume::integrate(const PosedImage& frame) {
+void SweepVolume::integrate(const PosedImage& frame, double slice_sigma_m) {
   if (frame.image.empty()) throw std::invalid_argument("SweepVolume::integrate: empty image");
   const ImageGeometry g = frame.geometry();
   g.validate();
@@ -240,7 +240,7 @@ void SweepVolume::integrate(const PosedImage& frame) {
     if (blo[a] > bhi[a]) any = false;
   }
   // elevational samples of the slice profile (Gaussian, to 2.5 sigma), one voxel apart
-  const double sig = config_.slice_sigma_m * inv_h;  // voxels
+  const double sig = std::max(0.0, slice_sigma_m) * inv_h;  // voxels
   const int M = sig > 0.0 ? int(std::floor(2.5 * sig)) : 0;
   const Eigen::Vector3d de = vTu.linear().col(1);  // one voxel along u y, in voxels
   std::vector<float> we(2 * M + 1, 1.0f);

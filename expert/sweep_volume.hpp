@@ -103,6 +103,10 @@ struct SweepVolumeConfig {
   /// frames d apart ripples by exp(-pi^2 sigma^2 / d^2): 3 % at sigma = 0.6 d; the probe's slice
   /// is ~0.8 mm FWHM at its elevation focus, docs/ultrasound.md). 0 = an infinitely thin plane.
   double slice_sigma_m = 0.0005;
+  /// Slice sigma for integrateLive() (m). 0 (default): live frames are integrated as thin planes
+  /// (~14x cheaper: 1.5 ms instead of ~20 ms per frame here); they refresh the content around
+  /// the probe, where stripes between sweep frames do not arise.
+  double live_slice_sigma_m = 0.0;
   /// 0 = plain mean compounding over all frames. In (0, 1]: "latest wins" weighting — the first
   /// time a new frame touches a voxel, the voxel's accumulated sum and weight are multiplied by
   /// (1 - latest_weight); 1 replaces old content by the newest frame entirely.
@@ -140,11 +144,13 @@ class SweepVolume {
   /// Accumulates one frame (pixels outside the grid are dropped and counted). The display
   /// volume is not updated until refresh(). Throws std::invalid_argument on an empty image or
   /// non-positive spacing.
-  void integrate(const PosedImage& frame);
-  /// Integrate + refresh of the touched region with live_fill_radius_vox: the call for each
-  /// incoming live frame.
+  void integrate(const PosedImage& frame) { integrate(frame, config_.slice_sigma_m); }
+  /// Same with an explicit slice sigma (m; 0 = thin plane).
+  void integrate(const PosedImage& frame, double slice_sigma_m);
+  /// Integrate (live_slice_sigma_m) + refresh of the touched region with live_fill_radius_vox:
+  /// the call for each incoming live frame.
   void integrateLive(const PosedImage& frame) {
-    integrate(frame);
+    integrate(frame, config_.live_slice_sigma_m);
     refresh(config_.live_fill_radius_vox);
   }
   /// Recomputes display voxels (mean, then hole filling with fill_radius_vox) in the region

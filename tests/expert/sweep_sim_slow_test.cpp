@@ -87,8 +87,9 @@ TEST(SweepWithSimulator, ObliquePreviewMatchesSimulatedFrame) {
                                            truth.pixel_spacing_axial_m);
   const ResliceResult res = reslice(vol, wTu, g);
   const double ncc_raw = normalizedCrossCorrelation(res.image, truth.image, res.mask);
-  // speckle from a tissue-fixed lattice decorrelates within a fraction of a mm off-plane, so the
-  // compounded volume keeps the anatomy, not the speckle: compare at the scale of the anatomy too
+  // raw (unblurred) preview against the live image: the speckle decorrelates over the slice
+  // thickness (~0.8 mm FWHM), so frames 0.5 mm apart keep much of it (0.68 measured; the
+  // anatomy-scale comparison below is the other half of the check)
   cv::Mat a, b;
   cv::GaussianBlur(res.image, a, cv::Size(), 4.0);
   cv::GaussianBlur(truth.image, b, cv::Size(), 4.0);
@@ -98,7 +99,7 @@ TEST(SweepWithSimulator, ObliquePreviewMatchesSimulatedFrame) {
   std::printf("simulator oblique preview: coverage %.3f NCC raw %.3f, NCC smoothed (sigma 4 px) %.3f\n",
               res.coverage, ncc_raw, ncc_smooth);
   EXPECT_GT(res.coverage, 0.9);
-  EXPECT_GT(ncc_raw, 0.3);
+  EXPECT_GT(ncc_raw, 0.6);
   EXPECT_GE(ncc_smooth, 0.8);
 
   // the paper's metric on both images: the preview must show the vessel where the real frame

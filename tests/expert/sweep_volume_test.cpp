@@ -205,9 +205,7 @@ TEST(SweepVolume, LiveFramesUpdateTheVolume) {
     if (lw == 1.0) {
       EXPECT_NEAR(mean_at, 200.0, 2.0);  // latest wins
     } else {
-      // mixed with the sweep's content (mean ~128): with the slice profile (sigma 0.5 mm, voxels
-      // and frames 0.3 mm apart) the live plane has weight ~0.24 against ~1 of the sweep -> ~142
-      EXPECT_GT(mean_at, 134.0);
+      EXPECT_GT(mean_at, 140.0);  // mixed with the sweep's content (mean ~128), thin live plane
       EXPECT_LT(mean_at, 190.0);
     }
     // far away from the live plane nothing changed
