@@ -56,7 +56,9 @@ TEST(RgbdWorld, UltrasoundFromWorldState) {
   ASSERT_EQ(f.image.rows, 384);
   ASSERT_EQ(f.image.cols, 256);
   if (!world.contact().in_contact) {
-    EXPECT_LT(cv::mean(f.image)[0], 1.0);  // probe in the air: black
+    // probe in the air: no tissue echo below the lens ring-down (first ~10 mm), black at mid depth
+    const cv::Mat mid = f.image.rowRange(int(0.012 / f.pixel_spacing_axial_m), int(0.030 / f.pixel_spacing_axial_m));
+    EXPECT_LT(cv::mean(mid)[0], 1.0);
   }
   EXPECT_EQ(f.time_us, world.timeUs());
 }
