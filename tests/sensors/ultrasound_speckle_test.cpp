@@ -105,8 +105,12 @@ TEST_F(SpeckleTest, DecorrelationFollowsThePsfInAnyOrientation) {
     // smooth: no rise beyond the estimator noise (+-0.1 in the decorrelated tail), and no jump
     // between neighbouring displacements
     for (size_t i = 1; i < d_mm.size(); ++i) {
-      if (k.lat[i - 1] > 0.15) EXPECT_LT(k.lat[i] - k.lat[i - 1], 0.05) << "yaw " << yaws[o] << " d " << d_mm[i];
-      if (k.elev[i - 1] > 0.15) EXPECT_LT(k.elev[i] - k.elev[i - 1], 0.05) << "yaw " << yaws[o] << " d " << d_mm[i];
+      if (k.lat[i - 1] > 0.15) {
+        EXPECT_LT(k.lat[i] - k.lat[i - 1], 0.05) << "yaw " << yaws[o] << " d " << d_mm[i];
+      }
+      if (k.elev[i - 1] > 0.15) {
+        EXPECT_LT(k.elev[i] - k.elev[i - 1], 0.05) << "yaw " << yaws[o] << " d " << d_mm[i];
+      }
       if (d_mm[i] <= 0.1) {
         EXPECT_LT(k.lat[i - 1] - k.lat[i], 0.25) << "lateral jump at " << d_mm[i];
         EXPECT_LT(k.elev[i - 1] - k.elev[i], 0.25) << "elevational jump at " << d_mm[i];
