@@ -197,7 +197,7 @@ void TeleopRun::finish(RunSummary& sum) {
     p_.expert.volume->saveNrrd((fs::path(out_) / "sweep.nrrd").string());
     std::vector<Eigen::Vector3f> v;
     for (const auto& p : p_.patient.cloud_s) v.push_back(p.cast<float>());
-    sim::savePly((fs::path(out_) / "cloud.ply").string(), v, {}, true);
+    sim::savePly((fs::path(out_) / "cloud.ply").string(), v, {}, true, "follower robot base frame s");
   }
   sum.scenario = s_.source;
   sum.name = s_.name;
