@@ -49,6 +49,7 @@ add_subdirectory(controllers)  # vhmmt::controllers  (Eigen, urdfdom; never MuJo
 add_subdirectory(sim)          # vhmmt::sim          (MuJoCo, OSMesa)
 add_subdirectory(expert)       # vhmmt::expert
 add_subdirectory(chain)        # vhmmt::chain        (the teleoperation chain as stations)
+add_subdirectory(operator)     # vhmmt::operator     (the simulated sonographer; never sim/)
 add_subdirectory(tools)        # the vhmmt CLI
 
 if(VHMMT_BUILD_TESTS)

@@ -5,5 +5,8 @@ foreach(src ${BENCH_SRC})
   add_executable(${name} ${src})
   target_link_libraries(${name} PRIVATE vhmmt::runner vhmmt::sim vhmmt::expert vhmmt::controllers vhmmt::comm
                         benchmark::benchmark)
+  if(TARGET vhmmt::operator)
+    target_link_libraries(${name} PRIVATE vhmmt::operator)
+  endif()
   target_compile_definitions(${name} PRIVATE VHMMT_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 endforeach()

@@ -11,6 +11,9 @@ foreach(src ${TEST_SRC})
   add_executable(${target} ${src})
   target_link_libraries(${target} PRIVATE vhmmt::runner vhmmt::sim vhmmt::expert vhmmt::controllers vhmmt::comm
                         GTest::gtest GTest::gtest_main GTest::gmock)
+  if(TARGET vhmmt::operator)
+    target_link_libraries(${target} PRIVATE vhmmt::operator)
+  endif()
   target_compile_definitions(${target} PRIVATE VHMMT_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
                              VHMMT_BIN_DIR="${CMAKE_BINARY_DIR}/bin")
   set(labels ${area})

@@ -1,0 +1,32 @@
+// The scenario's `operator:` section (briefs/task_schema.md), parsed strictly: unknown keys are
+// errors naming the key. Keys (defaults = the field initialisers of the structs named):
+//   type: scripted | sonographer        (scripted = the chain's own waypoint script)
+//   subject_seed: 7                     draws the subject (drawSubject) and seeds its noise
+//   subject: {fitts_a_s: ..., ...}      explicit SubjectParams values (override the draw)
+//   task: {step_timeout_s: .., hold_s: .., branch_view_x_m: ..}   TaskConfig
+#pragma once
+
+#include <string>
+
+#include <yaml-cpp/yaml.h>
+
+#include "chain/operator.hpp"
+#include "operator/sonographer.hpp"
+
+namespace vhmmt::op {
+
+struct OperatorSpec {
+  std::string type = "scripted";
+  SonographerConfig sonographer;
+};
+
+/// @throws vhmmt::ConfigError naming `source`, the key and the value.
+OperatorSpec parseOperatorSection(const YAML::Node& operator_section, const std::string& source);
+
+/// The operator for the scenario's `operator:` section; the layout is read from the scenario's
+/// phantom file (its published layout). Returns nullptr for type scripted (the chain keeps its
+/// waypoint operator). @throws vhmmt::ConfigError.
+chain::OperatorPtr makeOperator(const YAML::Node& operator_section, const std::string& phantom_path,
+                                const std::string& source = "scenario operator section");
+
+}  // namespace vhmmt::op
