@@ -39,16 +39,19 @@ double MotorSystem::moveBy(const Eigen::Vector3d& d, double width_m, double t_s)
   finishMove();
   const double dist = d.head<2>().norm(), rot = std::fabs(d.z()) * kRotationLeverM;
   const double D = std::max(dist, rot);
-  // signal-dependent noise (Harris & Wolpert): SD proportional to the amplitude, plus a floor
-  const double sd = s_.motor_noise_floor_m + s_.motor_noise_frac * dist;
-  const double sd_rot = s_.motor_noise_frac * std::fabs(d.z()) + 0.25 * s_.yaw_noise_rad;
+  const double T = fittsTime(s_.fitts_a_s, s_.fitts_b_s_per_bit, D, width_m);
+  // signal-dependent noise (Harris & Wolpert): SD proportional to the amplitude, and (Meyer et
+  // al.'s stochastic submovements) inversely to the duration, relative to a 1-bit move; plus a floor
+  const double speed = std::min(1.0, (s_.fitts_a_s + s_.fitts_b_s_per_bit) / T);
+  const double sd = s_.motor_noise_floor_m + s_.motor_noise_frac * dist * speed;
+  const double sd_rot = s_.motor_noise_frac * std::fabs(d.z()) * speed + 0.25 * s_.yaw_noise_rad;
   Eigen::Vector3d exec = d;
   exec.x() += sd * n01_(rng_);
   exec.y() += sd * n01_(rng_);
   exec.z() += sd_rot * n01_(rng_);
   move_.delta = exec;
   move_.t0_s = t_s;
-  move_.duration_s = fittsTime(s_.fitts_a_s, s_.fitts_b_s_per_bit, D, width_m);
+  move_.duration_s = T;
   move_.active = true;
   ++submovements_;
   return move_.duration_s;

@@ -17,7 +17,7 @@ struct SubjectParams {
   double fitts_b_s_per_bit = 0.15;      ///< Fitts slope b (s/bit)
   double reaction_time_s = 0.25;        ///< visual reaction time (s)
   double motor_noise_frac = 0.05;       ///< end-point SD / movement amplitude (signal-dependent)
-  double motor_noise_floor_m = 0.0003;  ///< end-point SD of a tiny movement (m)
+  double motor_noise_floor_m = 0.0001;  ///< end-point SD of a tiny movement (m)
   double tremor_amplitude_m = 0.0001;   ///< physiological tremor amplitude (m)
   double tremor_frequency_hz = 10.0;    ///< tremor frequency (Hz)
   double perception_noise_m = 0.0006;   ///< SD of a judged lateral position on the image (m)
@@ -42,7 +42,7 @@ struct SubjectDistribution {
   ParamSpread fitts_b_s_per_bit{0.03, 0.07, 0.3};
   ParamSpread reaction_time_s{0.04, 0.15, 0.45};
   ParamSpread motor_noise_frac{0.015, 0.01, 0.12};
-  ParamSpread motor_noise_floor_m{0.0001, 0.0001, 0.001};
+  ParamSpread motor_noise_floor_m{0.00003, 0.00003, 0.0005};
   ParamSpread tremor_amplitude_m{0.00003, 0.00002, 0.0003};
   ParamSpread tremor_frequency_hz{1.0, 8.0, 12.0};
   ParamSpread perception_noise_m{0.0002, 0.0002, 0.0015};

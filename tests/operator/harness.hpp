@@ -10,6 +10,7 @@
 
 #include <chrono>
 #include <ctime>
+#include <malloc.h>
 #include <deque>
 #include <functional>
 #include <memory>
@@ -20,6 +21,8 @@
 #include "sim/phantom.hpp"
 #include "sim/ultrasound.hpp"
 
+#include <opencv2/core/utility.hpp>
+
 namespace vhmmt::op::test {
 
 inline std::string phantomPath() { return std::string(VHMMT_SOURCE_DIR) + "/models/phantom/branched_vessel.yaml"; }
@@ -29,6 +32,7 @@ struct HarnessConfig {
   double delay_s = 0.0;              ///< one-way delay
   double act_period_s = 1.0 / 30.0;  ///< operator rate
   double live_period_s = 1.0 / 15.0; ///< live ultrasound stream rate
+  double preview_period_s = 1.0 / 15.0;  ///< preview re-slice rate
   double duration_s = 900.0;         ///< task timeout
   double fixture_stiffness_n_per_m = 600.0;
   double max_device_force_n = 7.9;
@@ -76,7 +80,7 @@ class KinematicPlant {
   bool indexing_ = false;
   std::deque<std::pair<double, Eigen::Isometry3d>> history_;  ///< commanded sTu over time
   chain::ShownImage live_, preview_;
-  double next_live_s_ = 0.0;
+  double next_live_s_ = 0.0, next_preview_s_ = 0.0;
   std::int64_t live_seq_ = 0, preview_seq_ = 0;
 };
 
@@ -107,6 +111,10 @@ inline Eigen::Isometry3d probeDown(const Eigen::Vector3d& p, double psi) {
 }
 
 inline KinematicPlant::KinematicPlant(const HarnessConfig& cfg) : cfg_(cfg) {
+  cv::setNumThreads(1);  // one subject-condition per core (OpenCV's thread pool only adds overhead)
+  // image-sized temporaries are reused from the heap instead of mmap/munmap (page faults) per call
+  mallopt(M_MMAP_THRESHOLD, 64 << 20);
+  mallopt(M_TRIM_THRESHOLD, 256 << 20);
   ph_ = sim::PhantomSpec::load(phantomPath());
   const Eigen::Isometry3d wTp_nominal = ph_.wTp;
   ph_.wTp = ph_.wTp * cfg_.phantom_offset;
@@ -167,7 +175,8 @@ inline chain::Percept KinematicPlant::percept(double t) {
     live_.seq = ++live_seq_;
   }
   p.live_us = live_;
-  if (cfg_.mode == expert::ConsoleMode::kVHMMT) {
+  if (cfg_.mode == expert::ConsoleMode::kVHMMT && t + 1e-9 >= next_preview_s_) {
+    next_preview_s_ += cfg_.preview_period_s;
     Eigen::Isometry3d plane = sTu_cmd_;  // the re-sliced plane: on or below the surface
     const double pen = penetration(plane);
     if (pen > -1.0 && pen < 0) plane.translation() += (ph_.wTp.linear() * Eigen::Vector3d::UnitZ()) * pen;
@@ -175,8 +184,8 @@ inline chain::Percept KinematicPlant::percept(double t) {
     preview_.spacing_lateral_m = frame_.pixel_spacing_lateral_m;
     preview_.spacing_axial_m = frame_.pixel_spacing_axial_m;
     preview_.seq = ++preview_seq_;
-    p.preview = preview_;
   }
+  if (cfg_.mode == expert::ConsoleMode::kVHMMT) p.preview = preview_;
   p.device.utime = p.utime;
   p.device.mTh = mTh_;
   const double pen = indexing_ ? -1.0 : penetration(sTu_cmd_);

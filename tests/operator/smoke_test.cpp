@@ -15,6 +15,7 @@ TEST(Smoke, One) {
   op::SonographerConfig c;
   c.seed = sd ? std::atoi(sd) : 1;
   c.subject = op::drawSubject(c.seed);
+  if (std::getenv("FT")) c.subject.force_target_n = std::atof(std::getenv("FT"));
   op::Sonographer s(op::PhantomLayout::load(op::test::phantomPath()), c);
   op::test::KinematicPlant plant(hc);
   double next = 0;

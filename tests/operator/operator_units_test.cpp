@@ -1,0 +1,144 @@
+// Unit checks of the operator room against independent truth: the phantom-pose fit on a synthetic
+// cloud of a moved block, image perception on simulated B-mode frames with known geometry, the
+// minimum-jerk profile and Fitts' time (closed forms), the subject draw and the strict loader.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "comm/config.hpp"
+#include "operator/layout.hpp"
+#include "operator/loader.hpp"
+#include "operator/motor.hpp"
+#include "operator/perception.hpp"
+#include "operator/subject.hpp"
+#include "tests/operator/harness.hpp"
+
+using namespace vhmmt;
+using namespace vhmmt::op;
+
+TEST(Layout, ReadsThePublishedLayoutFromThePhantomFile) {
+  const PhantomLayout L = PhantomLayout::load(test::phantomPath());
+  const sim::PhantomSpec ph = sim::PhantomSpec::load(test::phantomPath());  // the simulator's reader
+  ASSERT_EQ(L.vessels.size(), ph.vessels.size());
+  EXPECT_DOUBLE_EQ(L.vessel("branch").radius_m, ph.vessels[1].radius_m);
+  EXPECT_DOUBLE_EQ(L.view_switch_x_m, ph.view_switch_x_m);
+  EXPECT_DOUBLE_EQ(L.sweep_min_x_m[1], ph.sweep_min_x_m[1]);
+  Eigen::Vector2d dir;
+  const Eigen::Vector3d c = centerlineAtX(L.vessel("branch"), 0.0375, &dir);
+  EXPECT_NEAR(c.y(), 0.5 * (0.010 - 0.025), 1e-12);  // midpoint of the branch's segment
+  EXPECT_NEAR(std::atan2(dir.y(), dir.x()), std::atan2(-0.035, 0.075), 1e-12);
+  EXPECT_THROW(L.vessel("aorta"), std::out_of_range);
+}
+
+TEST(Layout, EstimatesAMovedRotatedBlockFromItsPointCloud) {
+  sim::PhantomSpec ph = sim::PhantomSpec::load(test::phantomPath());
+  const Eigen::Isometry3d wTp = Eigen::Translation3d(0.47, 0.03, 0.06) *
+                                Eigen::AngleAxisd(0.2, Eigen::Vector3d::UnitZ());
+  Eigen::Isometry3d est;
+  ASSERT_TRUE(estimatePhantomPose(test::blockCloud(ph, wTp), &est));
+  EXPECT_LT((est.translation() - wTp.translation()).norm(), 0.0015);
+  EXPECT_NEAR(std::atan2(est.linear()(1, 0), est.linear()(0, 0)), 0.2, 0.01);
+  EXPECT_FALSE(estimatePhantomPose({Eigen::Vector3d::Zero()}, &est));
+}
+
+namespace {
+chain::ShownImage shown(test::KinematicPlant& plant, double x, double y, double psi, double force_pen) {
+  const Eigen::Isometry3d wTu = plant.phantom().wTp * test::probeDown(Eigen::Vector3d(x, y, -force_pen), psi);
+  chain::ShownImage s;
+  s.image = plant.render(wTu, true, 3).clone();
+  s.spacing_lateral_m = 0.038 / 256;
+  s.spacing_axial_m = 0.050 / 384;
+  return s;
+}
+}  // namespace
+
+TEST(Perception, ReadsLumenOffsetViewTypeAndBifurcationFromSimulatedImages) {
+  test::KinematicPlant plant(test::HarnessConfig{});
+  const double r = 0.004;
+  // transverse over the large vessel (y = 0.010), probe 5 mm to -y: the lumen appears at
+  // u x = +p y ... 5 mm right of the centre line
+  ImageObservation o = observeImage(shown(plant, -0.04, 0.005, M_PI / 2, 0.0005), 0.0, r);
+  ASSERT_TRUE(o.coupled);
+  ASSERT_GE(o.n_lumens, 1);
+  EXPECT_NEAR(o.lumen[0].lateral_m, 0.005, 0.0007);
+  EXPECT_NEAR(o.lumen[0].depth_m, 0.020, 0.0015);
+  EXPECT_FALSE(o.longitudinal);
+  EXPECT_FALSE(o.bifurcation);
+  // longitudinal over the large vessel: a band
+  o = observeImage(shown(plant, -0.05, 0.010, 0.0, 0.0005), 0.0, r);
+  EXPECT_TRUE(o.longitudinal);
+  EXPECT_GT(o.lumen[0].half_height_m, 0.6 * r);
+  // transverse past the fork (x = 0.02): two lumens
+  o = observeImage(shown(plant, 0.02, 0.005, M_PI / 2, 0.0005), 0.0, r);
+  EXPECT_TRUE(o.bifurcation);
+  EXPECT_EQ(o.n_lumens, 2);
+  // in the air: nothing coupled
+  o = observeImage(shown(plant, 0.0, 0.0, 0.0, -0.01), 0.0, r);
+  EXPECT_FALSE(o.coupled);
+}
+
+TEST(Motor, MinimumJerkAndFittsClosedForms) {
+  EXPECT_DOUBLE_EQ(minimumJerk(0.0), 0.0);
+  EXPECT_DOUBLE_EQ(minimumJerk(1.0), 1.0);
+  EXPECT_DOUBLE_EQ(minimumJerk(0.5), 0.5);
+  EXPECT_NEAR(minimumJerk(0.25), 10 * std::pow(0.25, 3) - 15 * std::pow(0.25, 4) + 6 * std::pow(0.25, 5), 1e-15);
+  EXPECT_DOUBLE_EQ(fittsTime(0.2, 0.1, 0.07, 0.01), 0.2 + 0.1 * 3.0);
+}
+
+TEST(Motor, EndPointScatterGrowsWithAmplitude) {
+  SubjectParams s;
+  auto spread = [&](double D) {
+    double ss = 0;
+    for (int k = 0; k < 400; ++k) {
+      MotorSystem m(s, std::uint64_t(k + 1));
+      m.reset(Eigen::Vector3d::Zero(), 0.0, 0.0);
+      m.moveBy(Eigen::Vector3d(D, 0, 0), 0.01, 0.0);
+      const double e = m.q(100.0).x() - D;
+      ss += e * e;
+    }
+    return std::sqrt(ss / 400);
+  };
+  const double s1 = spread(0.01), s2 = spread(0.08);
+  EXPECT_GT(s2, 2.0 * s1);  // signal-dependent noise
+  EXPECT_GT(s1, 0.5 * s.motor_noise_floor_m);
+}
+
+TEST(Motor, PressingSettlesOnTheAimedFeltForce) {
+  SubjectParams s;
+  s.force_variability = 0.0;
+  MotorSystem m(s, 1);
+  m.reset(Eigen::Vector3d::Zero(), -0.01, 0.0);  // 1 cm above the surface
+  double t = 0;
+  for (; t < 20; t += 1.0 / 30) m.update(t, 600.0 * std::max(0.0, m.depth()), false);
+  EXPECT_NEAR(600.0 * m.depth(), s.force_target_n, 0.02);
+}
+
+TEST(Subject, DrawIsDeterministicBoundedAndVaries) {
+  const SubjectParams a = drawSubject(3), b = drawSubject(3), c = drawSubject(4);
+  EXPECT_EQ(toJson(a), toJson(b));
+  EXPECT_NE(toJson(a), toJson(c));
+  const SubjectDistribution d;
+  SubjectParams x = a;
+  for (const std::string& n : subjectParamNames()) {
+    const ParamSpread* p = paramSpread(d, n);
+    EXPECT_GE(*subjectParam(x, n), p->lo) << n;
+    EXPECT_LE(*subjectParam(x, n), p->hi) << n;
+  }
+}
+
+TEST(Loader, StrictOperatorSection) {
+  const auto spec = parseOperatorSection(YAML::Load("{type: sonographer, subject_seed: 7, subject: {fitts_a_s: 0.3}}"), "s.yaml");
+  EXPECT_EQ(spec.type, "sonographer");
+  EXPECT_EQ(spec.sonographer.seed, 7u);
+  EXPECT_DOUBLE_EQ(spec.sonographer.subject.fitts_a_s, 0.3);
+  EXPECT_DOUBLE_EQ(spec.sonographer.subject.reaction_time_s, drawSubject(7).reaction_time_s);
+  try {
+    parseOperatorSection(YAML::Load("{type: sonographer, subject: {fitts_z: 1}}"), "s.yaml");
+    FAIL() << "unknown key accepted";
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("operator.subject.fitts_z"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(parseOperatorSection(YAML::Load("{type: robot}"), "s.yaml"), ConfigError);
+  EXPECT_EQ(makeOperator(YAML::Load("{type: scripted}"), test::phantomPath()), nullptr);
+  EXPECT_NE(makeOperator(YAML::Load("{type: sonographer}"), test::phantomPath()), nullptr);
+}
