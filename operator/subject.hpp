@@ -24,7 +24,7 @@ struct SubjectParams {
   double layout_error_m = 0.004;        ///< SD of where the subject believes a vessel lies (m)
   double yaw_noise_rad = 0.035;         ///< SD of a set probe rotation about the beam (rad)
   double wait_factor = 1.0;             ///< waits until the image is this many delays past the move
-  double force_target_n = 0.8;          ///< felt pressing force aimed at (N, device)
+  double force_target_n = 0.4;          ///< felt pressing force aimed at (N, device)
   double force_variability = 0.15;      ///< SD of the aimed force / its mean (slow drift)
   double force_gain_m_per_ns = 0.004;   ///< pressing correction rate per N of force error (m/(N s))
   double sweep_speed_mps = 0.0015;      ///< probe speed along a vessel while sweeping (m/s)
@@ -49,7 +49,7 @@ struct SubjectDistribution {
   ParamSpread layout_error_m{0.0015, 0.001, 0.008};
   ParamSpread yaw_noise_rad{0.01, 0.01, 0.08};
   ParamSpread wait_factor{0.15, 0.6, 1.6};
-  ParamSpread force_target_n{0.2, 0.3, 1.5};
+  ParamSpread force_target_n{0.1, 0.15, 1.0};
   ParamSpread force_variability{0.05, 0.03, 0.3};
   ParamSpread force_gain_m_per_ns{0.001, 0.0015, 0.007};
   ParamSpread sweep_speed_mps{0.0004, 0.0008, 0.003};

@@ -26,7 +26,7 @@ PlacedRun run(bool cloud_at_nominal) {
   SonographerConfig sc;
   sc.seed = 2;
   sc.subject = drawSubject(sc.seed);
-  sc.task.step_timeout_s = 120.0;
+  sc.task.step_timeout_s = 60.0;
   Sonographer op(PhantomLayout::load(phantomPath()), sc);
   KinematicPlant plant(hc);
   PlacedRun r;

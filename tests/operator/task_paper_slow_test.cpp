@@ -1,7 +1,7 @@
 // The paper's study in the kinematic harness: 15 sampled subjects x the five conditions (MMT 0,
 // 500, 1000 ms; VH-MMT 500, 1000 ms), fixed seeds. Each condition must be completed by >= 90 % of
 // the subjects. Prints the Table I/III/IV-like means and writes them to
-// build/operator_study.json (per run) for the closing note.
+// build/operator_study_<condition>.json (per run) for the closing note.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -33,13 +33,16 @@ struct MeanSd {
 };
 }  // namespace
 
-TEST(TaskPaperStudy, EachConditionCompletedByAtLeast90PercentOf15Subjects) {
+class TaskPaperStudy : public ::testing::TestWithParam<int> {};
+
+TEST_P(TaskPaperStudy, ConditionCompletedByAtLeast90PercentOf15Subjects) {
   const int kSubjects = 15;
   nlohmann::json all = nlohmann::json::array();
   std::printf("%-15s %5s %-14s %-14s %-14s %-12s %-12s %-10s %-10s %-10s %-10s %s\n", "condition", "done",
               "finding_s", "sweeping_s", "total_s", "rmse_px", "rmse_mm", "ecc_large", "ecc_l_sd",
               "ecc_branch", "ecc_b_sd", "sim/cpu");
-  for (const Condition& c : paperConditions()) {
+  {
+    const Condition c = paperConditions()[size_t(GetParam())];
     int done = 0;
     MeanSd fi, sw, to, rp, rm, el, els, eb, ebs;
     double sim = 0, cpu = 0;
@@ -60,7 +63,9 @@ TEST(TaskPaperStudy, EachConditionCompletedByAtLeast90PercentOf15Subjects) {
     std::fflush(stdout);
     EXPECT_GE(done, 14) << c.name;  // >= 90 % of 15
   }
-  const std::string path = std::string(VHMMT_BIN_DIR) + "/../operator_study.json";
+  const std::string path = std::string(VHMMT_BIN_DIR) + "/../operator_study_" + std::to_string(GetParam()) + ".json";
   std::ofstream(path + ".tmp") << all.dump(1) << "\n";
   std::rename((path + ".tmp").c_str(), path.c_str());
 }
+
+INSTANTIATE_TEST_SUITE_P(PaperConditions, TaskPaperStudy, ::testing::Range(0, 5));
