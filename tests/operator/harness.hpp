@@ -18,6 +18,7 @@
 #include <vector>
 
 #include "chain/operator.hpp"
+#include "expert/haptic_device.hpp"
 #include "sim/phantom.hpp"
 #include "sim/ultrasound.hpp"
 
@@ -42,6 +43,9 @@ struct HarnessConfig {
   /// that trusts the nominal pose instead of the 3D panel); identity offset = the real block.
   bool cloud_at_nominal_pose = false;
   Eigen::Vector3d start_in_p{-0.040, -0.030, 0.030};  ///< probe start (nominal p frame), above the gel
+  /// Simulate the device (expert::HapticDevice: linkage, the hand's impedance, end stops) at 1 kHz
+  /// with the fixture force; false = kinematic handle at the hand target.
+  bool device_dynamics = false;
 };
 
 struct HarnessResult {
@@ -78,6 +82,9 @@ class KinematicPlant {
   Eigen::Isometry3d mTh_ = Eigen::Isometry3d::Identity();
   Eigen::Isometry3d sTu_cmd_ = Eigen::Isometry3d::Identity();
   bool indexing_ = false;
+  expert::HapticDevice device_;
+  Eigen::Vector3d device_force_m_ = Eigen::Vector3d::Zero();
+  Eigen::Vector3d fixtureForce(const Eigen::Isometry3d& mTh) const;
   std::deque<std::pair<double, Eigen::Isometry3d>> history_;  ///< commanded sTu over time
   chain::ShownImage live_, preview_;
   double next_live_s_ = 0.0, next_preview_s_ = 0.0;
@@ -126,6 +133,7 @@ inline KinematicPlant::KinematicPlant(const HarnessConfig& cfg) : cfg_(cfg) {
   R.linear() = Eigen::AngleAxisd(M_PI / 2, Eigen::Vector3d::UnitZ()).toRotationMatrix();  // camera view
   sTm_ = Eigen::Translation3d(sTu_cmd_.translation()) * R;
   mTh_ = sTm_.inverse() * sTu_cmd_;
+  device_.reset(mTh_);
   history_.emplace_back(-1e9, sTu_cmd_);
 }
 
@@ -188,12 +196,7 @@ inline chain::Percept KinematicPlant::percept(double t) {
   if (cfg_.mode == expert::ConsoleMode::kVHMMT) p.preview = preview_;
   p.device.utime = p.utime;
   p.device.mTh = mTh_;
-  const double pen = indexing_ ? -1.0 : penetration(sTu_cmd_);
-  if (pen > 0) {
-    const Eigen::Vector3d f_s = ph_.wTp.linear().col(2) *
-                                std::min(cfg_.max_device_force_n, cfg_.fixture_stiffness_n_per_m * pen);
-    p.device.force_n = sTm_.linear().transpose() * f_s;
-  }
+  p.device.force_n = cfg_.device_dynamics ? device_force_m_ : fixtureForce(mTh_);
   p.fsm_state = indexing_ ? expert::TeleopState::Indexing : expert::TeleopState::Teleoperation;
   p.points_s = &points_s_;
   p.sTu_commanded = sTu_cmd_;
@@ -204,11 +207,26 @@ inline chain::Percept KinematicPlant::percept(double t) {
   return p;
 }
 
+inline Eigen::Vector3d KinematicPlant::fixtureForce(const Eigen::Isometry3d& mTh) const {
+  const double pen = indexing_ ? -1.0 : penetration(sTm_ * mTh);
+  if (pen <= 0) return Eigen::Vector3d::Zero();
+  const Eigen::Vector3d f_s =
+      ph_.wTp.linear().col(2) * std::min(cfg_.max_device_force_n, cfg_.fixture_stiffness_n_per_m * pen);
+  return sTm_.linear().transpose() * f_s;
+}
+
 inline void KinematicPlant::apply(const chain::Action& a, double t) {
-  Eigen::Vector3d pos = a.hand.position_m;
-  const Eigen::Vector3d half(0.080, 0.060, 0.060);
-  pos = pos.cwiseMax(-half).cwiseMin(half);  // end stops
-  mTh_ = Eigen::Translation3d(pos) * a.hand.orientation.normalized();
+  if (cfg_.device_dynamics) {  // 1 kHz servo ticks until the next operator call
+    const int n = int(std::lround(cfg_.act_period_s / device_.config().servo_period_s));
+    for (int k = 0; k < n; ++k) device_.step(a.hand, fixtureForce(device_.state().mTh));
+    mTh_ = device_.state().mTh;
+    device_force_m_ = device_.state().force_n;
+  } else {
+    Eigen::Vector3d pos = a.hand.position_m;
+    const Eigen::Vector3d half(0.080, 0.060, 0.060);
+    pos = pos.cwiseMax(-half).cwiseMin(half);  // end stops
+    mTh_ = Eigen::Translation3d(pos) * a.hand.orientation.normalized();
+  }
   const bool idx = (a.hand.buttons & expert::kButtonIndex) != 0;
   if (!idx && indexing_) sTm_ = sTu_cmd_ * mTh_.inverse();  // T_off update: no jump
   indexing_ = idx;
