@@ -20,8 +20,12 @@ foreach(src ${TEST_SRC})
   if(name MATCHES "_slow_test$")
     list(APPEND labels slow)
   endif()
+  # gtest_discover_tests flattens a label list ("LABELS expert slow" makes "slow" a property
+  # name), so a slow test gets the one label <area>_slow (ctest -L/-LE take regular expressions:
+  # -L expert and -L slow both match it, -LE slow excludes it)
+  string(REPLACE ";" "_" labels_arg "${labels}")
   gtest_discover_tests(${target} WORKING_DIRECTORY ${CMAKE_SOURCE_DIR}
-                       PROPERTIES LABELS "${labels}" DISCOVERY_TIMEOUT 60)
+                       PROPERTIES LABELS "${labels_arg}" DISCOVERY_TIMEOUT 60)
 endforeach()
 # shell-level tests (CLI, external tools) live in tests/*/*.sh and are added by their area
 file(GLOB_RECURSE TEST_SH CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.sh)
