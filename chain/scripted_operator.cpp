@@ -14,10 +14,7 @@ Action ScriptedOperator::act(const Percept& p) {
   Action a;
   if (start_ < 0) start_ = p.utime;
   if (p.fsm_state != expert::TeleopState::Teleoperation) {
-    // alignment: the stylus at the workspace centre, oriented like the probe on the screen
-    const Eigen::Isometry3d want = p.sTm.inverse() * p.sTu_measured;
-    a.hand.position_m = p.workspace_center_m;
-    a.hand.orientation = Eigen::Quaterniond(want.linear());
+    a.hand = alignmentHand(p);
     a.step = "alignment";
     return a;
   }
@@ -30,6 +27,24 @@ Action ScriptedOperator::act(const Percept& p) {
   a.hand.position_m = mTh.translation();
   a.hand.orientation = Eigen::Quaterniond(mTh.linear());
   a.step = "script";
+  return a;
+}
+
+expert::HandTarget alignmentHand(const Percept& p) {
+  expert::HandTarget h;
+  const Eigen::Isometry3d want = p.sTm.inverse() * p.sTu_measured;
+  h.position_m = p.workspace_center_m;
+  h.orientation = Eigen::Quaterniond(want.linear());
+  return h;
+}
+
+Action AligningOperator::act(const Percept& p) {
+  Action a = inner_->act(p);
+  if (p.fsm_state == expert::TeleopState::Idle || p.fsm_state == expert::TeleopState::Alignment) {
+    a.hand = alignmentHand(p);
+    a.step = "alignment";
+    a.finished = false;
+  }
   return a;
 }
 

@@ -26,4 +26,21 @@ class ScriptedOperator : public Operator {
   utime_t start_ = -1;
 };
 
+/// The paper's alignment phase as the person at the console performs it, for any operator: while
+/// the FSM is idle or aligning, the stylus is held at the workspace centre and turned like the
+/// probe shown on the console (the expert is asked to do this at the start); from then on the
+/// inner operator's hand. The inner operator sees every percept.
+class AligningOperator : public Operator {
+ public:
+  explicit AligningOperator(OperatorPtr inner) : inner_(std::move(inner)) {}
+  Action act(const Percept& p) override;
+  nlohmann::json summary() const override { return inner_->summary(); }
+
+ private:
+  OperatorPtr inner_;
+};
+
+/// The alignment hand target: workspace centre, oriented like the probe on the screen.
+expert::HandTarget alignmentHand(const Percept& p);
+
 }  // namespace vhmmt::chain

@@ -11,14 +11,21 @@ foreach(src ${TEST_SRC})
   add_executable(${target} ${src})
   target_link_libraries(${target} PRIVATE vhmmt::study vhmmt::regress vhmmt::video vhmmt::chain vhmmt::sim vhmmt::expert vhmmt::controllers vhmmt::comm
                         GTest::gtest GTest::gtest_main GTest::gmock)
+  if(TARGET vhmmt::operator)
+    target_link_libraries(${target} PRIVATE vhmmt::operator)
+  endif()
   target_compile_definitions(${target} PRIVATE VHMMT_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
                              VHMMT_BIN_DIR="${CMAKE_BINARY_DIR}/bin")
   set(labels ${area})
   if(name MATCHES "_slow_test$")
     list(APPEND labels slow)
   endif()
+  # gtest_discover_tests flattens a label list ("LABELS expert slow" makes "slow" a property
+  # name), so a slow test gets the one label <area>_slow (ctest -L/-LE take regular expressions:
+  # -L expert and -L slow both match it, -LE slow excludes it)
+  string(REPLACE ";" "_" labels_arg "${labels}")
   gtest_discover_tests(${target} WORKING_DIRECTORY ${CMAKE_SOURCE_DIR}
-                       PROPERTIES LABELS "${labels}" DISCOVERY_TIMEOUT 60)
+                       PROPERTIES LABELS "${labels_arg}" DISCOVERY_TIMEOUT 60)
 endforeach()
 # shell-level tests (CLI, external tools) live in tests/*/*.sh and are added by their area
 file(GLOB_RECURSE TEST_SH CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.sh)
