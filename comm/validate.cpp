@@ -24,6 +24,17 @@ bool unitQuat(const double q[4], double tol, std::string* detail) {
   if (detail) *detail = "quaternion norm " + std::to_string(n);
   return false;
 }
+/// a - b without signed overflow (saturates at the int64 range).
+utime_t satSub(utime_t a, utime_t b) {
+  utime_t r;
+  if (__builtin_sub_overflow(a, b, &r)) return b < 0 ? INT64_MAX : INT64_MIN;
+  return r;
+}
+utime_t satAdd(utime_t a, utime_t b) {
+  utime_t r;
+  if (__builtin_add_overflow(a, b, &r)) return b > 0 ? INT64_MAX : INT64_MIN;
+  return r;
+}
 std::string fmt(double v) {
   std::ostringstream os;
   os << v;
@@ -43,6 +54,7 @@ const char* rejectName(Reject r) {
     case Reject::Workspace: return "workspace";
     case Reject::Jump: return "jump";
     case Reject::Field: return "field";
+    case Reject::Guard: return "guard";
     default: return "?";
   }
 }
@@ -115,13 +127,13 @@ FreshnessLimits FreshnessLimits::fromConfig(const Config& c, const FreshnessLimi
 
 Reject FreshnessGuard::check(utime_t msg_utime, int64_t seq, utime_t now, std::string* detail) const {
   if (l_.max_age_us >= 0) {
-    const utime_t age = now - msg_utime;
-    if (age > l_.expected_delay_us + l_.max_age_us) {
+    const utime_t age = satSub(now, msg_utime);  // INT64_MIN stamps must not wrap to "future"
+    if (age > satAdd(l_.expected_delay_us, l_.max_age_us)) {
       *detail = "age " + fmt(age / 1000.0) + " ms > " + fmt((l_.expected_delay_us + l_.max_age_us) / 1000.0) + " ms";
       return Reject::Stale;
     }
-    if (-age > l_.max_future_us) {
-      *detail = "time stamp " + fmt(-age / 1000.0) + " ms in the future";
+    if (age < -l_.max_future_us) {
+      *detail = "time stamp " + fmt(-(age / 1000.0)) + " ms in the future";
       return Reject::Future;
     }
   }
@@ -151,7 +163,32 @@ GoalLimits GoalLimits::fromConfig(const Config& c) {
   l.max_speed_mps = c.getDouble("max_speed_mps", l.max_speed_mps, 0.0, 100.0);
   l.max_jump_rad = c.getDouble("max_jump_rad", l.max_jump_rad, 0.0, 10.0);
   l.max_angular_speed = c.getDouble("max_angular_speed", l.max_angular_speed, 0.0, 1000.0);
+  l.surface_plane = c.has("surface_point") || c.has("surface_normal");
+  l.surface_point = v3("surface_point", l.surface_point);
+  l.surface_normal = v3("surface_normal", l.surface_normal);
+  if (l.surface_normal.norm() < 1e-9) c.fail("surface_normal", "must be a non-zero vector");
+  l.surface_normal.normalize();
+  l.max_penetration_m = c.getDouble("max_penetration_m", l.max_penetration_m, 0.0, 1.0);
+  l.floor_z_m = c.getDouble("floor_z_m", l.floor_z_m, -10.0, 10.0);
+  l.base_keepout_radius_m = c.getDouble("base_keepout_radius_m", l.base_keepout_radius_m, -1.0, 2.0);
+  l.base_keepout_top_m = c.getDouble("base_keepout_top_m", l.base_keepout_top_m, -10.0, 10.0);
   return l;
+}
+
+std::string GoalLimits::guard(const Eigen::Vector3d& p, const Eigen::Matrix3d& R) const {
+  const Eigen::Vector3d pu = p + R * fTu.translation();
+  if (surface_plane) {
+    const double h = surface_normal.dot(pu - surface_point);
+    if (h < -max_penetration_m)
+      return "probe face " + fmt(-h * 1000.0) + " mm below the surface (max " +
+             fmt(max_penetration_m * 1000.0) + " mm)";
+  }
+  if (pu.z() < floor_z_m) return "probe face z " + fmt(pu.z()) + " m below the floor " + fmt(floor_z_m) + " m";
+  auto inside = [&](const Eigen::Vector3d& x) {
+    return x.head<2>().norm() < base_keepout_radius_m && x.z() < base_keepout_top_m;
+  };
+  if (base_keepout_radius_m > 0 && (inside(p) || inside(pu))) return "inside the base keep-out";
+  return "";
 }
 
 GoalValidator::GoalValidator(const GoalLimits& l, const std::string& channel, utime_t log_interval_us,
@@ -202,8 +239,10 @@ Reject GoalValidator::check(const vhmmt_msgs::goal_pose_t& g, utime_t now) {
     return rej(Reject::Workspace);
   }
   const Eigen::Vector4d q = Eigen::Vector4d(g.orientation[0], g.orientation[1], g.orientation[2], g.orientation[3]).normalized();
+  d = l_.guard(p, Eigen::Quaterniond(q[0], q[1], q[2], q[3]).toRotationMatrix());
+  if (!d.empty()) return rej(Reject::Guard);
   if (has_ref_) {
-    const double dt = std::max<double>(0.0, toSeconds(g.utime - ref_t_));
+    const double dt = std::max<double>(0.0, toSeconds(satSub(g.utime, ref_t_)));
     const double dist = (p - ref_p_).norm();
     const double lim = l_.max_jump_m + l_.max_speed_mps * dt;
     const double dot = std::min(1.0, std::abs(q.dot(ref_q_)));

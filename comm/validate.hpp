@@ -9,6 +9,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <Eigen/Geometry>
 #include <array>
 #include <functional>
 #include <map>
@@ -40,6 +41,7 @@ enum class Reject : int {
   Workspace,   ///< position outside the workspace box or sphere
   Jump,        ///< too far from the last accepted goal
   Field,       ///< an out-of-range field (size, dimension, spacing, index, mode)
+  Guard,       ///< probe below the surface plane or the floor, or inside the base keep-out
   kCount
 };
 const char* rejectName(Reject r);
@@ -131,10 +133,25 @@ struct GoalLimits {
   double max_jump_rad = 0.1;                     ///< same for rotation
   double max_angular_speed = 2.0;                ///< rad/s
   int max_mode = 4;                              ///< goal_pose_t.mode must be in [0, max_mode]
+  /// Motion guards on the probe face sTf * fTu (base frame, m). The surface plane (phantom
+  /// top: a point and the outward normal; off unless surface_plane) may be penetrated by at
+  /// most max_penetration_m; the probe face must stay above floor_z_m and the flange and the
+  /// probe face outside the base keep-out cylinder (radius, top height; radius <= 0: off).
+  Eigen::Isometry3d fTu = Eigen::Isometry3d::Identity();  ///< probe face in the flange frame
+  bool surface_plane = false;
+  Eigen::Vector3d surface_point{0.5, 0.0, 0.06};
+  Eigen::Vector3d surface_normal{0.0, 0.0, 1.0};
+  double max_penetration_m = 0.02;
+  double floor_z_m = -0.05;
+  double base_keepout_radius_m = 0.15;
+  double base_keepout_top_m = 0.45;
   /// Keys: the FreshnessLimits keys, quat_tol, workspace_min [3], workspace_max [3],
   /// sphere_center [3], sphere_radius, max_jump_m, max_speed_mps, max_jump_rad,
-  /// max_angular_speed.
+  /// max_angular_speed, surface_point [3], surface_normal [3] (either enables the plane),
+  /// max_penetration_m, floor_z_m, base_keepout_radius_m, base_keepout_top_m.
   static GoalLimits fromConfig(const Config& c);
+  /// The guard check alone (no counting): "" if the flange pose (p, R) passes, else why.
+  std::string guard(const Eigen::Vector3d& p, const Eigen::Matrix3d& R) const;
 };
 
 class GoalValidator {

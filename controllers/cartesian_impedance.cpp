@@ -41,8 +41,9 @@ void CartesianImpedanceController::setStiffness(double kt, double kn, double kr,
   cfg_.k_rot_normal = krn;
 }
 
-void CartesianImpedanceController::submitGoal(int64_t utime, const Eigen::Isometry3d& sTf_goal) {
-  queue_.push(Goal{utime, sTf_goal});
+void CartesianImpedanceController::submitGoal(int64_t utime, const Eigen::Isometry3d& sTf_goal,
+                                              int64_t tag) {
+  queue_.push(Goal{utime, sTf_goal, tag});
 }
 
 SafetyCounters CartesianImpedanceController::counters() const { return c_; }
@@ -52,8 +53,13 @@ void CartesianImpedanceController::consider(const Goal& g, const Eigen::Isometry
   const Safety::GoalVerdict v = safety_.checkGoal(g.utime, g.sTf, sTf, now, nullptr);
   safety_.count(v, c_);
   if (v != Safety::GoalVerdict::kAccept) return;
+  if (!safety_.guardGoal(g.sTf, kin_.fTu(), nullptr)) {
+    ++c_.rejected_guard;
+    return;
+  }
   ++c_.goals_accepted;
   goal_ = g.sTf;
+  goal_tag_ = g.tag;
   last_goal_us_ = now;
   tel_.holding = false;
 }
@@ -124,9 +130,12 @@ Torques CartesianImpedanceController::update(const RobotState& s, double period_
   const Mat7 N = Mat7::Identity() - J.transpose() * Jbar.transpose();
   const Vec7 tau0 = cfg_.k_null * (cfg_.q_rest - s.q) - cfg_.d_null * s.dq;
   const Vec7 tau_null = N * tau0;
-  tau += tau_null + model_.gravity(s);
+  tau += tau_null + cfg_.friction.torque(s.dq);
+  // the force limit where the torques are made: cap the push at the probe face
+  tau = safety_.capForce(tau, kin_.jacobian(s.q, kin_.fTu()), s.dq, sTf * kin_.fTu(),
+                         s.O_F_ext_hat_K.head<3>(), c_);
+  tau += model_.gravity(s);
   if (cfg_.compensate_coriolis) tau += model_.coriolis(s);
-  tau += cfg_.friction.torque(s.dq);
   tau = safety_.limitTorque(tau, dt, c_);
 
   tel_.goal = target;

@@ -50,7 +50,9 @@ class CartesianImpedanceController {
   CartesianImpedanceController(Kinematics kin, const ModelInterface& model,
                                CartesianImpedanceConfig cfg = {});
   /// Goal flange pose sTf (base frame) stamped utime (us).
-  void submitGoal(int64_t utime, const Eigen::Isometry3d& sTf_goal);
+  void submitGoal(int64_t utime, const Eigen::Isometry3d& sTf_goal, int64_t tag = -1);
+  /// Tag of the goal in use (the last accepted one; -1 none): publish as ROBOT_STATE.goal_seq.
+  int64_t goalTag() const { return goal_tag_; }
   /// Change the surface normal (base frame) and stiffnesses; control thread.
   void setSurfaceNormal(const Eigen::Vector3d& n);
   void setStiffness(double k_trans, double k_trans_normal, double k_rot, double k_rot_normal);
@@ -74,6 +76,7 @@ class CartesianImpedanceController {
   struct Goal {
     int64_t utime = 0;
     Eigen::Isometry3d sTf = Eigen::Isometry3d::Identity();
+    int64_t tag = -1;
   };
   void consider(const Goal& g, const Eigen::Isometry3d& sTf, int64_t now);
 
@@ -86,6 +89,7 @@ class CartesianImpedanceController {
   Eigen::Isometry3d goal_ = Eigen::Isometry3d::Identity();      // accepted goal
   Eigen::Isometry3d filtered_ = Eigen::Isometry3d::Identity();  // filtered goal
   int64_t last_goal_us_ = 0;
+  int64_t goal_tag_ = -1;
   SafetyCounters c_;
   Telemetry tel_;
 };

@@ -45,16 +45,17 @@ void JointImpedanceController::stop() {
   if (thread_.joinable()) thread_.join();
 }
 
-void JointImpedanceController::submitGoal(int64_t utime, const Eigen::Isometry3d& sTf_goal) {
+void JointImpedanceController::submitGoal(int64_t utime, const Eigen::Isometry3d& sTf_goal,
+                                          int64_t tag) {
   if (cfg_.threaded) {
-    queues_->in.enqueue(GoalIn{utime, sTf_goal});
+    queues_->in.enqueue(GoalIn{utime, sTf_goal, tag});
   } else {
-    processGoal(GoalIn{utime, sTf_goal});
+    processGoal(GoalIn{utime, sTf_goal, tag});
   }
 }
 
 void JointImpedanceController::ikThread() {
-  GoalIn g{0, Eigen::Isometry3d::Identity()}, newer{0, Eigen::Isometry3d::Identity()};
+  GoalIn g{0, Eigen::Isometry3d::Identity(), -1}, newer{0, Eigen::Isometry3d::Identity(), -1};
   while (running_) {
     if (!queues_->in.wait_dequeue_timed(g, std::chrono::milliseconds(5))) continue;
     // only the newest pose matters: skip the ones that queued up during the last solve
@@ -89,6 +90,10 @@ void JointImpedanceController::processGoal(const GoalIn& g) {
     case Safety::GoalVerdict::kJump: ++c_jump_; return;
     default: break;
   }
+  if (!safety_.guardGoal(g.sTf, kin_.fTu(), nullptr)) {
+    ++c_guard_;
+    return;
+  }
   const auto t0 = std::chrono::steady_clock::now();
   Vec7 seed = q_m;
   if (cfg_.seed_with_previous_solution && have_prev_solution_ &&
@@ -108,6 +113,8 @@ void JointImpedanceController::processGoal(const GoalIn& g) {
   have_prev_solution_ = true;
   JointGoal jg;
   jg.seq = ++seq_;
+  jg.tag = g.tag;
+  last_accepted_tag_ = g.tag;
   jg.goal_utime = g.utime;
   jg.q = r.q;
   if (cfg_.threaded) {
@@ -119,6 +126,23 @@ void JointImpedanceController::processGoal(const GoalIn& g) {
   }
 }
 
+void JointImpedanceController::startReapproach(const Vec7& q_new) {
+  const SafetyConfig& sc = cfg_.safety;
+  if (sc.reapproach_scale <= 0 || sc.reapproach_scale >= 1) return;
+  const bool far =
+      (q_new - otg_in_.current_position).cwiseAbs().maxCoeff() > sc.reapproach_threshold_rad;
+  if (!(tel_.holding || far) || tel_.reapproach) return;
+  const JointMotionLimits slow = cfg_.otg_limits.scaled(sc.reapproach_scale, sc.reapproach_scale,
+                                                        sc.reapproach_scale);
+  // only from (nearly) rest: the OTG limits must contain the current state
+  if ((otg_in_.current_velocity.cwiseAbs() - slow.v_max).maxCoeff() > 0 ||
+      (otg_in_.current_acceleration.cwiseAbs() - slow.a_max).maxCoeff() > 0)
+    return;
+  tel_.reapproach = true;
+  otg_in_.limits = slow;
+  ++c2_.reapproaches;
+}
+
 SafetyCounters JointImpedanceController::counters() const {
   SafetyCounters c = c2_;
   c.goals_received = c_received_;
@@ -128,6 +152,7 @@ SafetyCounters JointImpedanceController::counters() const {
   c.rejected_jump = c_jump_;
   c.rejected_ik = c_ik_;
   c.rejected_no_state = c_no_state_;
+  c.rejected_guard = c_guard_;
   return c;
 }
 
@@ -197,11 +222,13 @@ Torques JointImpedanceController::update(const RobotState& s, double period_s) {
         v_goal_ *= scale;
       }
     }
+    startReapproach(newest.q);
     goal_utime_ = newest.goal_utime;
     prev_goal_utime_ = newest.goal_utime;
     q_goal_ = newest.q;
     last_goal_us_ = now;
     tel_.goal_seq = newest.seq;
+    tel_.goal_tag = newest.tag;
     tel_.goal_utime = newest.goal_utime;
     tel_.holding = false;
   }
@@ -224,7 +251,7 @@ Torques JointImpedanceController::update(const RobotState& s, double period_s) {
     A.diagonal().array() += 1e-4;
     target += Jp.transpose() * A.ldlt().solve(off);
   }
-  Vec7 target_v = v_goal_;
+  Vec7 target_v = tel_.reapproach ? Vec7::Zero() : v_goal_;
   // while the force limit pushes the goal back, stop at the goal: no feed-forward
   if (off.squaredNorm() > 1e-12) target_v.setZero();
   if (target_v.squaredNorm() > 0) {
@@ -263,6 +290,11 @@ Torques JointImpedanceController::update(const RobotState& s, double period_s) {
     otg_out_.new_acceleration.setZero();
   }
   otg_out_.passToInput(otg_in_);
+  if (tel_.reapproach && (target - otg_out_.new_position).cwiseAbs().maxCoeff() <
+                             0.2 * sc.reapproach_threshold_rad) {
+    tel_.reapproach = false;  // reached: full limits again
+    otg_in_.limits = cfg_.otg_limits;
+  }
   const Vec7& q_n = otg_out_.new_position;
   const Vec7& dq_n = otg_out_.new_velocity;
   // ---- Algorithm 1 ----
@@ -275,9 +307,14 @@ Torques JointImpedanceController::update(const RobotState& s, double period_s) {
     kp *= sc.hold_stiffness_scale;
     kd *= std::sqrt(sc.hold_stiffness_scale);
   }
-  Vec7 tau = kp.cwiseProduct(q_d - s.q) + kd.cwiseProduct(dq_d - s.dq) + model_.gravity(s);
-  if (cfg_.compensate_coriolis) tau += model_.coriolis(s);
+  Vec7 tau = kp.cwiseProduct(q_d - s.q) + kd.cwiseProduct(dq_d - s.dq);
   tau += cfg_.friction.torque(cfg_.friction.use_desired_velocity ? dq_d : s.dq);
+  // the force limit where the torques are made: cap the push at the probe face
+  const Eigen::Isometry3d sTu = kin_.forward(s.q) * kin_.fTu();
+  tau = safety_.capForce(tau, kin_.jacobian(s.q, kin_.fTu()), s.dq, sTu,
+                         s.O_F_ext_hat_K.head<3>(), c2_);
+  tau += model_.gravity(s);
+  if (cfg_.compensate_coriolis) tau += model_.coriolis(s);
   tau = safety_.limitTorque(tau, dt, c2_);
 
   tel_.q_goal = target;

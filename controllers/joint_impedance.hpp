@@ -73,6 +73,7 @@ struct JointImpedanceConfig {
 /// One IK solution travelling from thread 1 to thread 2.
 struct JointGoal {
   uint64_t seq = 0;         ///< 1, 2, ... in submission order of accepted goals
+  int64_t tag = -1;         ///< the caller's id of the goal (e.g. goal_pose_t.seq), -1 none
   int64_t goal_utime = 0;   ///< timestamp of the goal pose (us)
   int64_t ready_us = 0;     ///< robot time at which thread 2 may use it (lockstep)
   Vec7 q = Vec7::Zero();    ///< q_g (rad)
@@ -88,7 +89,14 @@ class JointImpedanceController {
   JointImpedanceController& operator=(const JointImpedanceController&) = delete;
 
   /// Thread 1 input: a goal flange pose sTf (base frame) stamped utime (us, robot clock).
-  void submitGoal(int64_t utime, const Eigen::Isometry3d& sTf_goal);
+  /// `tag` is the caller's id of the goal (e.g. goal_pose_t.seq), reported back by goalTag().
+  void submitGoal(int64_t utime, const Eigen::Isometry3d& sTf_goal, int64_t tag = -1);
+  /// What the robot will really do: the tag of the goal in use by the control loop (-1 none).
+  /// Publish this as ROBOT_STATE.goal_seq, never the tag of a goal merely received: a goal the
+  /// checks, the guards or the IK dropped is not acknowledged. Control thread.
+  int64_t goalTag() const { return tel_.goal_tag; }
+  /// Tag of the newest goal thread 1 accepted (checks + IK passed; it will be used). Any thread.
+  int64_t lastAcceptedTag() const { return last_accepted_tag_; }
   /// Thread 2: one control cycle (the ctrl::ControlCallback body).
   Torques update(const RobotState& s, double period_s);
   /// A ControlCallback bound to this controller (for RobotInterface::control / controlOnce).
@@ -110,6 +118,8 @@ class JointImpedanceController {
     Vec7 tau = Vec7::Zero();
     bool holding = false;        ///< watchdog hold active
     uint64_t goal_seq = 0;       ///< seq of the goal in use (0: none yet)
+    int64_t goal_tag = -1;       ///< caller's tag of the goal in use (-1: none yet)
+    bool reapproach = false;     ///< approaching a far goal with limited velocity
     int64_t goal_utime = 0;
     IkResult last_ik;            ///< lockstep only (thread-1 result of the last goal)
   };
@@ -124,10 +134,12 @@ class JointImpedanceController {
   struct GoalIn {
     int64_t utime;
     Eigen::Isometry3d sTf;
+    int64_t tag;
   };
   struct Queues;  // moodycamel queues (kept out of the header)
   void processGoal(const GoalIn& g);  // thread 1 body for one goal
   void ikThread();
+  void startReapproach(const Vec7& q_new);  // thread 2: limited-velocity approach of a far goal
 
   Kinematics kin_;
   const ModelInterface& model_;
@@ -145,7 +157,8 @@ class JointImpedanceController {
 
   // thread-1 counters
   std::atomic<uint64_t> c_received_{0}, c_accepted_{0}, c_invalid_{0}, c_stale_{0}, c_jump_{0},
-      c_ik_{0}, c_no_state_{0};
+      c_ik_{0}, c_no_state_{0}, c_guard_{0};
+  std::atomic<int64_t> last_accepted_tag_{-1};
   std::atomic<uint64_t> seq_{0};
   std::atomic<int64_t> last_ik_ns_{0};
   std::atomic<bool> running_{false};

@@ -14,7 +14,9 @@ std::string SafetyCounters::summary() const {
      << " jump, " << rejected_ik << " ik; watchdog holds " << watchdog_holds << "; clips: velocity "
      << velocity_clips << ", joint margin " << joint_margin_clips << ", torque " << torque_clips
      << ", torque rate " << torque_rate_clips << "; force-limit cycles " << force_limit_cycles
-     << "; non-finite commands " << nonfinite_commands;
+     << "; non-finite commands " << nonfinite_commands << "; guard " << rejected_guard
+     << "; force-cap cycles " << force_cap_cycles << ", approach brakes " << approach_brake_cycles
+     << ", re-approaches " << reapproaches;
   return os.str();
 }
 
@@ -69,6 +71,7 @@ void Safety::count(GoalVerdict v, SafetyCounters& c) const {
     case GoalVerdict::kInvalid: ++c.rejected_invalid; break;
     case GoalVerdict::kStale: ++c.rejected_stale; break;
     case GoalVerdict::kJump: ++c.rejected_jump; break;
+    case GoalVerdict::kGuard: ++c.rejected_guard; break;
   }
 }
 
@@ -133,6 +136,68 @@ Vec7 Safety::limitTorque(const Vec7& tau_in, double dt, SafetyCounters& c) {
   c.torque_rate_clips += rate;
   tau_last_ = tau;
   return tau;
+}
+
+bool Safety::guardGoal(const Eigen::Isometry3d& g, const Eigen::Isometry3d& fTu,
+                       std::string* why) const {
+  const Eigen::Vector3d pf = g.translation(), pu = (g * fTu).translation();
+  std::ostringstream os;
+  auto inKeepout = [&](const Eigen::Vector3d& p) {
+    return p.head<2>().norm() < cfg_.base_keepout_radius_m && p.z() < cfg_.base_keepout_top_m;
+  };
+  if (cfg_.surface_plane) {
+    const double h = cfg_.surface_normal.normalized().dot(pu - cfg_.surface_point);
+    if (h < -cfg_.max_penetration_m)
+      os << "probe face " << -h << " m below the surface (max " << cfg_.max_penetration_m << " m)";
+  }
+  if (os.tellp() == 0 && pu.z() < cfg_.floor_z_m)
+    os << "probe face at z=" << pu.z() << " m below the floor (" << cfg_.floor_z_m << " m)";
+  if (os.tellp() == 0 && cfg_.reach_max_m > 0 && (pf - cfg_.shoulder).norm() > cfg_.reach_max_m)
+    os << "flange " << (pf - cfg_.shoulder).norm() << " m from the shoulder (reach "
+       << cfg_.reach_max_m << " m)";
+  if (os.tellp() == 0 && cfg_.base_keepout_radius_m > 0 && (inKeepout(pf) || inKeepout(pu)))
+    os << "goal inside the base keep-out (r " << cfg_.base_keepout_radius_m << " m, top "
+       << cfg_.base_keepout_top_m << " m)";
+  if (os.tellp() == 0) return true;
+  if (why) *why = os.str();
+  return false;
+}
+
+Vec7 Safety::capForce(const Vec7& tau_task, const Jac& J, const Vec7& dq,
+                      const Eigen::Isometry3d& sTu, const Eigen::Vector3d& force,
+                      SafetyCounters& c) const {
+  if (!cfg_.force_cap || !(cfg_.force_limit_n > 0)) return tau_task;
+  const double f = force.allFinite() ? force.norm() : 0.0;
+  Eigen::Vector3d n;
+  if (f > cfg_.contact_detect_n) {
+    n = force / f;  // out of the surface
+  } else if (cfg_.surface_plane &&
+             cfg_.surface_normal.normalized().dot(sTu.translation() - cfg_.surface_point) <
+                 cfg_.approach_zone_m) {
+    n = cfg_.surface_normal.normalized();
+  } else {
+    return tau_task;
+  }
+  Eigen::Matrix<double, 6, 6> A = J * J.transpose();
+  A.diagonal().array() += 1e-6;
+  const Vec6 F_cmd = A.ldlt().solve(J * tau_task);  // wrench the task torques exert at u
+  const double push = -n.dot(F_cmd.head<3>());
+  const double cap = cfg_.force_cap_fraction * cfg_.force_limit_n;
+  const double allowed = cap - cfg_.force_cap_gain * std::max(0.0, f - cap);
+  double pull = 0.0;  // force (N) added along +n
+  if (push > allowed) {
+    pull = push - allowed;
+    ++c.force_cap_cycles;
+  }
+  const double v_in = -n.dot((J * dq).head<3>());
+  const double v_max =
+      std::min(cfg_.approach_speed_mps, cfg_.approach_speed_per_n * cfg_.force_limit_n);
+  if (v_in > v_max) {
+    pull += cfg_.contact_damping_ns_per_m * (v_in - v_max);
+    ++c.approach_brake_cycles;
+  }
+  if (pull <= 0.0) return tau_task;
+  return tau_task + J.topRows<3>().transpose() * (pull * n);
 }
 
 Eigen::Vector3d Safety::updateBackoff(const Eigen::Vector3d& force, double dt, SafetyCounters& c) {

@@ -39,6 +39,51 @@ struct SafetyConfig {
   /// Goals farther than this from the current flange pose are rejected (m, rad); <= 0 disables.
   double max_goal_jump_m = 0.15;
   double max_goal_jump_rad = 1.0;
+
+  // ---- torque-level force cap (holds whatever the goal generator does) ----
+  /// The push the commanded task torques exert at the probe face along the contact normal is
+  /// capped at force_cap_fraction * force_limit_n; each newton the measured force exceeds that
+  /// cap removes force_cap_gain newtons more (the cap turns into a force regulator that backs
+  /// off). false: only the goal back-off above acts.
+  bool force_cap = true;
+  double force_cap_fraction = 0.8;
+  double force_cap_gain = 2.0;
+  /// |F| above this (N) defines the contact normal n = F/|F| (else the surface plane's normal
+  /// inside the approach zone, else no cap).
+  double contact_detect_n = 0.3;
+  /// Inward probe speed allowed along n in contact and in the approach zone (m/s): the smaller
+  /// of approach_speed_mps and approach_speed_per_n * force_limit_n. Faster inward motion is
+  /// braked with contact_damping_ns_per_m (N s/m) per m/s of excess.
+  double approach_speed_mps = 0.03;
+  double approach_speed_per_n = 0.002;
+  double contact_damping_ns_per_m = 400.0;
+
+  // ---- motion guards: surface plane, floor, reach, base keep-out (base frame s, m) ----
+  /// The surface the probe presses on (phantom top), a plane through surface_point with
+  /// outward normal surface_normal; disabled unless surface_plane. Goals whose probe face is
+  /// more than max_penetration_m below it are rejected; within approach_zone_m above it the
+  /// inward speed is limited as in contact.
+  bool surface_plane = false;
+  Eigen::Vector3d surface_point = Eigen::Vector3d::Zero();
+  Eigen::Vector3d surface_normal = Eigen::Vector3d::UnitZ();
+  double max_penetration_m = 0.02;
+  double approach_zone_m = 0.02;
+  /// Goals with the probe face below this height (the table/floor) are rejected.
+  double floor_z_m = -0.05;
+  /// Goals with the flange farther than reach_max_m from the shoulder point are rejected.
+  Eigen::Vector3d shoulder = Eigen::Vector3d(0, 0, 0.333);
+  double reach_max_m = 0.855;
+  /// Base keep-out: a vertical cylinder around the base axis (radius, top height); goals with
+  /// the flange or the probe face inside it are rejected (the arm would fold into itself).
+  double base_keepout_radius_m = 0.15;
+  double base_keepout_top_m = 0.45;
+
+  // ---- re-approach: after a watchdog hold or a far goal, move with limited velocity ----
+  /// A new goal farther than reapproach_threshold_rad (joint inf-norm) from the trajectory
+  /// (or the first goal after a hold) is approached with the OTG velocity and acceleration
+  /// limits scaled by reapproach_scale, until reached.
+  double reapproach_threshold_rad = 0.05;
+  double reapproach_scale = 0.1;
 };
 
 struct SafetyCounters {
@@ -57,6 +102,10 @@ struct SafetyCounters {
   uint64_t force_limit_cycles = 0;    ///< cycles with |F| above the force limit
   uint64_t nonfinite_commands = 0;    ///< cycles where a non-finite torque was replaced
   uint64_t feedforward_stops = 0;     ///< Alg. 1: cycles where stopping at the goal was faster
+  uint64_t rejected_guard = 0;        ///< below the surface/floor, out of reach, base keep-out
+  uint64_t force_cap_cycles = 0;      ///< cycles where the torque-level force cap acted
+  uint64_t approach_brake_cycles = 0; ///< cycles where the inward speed was braked
+  uint64_t reapproaches = 0;          ///< goals approached with limited velocity
   std::string summary() const;
 };
 
@@ -66,12 +115,23 @@ class Safety {
  public:
   explicit Safety(SafetyConfig cfg = {}) : cfg_(std::move(cfg)) {}
 
-  enum class GoalVerdict { kAccept, kInvalid, kStale, kJump };
+  enum class GoalVerdict { kAccept, kInvalid, kStale, kJump, kGuard };
   /// Check a goal sTf_goal stamped goal_utime against the robot time now_us and the current
   /// flange pose sTf. Does not count (the caller counts via count()).
   GoalVerdict checkGoal(int64_t goal_utime, const Eigen::Isometry3d& sTf_goal,
                         const Eigen::Isometry3d& sTf, int64_t now_us, std::string* why) const;
   void count(GoalVerdict v, SafetyCounters& c) const;
+  /// Motion guards on a goal flange pose sTf_goal whose probe face is sTf_goal * fTu: surface
+  /// plane penetration, floor, reach, base keep-out. Returns true if the goal passes.
+  bool guardGoal(const Eigen::Isometry3d& sTf_goal, const Eigen::Isometry3d& fTu,
+                 std::string* why) const;
+
+  /// Torque-level contact-force cap. tau_task: the task torques (impedance part, without
+  /// gravity and Coriolis), Nm; J_u: 6x7 Jacobian of the probe face (base frame); dq: joint
+  /// velocities; sTu: probe face pose; force: the measured force on the probe (N, base frame,
+  /// applied by the environment). Returns the corrected task torques.
+  Vec7 capForce(const Vec7& tau_task, const Jac& J_u, const Vec7& dq, const Eigen::Isometry3d& sTu,
+                const Eigen::Vector3d& force, SafetyCounters& c) const;
 
   /// Clamp joint targets into [q_min + margin, q_max - margin]. Returns true if clipped.
   bool clampJoints(Vec7& q, const Vec7& q_min, const Vec7& q_max) const;

@@ -149,8 +149,28 @@ void Robot::control(const ctrl::ControlCallback& callback) {
   }
 }
 
-bool Robot::controlOnce(const ctrl::ControlCallback& callback) {
+void Robot::stop(const std::string& why) {
+  if (reflex_.empty()) reflex_ = why;
+  // brakes: the arm stays where it is (velocities zeroed, no torque beyond holding)
+  std::array<double, 7> q{}, dq{};
+  world_.q(q.data());
+  world_.setJointState(q.data(), dq.data());
   sample();
+  throw ctrl::ControlException(reflex_);
+}
+
+bool Robot::controlOnce(const ctrl::ControlCallback& callback) {
+  if (!reflex_.empty()) throw ctrl::ControlException(reflex_);
+  sample();
+  if (cfg_.force_reflex_n > 0) {
+    const double f = state_.O_F_ext_hat_K.head<3>().norm();
+    if (!(f <= cfg_.force_reflex_n)) {
+      std::ostringstream os;
+      os << "reflex: cartesian_reflex: contact force " << f << " N above the threshold "
+         << cfg_.force_reflex_n << " N";
+      stop(os.str());
+    }
+  }
   ctrl::Torques cmd = callback(state_, cfg_.control_period_s);
   Vec7 tau = cmd.tau;
   for (int i = 0; i < 7; ++i) {

@@ -9,6 +9,7 @@
 
 #include <array>
 #include <memory>
+#include <string>
 
 #include "controllers/robot_api.hpp"
 #include "sim/world.hpp"
@@ -21,6 +22,10 @@ struct RobotConfig {
   std::array<double, 7> tau_max{87, 87, 87, 87, 12, 12, 12};  ///< Nm
   double tau_rate_max = 1000.0;                                ///< Nm/s
   double joint_limit_margin_rad = 0.0;  ///< reflex when a joint goes beyond its limit - margin
+  /// Cartesian contact reflex (libfranka's collision behaviour): when |O_F_ext_hat_K force|
+  /// exceeds this (N) the robot stops the motion (ControlException naming the force and the
+  /// threshold) and brakes: the joints are frozen where they are. <= 0 disables.
+  double force_reflex_n = 0.0;
   /// Sensor noise on q (rad) and tau_J (Nm), std-dev; deterministic with the seed.
   double q_noise_rad = 0.0;
   double tau_noise_nm = 0.0;
@@ -43,6 +48,8 @@ class Robot : public ctrl::RobotInterface {
   /// @throws ctrl::ControlException on a reflex (the robot then holds: zero extra torque).
   bool controlOnce(const ctrl::ControlCallback& callback);
 
+  /// Non-empty after a reflex: its message. A stopped robot stays braked (controlOnce throws).
+  const std::string& reflex() const { return reflex_; }
   /// Number of times torque/rate limiting clipped the command (limit_rate mode).
   uint64_t clippedCycles() const { return clipped_cycles_; }
   const ctrl::RobotState& lastState() const { return state_; }
@@ -51,6 +58,7 @@ class Robot : public ctrl::RobotInterface {
 
  private:
   void sample();
+  [[noreturn]] void stop(const std::string& why);  // reflex: brake the joints, throw
 
   World& world_;
   RobotConfig cfg_;
@@ -61,6 +69,7 @@ class Robot : public ctrl::RobotInterface {
   uint64_t clipped_cycles_ = 0;
   uint64_t rng_state_;
   int substeps_ = 1;
+  std::string reflex_;
 };
 
 }  // namespace vhmmt::sim
