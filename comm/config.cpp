@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <filesystem>
+#include <fstream>
 #include <sstream>
 
 namespace vhmmt {
@@ -10,22 +11,41 @@ namespace fs = std::filesystem;
 Config::Config(YAML::Node node, std::shared_ptr<State> state, std::string path)
     : node_(std::move(node)), state_(std::move(state)), path_(std::move(path)) {}
 
-Config Config::load(const std::string& path) {
-  if (!fs::exists(path)) throw ConfigError(path + ": file not found");
-  YAML::Node n;
-  try {
-    n = YAML::LoadFile(path);
-  } catch (const YAML::Exception& e) {
-    throw ConfigError(path + ": not valid YAML: " + e.what());
-  }
-  if (!n.IsMap()) throw ConfigError(path + ": top level must be a map of keys");
-  auto st = std::make_shared<State>();
-  st->file = path;
-  st->dir = fs::path(path).parent_path().string();
-  return Config(n, st, "");
+static std::string show(const YAML::Node& n) {
+  if (n.IsScalar()) return "'" + n.Scalar() + "'";
+  std::ostringstream os;
+  os << YAML::Dump(n);
+  std::string s = os.str();
+  for (auto& c : s)
+    if (c == '\n') c = ' ';
+  return "'" + s + "'";
 }
 
-Config Config::parse(const std::string& text, const std::string& name) {
+namespace {
+/// Throws ConfigError at the first map that holds a key twice (yaml-cpp silently keeps the
+/// first value); recurses through maps and lists.
+void rejectDuplicateKeys(const YAML::Node& n, const std::string& file, const std::string& path,
+                         int depth = 0) {
+  if (depth > 200) throw ConfigError(file + ": key '" + path + "': nested too deeply");
+  if (n.IsMap()) {
+    std::set<std::string> seen;
+    for (const auto& kv : n) {
+      const std::string k = kv.first.IsScalar() ? kv.first.Scalar() : YAML::Dump(kv.first);
+      const std::string kp = path.empty() ? k : path + "." + k;
+      if (!seen.insert(k).second)
+        throw ConfigError(file + ": key '" + kp + "': duplicate key (line " +
+                          std::to_string(kv.first.Mark().line + 1) + "; value '" +
+                          (kv.second.IsScalar() ? kv.second.Scalar() : YAML::Dump(kv.second)) +
+                          "')");
+      rejectDuplicateKeys(kv.second, file, kp, depth + 1);
+    }
+  } else if (n.IsSequence()) {
+    for (size_t i = 0; i < n.size(); ++i)
+      rejectDuplicateKeys(n[i], file, path + "[" + std::to_string(i) + "]", depth + 1);
+  }
+}
+
+YAML::Node parseRoot(const std::string& text, const std::string& name) {
   YAML::Node n;
   try {
     n = YAML::Load(text);
@@ -34,6 +54,31 @@ Config Config::parse(const std::string& text, const std::string& name) {
   }
   if (n.IsNull()) n = YAML::Node(YAML::NodeType::Map);
   if (!n.IsMap()) throw ConfigError(name + ": top level must be a map of keys");
+  rejectDuplicateKeys(n, name, "");
+  return n;
+}
+}  // namespace
+
+Config Config::load(const std::string& path) {
+  std::error_code ec;
+  if (path.empty()) throw ConfigError("(empty path): file not found");
+  if (!fs::exists(path, ec)) throw ConfigError(path + ": file not found");
+  if (fs::is_directory(path, ec)) throw ConfigError(path + ": is a directory, not a YAML file");
+  if (!fs::is_regular_file(path, ec)) throw ConfigError(path + ": not a regular file");
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw ConfigError(path + ": cannot be read");
+  std::ostringstream text;
+  text << in.rdbuf();
+  if (in.bad()) throw ConfigError(path + ": read error");
+  YAML::Node n = parseRoot(text.str(), path);
+  auto st = std::make_shared<State>();
+  st->file = path;
+  st->dir = fs::path(path).parent_path().string();
+  return Config(n, st, "");
+}
+
+Config Config::parse(const std::string& text, const std::string& name) {
+  YAML::Node n = parseRoot(text, name);
   auto st = std::make_shared<State>();
   st->file = name;
   st->dir = ".";
@@ -48,29 +93,38 @@ void Config::fail(const std::string& key, const std::string& problem) const {
   throw ConfigError(state_->file + ": key '" + keyPath(key) + "': " + problem);
 }
 
-static std::string show(const YAML::Node& n) {
-  if (n.IsScalar()) return "'" + n.Scalar() + "'";
-  std::ostringstream os;
-  os << YAML::Dump(n);
-  std::string s = os.str();
-  for (auto& c : s)
-    if (c == '\n') c = ' ';
-  return "'" + s + "'";
+
+static const char* kindName(const YAML::Node& n) {
+  if (n.IsSequence()) return "a list";
+  if (n.IsMap()) return "a map";
+  if (n.IsScalar()) return "a scalar";
+  return "nothing";
+}
+
+void Config::expectMap() const {
+  if (node_.IsMap()) return;
+  if (path_.empty()) throw ConfigError(state_->file + ": top level must be a map of keys");
+  throw ConfigError(state_->file + ": key '" + path_ + "': expected a map of keys, got " +
+                    kindName(node_) + " " + show(node_));
 }
 
 YAML::Node Config::at(const std::string& key) const {
+  expectMap();  // a list (or scalar) where a map is expected is an error, never "no keys"
   used_->keys.insert(key);
-  if (!node_.IsMap()) return YAML::Node();
   return node_[key];
 }
 
-bool Config::has(const std::string& key) const { return node_.IsMap() && node_[key].IsDefined(); }
+bool Config::has(const std::string& key) const {
+  expectMap();
+  return node_[key].IsDefined();
+}
 
 Config Config::child(const std::string& key, bool required) const {
   YAML::Node n = at(key);
   if (!n.IsDefined() || n.IsNull()) {
     if (required) fail(key, "is required");
     Config c(YAML::Node(YAML::NodeType::Map), state_, keyPath(key));
+    c.absent_ = true;
     return c;
   }
   if (!n.IsMap() && !n.IsSequence()) fail(key, "must be a map or a list, got " + show(n));
@@ -81,7 +135,10 @@ Config Config::child(const std::string& key, bool required) const {
 
 std::vector<Config> Config::elements() const {
   std::vector<Config> out;
-  if (!node_.IsSequence()) return out;
+  if (absent_) return out;  // a missing optional list
+  if (!node_.IsSequence())
+    throw ConfigError(state_->file + ": key '" + path_ + "': expected a list, got " +
+                      kindName(node_) + " " + show(node_));
   for (size_t i = 0; i < node_.size(); ++i) {
     Config c(node_[i], state_, path_ + "[" + std::to_string(i) + "]");
     used_->children.push_back(c);
@@ -204,6 +261,32 @@ double Config::asDouble() const {
   double v;
   if (!toDouble(node_, v)) throw ConfigError(state_->file + ": key '" + path_ + "': expected a finite number, got " + show(node_));
   return v;
+}
+
+void Config::requireWithin(const std::string& key, const std::vector<double>& v,
+                           const std::vector<double>& lo, const std::vector<double>& hi,
+                           const std::vector<std::string>& names) const {
+  for (size_t i = 0; i < v.size() && i < lo.size() && i < hi.size(); ++i) {
+    if (v[i] >= lo[i] && v[i] <= hi[i]) continue;
+    const std::string who = i < names.size() ? " (" + names[i] + ")" : "";
+    fail(key, "element " + std::to_string(i) + who + " value '" + num(v[i]) + "' is outside [" +
+                  num(lo[i]) + ", " + num(hi[i]) + "]");
+  }
+}
+
+void Config::requireNonEmpty(const std::string& key, size_t n) const {
+  if (n == 0) fail(key, "must not be empty (value '[]')");
+}
+
+void Config::requireRate(const std::string& key, double rate_hz, double base_hz) const {
+  if (!(rate_hz > 0) || !std::isfinite(rate_hz))
+    fail(key, "value '" + num(rate_hz) + "' must be a positive rate (Hz)");
+  if (!(base_hz > 0) || rate_hz > base_hz)
+    fail(key, "value '" + num(rate_hz) + "' Hz is above the base rate " + num(base_hz) + " Hz");
+  const double r = base_hz / rate_hz;
+  if (std::abs(r - std::round(r)) > 1e-6 * r)
+    fail(key, "value '" + num(rate_hz) + "' Hz does not divide the base rate " + num(base_hz) +
+                  " Hz (the scheduler runs it every " + num(r) + " ticks)");
 }
 
 void Config::finish() const {

@@ -23,7 +23,8 @@ class ConfigError : public std::runtime_error {
 
 class Config {
  public:
-  /// Parses a file. @throws ConfigError if it is missing or not valid YAML.
+  /// Parses a file. @throws ConfigError if it is missing, a directory, unreadable, not valid
+  /// YAML, not a map at the top, or holds a duplicate key in any map.
   static Config load(const std::string& path);
   /// Parses text (for tests); `name` stands in for the file name in errors.
   static Config parse(const std::string& text, const std::string& name);
@@ -60,6 +61,17 @@ class Config {
   /// child that was read. Call once on the root after reading everything.
   void finish() const;
 
+  // ---- cross-field checks for the loaders (each throws ConfigError naming file, key, value) --
+  /// Every v[i] within [lo[i], hi[i]] (e.g. initial_q within the joint limits); `names` name the
+  /// elements (e.g. joint names) in the message.
+  void requireWithin(const std::string& key, const std::vector<double>& v,
+                     const std::vector<double>& lo, const std::vector<double>& hi,
+                     const std::vector<std::string>& names = {}) const;
+  /// A list read from `key` has n > 0 elements.
+  void requireNonEmpty(const std::string& key, size_t n) const;
+  /// A rate (Hz) the scheduler can honour: positive, at most base_hz and dividing it.
+  void requireRate(const std::string& key, double rate_hz, double base_hz) const;
+
   const std::string& file() const { return state_->file; }
   const std::string& path() const { return path_; }
   [[noreturn]] void fail(const std::string& key, const std::string& problem) const;
@@ -70,11 +82,13 @@ class Config {
   };
   Config(YAML::Node node, std::shared_ptr<State> state, std::string path);
   std::string keyPath(const std::string& key) const;
+  void expectMap() const;  // throws unless this node is a map
   YAML::Node at(const std::string& key) const;
 
   YAML::Node node_;
   std::shared_ptr<State> state_;
   std::string path_;
+  bool absent_ = false;  // placeholder for a missing optional child
   struct Used {
     std::set<std::string> keys;
     std::vector<Config> children;

@@ -132,7 +132,7 @@ Torques CartesianImpedanceController::update(const RobotState& s, double period_
   const Vec7 tau_null = N * tau0;
   tau += tau_null + cfg_.friction.torque(s.dq);
   // the force limit where the torques are made: cap the push at the probe face
-  tau = safety_.capForce(tau, kin_.jacobian(s.q, kin_.fTu()), s.dq, sTf * kin_.fTu(),
+  tau = safety_.capForce(tau, kin_.jacobian(s.q, kin_.fTu()), M, s.dq, sTf * kin_.fTu(),
                          s.O_F_ext_hat_K.head<3>(), c_);
   tau += model_.gravity(s);
   if (cfg_.compensate_coriolis) tau += model_.coriolis(s);

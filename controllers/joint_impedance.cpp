@@ -311,8 +311,9 @@ Torques JointImpedanceController::update(const RobotState& s, double period_s) {
   tau += cfg_.friction.torque(cfg_.friction.use_desired_velocity ? dq_d : s.dq);
   // the force limit where the torques are made: cap the push at the probe face
   const Eigen::Isometry3d sTu = kin_.forward(s.q) * kin_.fTu();
-  tau = safety_.capForce(tau, kin_.jacobian(s.q, kin_.fTu()), s.dq, sTu,
-                         s.O_F_ext_hat_K.head<3>(), c2_);
+  if (safety_.capNeeded(sTu, s.O_F_ext_hat_K.head<3>()))
+    tau = safety_.capForce(tau, kin_.jacobian(s.q, kin_.fTu()), model_.mass(s), s.dq, sTu,
+                           s.O_F_ext_hat_K.head<3>(), c2_);
   tau += model_.gravity(s);
   if (cfg_.compensate_coriolis) tau += model_.coriolis(s);
   tau = safety_.limitTorque(tau, dt, c2_);

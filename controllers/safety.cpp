@@ -1,5 +1,6 @@
 #include "controllers/safety.hpp"
 
+#include <Eigen/Cholesky>
 #include <cmath>
 #include <sstream>
 
@@ -163,27 +164,36 @@ bool Safety::guardGoal(const Eigen::Isometry3d& g, const Eigen::Isometry3d& fTu,
   return false;
 }
 
-Vec7 Safety::capForce(const Vec7& tau_task, const Jac& J, const Vec7& dq,
+bool Safety::capNeeded(const Eigen::Isometry3d& sTu, const Eigen::Vector3d& force) const {
+  if (!cfg_.force_cap || !(cfg_.force_limit_n > 0)) return false;
+  if (force.allFinite() && force.norm() > cfg_.contact_detect_n) return true;
+  return cfg_.surface_plane &&
+         cfg_.surface_normal.normalized().dot(sTu.translation() - cfg_.surface_point) <
+             cfg_.approach_zone_m;
+}
+
+Vec7 Safety::capForce(const Vec7& tau_task, const Jac& J, const Mat7& M, const Vec7& dq,
                       const Eigen::Isometry3d& sTu, const Eigen::Vector3d& force,
-                      SafetyCounters& c) const {
-  if (!cfg_.force_cap || !(cfg_.force_limit_n > 0)) return tau_task;
+                      SafetyCounters& c) {
+  cap_pull_.setZero();
+  if (!capNeeded(sTu, force)) return tau_task;
   const double f = force.allFinite() ? force.norm() : 0.0;
-  Eigen::Vector3d n;
-  if (f > cfg_.contact_detect_n) {
-    n = force / f;  // out of the surface
-  } else if (cfg_.surface_plane &&
-             cfg_.surface_normal.normalized().dot(sTu.translation() - cfg_.surface_point) <
-                 cfg_.approach_zone_m) {
-    n = cfg_.surface_normal.normalized();
-  } else {
-    return tau_task;
-  }
-  Eigen::Matrix<double, 6, 6> A = J * J.transpose();
-  A.diagonal().array() += 1e-6;
-  const Vec6 F_cmd = A.ldlt().solve(J * tau_task);  // wrench the task torques exert at u
+  const bool contact = f > cfg_.contact_detect_n;
+  const Eigen::Vector3d n = contact ? Eigen::Vector3d(force / f) : cfg_.surface_normal.normalized();
+  // height above the plane (0 in contact or without a plane): the funnel opens with it
+  const double h = !contact && cfg_.surface_plane
+                       ? std::max(0.0, n.dot(sTu.translation() - cfg_.surface_point))
+                       : 0.0;
+  // dynamically consistent force at u: F = Lambda J M^-1 tau, Lambda = (J M^-1 J^T)^-1
+  const Eigen::LDLT<Mat7> Mldlt(M);
+  const Eigen::Matrix<double, kDof, 6> MinvJt = Mldlt.solve(J.transpose());
+  Eigen::Matrix<double, 6, 6> Linv = J * MinvJt;
+  Linv.diagonal().array() += 1e-6;
+  const Vec6 F_cmd = Linv.ldlt().solve(MinvJt.transpose() * tau_task);
   const double push = -n.dot(F_cmd.head<3>());
   const double cap = cfg_.force_cap_fraction * cfg_.force_limit_n;
-  const double allowed = cap - cfg_.force_cap_gain * std::max(0.0, f - cap);
+  const double allowed =
+      cap + cfg_.approach_push_per_m * h - cfg_.force_cap_gain * std::max(0.0, f - cap);
   double pull = 0.0;  // force (N) added along +n
   if (push > allowed) {
     pull = push - allowed;
@@ -191,20 +201,26 @@ Vec7 Safety::capForce(const Vec7& tau_task, const Jac& J, const Vec7& dq,
   }
   const double v_in = -n.dot((J * dq).head<3>());
   const double v_max =
-      std::min(cfg_.approach_speed_mps, cfg_.approach_speed_per_n * cfg_.force_limit_n);
+      std::min(cfg_.approach_speed_mps, cfg_.approach_speed_per_n * cfg_.force_limit_n) +
+      cfg_.approach_speed_per_m * h;
   if (v_in > v_max) {
     pull += cfg_.contact_damping_ns_per_m * (v_in - v_max);
     ++c.approach_brake_cycles;
   }
   if (pull <= 0.0) return tau_task;
-  return tau_task + J.topRows<3>().transpose() * (pull * n);
+  cap_pull_ = pull * n;
+  return tau_task + J.topRows<3>().transpose() * cap_pull_;
 }
 
 Eigen::Vector3d Safety::updateBackoff(const Eigen::Vector3d& force, double dt, SafetyCounters& c) {
   const double f = force.allFinite() ? force.norm() : 0.0;
-  if (cfg_.force_limit_n > 0 && f > cfg_.force_limit_n) {
-    ++c.force_limit_cycles;
-    backoff_ += dt * cfg_.backoff_rate_m_per_ns * (f - cfg_.force_limit_n) * (force / f);
+  const bool over = cfg_.force_limit_n > 0 && f > cfg_.force_limit_n;
+  if (over || cap_pull_.squaredNorm() > 0) {
+    if (over) {
+      ++c.force_limit_cycles;
+      backoff_ += dt * cfg_.backoff_rate_m_per_ns * (f - cfg_.force_limit_n) * (force / f);
+    }
+    backoff_ += dt * cfg_.backoff_rate_m_per_ns * cap_pull_;  // anti-windup of the cap
     const double n = backoff_.norm();
     if (n > cfg_.backoff_max_m) backoff_ *= cfg_.backoff_max_m / n;
   } else if (cfg_.backoff_release_s > 0) {

@@ -49,14 +49,18 @@ struct SafetyConfig {
   double force_cap_fraction = 0.8;
   double force_cap_gain = 2.0;
   /// |F| above this (N) defines the contact normal n = F/|F| (else the surface plane's normal
-  /// inside the approach zone, else no cap).
+  /// within approach_zone_m above the plane, else no cap).
   double contact_detect_n = 0.3;
-  /// Inward probe speed allowed along n in contact and in the approach zone (m/s): the smaller
-  /// of approach_speed_mps and approach_speed_per_n * force_limit_n. Faster inward motion is
-  /// braked with contact_damping_ns_per_m (N s/m) per m/s of excess.
+  /// Above the surface plane (height h > 0, no contact) the allowed push grows by
+  /// approach_push_per_m * h: a funnel without a boundary the arm could bounce on.
+  double approach_push_per_m = 2000.0;
+  /// Inward probe speed allowed along n (m/s): in contact the smaller of approach_speed_mps and
+  /// approach_speed_per_n * force_limit_n, growing by approach_speed_per_m * h above the plane.
+  /// Faster inward motion is braked with contact_damping_ns_per_m (N s/m) per m/s of excess.
   double approach_speed_mps = 0.03;
   double approach_speed_per_n = 0.002;
-  double contact_damping_ns_per_m = 400.0;
+  double approach_speed_per_m = 5.0;
+  double contact_damping_ns_per_m = 1000.0;
 
   // ---- motion guards: surface plane, floor, reach, base keep-out (base frame s, m) ----
   /// The surface the probe presses on (phantom top), a plane through surface_point with
@@ -67,7 +71,7 @@ struct SafetyConfig {
   Eigen::Vector3d surface_point = Eigen::Vector3d::Zero();
   Eigen::Vector3d surface_normal = Eigen::Vector3d::UnitZ();
   double max_penetration_m = 0.02;
-  double approach_zone_m = 0.02;
+  double approach_zone_m = 0.10;
   /// Goals with the probe face below this height (the table/floor) are rejected.
   double floor_z_m = -0.05;
   /// Goals with the flange farther than reach_max_m from the shoulder point are rejected.
@@ -126,12 +130,17 @@ class Safety {
   bool guardGoal(const Eigen::Isometry3d& sTf_goal, const Eigen::Isometry3d& fTu,
                  std::string* why) const;
 
+  /// True if capForce may act at this probe pose and force (the caller then computes M).
+  bool capNeeded(const Eigen::Isometry3d& sTu, const Eigen::Vector3d& force) const;
   /// Torque-level contact-force cap. tau_task: the task torques (impedance part, without
-  /// gravity and Coriolis), Nm; J_u: 6x7 Jacobian of the probe face (base frame); dq: joint
-  /// velocities; sTu: probe face pose; force: the measured force on the probe (N, base frame,
-  /// applied by the environment). Returns the corrected task torques.
-  Vec7 capForce(const Vec7& tau_task, const Jac& J_u, const Vec7& dq, const Eigen::Isometry3d& sTu,
-                const Eigen::Vector3d& force, SafetyCounters& c) const;
+  /// gravity and Coriolis), Nm; J_u: 6x7 Jacobian of the probe face (base frame); M: joint
+  /// mass matrix; dq: joint velocities; sTu: probe face pose; force: the measured force on the
+  /// probe (N, base frame, applied by the environment). The push is the dynamically consistent
+  /// force the torques exert at u, F = Lambda J M^-1 tau. Returns the corrected task torques.
+  /// The pull it added is remembered: the next updateBackoff() shifts the goal back along n by
+  /// it too (anti-windup: the impedance spring does not wind up behind the cap).
+  Vec7 capForce(const Vec7& tau_task, const Jac& J_u, const Mat7& M, const Vec7& dq,
+                const Eigen::Isometry3d& sTu, const Eigen::Vector3d& force, SafetyCounters& c);
 
   /// Clamp joint targets into [q_min + margin, q_max - margin]. Returns true if clipped.
   bool clampJoints(Vec7& q, const Vec7& q_min, const Vec7& q_max) const;
@@ -157,6 +166,7 @@ class Safety {
   Vec7 tau_last_ = Vec7::Zero();
   bool have_last_ = false;
   Eigen::Vector3d backoff_ = Eigen::Vector3d::Zero();
+  Eigen::Vector3d cap_pull_ = Eigen::Vector3d::Zero();  // last cap/brake force added (N, base)
 };
 
 }  // namespace vhmmt::ctrl

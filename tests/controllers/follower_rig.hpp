@@ -152,6 +152,10 @@ class FollowerRig {
   Eigen::Isometry3d probe() const {
     return rigKinematics().forward(robot_->lastState().q) * rigKinematics().fTu();
   }
+  Eigen::Vector3d probeVelocity() const {
+    const ctrl::RobotState& s = robot_->lastState();
+    return (rigKinematics().jacobian(s.q, rigKinematics().fTu()) * s.dq).head<3>();
+  }
   const RigStats& stats() const { return stats_; }
   ctrl::JointImpedanceController& controller() { return *ctl_; }
   comm::GoalValidator& validator() { return *val_; }

@@ -67,6 +67,7 @@ inline RigStats runStream(FollowerRig& rig, const StreamSpec& s) {
   const double top = FollowerRig::zTop();
   const int64_t period_us = int64_t(1e6 / s.rate_hz);
   const vhmmt::utime_t t0 = rig.now();
+  const bool trace = std::getenv("VHMMT_TRACE") && std::strtoull(std::getenv("VHMMT_TRACE"), nullptr, 10) == s.seed;
   double offset = 0;  // admittance depth below the start (m)
   Eigen::Vector3d step_goal = s.start;
   vhmmt::utime_t next_send = t0, next_step = t0;
@@ -102,7 +103,13 @@ inline RigStats runStream(FollowerRig& rig, const StreamSpec& s) {
     } else if (silent) {
       next_send = now;
     }
-    if (!rig.step()) break;
+    const bool ok = rig.step();
+    if (trace)
+      std::printf("t %.3f F %.3f z %.5f vz %.4f cap %llu brake %llu\n", t, rig.force(),
+                  rig.probe().translation().z() - top, rig.probeVelocity().z(),
+                  (unsigned long long)rig.controller().counters().force_cap_cycles,
+                  (unsigned long long)rig.controller().counters().approach_brake_cycles);
+    if (!ok) break;
   }
   return rig.stats();
 }
