@@ -43,6 +43,16 @@ void LinkParams::validate() const {
   require(std::isfinite(loss) && loss >= 0.0 && loss < 1.0, "loss must be in [0, 1) (got " + std::to_string(loss) + ")");
   require(std::isfinite(burst) && burst >= 1.0, "burst (mean loss-burst length) must be >= 1 (got " + std::to_string(burst) + ")");
   require(std::isfinite(bandwidth_bps) && bandwidth_bps >= 0.0, "bandwidth must be >= 0");
+  require(std::isfinite(outage_rate_hz) && outage_rate_hz >= 0.0, "outage rate must be >= 0");
+  require(std::isfinite(outage_min_s) && std::isfinite(outage_max_s) && outage_min_s >= 0.0 &&
+              outage_max_s >= outage_min_s,
+          "outages need 0 <= min_s <= max_s (got " + std::to_string(outage_min_s) + ", " +
+              std::to_string(outage_max_s) + ")");
+  for (const auto& w : outage_windows)
+    require(w.second >= w.first, "outage window end before its start");
+  require(std::isfinite(spike_rate_hz) && spike_rate_hz >= 0.0, "delay spike rate must be >= 0");
+  require(std::isfinite(spike_duration_s) && spike_duration_s >= 0.0, "delay spike duration must be >= 0");
+  require(spike_delay_us >= 0, "delay spike delay must be >= 0");
   if (ge_p >= 0.0) {
     require(ge_p <= 1.0, "gilbert_elliott.p must be in [0, 1]");
     require(ge_r > 0.0 && ge_r <= 1.0, "gilbert_elliott.r must be in (0, 1]");
@@ -71,6 +81,12 @@ std::string LinkParams::describe() const {
     os << ", loss " << loss * 100.0 << " %" << (burst > 1.0 ? " in bursts of " + std::to_string(burst) : std::string());
   if (bandwidth_bps > 0.0) os << ", bandwidth " << bandwidth_bps / 1000.0 << " kbit/s";
   if (queue_limit_bytes > 0) os << ", queue " << queue_limit_bytes << " B";
+  if (outage_rate_hz > 0.0)
+    os << ", outages " << outage_rate_hz << "/s of " << outage_min_s << "-" << outage_max_s << " s";
+  if (!outage_windows.empty()) os << ", " << outage_windows.size() << " fixed outage window(s)";
+  if (spike_rate_hz > 0.0)
+    os << ", delay spikes " << spike_rate_hz << "/s of +" << spike_delay_us / 1000.0 << " ms for "
+       << spike_duration_s << " s";
   return os.str();
 }
 
@@ -94,6 +110,27 @@ LinkParams LinkParams::fromConfig(const Config& c, const LinkParams& d) {
   }
   p.bandwidth_bps = c.getDouble("bandwidth_kbps", d.bandwidth_bps / 1000.0, 0.0, 1e9) * 1000.0;
   p.queue_limit_bytes = static_cast<uint64_t>(c.getDouble("queue_limit_kb", d.queue_limit_bytes / 1000.0, 0.0, 1e9) * 1000.0);
+  if (c.has("outages")) {
+    const Config o = c.child("outages");
+    p.outage_rate_hz = o.getDouble("rate_hz", d.outage_rate_hz, 0.0, 1e3);
+    p.outage_min_s = o.getDouble("min_s", d.outage_min_s, 0.0, 1e6);
+    p.outage_max_s = o.getDouble("max_s", d.outage_max_s, 0.0, 1e6);
+    if (p.outage_max_s < p.outage_min_s) o.fail("max_s", "must be >= min_s");
+    p.outage_windows.clear();
+    for (const Config& w : o.child("windows").elements()) {
+      const std::vector<Config> se = w.elements();
+      if (se.size() != 2) w.fail("", "expected [start_s, end_s]");
+      const double a = se[0].asDouble(), b = se[1].asDouble();
+      if (!(a >= 0 && b >= a && b < 1e9)) w.fail("", "expected 0 <= start_s <= end_s");
+      p.outage_windows.emplace_back(fromSeconds(a), fromSeconds(b));
+    }
+  }
+  if (c.has("delay_spikes")) {
+    const Config sp = c.child("delay_spikes");
+    p.spike_rate_hz = sp.getDouble("rate_hz", d.spike_rate_hz, 0.0, 1e3);
+    p.spike_duration_s = sp.getDouble("duration_s", d.spike_duration_s, 0.0, 1e6);
+    p.spike_delay_us = fromSeconds(sp.getDouble("delay_ms", d.spike_delay_us / 1000.0, 0.0, 1e7) * 1e-3);
+  }
   try {
     p.validate();
   } catch (const std::invalid_argument& e) {
@@ -105,14 +142,16 @@ LinkParams LinkParams::fromConfig(const Config& c, const LinkParams& d) {
 std::string DelayStats::describe() const {
   std::ostringstream os;
   os << "received " << received << " delivered " << delivered << " lost " << dropped_loss << " queue-dropped "
-     << dropped_queue << " reordered " << reordered << " bytes " << bytes_out;
+     << dropped_queue << " outage-dropped " << dropped_outage << " spiked " << spiked << " reordered "
+     << reordered << " bytes " << bytes_out;
   if (delivered)
     os << " delay ms mean " << meanDelayUs() / 1000.0 << " min " << delay_min_us / 1000.0 << " max "
        << delay_max_us / 1000.0;
   return os.str();
 }
 
-DelayLine::DelayLine(const LinkParams& p, uint64_t seed) : p_(p), rng_(seed) {
+DelayLine::DelayLine(const LinkParams& p, uint64_t seed)
+    : p_(p), rng_(seed), fault_rng_(deriveSeed(seed, 0xFA017)) {
   p_.validate();
   if (p_.ge_p >= 0.0) {
     ge_p_ = p_.ge_p;
@@ -154,9 +193,44 @@ bool DelayLine::push(const std::string& channel, const void* data, size_t size, 
   return push(std::move(p));
 }
 
+double DelayLine::exponential(double rate_hz) {
+  double u = fault_rng_.uniform();
+  while (u <= 0.0) u = fault_rng_.uniform();
+  return -std::log(u) / rate_hz;
+}
+
+bool DelayLine::inOutage(utime_t t) {
+  for (const auto& w : p_.outage_windows)
+    if (t >= w.first && t < w.second) return true;
+  if (p_.outage_rate_hz <= 0.0) return false;
+  while (t >= outage_end_) {  // draw the next outage after the last one
+    outage_start_ = outage_end_ + fromSeconds(exponential(p_.outage_rate_hz));
+    outage_end_ = outage_start_ +
+                  fromSeconds(p_.outage_min_s + (p_.outage_max_s - p_.outage_min_s) * fault_rng_.uniform());
+  }
+  return t >= outage_start_;
+}
+
+utime_t DelayLine::spikeDelay(utime_t t) {
+  if (p_.spike_rate_hz <= 0.0) return 0;
+  while (t >= spike_end_) {
+    spike_start_ = spike_end_ + fromSeconds(exponential(p_.spike_rate_hz));
+    spike_end_ = spike_start_ + fromSeconds(p_.spike_duration_s);
+  }
+  return t >= spike_start_ ? p_.spike_delay_us : 0;
+}
+
 bool DelayLine::push(Packet p) {
   ++stats_.received;
   stats_.bytes_in += p.data.size();
+  if (!faults_started_) {  // the random fault processes start at the first message
+    faults_started_ = true;
+    outage_end_ = spike_end_ = p.arrival;
+  }
+  if (inOutage(p.arrival)) {
+    ++stats_.dropped_outage;
+    return false;
+  }
   if (lose()) {
     ++stats_.dropped_loss;
     return false;
@@ -175,7 +249,9 @@ bool DelayLine::push(Packet p) {
     busy_until_ = start + tx;
     sent = busy_until_;
   }
-  utime_t rel = sent + p_.delay_us + jitter();
+  const utime_t spike = spikeDelay(p.arrival);
+  stats_.spiked += spike > 0;
+  utime_t rel = sent + p_.delay_us + spike + jitter();
   rel = std::max(rel, sent);  // never before it was sent
   if (!p_.reorder) rel = std::max(rel, last_release_);
   last_release_ = std::max(last_release_, rel);

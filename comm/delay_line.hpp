@@ -11,6 +11,7 @@
 #include <functional>
 #include <random>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "comm/config.hpp"
@@ -32,6 +33,17 @@ struct LinkParams {
   double ge_p = -1.0, ge_r = -1.0, ge_loss_good = 0.0, ge_loss_bad = 1.0;
   double bandwidth_bps = 0.0;  ///< 0 = unlimited; else serialisation time bytes*8/bandwidth
   uint64_t queue_limit_bytes = 0;  ///< bandwidth-limited backlog above which messages are dropped (0 = unlimited)
+  /// Outages (silence windows: every message is dropped): random ones starting at
+  /// outage_rate_hz (Poisson) and lasting U(outage_min_s, outage_max_s), plus fixed windows
+  /// [start, end) in microseconds of the caller's clock.
+  double outage_rate_hz = 0.0;
+  double outage_min_s = 0.5, outage_max_s = 5.0;
+  std::vector<std::pair<utime_t, utime_t>> outage_windows;
+  /// Delay spikes: starting at spike_rate_hz (Poisson), lasting spike_duration_s, adding
+  /// spike_delay_us to every message sent during the spike.
+  double spike_rate_hz = 0.0;
+  double spike_duration_s = 0.2;
+  utime_t spike_delay_us = 200000;
 
   /// @throws std::invalid_argument naming the bad field.
   void validate() const;
@@ -41,7 +53,9 @@ struct LinkParams {
   double expectedLoss() const;
 
   /// Reads keys delay_ms, jitter_ms, jitter (uniform|normal), reorder, loss, burst,
-  /// gilbert_elliott {p, r, loss_good, loss_bad}, bandwidth_kbps, queue_limit_kb; missing keys
+  /// gilbert_elliott {p, r, loss_good, loss_bad}, bandwidth_kbps, queue_limit_kb,
+  /// outages {rate_hz, min_s, max_s, windows: [[start_s, end_s], ...]},
+  /// delay_spikes {rate_hz, duration_s, delay_ms}; missing keys
   /// keep `defaults`.
   static LinkParams fromConfig(const Config& c, const LinkParams& defaults);
   static LinkParams fromConfig(const Config& c) { return fromConfig(c, LinkParams()); }
@@ -60,6 +74,8 @@ struct DelayStats {
   uint64_t delivered = 0;      ///< messages released
   uint64_t dropped_loss = 0;   ///< lost by the loss model
   uint64_t dropped_queue = 0;  ///< dropped because the bandwidth queue was full
+  uint64_t dropped_outage = 0; ///< dropped during an outage (silence window)
+  uint64_t spiked = 0;         ///< delayed by a delay spike
   uint64_t reordered = 0;      ///< released before an earlier-arrived message
   uint64_t bytes_in = 0, bytes_out = 0;
   int64_t delay_sum_us = 0, delay_min_us = INT64_MAX, delay_max_us = 0;
@@ -109,9 +125,15 @@ class DelayLine {
  private:
   bool lose();
   utime_t jitter();
+  bool inOutage(utime_t t);     // advances the random outage process to t
+  utime_t spikeDelay(utime_t t);  // extra delay of a message sent at t
+  double exponential(double rate_hz);  // s, from the fault generator
 
   LinkParams p_;
   Rng rng_;
+  Rng fault_rng_;  // outages and spikes: their own stream, the loss/jitter sequence is unchanged
+  bool faults_started_ = false;
+  utime_t outage_start_ = 0, outage_end_ = 0, spike_start_ = 0, spike_end_ = 0;
   bool ge_bad_ = false;
   double ge_p_ = 0, ge_r_ = 0;
   utime_t busy_until_ = INT64_MIN;    ///< bandwidth model: link busy transmitting until

@@ -31,6 +31,7 @@ struct Options {
   std::string to = "udpm://239.255.76.68:7668?ttl=0";
   std::string config;
   Triple delay_ms, jitter_ms, loss, burst, bandwidth_kbps, queue_kb;
+  Triple outage_rate_hz, outage_min_s, outage_max_s, spike_rate_hz, spike_duration_s, spike_delay_ms;
   bool reorder = false, reorder_e2f = false, reorder_f2e = false;
   std::string jitter_dist = "uniform";
   uint64_t seed = 1;
@@ -52,6 +53,12 @@ vhmmt::comm::LinkParams apply(const Options& o, const vhmmt::comm::LinkParams& b
   set(o.burst, [&](double v) { p.burst = v; });
   set(o.bandwidth_kbps, [&](double v) { p.bandwidth_bps = v * 1000.0; });
   set(o.queue_kb, [&](double v) { p.queue_limit_bytes = static_cast<uint64_t>(v * 1000.0); });
+  set(o.outage_rate_hz, [&](double v) { p.outage_rate_hz = v; });
+  set(o.outage_min_s, [&](double v) { p.outage_min_s = v; });
+  set(o.outage_max_s, [&](double v) { p.outage_max_s = v; });
+  set(o.spike_rate_hz, [&](double v) { p.spike_rate_hz = v; });
+  set(o.spike_duration_s, [&](double v) { p.spike_duration_s = v; });
+  set(o.spike_delay_ms, [&](double v) { p.spike_delay_us = vhmmt::fromSeconds(v * 1e-3); });
   if (o.reorder || (f2e ? o.reorder_f2e : o.reorder_e2f)) p.reorder = true;
   p.jitter_dist = o.jitter_dist == "normal" ? vhmmt::comm::JitterDist::Normal : vhmmt::comm::JitterDist::Uniform;
   p.validate();
@@ -63,8 +70,8 @@ std::function<int()> setup(CLI::App& app) {
   app.description(
       "Relay LCM messages between the expert side (--from) and the follower side (--to) through an "
       "emulated network: each message is held until its delay has elapsed (as in the paper's "
-      "experiments), with optional jitter, reordering, random or bursty (Gilbert-Elliott) loss and a "
-      "bandwidth cap. Every setting applies to both directions unless given per direction with the "
+      "experiments), with optional jitter, reordering, random or bursty (Gilbert-Elliott) loss, "
+      "outages (silence windows), delay spikes and a bandwidth cap. Every setting applies to both directions unless given per direction with the "
       "-e2f (expert to follower) or -f2e (follower to expert) form. Channels cross in the direction "
       "the channel table gives them (docs/channels.md), or as --e2f-channels/--f2e-channels say. "
       "Prints a stats line on exit (SIGINT/SIGTERM or --duration-s).\n"
@@ -80,6 +87,12 @@ std::function<int()> setup(CLI::App& app) {
   o->burst.add(app, "burst", "mean loss-burst length in messages (> 1: Gilbert-Elliott bursty loss)");
   o->bandwidth_kbps.add(app, "bandwidth-kbps", "bandwidth cap, kbit/s (0: none)");
   o->queue_kb.add(app, "queue-kb", "transmit queue limit under the bandwidth cap, kB (0: none)");
+  o->outage_rate_hz.add(app, "outage-rate-hz", "random outages (all messages dropped) per second (0: none)");
+  o->outage_min_s.add(app, "outage-min-s", "shortest random outage, s (default 0.5)");
+  o->outage_max_s.add(app, "outage-max-s", "longest random outage, s (default 5)");
+  o->spike_rate_hz.add(app, "spike-rate-hz", "delay spikes per second (0: none)");
+  o->spike_duration_s.add(app, "spike-duration-s", "length of a delay spike, s (default 0.2)");
+  o->spike_delay_ms.add(app, "spike-delay-ms", "extra delay during a spike, ms (default 200)");
   app.add_option("--jitter-dist", o->jitter_dist, "jitter distribution")
       ->check(CLI::IsMember({"uniform", "normal"}))
       ->capture_default_str();
