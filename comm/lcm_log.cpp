@@ -1,6 +1,8 @@
 #include "comm/lcm_log.hpp"
 
 #include <cstdio>
+
+#include <cstdio>
 #include <filesystem>
 #include <stdexcept>
 
@@ -75,6 +77,9 @@ LogReader::LogReader(const std::string& path) {
   if (!std::filesystem::exists(path)) throw std::runtime_error("LCM log: no such file: " + path);
   log_ = std::make_unique<lcm::LogFile>(path, "r");
   if (!log_->good()) throw std::runtime_error("LCM log: cannot open '" + path + "'");
+  std::error_code ec;
+  file_bytes_ = std::filesystem::file_size(path, ec);
+  if (ec) throw std::runtime_error("LCM log: '" + path + "' is not a regular file");
 }
 
 LogReader::~LogReader() = default;
@@ -82,6 +87,10 @@ LogReader::~LogReader() = default;
 bool LogReader::next(LogRecord& out) {
   const lcm::LogEvent* ev = log_->readNextEvent();
   if (!ev) return false;
+  ++events_;
+  // the reader stands at the end of this event
+  const long pos = std::ftell(log_->getFilePtr());
+  if (pos >= 0) good_bytes_ = uint64_t(pos);
   out.eventnum = ev->eventnum;
   out.utime = ev->timestamp;
   out.channel = ev->channel;

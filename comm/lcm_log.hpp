@@ -81,8 +81,18 @@ class LogReader {
   /// Every event whose channel matches `channel_regex`.
   static std::vector<LogRecord> readAll(const std::string& path, const std::string& channel_regex = ".*");
 
+  /// After next() returned false: true if bytes follow the last complete event (an interrupted
+  /// writer left a partial event, e.g. in run.lcm.part).
+  bool truncated() const { return file_bytes_ > good_bytes_; }
+  /// Bytes up to the end of the last complete event, and the file size (bytes).
+  uint64_t goodBytes() const { return good_bytes_; }
+  uint64_t fileBytes() const { return file_bytes_; }
+  /// Events read so far.
+  uint64_t events() const { return events_; }
+
  private:
   std::unique_ptr<lcm::LogFile> log_;
+  uint64_t good_bytes_ = 0, file_bytes_ = 0, events_ = 0;
 };
 
 }  // namespace vhmmt::comm

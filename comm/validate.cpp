@@ -169,6 +169,11 @@ GoalLimits GoalLimits::fromConfig(const Config& c) {
   if (l.surface_normal.norm() < 1e-9) c.fail("surface_normal", "must be a non-zero vector");
   l.surface_normal.normalize();
   l.max_penetration_m = c.getDouble("max_penetration_m", l.max_penetration_m, 0.0, 1.0);
+  if (c.has("surface_half_extent")) {
+    const auto e = c.getVector("surface_half_extent", 2, {});
+    if (!(e[0] > 0 && e[1] > 0)) c.fail("surface_half_extent", "half extents must be > 0");
+    l.surface_half_extent = Eigen::Vector2d(e[0], e[1]);
+  }
   l.floor_z_m = c.getDouble("floor_z_m", l.floor_z_m, -10.0, 10.0);
   l.base_keepout_radius_m = c.getDouble("base_keepout_radius_m", l.base_keepout_radius_m, -1.0, 2.0);
   l.base_keepout_top_m = c.getDouble("base_keepout_top_m", l.base_keepout_top_m, -10.0, 10.0);
@@ -178,10 +183,13 @@ GoalLimits GoalLimits::fromConfig(const Config& c) {
 std::string GoalLimits::guard(const Eigen::Vector3d& p, const Eigen::Matrix3d& R) const {
   const Eigen::Vector3d pu = p + R * fTu.translation();
   if (surface_plane) {
-    const double h = surface_normal.dot(pu - surface_point);
-    if (h < -max_penetration_m)
+    const Eigen::Vector3d d = pu - surface_point;
+    const double h = surface_normal.dot(d);
+    const bool over = (d.head<2>().cwiseAbs() - surface_half_extent).maxCoeff() <= 0;
+    const double allowed = over ? max_penetration_m : 0.0;
+    if (h < -allowed)
       return "probe face " + fmt(-h * 1000.0) + " mm below the surface (max " +
-             fmt(max_penetration_m * 1000.0) + " mm)";
+             fmt(allowed * 1000.0) + " mm" + (over ? ")" : " beside the footprint)");
   }
   if (pu.z() < floor_z_m) return "probe face z " + fmt(pu.z()) + " m below the floor " + fmt(floor_z_m) + " m";
   auto inside = [&](const Eigen::Vector3d& x) {

@@ -142,13 +142,17 @@ struct GoalLimits {
   Eigen::Vector3d surface_point{0.5, 0.0, 0.06};
   Eigen::Vector3d surface_normal{0.0, 0.0, 1.0};
   double max_penetration_m = 0.02;
+  /// Penetration is allowed only with the probe face within these half extents (x, y from
+  /// surface_point, m); beside the footprint the face must stay above the plane.
+  Eigen::Vector2d surface_half_extent = Eigen::Vector2d::Constant(1e9);
   double floor_z_m = -0.05;
   double base_keepout_radius_m = 0.15;
   double base_keepout_top_m = 0.45;
   /// Keys: the FreshnessLimits keys, quat_tol, workspace_min [3], workspace_max [3],
   /// sphere_center [3], sphere_radius, max_jump_m, max_speed_mps, max_jump_rad,
   /// max_angular_speed, surface_point [3], surface_normal [3] (either enables the plane),
-  /// max_penetration_m, floor_z_m, base_keepout_radius_m, base_keepout_top_m.
+  /// max_penetration_m, surface_half_extent [2], floor_z_m, base_keepout_radius_m,
+  /// base_keepout_top_m.
   static GoalLimits fromConfig(const Config& c);
   /// The guard check alone (no counting): "" if the flange pose (p, R) passes, else why.
   std::string guard(const Eigen::Vector3d& p, const Eigen::Matrix3d& R) const;

@@ -129,8 +129,8 @@ void JointImpedanceController::processGoal(const GoalIn& g) {
 void JointImpedanceController::startReapproach(const Vec7& q_new) {
   const SafetyConfig& sc = cfg_.safety;
   if (sc.reapproach_scale <= 0 || sc.reapproach_scale >= 1) return;
-  const bool far =
-      (q_new - otg_in_.current_position).cwiseAbs().maxCoeff() > sc.reapproach_threshold_rad;
+  // far from the goal in use (the trajectory itself may sit off it by the force back-off)
+  const bool far = (q_new - q_goal_).cwiseAbs().maxCoeff() > sc.reapproach_threshold_rad;
   if (!(tel_.holding || far) || tel_.reapproach) return;
   const JointMotionLimits slow = cfg_.otg_limits.scaled(sc.reapproach_scale, sc.reapproach_scale,
                                                         sc.reapproach_scale);

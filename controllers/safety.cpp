@@ -147,9 +147,13 @@ bool Safety::guardGoal(const Eigen::Isometry3d& g, const Eigen::Isometry3d& fTu,
     return p.head<2>().norm() < cfg_.base_keepout_radius_m && p.z() < cfg_.base_keepout_top_m;
   };
   if (cfg_.surface_plane) {
-    const double h = cfg_.surface_normal.normalized().dot(pu - cfg_.surface_point);
-    if (h < -cfg_.max_penetration_m)
-      os << "probe face " << -h << " m below the surface (max " << cfg_.max_penetration_m << " m)";
+    const Eigen::Vector3d d = pu - cfg_.surface_point;
+    const double h = cfg_.surface_normal.normalized().dot(d);
+    const bool over = (d.head<2>().cwiseAbs() - cfg_.surface_half_extent).maxCoeff() <= 0;
+    const double allowed = over ? cfg_.max_penetration_m : 0.0;
+    if (h < -allowed)
+      os << "probe face " << -h << " m below the surface (max " << allowed << " m"
+         << (over ? "" : " beside the footprint") << ")";
   }
   if (os.tellp() == 0 && pu.z() < cfg_.floor_z_m)
     os << "probe face at z=" << pu.z() << " m below the floor (" << cfg_.floor_z_m << " m)";
@@ -220,7 +224,7 @@ Eigen::Vector3d Safety::updateBackoff(const Eigen::Vector3d& force, double dt, S
       ++c.force_limit_cycles;
       backoff_ += dt * cfg_.backoff_rate_m_per_ns * (f - cfg_.force_limit_n) * (force / f);
     }
-    backoff_ += dt * cfg_.backoff_rate_m_per_ns * cap_pull_;  // anti-windup of the cap
+    backoff_ += dt * cfg_.cap_windup_rate_m_per_ns * cap_pull_;  // anti-windup of the cap
     const double n = backoff_.norm();
     if (n > cfg_.backoff_max_m) backoff_ *= cfg_.backoff_max_m / n;
   } else if (cfg_.backoff_release_s > 0) {

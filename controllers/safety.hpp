@@ -61,6 +61,9 @@ struct SafetyConfig {
   double approach_speed_per_n = 0.002;
   double approach_speed_per_m = 5.0;
   double contact_damping_ns_per_m = 1000.0;
+  /// Anti-windup: while the cap pulls, the goal backs off along n at this rate per N of pull
+  /// (m/s per N), so the impedance spring does not wind up behind the cap.
+  double cap_windup_rate_m_per_ns = 0.002;
 
   // ---- motion guards: surface plane, floor, reach, base keep-out (base frame s, m) ----
   /// The surface the probe presses on (phantom top), a plane through surface_point with
@@ -71,6 +74,10 @@ struct SafetyConfig {
   Eigen::Vector3d surface_point = Eigen::Vector3d::Zero();
   Eigen::Vector3d surface_normal = Eigen::Vector3d::UnitZ();
   double max_penetration_m = 0.02;
+  /// The plane may be penetrated only over its footprint: |x|, |y| of the probe face from
+  /// surface_point (base axes) within these half extents (m); elsewhere (beside the block,
+  /// where the probe would hit its side) goals must keep the probe face above the plane.
+  Eigen::Vector2d surface_half_extent = Eigen::Vector2d::Constant(1e9);
   double approach_zone_m = 0.10;
   /// Goals with the probe face below this height (the table/floor) are rejected.
   double floor_z_m = -0.05;

@@ -18,9 +18,20 @@ Eigen::Isometry3d poseFromXyzRpy(const double xyz[3], const double rpy[3]) {
 }
 
 PhantomSpec PhantomSpec::load(const std::string& path) {
-  const Config c = Config::load(path);
-  PhantomSpec s;
+  PhantomSpec s = fromConfig(Config::load(path));
   s.source = path;
+  return s;
+}
+
+PhantomSpec PhantomSpec::parse(const std::string& text, const std::string& name) {
+  PhantomSpec s = fromConfig(Config::parse(text, name));
+  s.source = name;
+  return s;
+}
+
+PhantomSpec PhantomSpec::fromConfig(const Config& c) {
+  PhantomSpec s;
+  s.source = c.file();
   s.name = c.getString("name", "phantom");
   auto sz = c.getVector("size_m", 3, {});
   for (int i = 0; i < 3; ++i) {

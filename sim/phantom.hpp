@@ -6,6 +6,10 @@
 #include <string>
 #include <vector>
 
+namespace vhmmt {
+class Config;
+}
+
 namespace vhmmt::sim {
 
 struct VesselSpec {
@@ -46,6 +50,10 @@ struct PhantomSpec {
 
   /// @throws vhmmt::ConfigError naming file, key and value.
   static PhantomSpec load(const std::string& path);
+  /// The same from YAML text; `name` stands in for the file in errors (tests, fuzzing).
+  static PhantomSpec parse(const std::string& text, const std::string& name);
+  /// The same from a parsed root node (calls finish()).
+  static PhantomSpec fromConfig(const Config& c);
 
   /// Distance (m) from point p_p (phantom frame) to the nearest vessel centreline, the index of
   /// that vessel (or -1 if none) and the closest centreline point. Undeformed geometry.

@@ -65,6 +65,17 @@ int runInfo(const Options& o) {
                 static_cast<unsigned long long>(c.bytes), span > 0 ? (c.n - 1) / span : 0.0, span);
   }
   std::printf("total %llu events\n", static_cast<unsigned long long>(total));
+  if (r.truncated()) {
+    // an interrupted writer (e.g. run.lcm.part): the last event is incomplete
+    std::printf("truncated: %llu bytes after the last complete event (event %llu ends at byte "
+                "%llu of %llu); the last event is incomplete\n",
+                static_cast<unsigned long long>(r.fileBytes() - r.goodBytes()),
+                static_cast<unsigned long long>(r.events()),
+                static_cast<unsigned long long>(r.goodBytes()),
+                static_cast<unsigned long long>(r.fileBytes()));
+    std::fprintf(stderr, "lcmlog info: %s is truncated (%llu trailing bytes)\n", o.in.c_str(),
+                 static_cast<unsigned long long>(r.fileBytes() - r.goodBytes()));
+  }
   return 0;
 }
 

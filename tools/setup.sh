@@ -17,6 +17,7 @@ PKGS=(
   libgtest-dev libgmock-dev libbenchmark-dev
   ffmpeg python3 python3-numpy python3-matplotlib python3-scipy
   iproute2 util-linux
+  clang-14 libclang-rt-14-dev  # tools/fuzz.sh: libFuzzer + ASan/UBSan runtimes
 )
 
 missing=()

@@ -264,3 +264,16 @@ TEST(StrictConfig, CrossFieldHelpersNameFileKeyAndValue) {
   EXPECT_THROW(c.requireRate("ultrasound_hz", 300, 1000), ConfigError);  // 3.33 ticks
   EXPECT_THROW(c.requireRate("ultrasound_hz", 2000, 1000), ConfigError);
 }
+
+TEST(GoalGuards, NoPenetrationBesideTheFootprint) {
+  // beside the block the probe would hit its side wall: no goal below the top there
+  GoalLimits l;
+  l.surface_plane = true;
+  l.surface_point = {0.5, 0.0, 0.06};
+  l.surface_half_extent = {0.055, 0.03};
+  l.max_jump_m = 10;
+  GoalValidator v(l);
+  EXPECT_EQ(v.check(goal(1, 0, 0.55, 0.0, 0.05), 0), Reject::None);   // over the block, 1 cm in
+  EXPECT_EQ(v.check(goal(2, 0, 0.58, 0.0, 0.05), 0), Reject::Guard);  // beside it
+  EXPECT_EQ(v.check(goal(3, 0, 0.58, 0.0, 0.07), 0), Reject::None);   // beside it, above the top
+}

@@ -118,3 +118,34 @@ TEST(LcmLog, WriterAndReaderBasics) {
   EXPECT_THROW(LogReader("/nonexistent/x.lcm"), std::runtime_error);
   std::filesystem::remove_all(std::filesystem::path(path).parent_path());
 }
+
+TEST(LcmLog, ReaderReportsATruncatedLastEvent) {
+  // an interrupted writer leaves a partial last event (run.lcm.part): before the fix nothing
+  // told the user; now the reader (and `vhmmt lcmlog info`) reports the trailing bytes
+  const std::string path = tmpPath("t.lcm");
+  {
+    LogWriter w(path);
+    const std::vector<uint8_t> payload(100, 7);
+    for (int i = 0; i < 5; ++i) w.write(1000 * i, "CH", payload.data(), payload.size());
+  }
+  const auto full = std::filesystem::file_size(path);
+  {
+    LogReader r(path);
+    LogRecord rec;
+    while (r.next(rec)) {
+    }
+    EXPECT_FALSE(r.truncated());
+    EXPECT_EQ(r.goodBytes(), full);
+    EXPECT_EQ(r.events(), 5u);
+  }
+  std::filesystem::resize_file(path, full - 30);  // cut into the last event's payload
+  LogReader r(path);
+  LogRecord rec;
+  int n = 0;
+  while (r.next(rec)) ++n;
+  EXPECT_EQ(n, 4);
+  EXPECT_TRUE(r.truncated());
+  EXPECT_EQ(r.fileBytes(), full - 30);
+  EXPECT_EQ(r.fileBytes() - r.goodBytes(), (full / 5) - 30);
+  std::filesystem::remove_all(std::filesystem::path(path).parent_path());
+}

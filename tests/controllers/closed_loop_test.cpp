@@ -122,9 +122,12 @@ TEST(ClosedLoop, Algorithm1LimitsTheContactForceWithABackoff) {
   }
   std::printf("contact: max |F| %.1f N, final %.1f N (limit %.0f N); %s\n", f_max, f_end,
               cfg.safety.force_limit_n, ctl.counters().summary().c_str());
-  EXPECT_GT(ctl.counters().force_limit_cycles, 0u);
-  EXPECT_LT(f_end, 1.25 * cfg.safety.force_limit_n);
-  EXPECT_LT(f_max, 2.0 * cfg.safety.force_limit_n);
+  // the torque-level cap holds the push at force_cap_fraction of the limit: the limit itself
+  // is never exceeded (before the cap: peaks up to 2x the limit, force_limit_cycles > 0)
+  EXPECT_GT(ctl.counters().force_cap_cycles, 0u);
+  EXPECT_LE(f_max, 1.1 * cfg.safety.force_limit_n);
+  EXPECT_GT(f_end, 0.6 * cfg.safety.force_limit_n);  // and it keeps pressing
+  EXPECT_LT(f_end, 1.1 * cfg.safety.force_limit_n);
 }
 
 TEST(ClosedLoop, CartesianImpedanceReachesAGoalAndKeepsThePosture) {

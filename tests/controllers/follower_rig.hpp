@@ -61,6 +61,7 @@ class FollowerRig {
     bool force_reflex = true;       ///< robot reflex at limit + half the tolerance
     bool validator = true;          ///< comm::GoalValidator on the link's output
     bool force_cap = true;          ///< the torque-level cap (false: the old back-off only)
+    double reapproach_scale = ctrl::SafetyConfig().reapproach_scale;  ///< >= 1: no re-approach
   };
 
   /// The shared world (built once; reset() puts the robot back). Phantom top at z 0.06 m.
@@ -95,9 +96,13 @@ class FollowerRig {
     ctrl::JointImpedanceConfig cfg;
     cfg.safety.force_limit_n = o.force_limit_n;
     cfg.safety.force_cap = o.force_cap;
+    cfg.safety.reapproach_scale = o.reapproach_scale;
     cfg.safety.surface_plane = o.surface_plane;
     cfg.safety.surface_point = world().phantom().wTp.translation();
     cfg.safety.surface_normal = Eigen::Vector3d::UnitZ();
+    // the block's top, shrunk by half the probe face: no pressing over its edge
+    const Eigen::Vector2d half = 0.5 * world().phantom().size_m.head<2>() - Eigen::Vector2d(0.02, 0.02);
+    cfg.safety.surface_half_extent = half;
     ctl_ = std::make_unique<ctrl::JointImpedanceController>(k, robot_->model(), cfg);
     cb_ = ctl_->callback();
     link_ = std::make_unique<comm::DelayLine>(o.link, o.seed);
@@ -106,6 +111,7 @@ class FollowerRig {
     gl.surface_plane = o.surface_plane;
     gl.surface_point = world().phantom().wTp.translation();
     gl.fTu = k.fTu();
+    gl.surface_half_extent = half;
     val_ = std::make_unique<comm::GoalValidator>(gl, "GOAL_POSE", 1000000,
                                                  [](const std::string&) {});
     val_->setReference(world().flangePose().translation(),
