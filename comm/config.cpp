@@ -254,6 +254,8 @@ std::string Config::getPath(const std::string& key, const std::string& def) cons
 #endif
   }
   if (!fs::exists(fp)) fail(key, "file not found: '" + p + "'");
+  std::error_code ec;
+  if (fs::is_directory(fp, ec)) fail(key, "is a directory, not a file: '" + p + "'");
   return fp.lexically_normal().string();
 }
 

@@ -17,6 +17,11 @@
 #include <vector>
 
 #include "comm/time.hpp"
+#include "vhmmt_msgs/depth_frame_t.hpp"
+#include "vhmmt_msgs/point_cloud_t.hpp"
+#include "vhmmt_msgs/rgb_frame_t.hpp"
+#include "vhmmt_msgs/sweep_frame_t.hpp"
+#include "vhmmt_msgs/us_frame_t.hpp"
 
 namespace vhmmt::comm {
 
@@ -27,13 +32,48 @@ using RawHandler = std::function<void(const std::string& channel, const uint8_t*
 /// Called when a typed subscription could not decode a message (`size` bytes on `channel`).
 using DecodeErrorHandler = std::function<void(const std::string& channel, size_t size)>;
 
+/// Messages that end in a variable-length array: bytes per element (0: no such array). The
+/// array's int32 length is the last fixed field, at a fixed offset.
+template <class T>
+struct TrailingArray {
+  static constexpr size_t elem_bytes = 0;
+};
+template <> struct TrailingArray<vhmmt_msgs::us_frame_t> { static constexpr size_t elem_bytes = 1; };
+template <> struct TrailingArray<vhmmt_msgs::sweep_frame_t> { static constexpr size_t elem_bytes = 1; };
+template <> struct TrailingArray<vhmmt_msgs::rgb_frame_t> { static constexpr size_t elem_bytes = 1; };
+template <> struct TrailingArray<vhmmt_msgs::depth_frame_t> { static constexpr size_t elem_bytes = 4; };
+template <> struct TrailingArray<vhmmt_msgs::point_cloud_t> { static constexpr size_t elem_bytes = 12; };
+
+/// True unless the declared trailing-array length cannot fit in the bytes that follow it.
+/// lcm-gen's decode resizes the array to the declared length BEFORE checking the buffer: a
+/// negative length throws std::length_error, 2^31 allocates gigabytes (found by fuzzing).
+template <class T>
+bool trailingArrayFits(const void* data, size_t size) {
+  constexpr size_t elem = TrailingArray<T>::elem_bytes;
+  if constexpr (elem == 0) {
+    return true;
+  } else {
+    static const size_t off = static_cast<size_t>(T{}.getEncodedSize()) - 4;  // fingerprint included
+    if (size < off + 4) return true;  // too short: decode fails on its own
+    const auto* d = static_cast<const uint8_t*>(data) + off;
+    const int32_t n = static_cast<int32_t>(uint32_t(d[0]) << 24 | uint32_t(d[1]) << 16 |
+                                           uint32_t(d[2]) << 8 | uint32_t(d[3]));
+    return n >= 0 && static_cast<uint64_t>(n) * elem <= size - off - 4;
+  }
+}
+
 /// Decodes an LCM message strictly: the fingerprint must match and the encoded size must equal
-/// `size` exactly. Returns false otherwise.
+/// `size` exactly; array lengths must fit the buffer. Returns false otherwise (never throws).
 template <class T>
 bool decodeStrict(const void* data, size_t size, T& out) {
   if (size > static_cast<size_t>(INT32_MAX)) return false;
-  const int n = out.decode(data, 0, static_cast<int>(size));
-  return n >= 0 && static_cast<size_t>(n) == size;
+  if (!trailingArrayFits<T>(data, size)) return false;
+  try {
+    const int n = out.decode(data, 0, static_cast<int>(size));
+    return n >= 0 && static_cast<size_t>(n) == size;
+  } catch (const std::exception&) {  // e.g. std::bad_alloc on a hostile length lcm-gen accepts
+    return false;
+  }
 }
 
 /// Encodes an LCM message into a byte vector.

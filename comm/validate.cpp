@@ -68,7 +68,7 @@ RateLimitedLog::RateLimitedLog(utime_t min_interval_us, Sink sink)
 
 bool RateLimitedLog::log(const std::string& key, const std::string& line, utime_t now) {
   Entry& e = keys_[key];
-  if (e.last != INT64_MIN && now - e.last < interval_) {
+  if (e.last != INT64_MIN && satSub(now, e.last) < interval_) {  // fuzz: time stamps may be extreme
     ++e.suppressed;
     ++suppressed_total_;
     return false;

@@ -2,6 +2,8 @@
 
 #include <urdf_parser/urdf_parser.h>
 
+#include <filesystem>
+
 #include <algorithm>
 #include <sstream>
 #include <stdexcept>
@@ -26,8 +28,11 @@ Eigen::Isometry3d toIsometry(const urdf::Pose& p) {
 
 Kinematics Kinematics::fromUrdf(const std::string& urdf_path, const std::string& base,
                                 const std::string& flange, const std::string& probe) {
+  std::error_code ec;
+  if (!std::filesystem::exists(urdf_path, ec)) fail(urdf_path, "file not found");
+  if (std::filesystem::is_directory(urdf_path, ec)) fail(urdf_path, "is a directory, not a URDF file");
   urdf::ModelInterfaceSharedPtr model = urdf::parseURDFFile(urdf_path);
-  if (!model) fail(urdf_path, "cannot be read or parsed");
+  if (!model) fail(urdf_path, "cannot be parsed as URDF (not XML, or no <robot> with valid links and joints)");
   Kinematics k;
   k.source_ = urdf_path;
   if (!model->getLink(base)) fail(urdf_path, "no base link '" + base + "'");

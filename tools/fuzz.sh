@@ -12,11 +12,12 @@ SECONDS_PER_TARGET=${1:-60}
 RUNS=${2:-1000000}
 B=${FUZZ_BUILD_DIR:-build-fuzz}
 TARGETS=${FUZZ_TARGETS:-"lcm config follower"}
+mkdir -p "$B"
 command -v clang++-14 > /dev/null || { echo "fuzz: clang++-14 missing (tools/setup.sh installs it)"; exit 2; }
 cmake -S tests/fuzz -B "$B" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_COMPILER=clang++-14 \
-  -DCMAKE_CXX_COMPILER_LAUNCHER="$(command -v ccache || true)" > "$B.cmake.log" 2>&1 \
-  || { cat "$B.cmake.log"; exit 1; }
-cmake --build "$B" -j"${FUZZ_JOBS:-2}" > "$B.build.log" 2>&1 || { tail -50 "$B.build.log"; exit 1; }
+  -DCMAKE_CXX_COMPILER_LAUNCHER="$(command -v ccache || true)" > "$B/cmake.log" 2>&1 \
+  || { cat "$B/cmake.log"; exit 1; }
+cmake --build "$B" -j"${FUZZ_JOBS:-2}" > "$B/build.log" 2>&1 || { tail -50 "$B/build.log"; exit 1; }
 mkdir -p "$B/crashes"
 export ASAN_OPTIONS=detect_leaks=1:abort_on_error=1
 export UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1

@@ -277,3 +277,75 @@ TEST(GoalGuards, NoPenetrationBesideTheFootprint) {
   EXPECT_EQ(v.check(goal(2, 0, 0.58, 0.0, 0.05), 0), Reject::Guard);  // beside it
   EXPECT_EQ(v.check(goal(3, 0, 0.58, 0.0, 0.07), 0), Reject::None);   // beside it, above the top
 }
+
+TEST(StrictConfig, PathThatIsADirectoryNamesKeyAndValue) {
+  namespace fs = std::filesystem;
+  const fs::path dir = fs::temp_directory_path() / "vhmmt_hardening_urdf_dir";
+  fs::create_directories(dir);
+  const Config c = Config::parse("urdf: " + dir.string() + "\n", "s.yaml");
+  try {
+    c.getPath("urdf", "");
+    FAIL();
+  } catch (const ConfigError& e) {
+    const std::string m = e.what();
+    EXPECT_NE(m.find("'urdf'"), std::string::npos) << m;
+    EXPECT_NE(m.find("is a directory"), std::string::npos) << m;
+    EXPECT_NE(m.find(dir.string()), std::string::npos) << m;
+  }
+  fs::remove_all(dir);
+}
+
+// ---------------------------------------------------------------- LCM decoding (fuzz finds)
+
+#include "comm/transport.hpp"
+
+TEST(DecodeStrict, NegativeOrHugeArrayLengthIsRejectedNotThrown) {
+  // found by fuzz_lcm (tests/fuzz/regressions/lcm_sweep_negative_length): lcm-gen's decode
+  // resized the pixel vector to a negative length (std::length_error -> terminate)
+  vhmmt_msgs::us_frame_t us{};
+  us.width = 2;
+  us.height = 2;
+  us.num_pixels = 4;
+  us.pixels.assign(4, 9);
+  std::vector<uint8_t> b = encode(us);
+  vhmmt_msgs::us_frame_t out;
+  ASSERT_TRUE(decodeStrict(b.data(), b.size(), out));
+  const size_t off = b.size() - 4 - 4;  // the int32 num_pixels before the 4 pixels
+  for (uint32_t bad : {0xFFFFFFFFu, 0x80000000u, 0x7FFFFFFFu, 5u}) {
+    std::vector<uint8_t> c = b;
+    c[off] = uint8_t(bad >> 24);
+    c[off + 1] = uint8_t(bad >> 16);
+    c[off + 2] = uint8_t(bad >> 8);
+    c[off + 3] = uint8_t(bad);
+    EXPECT_FALSE(decodeStrict(c.data(), c.size(), out)) << bad;
+  }
+  vhmmt_msgs::sweep_frame_t sw{};
+  sw.frame = us;
+  b = encode(sw);
+  vhmmt_msgs::sweep_frame_t sout;
+  ASSERT_TRUE(decodeStrict(b.data(), b.size(), sout));
+  b[b.size() - 8] = 0xFF;  // frame.num_pixels negative
+  EXPECT_FALSE(decodeStrict(b.data(), b.size(), sout));
+  vhmmt_msgs::point_cloud_t pc{};
+  pc.num_points = 1;
+  pc.x = {1.f};
+  pc.y = {2.f};
+  pc.z = {3.f};
+  b = encode(pc);
+  vhmmt_msgs::point_cloud_t pout;
+  ASSERT_TRUE(decodeStrict(b.data(), b.size(), pout));
+  b[b.size() - 12 - 1] = 2;  // num_points 2 with the bytes of one point
+  EXPECT_FALSE(decodeStrict(b.data(), b.size(), pout));
+}
+
+TEST(RateLimitedLog, ExtremeClocksDoNotOverflow) {
+  // found by fuzz_lcm: now - last overflowed (UBSan) with time stamps from hostile messages
+  int lines = 0;
+  RateLimitedLog log(1000000, [&](const std::string&) { ++lines; });
+  EXPECT_TRUE(log.log("k", "a", INT64_MIN + 1));
+  EXPECT_TRUE(log.log("k", "b", INT64_MAX));   // INT64_MAX - (INT64_MIN + 1) overflowed
+  EXPECT_FALSE(log.log("k", "c", INT64_MAX));  // same instant: suppressed
+  EXPECT_FALSE(log.log("k", "d", -7638104968020359216));  // a clock that jumps back: suppressed
+  EXPECT_EQ(lines, 2);
+  EXPECT_EQ(log.suppressed(), 2u);
+}

@@ -3,6 +3,8 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <filesystem>
+#include <fstream>
 
 #include "controllers/rng.hpp"
 
@@ -165,4 +167,28 @@ TEST(Ik, ContinuousCartesianPathGivesContinuousJointPath) {
   }
   // 0.5 mm of probe motion maps to a few mrad of joint motion; a branch jump would be ~1 rad
   EXPECT_LT(max_step, 0.02) << "max joint step " << max_step << " rad";
+}
+
+TEST(KinematicsErrors, GarbageDirectoryAndMissingUrdfNameTheFile) {
+  namespace fs = std::filesystem;
+  const fs::path dir = fs::temp_directory_path() / "vhmmt_kin_errors";
+  fs::create_directories(dir);
+  const fs::path garbage = dir / "garbage.urdf";
+  std::ofstream(garbage) << "this is not <xml";
+  auto message = [](const std::string& p) {
+    try {
+      vhmmt::ctrl::Kinematics::fromUrdf(p);
+    } catch (const std::runtime_error& e) {
+      return std::string(e.what());
+    }
+    return std::string();
+  };
+  std::string m = message(garbage.string());
+  EXPECT_NE(m.find(garbage.string()), std::string::npos) << m;
+  EXPECT_NE(m.find("cannot be parsed"), std::string::npos) << m;
+  m = message(dir.string());
+  EXPECT_NE(m.find("is a directory"), std::string::npos) << m;
+  m = message((dir / "none.urdf").string());
+  EXPECT_NE(m.find("file not found"), std::string::npos) << m;
+  fs::remove_all(dir);
 }
