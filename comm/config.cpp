@@ -30,7 +30,11 @@ void rejectDuplicateKeys(const YAML::Node& n, const std::string& file, const std
   if (n.IsMap()) {
     std::set<std::string> seen;
     for (const auto& kv : n) {
-      const std::string k = kv.first.IsScalar() ? kv.first.Scalar() : YAML::Dump(kv.first);
+      if (!kv.first.IsScalar())  // e.g. "? [1, 2]: x" (a list or map as key): found by fuzzing
+        throw ConfigError(file + ": key '" + (path.empty() ? std::string("(top level)") : path) +
+                          "': a key must be a plain name, got " + show(kv.first) + " (line " +
+                          std::to_string(kv.first.Mark().line + 1) + ")");
+      const std::string k = kv.first.Scalar();
       const std::string kp = path.empty() ? k : path + "." + k;
       if (!seen.insert(k).second)
         throw ConfigError(file + ": key '" + kp + "': duplicate key (line " +
@@ -294,7 +298,7 @@ void Config::requireRate(const std::string& key, double rate_hz, double base_hz)
 void Config::finish() const {
   if (node_.IsMap()) {
     for (const auto& kv : node_) {
-      const std::string k = kv.first.as<std::string>();
+      const std::string k = kv.first.IsScalar() ? kv.first.Scalar() : show(kv.first);
       if (!used_->keys.count(k)) fail(k, "unknown key (misspelt? see the scenario schema in scenarios/README.md)");
     }
   }

@@ -349,3 +349,17 @@ TEST(RateLimitedLog, ExtremeClocksDoNotOverflow) {
   EXPECT_EQ(lines, 2);
   EXPECT_EQ(log.suppressed(), 2u);
 }
+
+TEST(StrictConfig, ListOrMapAsAKeyIsAConfigError) {
+  // found by fuzz_config (tests/fuzz/regressions/config_nonscalar_key): Config::finish() called
+  // as<std::string>() on a list key and a YAML exception escaped instead of a ConfigError
+  for (const char* y : {"? [1, 2]\n: 3\n", "{[a]: 1}\n", "safety: {? {x: 1}: 2}\n"}) {
+    try {
+      Config c = Config::parse(y, "k.yaml");
+      c.finish();
+      ADD_FAILURE() << "accepted: " << y;
+    } catch (const ConfigError& e) {
+      EXPECT_NE(std::string(e.what()).find("plain name"), std::string::npos) << e.what();
+    }
+  }
+}
