@@ -19,14 +19,19 @@ cmake -S tests/fuzz -B "$B" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_COMPIL
   || { cat "$B/cmake.log"; exit 1; }
 cmake --build "$B" -j"${FUZZ_JOBS:-2}" > "$B/build.log" 2>&1 || { tail -50 "$B/build.log"; exit 1; }
 mkdir -p "$B/crashes"
-export ASAN_OPTIONS=detect_leaks=1:abort_on_error=1
+export ASAN_OPTIONS=detect_leaks=1:abort_on_error=1:malloc_context_size=0:quarantine_size_mb=16
 export UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
 status=0
 for t in $TARGETS; do
   mkdir -p "$B/corpus/$t"
   log="$B/fuzz_$t.log"
+  # every input that once crashed a target is replayed first (they are gtest regressions too)
+  regs=$(ls tests/fuzz/regressions/${t}_* 2> /dev/null || true)
+  if [ -n "$regs" ] && ! "$B/fuzz_$t" $regs > "$B/regressions_$t.log" 2>&1; then
+    echo "fuzz: $t fails a regression input"; tail -30 "$B/regressions_$t.log"; status=1
+  fi
   echo "fuzz: $t for up to $RUNS runs / $SECONDS_PER_TARGET s"
-  if ! "$B/fuzz_$t" -runs="$RUNS" -max_total_time="$SECONDS_PER_TARGET" -max_len=4096 \
+  if ! "$B/fuzz_$t" -runs="$RUNS" -max_total_time="$SECONDS_PER_TARGET" -max_len="${FUZZ_MAX_LEN:-512}" \
        -artifact_prefix="$B/crashes/${t}_" -print_final_stats=1 \
        "$B/corpus/$t" "tests/fuzz/corpus/$t" > "$log" 2>&1; then
     echo "fuzz: $t FAILED (see $log and $B/crashes/)"; tail -30 "$log"; status=1

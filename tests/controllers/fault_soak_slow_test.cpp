@@ -21,6 +21,7 @@ TEST(FaultSoak, ScanningThroughAFaultyLink) {
   FollowerRig::Options o;
   o.force_limit_n = limit;
   o.seed = 2026;
+  o.force_reflex = false;  // the cap alone must hold (every cycle is checked against the bound)
   o.link.delay_us = 20000;
   o.link.jitter_us = 5000;
   o.link.reorder = true;
@@ -40,7 +41,7 @@ TEST(FaultSoak, ScanningThroughAFaultyLink) {
   std::mt19937_64 g(o.seed);
   std::uniform_real_distribution<double> u(-1.0, 1.0);
   double press = 8, offset = 0, t_next = 0;
-  Eigen::Vector3d centre = start.translation();
+  Eigen::Vector3d centre = start.translation(), target = centre;
   const int64_t n = int64_t(soak_s * 1000);
   int64_t holds_before = 0;
   for (int64_t k = 0; k < n; ++k) {
@@ -48,8 +49,9 @@ TEST(FaultSoak, ScanningThroughAFaultyLink) {
     if (t >= t_next) {  // a new scan segment every 2-6 s
       t_next = t + 4.0 + 2.0 * u(g);
       press = 7.5 + 7.5 * u(g);  // 0-15 N: often above the 10 N limit
-      centre = Eigen::Vector3d(0.5 + 0.04 * u(g), 0.025 * u(g), top + 0.01);
+      target = Eigen::Vector3d(0.5 + 0.04 * u(g), 0.025 * u(g), top + 0.01);
     }
+    centre += (target - centre) * std::min(1.0, 1e-3 / 0.5);  // the expert moves over (~0.5 s)
     offset = std::clamp(offset + 1e-3 * 2e-3 * (press - rig.force()), -0.01, 0.04);
     if (k % 4 == 0) {
       Eigen::Isometry3d goal = Eigen::Isometry3d::Identity();
@@ -72,6 +74,7 @@ TEST(FaultSoak, ScanningThroughAFaultyLink) {
               forceBound(limit), (long long)st.violation_cycles, st.max_probe_speed,
               st.max_reapproach_speed, (long long)st.sent, (long long)st.delivered,
               (long long)st.accepted, c.summary().c_str());
+  std::printf("soak validator: %s\n", rig.validator().counter().summary().c_str());
   (void)holds_before;
   EXPECT_EQ(st.cycles, n);
   EXPECT_EQ(st.violation_cycles, 0);

@@ -16,7 +16,7 @@ find_package(NLopt REQUIRED)
 find_package(yaml-cpp REQUIRED)
 find_program(LCM_GEN lcm-gen REQUIRED)
 
-set(SAN -fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer -g -O1)
+set(SAN -fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer -g -O2)
 file(GLOB LCM_FILES ${SRC}/lcmtypes/*.lcm)
 set(LCM_OUT ${CMAKE_CURRENT_BINARY_DIR}/gen)
 add_custom_command(OUTPUT ${LCM_OUT}/stamp

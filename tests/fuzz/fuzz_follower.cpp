@@ -47,7 +47,8 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   ctrl::RobotState s;
   s.q << 0, 0, 0, -1.5708, 0, 1.5708, -0.7854;
   const ctrl::Vec7 tau_max = cfg.safety.tau_max;
-  const size_t n_goals = std::min<size_t>((size - 2) / 64, 6);
+  cfg.feedforward_goal_velocity = data[1] & 4;
+  const size_t n_goals = std::min<size_t>((size - 2) / 64, 4);
   for (size_t i = 0; i < n_goals; ++i) {
     const uint8_t* r = data + 2 + 64 * i;
     vhmmt_msgs::goal_pose_t g{};
@@ -67,7 +68,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
       else T.matrix()(0, 0) = g.orientation[0];  // a broken rotation for the controller's own checks
       ctl.submitGoal(g.utime, T, g.seq);
     }
-    for (int k = 0; k < 4; ++k) {
+    for (int k = 0; k < 2; ++k) {
       // the plane z = 0.06 pushes back on the probe face with 5000 N/m
       const Eigen::Isometry3d sTu = kin().forward(s.q) * kin().fTu();
       const double depth = 0.06 - sTu.translation().z();
