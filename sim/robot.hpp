@@ -50,6 +50,12 @@ class Robot : public ctrl::RobotInterface {
 
   /// Non-empty after a reflex: its message. A stopped robot stays braked (controlOnce throws).
   const std::string& reflex() const { return reflex_; }
+  /// libfranka's automaticErrorRecovery(): clears the reflex; the next command starts afresh
+  /// (no torque-rate reference). The caller restarts its controller.
+  void recover() {
+    reflex_.clear();
+    have_last_ = false;
+  }
   /// Number of times torque/rate limiting clipped the command (limit_rate mode).
   uint64_t clippedCycles() const { return clipped_cycles_; }
   const ctrl::RobotState& lastState() const { return state_; }

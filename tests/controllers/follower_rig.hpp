@@ -49,6 +49,7 @@ struct RigStats {
   double max_reapproach_speed = 0; ///< m/s, probe face while re-approaching
   int64_t sent = 0, delivered = 0, accepted = 0;
   std::string reflex;              ///< the robot's reflex message, if it stopped
+  int64_t recoveries = 0;          ///< reflexes recovered from (FollowerRig::recover)
 };
 
 class FollowerRig {
@@ -103,6 +104,7 @@ class FollowerRig {
     // the block's top, shrunk by half the probe face: no pressing over its edge
     const Eigen::Vector2d half = 0.5 * world().phantom().size_m.head<2>() - Eigen::Vector2d(0.02, 0.02);
     cfg.safety.surface_half_extent = half;
+    cfg_ = cfg;
     ctl_ = std::make_unique<ctrl::JointImpedanceController>(k, robot_->model(), cfg);
     cb_ = ctl_->callback();
     link_ = std::make_unique<comm::DelayLine>(o.link, o.seed);
@@ -152,6 +154,16 @@ class FollowerRig {
     }
     measure();
     return ok;
+  }
+
+  /// After a reflex: automatic error recovery and a fresh controller (as an operator would
+  /// acknowledge the stop and restart the control loop). Counted in RigStats::recoveries.
+  void recover() {
+    ctl_.reset();
+    robot_->recover();
+    ctl_ = std::make_unique<ctrl::JointImpedanceController>(rigKinematics(), robot_->model(), cfg_);
+    cb_ = ctl_->callback();
+    ++stats_.recoveries;
   }
 
   double force() const { return world().contact().force_w.norm(); }
@@ -206,6 +218,7 @@ class FollowerRig {
   }
 
   Options o_;
+  ctrl::JointImpedanceConfig cfg_;
   std::unique_ptr<sim::Robot> robot_;
   std::unique_ptr<ctrl::JointImpedanceController> ctl_;
   ctrl::ControlCallback cb_;
