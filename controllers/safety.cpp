@@ -1,5 +1,6 @@
 #include "controllers/safety.hpp"
 
+#include <Eigen/Cholesky>
 #include <cmath>
 #include <sstream>
 
@@ -14,7 +15,9 @@ std::string SafetyCounters::summary() const {
      << " jump, " << rejected_ik << " ik; watchdog holds " << watchdog_holds << "; clips: velocity "
      << velocity_clips << ", joint margin " << joint_margin_clips << ", torque " << torque_clips
      << ", torque rate " << torque_rate_clips << "; force-limit cycles " << force_limit_cycles
-     << "; non-finite commands " << nonfinite_commands;
+     << "; non-finite commands " << nonfinite_commands << "; guard " << rejected_guard
+     << "; force-cap cycles " << force_cap_cycles << ", approach brakes " << approach_brake_cycles
+     << ", re-approaches " << reapproaches;
   return os.str();
 }
 
@@ -69,6 +72,7 @@ void Safety::count(GoalVerdict v, SafetyCounters& c) const {
     case GoalVerdict::kInvalid: ++c.rejected_invalid; break;
     case GoalVerdict::kStale: ++c.rejected_stale; break;
     case GoalVerdict::kJump: ++c.rejected_jump; break;
+    case GoalVerdict::kGuard: ++c.rejected_guard; break;
   }
 }
 
@@ -135,11 +139,92 @@ Vec7 Safety::limitTorque(const Vec7& tau_in, double dt, SafetyCounters& c) {
   return tau;
 }
 
+bool Safety::guardGoal(const Eigen::Isometry3d& g, const Eigen::Isometry3d& fTu,
+                       std::string* why) const {
+  const Eigen::Vector3d pf = g.translation(), pu = (g * fTu).translation();
+  std::ostringstream os;
+  auto inKeepout = [&](const Eigen::Vector3d& p) {
+    return p.head<2>().norm() < cfg_.base_keepout_radius_m && p.z() < cfg_.base_keepout_top_m;
+  };
+  if (cfg_.surface_plane) {
+    const Eigen::Vector3d d = pu - cfg_.surface_point;
+    const double h = cfg_.surface_normal.normalized().dot(d);
+    const bool over = (d.head<2>().cwiseAbs() - cfg_.surface_half_extent).maxCoeff() <= 0;
+    const double allowed = over ? cfg_.max_penetration_m : 0.0;
+    if (h < -allowed)
+      os << "probe face " << -h << " m below the surface (max " << allowed << " m"
+         << (over ? "" : " beside the footprint") << ")";
+  }
+  if (os.tellp() == 0 && pu.z() < cfg_.floor_z_m)
+    os << "probe face at z=" << pu.z() << " m below the floor (" << cfg_.floor_z_m << " m)";
+  if (os.tellp() == 0 && cfg_.reach_max_m > 0 && (pf - cfg_.shoulder).norm() > cfg_.reach_max_m)
+    os << "flange " << (pf - cfg_.shoulder).norm() << " m from the shoulder (reach "
+       << cfg_.reach_max_m << " m)";
+  if (os.tellp() == 0 && cfg_.base_keepout_radius_m > 0 && (inKeepout(pf) || inKeepout(pu)))
+    os << "goal inside the base keep-out (r " << cfg_.base_keepout_radius_m << " m, top "
+       << cfg_.base_keepout_top_m << " m)";
+  if (os.tellp() == 0) return true;
+  if (why) *why = os.str();
+  return false;
+}
+
+bool Safety::capNeeded(const Eigen::Isometry3d& sTu, const Eigen::Vector3d& force) const {
+  if (!cfg_.force_cap || !(cfg_.force_limit_n > 0)) return false;
+  if (force.allFinite() && force.norm() > cfg_.contact_detect_n) return true;
+  return cfg_.surface_plane &&
+         cfg_.surface_normal.normalized().dot(sTu.translation() - cfg_.surface_point) <
+             cfg_.approach_zone_m;
+}
+
+Vec7 Safety::capForce(const Vec7& tau_task, const Jac& J, const Mat7& M, const Vec7& dq,
+                      const Eigen::Isometry3d& sTu, const Eigen::Vector3d& force,
+                      SafetyCounters& c) {
+  cap_pull_.setZero();
+  if (!capNeeded(sTu, force)) return tau_task;
+  const double f = force.allFinite() ? force.norm() : 0.0;
+  const bool contact = f > cfg_.contact_detect_n;
+  const Eigen::Vector3d n = contact ? Eigen::Vector3d(force / f) : cfg_.surface_normal.normalized();
+  // height above the plane (0 in contact or without a plane): the funnel opens with it
+  const double h = !contact && cfg_.surface_plane
+                       ? std::max(0.0, n.dot(sTu.translation() - cfg_.surface_point))
+                       : 0.0;
+  // dynamically consistent force at u: F = Lambda J M^-1 tau, Lambda = (J M^-1 J^T)^-1
+  const Eigen::LDLT<Mat7> Mldlt(M);
+  const Eigen::Matrix<double, kDof, 6> MinvJt = Mldlt.solve(J.transpose());
+  Eigen::Matrix<double, 6, 6> Linv = J * MinvJt;
+  Linv.diagonal().array() += 1e-6;
+  const Vec6 F_cmd = Linv.ldlt().solve(MinvJt.transpose() * tau_task);
+  const double push = -n.dot(F_cmd.head<3>());
+  const double cap = cfg_.force_cap_fraction * cfg_.force_limit_n;
+  const double allowed =
+      cap + cfg_.approach_push_per_m * h - cfg_.force_cap_gain * std::max(0.0, f - cap);
+  double pull = 0.0;  // force (N) added along +n
+  if (push > allowed) {
+    pull = push - allowed;
+    ++c.force_cap_cycles;
+  }
+  const double v_in = -n.dot((J * dq).head<3>());
+  const double v_max =
+      std::min(cfg_.approach_speed_mps, cfg_.approach_speed_per_n * cfg_.force_limit_n) +
+      cfg_.approach_speed_per_m * h;
+  if (v_in > v_max) {
+    pull += cfg_.contact_damping_ns_per_m * (v_in - v_max);
+    ++c.approach_brake_cycles;
+  }
+  if (pull <= 0.0) return tau_task;
+  cap_pull_ = pull * n;
+  return tau_task + J.topRows<3>().transpose() * cap_pull_;
+}
+
 Eigen::Vector3d Safety::updateBackoff(const Eigen::Vector3d& force, double dt, SafetyCounters& c) {
   const double f = force.allFinite() ? force.norm() : 0.0;
-  if (cfg_.force_limit_n > 0 && f > cfg_.force_limit_n) {
-    ++c.force_limit_cycles;
-    backoff_ += dt * cfg_.backoff_rate_m_per_ns * (f - cfg_.force_limit_n) * (force / f);
+  const bool over = cfg_.force_limit_n > 0 && f > cfg_.force_limit_n;
+  if (over || cap_pull_.squaredNorm() > 0) {
+    if (over) {
+      ++c.force_limit_cycles;
+      backoff_ += dt * cfg_.backoff_rate_m_per_ns * (f - cfg_.force_limit_n) * (force / f);
+    }
+    backoff_ += dt * cfg_.cap_windup_rate_m_per_ns * cap_pull_;  // anti-windup of the cap
     const double n = backoff_.norm();
     if (n > cfg_.backoff_max_m) backoff_ *= cfg_.backoff_max_m / n;
   } else if (cfg_.backoff_release_s > 0) {

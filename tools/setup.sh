@@ -19,6 +19,7 @@ PKGS=(
   iproute2 util-linux
   libboost-math-dev
   slurm-wlm munge
+  clang-14 libclang-rt-14-dev  # tools/fuzz.sh: libFuzzer + ASan/UBSan runtimes
 )
 
 missing=()
