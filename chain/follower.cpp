@@ -85,22 +85,48 @@ Follower::Follower(const Scenario& s, const Models& m, const RigOptions& opt) : 
   rc.control_period_s = 1.0 / s.rates.control_hz;
   rc.limit_rate = s.limit_rate;
   rc.seed = s.seed;
+  rc.force_reflex_n = forceReflexThreshold(s.safety.force_limit_n);
   robot_ = std::make_unique<sim::Robot>(*world_, rc);
+  const SurfaceGuard g = surfaceGuard(*m.phantom, wc.wTs);
+  auto guarded = [&g](ctrl::SafetyConfig& sc) {
+    sc.surface_plane = true;
+    sc.surface_point = g.point_s;
+    sc.surface_normal = g.normal_s;
+    sc.surface_half_extent = g.half_extent;
+  };
   if (s.controller == "cartesian_impedance") {
     auto cfg = s.cartesianConfig();
+    guarded(cfg.safety);
     cfg.surface_normal = (wc.wTs.inverse().linear() * m.phantom->wTp.linear()).col(2);
     for (int i = 0; i < 7; ++i) cfg.q_rest[i] = wc.initial_q[i];
     cart_ = std::make_unique<ctrl::CartesianImpedanceController>(*kin_, robot_->model(), cfg);
     callback_ = cart_->callback();
   } else {
-    alg1_ = std::make_unique<ctrl::JointImpedanceController>(*kin_, robot_->model(), s.algorithm1Config());
+    auto cfg = s.algorithm1Config();
+    guarded(cfg.safety);
+    alg1_ = std::make_unique<ctrl::JointImpedanceController>(*kin_, robot_->model(), cfg);
     callback_ = alg1_->callback();
   }
 }
 
-void Follower::submitGoal(utime_t utime, const Eigen::Isometry3d& sTf) {
-  if (alg1_) alg1_->submitGoal(utime, sTf);
-  if (cart_) cart_->submitGoal(utime, sTf);
+void Follower::submitGoal(utime_t utime, const Eigen::Isometry3d& sTf, int64_t tag) {
+  if (alg1_) alg1_->submitGoal(utime, sTf, tag);
+  if (cart_) cart_->submitGoal(utime, sTf, tag);
+}
+
+int64_t Follower::goalTag() const { return alg1_ ? alg1_->goalTag() : cart_->goalTag(); }
+
+double forceReflexThreshold(double force_limit_n) {
+  return force_limit_n + 0.5 * std::max(0.1 * force_limit_n, 1.0);
+}
+
+SurfaceGuard surfaceGuard(const sim::PhantomSpec& ph, const Eigen::Isometry3d& wTs) {
+  SurfaceGuard g;
+  const Eigen::Isometry3d sTp = wTs.inverse() * ph.wTp;
+  g.point_s = sTp.translation();
+  g.normal_s = sTp.linear().col(2);
+  g.half_extent = (0.5 * ph.size_m.head<2>() - Eigen::Vector2d::Constant(0.02)).cwiseMax(0.0);
+  return g;
 }
 
 bool Follower::step() {

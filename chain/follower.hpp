@@ -40,8 +40,11 @@ class Follower {
   /// first waypoint. @throws std::runtime_error (unreachable first waypoint, model errors).
   Follower(const Scenario& s, const Models& m, const RigOptions& opt = {});
 
-  /// A goal flange pose sTf (base frame) stamped `utime` (robot clock, us).
-  void submitGoal(utime_t utime, const Eigen::Isometry3d& sTf);
+  /// A goal flange pose sTf (base frame) stamped `utime` (robot clock, us); `tag` identifies it
+  /// (e.g. goal_pose_t.seq) and comes back from goalTag() once the controller really uses it.
+  void submitGoal(utime_t utime, const Eigen::Isometry3d& sTf, int64_t tag = -1);
+  /// The tag of the goal the control loop is executing (-1: none yet).
+  int64_t goalTag() const;
   /// One control period. Returns false (and sets reflex()) if the robot stopped the motion.
   bool step();
 
@@ -67,6 +70,18 @@ class Follower {
   ctrl::ControlCallback callback_;
   std::string reflex_;
 };
+
+/// The robot's contact-force reflex (libfranka-like) above the controller's limit: the cap holds
+/// the force at the limit, the reflex stops the motion if it ever is exceeded by this margin.
+double forceReflexThreshold(double force_limit_n);
+
+/// The motion guards' surface: the phantom's top (point, outward normal in s) and the footprint
+/// half extents inside which pressing below it is allowed (2 cm in from the edges).
+struct SurfaceGuard {
+  Eigen::Vector3d point_s = Eigen::Vector3d::Zero(), normal_s = Eigen::Vector3d::UnitZ();
+  Eigen::Vector2d half_extent = Eigen::Vector2d::Zero();
+};
+SurfaceGuard surfaceGuard(const sim::PhantomSpec& ph, const Eigen::Isometry3d& wTs);
 
 /// The force-pressing admittance of scripted follower motion: moves the goal along -z_p until
 /// the measured normal force equals the target.

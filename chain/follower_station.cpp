@@ -7,14 +7,28 @@
 
 namespace vhmmt::chain {
 
+namespace {
+
+/// The link's goal checks: freshness from the link, and the same motion guards as the
+/// controller (phantom surface, floor, reach, base keep-out) on the probe face.
+comm::GoalLimits goalLimits(const Follower& rig, const FollowerStationConfig& cfg) {
+  comm::GoalLimits gl;
+  gl.fresh = cfg.goal_freshness;
+  const SurfaceGuard g = surfaceGuard(rig.world().phantom(), rig.world().wTs());
+  gl.fTu = rig.kinematics().fTu();
+  gl.surface_plane = true;
+  gl.surface_point = g.point_s;
+  gl.surface_normal = g.normal_s;
+  gl.surface_half_extent = g.half_extent;
+  return gl;
+}
+
+}  // namespace
+
 FollowerStation::FollowerStation(Follower& rig, comm::Transport& bus, const Clock& clock,
                                  const FollowerStationConfig& cfg)
     : rig_(rig), bus_(bus), clock_(clock), cfg_(cfg), hold_timer_(cfg.hold_goal_hz),
-      period_us_(fromSeconds(rig.robot().config().control_period_s)), gv_([&] {
-        comm::GoalLimits gl;
-        gl.fresh = cfg.goal_freshness;
-        return gl;
-      }()) {
+      period_us_(fromSeconds(rig.robot().config().control_period_s)), gv_(goalLimits(rig, cfg)) {
   const sim::World& w = rig_.world();
   if (cfg_.streams.live_us_hz > 0) us_ = std::make_unique<sim::UltrasoundSimulator>(w.phantom());
   if (cfg_.streams.rgb_hz > 0) {
@@ -48,8 +62,7 @@ void FollowerStation::onGoal(const vhmmt_msgs::goal_pose_t& g, utime_t now) {
   // accepted goals enter the controller stamped with their arrival on the robot's clock: the
   // link validator owns the link's freshness window, the controller's own age check then guards
   // the follower's queue
-  rig_.submitGoal(rig_.now(), getPose(g.position, g.orientation));
-  last_goal_seq_ = g.seq;
+  rig_.submitGoal(rig_.now(), getPose(g.position, g.orientation), g.seq);
 }
 
 bool FollowerStation::step(utime_t now) {
@@ -73,7 +86,7 @@ void FollowerStation::accumulate() {
 
 void FollowerStation::publishState(utime_t tn) {
   fillRobotState(rsm_, rig_.robot().lastState(), tn, ++state_seq_, static_cast<int64_t>(gv_.counter().total()));
-  rsm_.goal_seq = last_goal_seq_;
+  rsm_.goal_seq = rig_.goalTag();  // what the robot is really doing, not what arrived
   bus_.publish(comm::ch::kRobotState, rsm_);
 }
 

@@ -70,7 +70,7 @@ class FollowerStation {
   sim::UltrasoundFrame usf_;
   sim::RgbdFrame rgbd_;
   Scheduler streams_;
-  int64_t last_goal_seq_ = -1, state_seq_ = 0, us_seq_ = 0, rgb_seq_ = 0;
+  int64_t state_seq_ = 0, us_seq_ = 0, rgb_seq_ = 0;
   bool has_goal_ = false;
   Eigen::Isometry3d hold_sTf_ = Eigen::Isometry3d::Identity();
   FollowerFigures fig_;

@@ -19,6 +19,12 @@ comm::LinkConfig linkConfig(const LinkSpec& l) {
   lp.jitter_us = fromSeconds(l.jitter_s);
   lp.loss = l.loss;
   lp.burst = l.burst;
+  lp.outage_rate_hz = l.outage_rate_hz;
+  lp.outage_min_s = l.outage_min_s;
+  lp.outage_max_s = l.outage_max_s;
+  lp.spike_rate_hz = l.spike_rate_hz;
+  lp.spike_duration_s = l.spike_duration_s;
+  lp.spike_delay_us = fromSeconds(l.spike_delay_s);
   return comm::LinkConfig::symmetric(lp);
 }
 
@@ -86,12 +92,26 @@ void readRates(const Config& r, Rates& x) {
     if (hz > x.control_hz) r.fail(key, "the scheduler steps at control_hz (" + std::to_string(x.control_hz) + "): a faster rate cannot be honoured");
 }
 
+/// The start configuration must lie within the URDF's joint limits.
+void checkInitialQ(const Config& rb, const Config& models, const Scenario& s) {
+  ctrl::Kinematics kin;
+  try {
+    kin = ctrl::Kinematics::fromUrdf(s.urdf_path);
+  } catch (const std::exception& e) {
+    models.fail("urdf", e.what());
+  }
+  const std::vector<double> q(s.initial_q.begin(), s.initial_q.end());
+  rb.requireWithin("initial_q", q, {kin.qMin().data(), kin.qMin().data() + 7},
+                   {kin.qMax().data(), kin.qMax().data() + 7}, kin.jointNames());
+}
+
 void readRobot(const Config& c, Scenario& s) {
   const Config rb = c.child("robot");
   if (rb.has("initial_q")) {
     auto q = rb.getVector("initial_q", 7, {});
     for (int i = 0; i < 7; ++i) s.initial_q[i] = q[i];
     s.initial_q_given = true;
+    checkInitialQ(rb, c.child("models"), s);
   }
   s.friction_scale = rb.getDouble("friction_scale", s.friction_scale, 0.0, 10.0);
   s.limit_rate = rb.getBool("limit_rate", s.limit_rate);
@@ -180,6 +200,13 @@ void readLink(const Config& tp, LinkSpec& x) {
   x.loss = tp.getDouble("loss", x.loss, 0.0, 0.9);
   x.burst = tp.getDouble("burst", x.burst, 1.0, 1000.0);
   x.freshness_margin_s = tp.getDouble("freshness_margin_s", x.freshness_margin_s, 0.0, 10.0);
+  const Config f = tp.child("faults");
+  x.outage_rate_hz = f.getDouble("outage_rate_hz", x.outage_rate_hz, 0.0, 10.0);
+  x.outage_min_s = f.getDouble("outage_min_s", x.outage_min_s, 0.0, 60.0);
+  x.outage_max_s = f.getDouble("outage_max_s", x.outage_max_s, x.outage_min_s, 600.0);
+  x.spike_rate_hz = f.getDouble("spike_rate_hz", x.spike_rate_hz, 0.0, 10.0);
+  x.spike_duration_s = f.getDouble("spike_duration_s", x.spike_duration_s, 0.0, 60.0);
+  x.spike_delay_s = f.getDouble("spike_delay_s", x.spike_delay_s, 0.0, 10.0);
 }
 
 void readExpert(const Config& tp, TeleopSpec& t) {

@@ -47,6 +47,10 @@ struct LinkSpec {
   double burst = 1.0;     ///< mean loss-burst length (messages); > 1: Gilbert-Elliott bursts
   /// Margin on top of delay + 3 jitter that a message may be late before it counts as stale (s).
   double freshness_margin_s = 0.25;
+  /// Faults: outages (silence) starting at outage_rate_hz (Poisson), lasting U(min, max) s; delay
+  /// spikes starting at spike_rate_hz, lasting spike_duration_s, adding spike_delay_s.
+  double outage_rate_hz = 0.0, outage_min_s = 0.5, outage_max_s = 5.0;
+  double spike_rate_hz = 0.0, spike_duration_s = 0.2, spike_delay_s = 0.2;
 };
 
 /// The freshness window of every message that crosses the link: expected delay, and allowed

@@ -15,7 +15,9 @@ nlohmann::json safetyJson(const ctrl::SafetyCounters& sc) {
           {"watchdog_holds", sc.watchdog_holds}, {"velocity_clips", sc.velocity_clips},
           {"joint_margin_clips", sc.joint_margin_clips}, {"torque_clips", sc.torque_clips},
           {"torque_rate_clips", sc.torque_rate_clips}, {"force_limit_cycles", sc.force_limit_cycles},
-          {"nonfinite_commands", sc.nonfinite_commands}};
+          {"nonfinite_commands", sc.nonfinite_commands}, {"rejected_guard", sc.rejected_guard},
+          {"force_cap_cycles", sc.force_cap_cycles}, {"approach_brake_cycles", sc.approach_brake_cycles},
+          {"reapproaches", sc.reapproaches}};
 }
 
 void putFollower(nlohmann::json& j, const FollowerFigures& f) {

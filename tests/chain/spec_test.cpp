@@ -54,6 +54,10 @@ std::map<std::string, std::string> structDefaults() {
       {"teleop.delay_s", num(t.link.delay_s)}, {"teleop.jitter_s", num(t.link.jitter_s)},
       {"teleop.loss", num(t.link.loss)}, {"teleop.burst", num(t.link.burst)},
       {"teleop.freshness_margin_s", num(t.link.freshness_margin_s)},
+      {"teleop.faults.outage_rate_hz", num(t.link.outage_rate_hz)}, {"teleop.faults.outage_min_s", num(t.link.outage_min_s)},
+      {"teleop.faults.outage_max_s", num(t.link.outage_max_s)}, {"teleop.faults.spike_rate_hz", num(t.link.spike_rate_hz)},
+      {"teleop.faults.spike_duration_s", num(t.link.spike_duration_s)},
+      {"teleop.faults.spike_delay_s", num(t.link.spike_delay_s)},
       {"teleop.sweep.lines_y_m", list({t.sweep.lines_y_m[0], t.sweep.lines_y_m[1]})},
       {"teleop.sweep.x_range_m", list({t.sweep.x_range_m[0], t.sweep.x_range_m[1]})},
       {"teleop.sweep.pass_duration_s", num(t.sweep.pass_duration_s)}, {"teleop.sweep.force_n", num(t.sweep.force_n)},
@@ -187,4 +191,26 @@ TEST(Spec, AnEmptySweepLineListIsAnErrorNotAnOutOfBoundsRead) {
   } catch (const ConfigError& e) {
     EXPECT_NE(std::string(e.what()).find("lines_y_m"), std::string::npos) << e.what();
   }
+}
+
+TEST(Spec, AStartConfigurationOutsideTheJointLimitsIsRejectedAtLoad) {
+  const std::string bad = std::string(kMinimal) + "robot: {initial_q: [0, 0, 0, 0.5, 0, 1.5708, -0.7854]}\n";
+  try {
+    chain::parseScenario(bad, "q.yaml");
+    FAIL() << "accepted joint 4 at +0.5 rad (limit -0.0698)";
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("initial_q"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("joint4"), std::string::npos) << e.what();
+  }
+}
+
+TEST(Spec, LinkFaultsReachTheDelayLines) {
+  const std::string y = std::string(kMinimalTeleop) +
+                        "  faults: {outage_rate_hz: 0.1, outage_max_s: 3, spike_rate_hz: 0.5, spike_delay_s: 0.3}\n";
+  const chain::LinkSpec l = chain::parseScenario(y, "faults.yaml").teleop.link;
+  const comm::LinkConfig lc = chain::linkConfig(l);
+  EXPECT_EQ(lc.e2f.outage_rate_hz, 0.1);
+  EXPECT_EQ(lc.f2e.outage_max_s, 3.0);
+  EXPECT_EQ(lc.e2f.spike_rate_hz, 0.5);
+  EXPECT_EQ(lc.f2e.spike_delay_us, 300000);
 }
