@@ -1,4 +1,4 @@
-// Haptic proxy update on a 1e5-point cloud (budget: <= 20 us per update, DESIGN.md).
+// Haptic proxy update on a 1e5-point cloud (budget: <= 20 us per update, docs/design.md).
 // The HIP slides 3 mm below a wavy surface at 0.25 m/s, one update per simulated ms; plus the
 // free-space case and the raw octree k-NN query.
 #include <benchmark/benchmark.h>

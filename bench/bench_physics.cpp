@@ -1,5 +1,5 @@
 // Physics + control for one simulated second with the probe pressing on the phantom (contact),
-// reported as a real-time factor. Budget (DESIGN.md): <= 30 us per simulated ms, i.e. >= 33x.
+// reported as a real-time factor. Budget (docs/design.md): <= 30 us per simulated ms, i.e. >= 33x.
 #include <benchmark/benchmark.h>
 
 #include "controllers/ik.hpp"

@@ -1,4 +1,4 @@
-// Ultrasound B-mode frame cost (budget: <= 1 ms per 256 x 384 frame on one core, DESIGN.md).
+// Ultrasound B-mode frame cost (budget: <= 1 ms per 256 x 384 frame on one core, docs/design.md).
 #include <benchmark/benchmark.h>
 
 #include "sim/phantom.hpp"

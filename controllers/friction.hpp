@@ -1,5 +1,5 @@
 // The controller's own (deliberately imperfect) model of the Panda's joint friction, used for
-// friction compensation in tau_cf. Sigmoid model of Gaz et al. (RA-L 2019), ANCHORS.md:
+// friction compensation in tau_cf. Sigmoid model of Gaz et al. (RA-L 2019), docs/facts.md:
 //   tau_f(dq) = p1 / (1 + exp(-p2 (dq + p3))) - p1 / (1 + exp(-p2 p3))      (Nm)
 // The estimate is scaled by `scale` (default 0.8: the controller under-estimates the friction
 // the simulated robot has by 20 %, which is what made the paper's Cartesian controller drift).

@@ -10,7 +10,7 @@
 namespace vhmmt::ctrl {
 
 struct JointImpedanceGains {
-  /// ANCHORS.md example gains (libfranka joint impedance example): Nm/rad and Nm s/rad.
+  /// docs/facts.md example gains (libfranka joint impedance example): Nm/rad and Nm s/rad.
   Vec7 K_p = (Vec7() << 600, 600, 600, 600, 250, 150, 50).finished();
   Vec7 K_d = (Vec7() << 50, 50, 50, 50, 30, 25, 15).finished();
 };

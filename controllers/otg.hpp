@@ -25,7 +25,7 @@
 
 namespace vhmmt::ctrl {
 
-/// Panda joint limits (ANCHORS.md, vendor data).
+/// Panda joint limits (docs/facts.md, vendor data).
 struct JointMotionLimits {
   Vec7 v_max = (Vec7() << 2.175, 2.175, 2.175, 2.175, 2.61, 2.61, 2.61).finished();   ///< rad/s
   Vec7 a_max = (Vec7() << 15, 7.5, 10, 12.5, 15, 20, 20).finished();                   ///< rad/s^2

@@ -1,6 +1,6 @@
 // Simulated Touch X-like haptic device held by a simulated hand.
 //
-// Device (ANCHORS.md "Touch X"): 6 DoF sensed (position + gimbal orientation), 3 DoF actuated
+// Device (docs/facts.md "Touch X"): 6 DoF sensed (position + gimbal orientation), 3 DoF actuated
 // (forces only, the wrist is passive), stylus with two buttons, 1 kHz servo loop, peak force
 // 7.9 N, continuous ~1.75 N (unconfirmed: modelled as an RMS limit over a thermal time
 // constant), workspace ~160 x 120 x 120 mm (unconfirmed: modelled as a box with stiff end stops).

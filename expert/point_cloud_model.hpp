@@ -1,7 +1,7 @@
 // Point-cloud model of the patient side for the haptic virtual fixture (paper Sec. II-B
 // "Haptics"): many depth frames are compounded into one smooth cloud by voxel-grid averaging,
 // the cloud is stored in an OctoMap octree, and the n nearest points to a query point are found
-// by iterating the octree leaves in a bounding box around it (OctoMap has no k-NN; ANCHORS.md).
+// by iterating the octree leaves in a bounding box around it (OctoMap has no k-NN; docs/facts.md).
 //
 // Frames: all points handed to the model are in ONE common frame, normally the follower base s
 // (camera points are mapped with the hand-eye calibration sTr). Units: metres.

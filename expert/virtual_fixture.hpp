@@ -17,7 +17,7 @@
 namespace vhmmt::expert {
 
 struct VirtualFixtureConfig {
-  /// Virtual spring (N/m). The Touch X renders up to ~1 N/mm stably (ANCHORS.md); 0.6 N/mm keeps
+  /// Virtual spring (N/m). The Touch X renders up to ~1 N/mm stably (docs/facts.md); 0.6 N/mm keeps
   /// a margin for the hand's own stiffness.
   double stiffness_n_per_m = 600.0;
   /// Virtual damper along the contact normal (N s/m), only while in contact.

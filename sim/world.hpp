@@ -21,7 +21,7 @@
 
 namespace vhmmt::sim {
 
-/// Joint friction on the simulated robot (ANCHORS.md, Gaz et al. sigmoid model):
+/// Joint friction on the simulated robot (docs/facts.md, Gaz et al. sigmoid model):
 /// tau_f = p1/(1+exp(-p2(dq+p3))) - p1/(1+exp(-p2 p3)), opposing motion, scaled by `scale`.
 struct JointFrictionModel {
   std::array<double, 7> p1{0.54615, 0.87224, 0.64068, 1.2794, 0.83904, 0.30301, 0.56489};

@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 """Writes models/panda/panda_probe.urdf from the Panda's published modified-DH parameters,
-joint limits and identified link masses/COMs (Gaz et al., RA-L 2019; see ANCHORS.md).
+joint limits and identified link masses/COMs (Gaz et al., RA-L 2019; see docs/facts.md).
 
 Inertia tensors are NOT the identified ones: they are derived from a solid cylinder of the
 link's mass (radius 0.06 m, link length along the link's main axis). The probe end effector is

@@ -1,6 +1,6 @@
 # Branched two-vessel gel phantom, after the paper's commercial training block.
 # The paper does not publish the block's dimensions: every number here is an assumption
-# (ANCHORS.md, "The phantom and the task"). Read by sim::PhantomSpec (scene, contact and the
+# (docs/facts.md, "The phantom and the task"). Read by sim::PhantomSpec (scene, contact and the
 # ultrasound simulator). Units: m, s, N, dB.
 #
 # Phantom frame p: origin at the centre of the top (scanning) surface, x along the long axis,
