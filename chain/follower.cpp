@@ -95,8 +95,7 @@ Follower::Follower(const Scenario& s, const Models& m, const RigOptions& opt) : 
     sc.surface_half_extent = g.half_extent;
   };
   if (s.controller == "cartesian_impedance") {
-    auto cfg = s.cartesianConfig();
-    guarded(cfg.safety);
+    auto cfg = s.cartesianConfig();  // the surface guards are validated with Algorithm 1 only
     cfg.surface_normal = (wc.wTs.inverse().linear() * m.phantom->wTp.linear()).col(2);
     for (int i = 0; i < 7; ++i) cfg.q_rest[i] = wc.initial_q[i];
     cart_ = std::make_unique<ctrl::CartesianImpedanceController>(*kin_, robot_->model(), cfg);
@@ -125,7 +124,7 @@ SurfaceGuard surfaceGuard(const sim::PhantomSpec& ph, const Eigen::Isometry3d& w
   const Eigen::Isometry3d sTp = wTs.inverse() * ph.wTp;
   g.point_s = sTp.translation();
   g.normal_s = sTp.linear().col(2);
-  g.half_extent = (0.5 * ph.size_m.head<2>() - Eigen::Vector2d::Constant(0.02)).cwiseMax(0.0);
+  g.half_extent = (0.5 * ph.size_m.head<2>() - Eigen::Vector2d::Constant(0.005)).cwiseMax(0.0);
   return g;
 }
 

@@ -54,6 +54,9 @@ void putTeleop(nlohmann::json& j, const TeleopFigures& t, const LinkFigures& l) 
   j["haptic_force_max_n"] = t.haptic_force_max_n;
   j["command_tracking_rms_m"] = t.command_tracking_rms_m;
   j["goals_sent"] = t.goals_sent;
+  uint64_t rejected = 0;
+  for (const auto& kv : j["safety"]["link_goal_rejections"].items()) rejected += kv.value().get<uint64_t>();
+  j["goals_rejected"] = rejected;  ///< by the follower's link validator, all reasons
   j["console_frames"] = t.console_frames;
   j["sweep_frames"] = t.sweep_frames;
   j["cloud_points"] = t.cloud_points;
