@@ -25,6 +25,18 @@ comm::GoalLimits goalLimits(const Follower& rig, const FollowerStationConfig& cf
 
 }  // namespace
 
+FollowerStationConfig followerStationConfig(const Scenario& s, const Eigen::Isometry3d& sTr_calibrated) {
+  FollowerStationConfig fc;
+  fc.streams = s.teleop.streams;
+  fc.goal_freshness = freshness(s.teleop.link);
+  fc.camera_width = s.output.camera_width;
+  fc.camera_height = s.output.camera_height;
+  fc.seed = s.seed;
+  fc.sTr_published = sTr_calibrated;
+  fc.hold_goal_hz = s.rates.goal_hz;
+  return fc;
+}
+
 FollowerStation::FollowerStation(Follower& rig, comm::Transport& bus, const Clock& clock,
                                  const FollowerStationConfig& cfg)
     : rig_(rig), bus_(bus), clock_(clock), cfg_(cfg), hold_timer_(cfg.hold_goal_hz),

@@ -34,6 +34,10 @@ struct FollowerStationConfig {
   Eigen::Isometry3d sTr_published = Eigen::Isometry3d::Identity();  ///< RGB_FRAME.sTr as calibrated
 };
 
+/// The station's configuration as a teleop scenario gives it (streams, link freshness, camera,
+/// the calibrated sTr it publishes with RGB frames).
+FollowerStationConfig followerStationConfig(const Scenario& s, const Eigen::Isometry3d& sTr_calibrated);
+
 class FollowerStation {
  public:
   /// The rig and the bus must outlive the station.

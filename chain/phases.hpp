@@ -22,7 +22,8 @@ namespace vhmmt::chain {
 /// folder name disables the cache.
 class PhaseCache {
  public:
-  explicit PhaseCache(std::string dir = "") : dir_(std::move(dir)) {}
+  PhaseCache() = default;
+  explicit PhaseCache(std::string dir) : dir_(std::move(dir)) {}
   bool enabled() const { return !dir_.empty(); }
   std::optional<std::string> get(const std::string& key) const;
   void put(const std::string& key, const std::string& bytes) const;

@@ -1,6 +1,7 @@
 #include "chain/prepare.hpp"
 
 #include <chrono>
+#include <filesystem>
 
 #include "sim/rgbd_camera.hpp"
 
@@ -48,6 +49,23 @@ PreparedChain prepareChain(const Scenario& s, const std::string& out_dir, const 
   p.expert.pcm->build(p.patient.cloud_s);
   lap("patient_model");
   return p;
+}
+
+OperatorContext operatorContext(const Scenario& s, const PreparedChain& p) {
+  OperatorContext ctx;
+  ctx.sTp_script = p.rig->sTw() * p.models.phantom->wTp;
+  ctx.phantom_path = s.phantom_path;
+  ctx.seed = s.seed;
+  return ctx;
+}
+
+expert::RecorderConfig consoleRecorderConfig(const Scenario& s, const std::string& out_dir) {
+  expert::RecorderConfig rc;
+  rc.dir = (std::filesystem::path(out_dir) / "console").string();
+  rc.png_every = s.output.frames ? s.teleop.expert.console_png_every : 0;
+  rc.fps = s.teleop.expert.console_hz;
+  rc.video_name = s.output.video ? "console.mp4" : "";
+  return rc;
 }
 
 }  // namespace vhmmt::chain

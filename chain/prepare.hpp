@@ -11,6 +11,7 @@
 #include "chain/expert_station.hpp"
 #include "chain/follower.hpp"
 #include "chain/phases.hpp"
+#include "chain/teleop.hpp"
 
 namespace vhmmt::chain {
 
@@ -29,5 +30,12 @@ struct PreparedChain {
 /// patient model). @throws on model, configuration or phase errors (messages name the phase).
 PreparedChain prepareChain(const Scenario& s, const std::string& out_dir, const PhaseCache& cache,
                            bool expert_side = true);
+
+/// What the operator may be built from (OperatorContext): the scripted operator's phantom frame
+/// and the phantom's published layout file.
+OperatorContext operatorContext(const Scenario& s, const PreparedChain& p);
+
+/// The console recorder the scenario's output section asks for (console/ PNGs and MP4).
+expert::RecorderConfig consoleRecorderConfig(const Scenario& s, const std::string& out_dir);
 
 }  // namespace vhmmt::chain

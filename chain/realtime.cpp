@@ -63,14 +63,7 @@ RunSummary runFollowerRealtime(const Scenario& s, const std::string& out_dir, co
   PreparedChain p = prepareChain(s, out_dir, o.cache, false);
   WallClock clock;
   comm::Transport bus(o.url);
-  FollowerStationConfig fc;
-  fc.streams = s.teleop.streams;
-  fc.goal_freshness = freshness(s.teleop.link);
-  fc.camera_width = s.output.camera_width;
-  fc.camera_height = s.output.camera_height;
-  fc.seed = s.seed;
-  fc.sTr_published = p.calib.sTr_estimate;
-  fc.hold_goal_hz = s.rates.goal_hz;
+  const FollowerStationConfig fc = followerStationConfig(s, p.expert.cal.sTr);
   FollowerStation station(*p.rig, bus, clock, fc);
   station.holdCurrentPose();
   ready(o.ready_file);
@@ -106,16 +99,9 @@ RunSummary runExpertRealtime(const Scenario& s, const std::string& out_dir, cons
     sim->reset(Eigen::Isometry3d::Identity(), wallNowUs());
     device = std::move(sim);
   }
-  OperatorContext ctx;
-  ctx.sTp_script = p.rig->sTw() * p.models.phantom->wTp;
-  ctx.phantom_path = s.phantom_path;
-  ctx.seed = s.seed;
+  const OperatorContext ctx = operatorContext(s, p);
   OperatorPtr op = o.make_operator ? o.make_operator(s, ctx) : makeScriptedOperator(s, ctx);
-  expert::RecorderConfig rc;
-  rc.dir = (fs::path(out_dir) / "console").string();
-  rc.png_every = s.output.frames ? s.teleop.expert.console_png_every : 0;
-  rc.fps = s.teleop.expert.console_hz;
-  rc.video_name = s.output.video ? "console.mp4" : "";
+  const expert::RecorderConfig rc = consoleRecorderConfig(s, out_dir);
   expert::ConsoleRecorder rec(rc);
   ExpertStation station(s.teleop, p.expert, bus, clock, *device, *op, &rec);
   double cov = 0.0;

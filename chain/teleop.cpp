@@ -117,31 +117,15 @@ void TeleopRun::buildExpert() {
     log_ = std::make_unique<comm::LogRecorder>((fs::path(out_) / "run.lcm").string(), ".*", &clock_);
     log_->attach(link_->expert());
   }
-  FollowerStationConfig fc;
-  fc.streams = T.streams;
-  fc.goal_freshness = freshness(T.link);
-  fc.camera_width = s_.output.camera_width;
-  fc.camera_height = s_.output.camera_height;
-  fc.seed = s_.seed;
-  fc.sTr_published = p_.expert.cal.sTr;
-  fc.hold_goal_hz = s_.rates.goal_hz;
+  const FollowerStationConfig fc = followerStationConfig(s_, p_.expert.cal.sTr);
   follower_ = std::make_unique<FollowerStation>(*p_.rig, link_->follower(), clock_, fc);
   follower_->holdCurrentPose();
   device_ = std::make_unique<expert::HapticDevice>();
   device_->reset(Iso::Identity(), 0);
-  OperatorContext ctx;
-  ctx.sTp_script = p_.rig->sTw() * p_.models.phantom->wTp;
-  ctx.phantom_path = s_.phantom_path;
-  ctx.seed = s_.seed;
+  const OperatorContext ctx = operatorContext(s_, p_);
   op_ = opt_.make_operator ? opt_.make_operator(s_, ctx) : makeScriptedOperator(s_, ctx);
-  if (s_.output.video || s_.output.frames) {
-    expert::RecorderConfig rc;
-    rc.dir = (fs::path(out_) / "console").string();
-    rc.png_every = s_.output.frames ? T.expert.console_png_every : 0;
-    rc.fps = T.expert.console_hz;
-    rc.video_name = s_.output.video ? "console.mp4" : "";
-    rec_ = std::make_unique<expert::ConsoleRecorder>(rc);
-  }
+  if (s_.output.video || s_.output.frames)
+    rec_ = std::make_unique<expert::ConsoleRecorder>(consoleRecorderConfig(s_, out_));
   expert_ = std::make_unique<ExpertStation>(T, p_.expert, link_->expert(), clock_, *device_, *op_, rec_.get());
   eval_us_ = std::make_unique<sim::UltrasoundSimulator>(p_.rig->world().phantom());
   eval_ = PreviewEval{&p_.rig->world(), eval_us_.get()};
