@@ -1,12 +1,7 @@
 # vhmmt::chain — the teleoperation chain as parts: spec, scheduler, FollowerStation,
-# ExpertStation, the Operator port, phases with a cache, sinks, one summary.
+# ExpertStation, the Operator port, phases with a cache, sinks, one summary, real-time mode.
 file(GLOB CHAIN_SRC CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
-if(CHAIN_SRC)
-  add_library(vhmmt_chain ${CHAIN_SRC})
-  target_link_libraries(vhmmt_chain PUBLIC vhmmt::sim vhmmt::expert vhmmt::controllers vhmmt::comm
-                        nlohmann_json::nlohmann_json yaml-cpp)
-else()
-  add_library(vhmmt_chain INTERFACE)
-  target_link_libraries(vhmmt_chain INTERFACE vhmmt::expert nlohmann_json::nlohmann_json)
-endif()
+add_library(vhmmt_chain ${CHAIN_SRC})
+target_link_libraries(vhmmt_chain PUBLIC vhmmt::sim vhmmt::expert vhmmt::controllers vhmmt::comm
+                      nlohmann_json::nlohmann_json yaml-cpp)
 add_library(vhmmt::chain ALIAS vhmmt_chain)

@@ -53,10 +53,8 @@ class FollowerStation {
   const comm::GoalValidator& goalValidator() const { return gv_; }
   bool hasGoal() const { return has_goal_; }
   const AgeStats& goalAge() const { return goal_age_; }  ///< accepted goals, as received
-  /// Contact metrics each control cycle.
-  void accumulate();
-
  private:
+  void accumulate();  ///< contact metrics each control cycle
   void onGoal(const vhmmt_msgs::goal_pose_t& g, utime_t now);
   void publishState(utime_t tn);
   void publishUs(utime_t tn);

@@ -52,8 +52,8 @@ expert::PosedImage fromMsg(const vhmmt_msgs::sweep_frame_t& m) {
 class SweepRun {
  public:
   SweepRun(const Scenario& s, const Models& m, const std::string& out_dir)
-      : s_(s), path_(sweepPath(s.teleop.sweep, &end_s_)), rig_(s, withPath(s, path_), m, out_dir),
-        link_(chain::linkConfig(s.teleop.link), s.seed, clock_), us_(rig_.follower.world().phantom()),
+      : s_(s), path_(sweepPath(s.teleop.sweep, &end_s_)), rig_(withPath(s, path_), m, markerRig(out_dir, "scene.xml")),
+        link_(chain::linkConfig(s.teleop.link), s.seed, clock_), us_(rig_.world().phantom()),
         iv_([&] {
           comm::InputValidator::Limits l;
           l.fresh = freshness(s.teleop.link);
@@ -80,7 +80,7 @@ class SweepRun {
     }
     if (result_.frames.size() < 10)
       throw std::runtime_error("the autonomous sweep recorded only " + std::to_string(result_.frames.size()) + " frames");
-    rig_.follower.world().q(result_.q_end.data());
+    rig_.world().q(result_.q_end.data());
     return std::move(result_);
   }
 
@@ -91,22 +91,22 @@ class SweepRun {
     return x;
   }
   void step(utime_t now, bool sweeping, bool last) {
-    sim::World& w = rig_.follower.world();
+    sim::World& w = rig_.world();
     if (goal_timer_.due(now)) {
       Iso pTu = scriptedProbePose(path_, toSeconds(now), &force_target_);
       pTu.translation().z() -= force_loop_.update(force_target_, w.contact().normal_force_n, 1.0 / s_.rates.goal_hz);
-      rig_.follower.submitGoal(now, rig_.follower.sTw() * w.phantomPose() * pTu * rig_.follower.kinematics().fTu().inverse());
+      rig_.submitGoal(now, rig_.sTw() * w.phantomPose() * pTu * rig_.kinematics().fTu().inverse());
     }
-    if (!rig_.follower.step()) throw std::runtime_error("sweep stopped by a reflex: " + rig_.follower.reflex());
-    const utime_t tn = rig_.follower.now();
+    if (!rig_.step()) throw std::runtime_error("sweep stopped by a reflex: " + rig_.reflex());
+    const utime_t tn = rig_.now();
     if (sweeping && force_target_ > 0.0 && w.contact().coupled_fraction > 0.99 && frame_timer_.due(tn)) publish(tn, false);
     if (last && sent_ > 0) publish(tn, true);
   }
 
   void publish(utime_t tn, bool last) {
     if (!last) {
-      us_.simulate(sim::ultrasoundInputFromWorld(rig_.follower.world(), static_cast<uint64_t>(sent_)), &usf_);
-      fillUsFrame(msg_.frame, usf_, rig_.follower.robot().lastState().sTf() * rig_.follower.kinematics().fTu(), tn,
+      us_.simulate(sim::ultrasoundInputFromWorld(rig_.world(), static_cast<uint64_t>(sent_)), &usf_);
+      fillUsFrame(msg_.frame, usf_, rig_.robot().lastState().sTf() * rig_.kinematics().fTu(), tn,
                   sent_ + 1);
     }
     msg_.utime = tn;  // the end marker repeats the last frame, flagged last
@@ -117,16 +117,10 @@ class SweepRun {
     link_.follower().publish(comm::ch::kSweepFrame, msg_);
   }
 
-  struct Rig {
-    Rig(const Scenario& s, const Scenario& with_path, const Models& m, const std::string& out_dir)
-        : follower(with_path, m, markerRig(out_dir, "scene.xml")) {}
-    Follower follower;
-  };
-
   const Scenario& s_;
   double end_s_ = 0.0;
   std::vector<Waypoint> path_;
-  Rig rig_;
+  Follower rig_;  ///< built from the scenario with the sweep path (not kept)
   SimClock clock_;
   comm::LockstepLink link_;
   sim::UltrasoundSimulator us_;
