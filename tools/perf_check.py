@@ -41,6 +41,9 @@ def run_bench(bin_dir, binary, names, cfg, out_dir, tag):
     r = subprocess.run(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, cwd=ROOT)
     if r.returncode != 0:
         sys.exit("perf_check: %s failed (exit %d):\n%s" % (" ".join(cmd), r.returncode, r.stderr))
+    if not os.path.exists(out) or os.path.getsize(out) == 0:
+        sys.exit("perf_check: %s wrote no results: no benchmark matches %s (renamed? see --benchmark_list_tests)\n%s"
+                 % (binary, filt, r.stderr))
     with open(out) as f:
         return json.load(f)
 
