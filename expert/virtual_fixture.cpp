@@ -63,15 +63,15 @@ bool VirtualFixture::surfaceAt(const Eigen::Vector3d& c, const Eigen::Vector3d& 
     point = f.centroid + cfg_.surface_offset_m * normal;
     return true;
   }
-  // Orientation: the cloud has no inside/outside. While in contact keep the previous normal's
-  // side; coming from free space the proxy's previous position `from` is outside.
-  // The proxy is never inside, so a proxy clearly off the plane tells the side; a proxy on the
-  // plane (sliding in contact) keeps the previous normal's side.
-  const double side = (from - f.centroid).dot(normal);
-  constexpr double kSideEps = 2e-4;  // m
-  if (std::abs(side) > kSideEps || !have_normal_) {
-    if (side < 0.0) normal = -normal;
-  } else if (normal.dot(last_normal_) < 0.0) {
+  // Orientation: the cloud has no inside/outside. While in contact the previous contact normal
+  // tells the side (it turns smoothly over a surface). Its position relative to the new patch
+  // does not: on a rough, sparse cloud neighbouring patches differ by more than a millimetre,
+  // and a proxy resting on one can lie below the next one's plane (taking that as the outside
+  // flipped the normal and let the HIP fall through). Coming from free space, the proxy's
+  // previous position `from` is outside.
+  if (have_normal_) {
+    if (normal.dot(last_normal_) < 0.0) normal = -normal;
+  } else if ((from - f.centroid).dot(normal) < 0.0) {
     normal = -normal;
   }
   point = f.centroid + cfg_.surface_offset_m * normal;

@@ -244,3 +244,32 @@ TEST(VirtualFixture, LeavesTheSurfaceWhenTheHipLifts) {
   EXPECT_EQ(up.force_n.norm(), 0.0);
   EXPECT_NEAR((up.proxy_m - Vector3d(0.01, 0, 0.003)).norm(), 0.0, 1e-9);
 }
+
+// A camera cloud of a patient's back is sparse and rough: points ~5 mm apart with 1-2 mm of depth
+// noise, fitted with the chain's 32-neighbour, 12 mm patches. Sliding along it at a light press
+// while pressing towards a target force (deeper whenever nothing is felt, as a hand does) must
+// never take the HIP through the surface: neighbouring patches differ by more than a millimetre,
+// so the proxy can sit below the next patch's plane; its side is not evidence of the outside.
+TEST(VirtualFixture, SlidingOnASparseNoisyCloudNeverFallsThrough) {
+  for (unsigned seed : {1u, 2u, 3u}) {
+    std::mt19937 rng(seed);
+    auto model = makeModel(planeCloud({0, 0, 0}, Vector3d::UnitX(), Vector3d::UnitY(), 0.1, 0.05, 0.005, 0.0015, rng));
+    VirtualFixtureConfig cfg;
+    cfg.n_neighbors = 32;
+    cfg.search_radius_m = 0.012;
+    VirtualFixture vf(model, cfg);
+    Vector3d hip(-0.08, 0.0, 0.01);
+    vf.reset(hip);
+    double lowest = 0.0;
+    for (int k = 0; k < 200000; ++k) {  // 160 mm at 1 mm/s... and the pressing loop
+      hip.x() = std::min(0.08, -0.08 + 1e-6 * k);
+      const FixtureOutput o = vf.update(hip, {0.001, 0, 0});
+      const double f = o.force_n.norm();
+      hip.z() += f < 0.05 ? -1e-5 : 0.004 * (0.5 - f) * kDt;  // 10 mm/s in free space; 4 mm/(N s)
+      lowest = std::min(lowest, hip.z());
+    }
+    std::printf("sparse noisy cloud, seed %u: HIP at worst %.2f mm below the mean surface\n", seed, -lowest * 1e3);
+    // 0.5 N at 600 N/m is 0.8 mm; the noise adds a few mm at most, a fall-through goes on for cm
+    EXPECT_GT(lowest, -0.006) << "seed " << seed;
+  }
+}
