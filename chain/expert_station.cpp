@@ -14,10 +14,13 @@ using Iso = Eigen::Isometry3d;
 
 namespace {
 
-expert::VirtualFixtureConfig fixtureConfig(const PatientModelSpec& p) {
+/// The patient model is the depth camera's cloud through sTr: the camera sat at sTr's origin.
+expert::VirtualFixtureConfig fixtureConfig(const PatientModelSpec& p, const Eigen::Isometry3d& sTr) {
   expert::VirtualFixtureConfig c;
   c.n_neighbors = p.fixture_neighbors;
   c.search_radius_m = p.fixture_search_radius_m;
+  c.use_viewpoint = true;
+  c.viewpoint_m = sTr.translation();
   return c;
 }
 
@@ -39,7 +42,7 @@ comm::InputValidator::Limits inputLimits(const LinkSpec& l) {
 ExpertStation::ExpertStation(const TeleopSpec& t, const ExpertModels& m, comm::Transport& bus, const Clock& clock,
                              expert::InputDevice& device, Operator& op, expert::ConsoleRecorder* recorder)
     : t_(t), m_(m), bus_(bus), clock_(clock), dev_(device), op_(op), rec_(recorder),
-      fsm_(expert::TeleopMapping(m.cal.sTr, m.cal.fTu)), fixture_(m.pcm, fixtureConfig(t.patient)),
+      fsm_(expert::TeleopMapping(m.cal.sTr, m.cal.fTu)), fixture_(m.pcm, fixtureConfig(t.patient, m.cal.sTr)),
       loop_(dev_, fsm_, &fixture_), console_(consoleConfig(t.expert)), iv_(inputLimits(t.link)) {
   subscribe();
   sched_.add("operator", t.expert.operator_hz, [this](utime_t n) { decide(n); });
@@ -157,6 +160,7 @@ void ExpertStation::decide(utime_t now) {
   hand_ = a.hand;
   step_ = a.step;
   fig_.operator_finished = a.finished;
+  if (on_action) on_action(now, a);
 }
 
 void ExpertStation::console(utime_t now) {

@@ -24,6 +24,7 @@ VirtualFixture::VirtualFixture(std::shared_ptr<const PointCloudModel> model, con
   require(cfg.search_radius_m > 0.0, "search_radius_m", cfg.search_radius_m, "must be > 0");
   require(cfg.max_step_m > 0.0 && cfg.max_step_m < 0.5 * cfg.search_radius_m, "max_step_m", cfg.max_step_m,
           "must be in (0, search_radius_m / 2) or the proxy can step through the surface");
+  require(cfg.hole_bridge_m >= 0.0, "hole_bridge_m", cfg.hole_bridge_m, "must be >= 0");
   require(cfg.max_iterations >= 1, "max_iterations", cfg.max_iterations, "must be >= 1");
   require(cfg.surface_offset_m >= 0.0 && cfg.surface_offset_m < cfg.search_radius_m, "surface_offset_m",
           cfg.surface_offset_m, "must be in [0, search_radius_m)");
@@ -46,7 +47,15 @@ void VirtualFixture::reset(const Eigen::Vector3d& hip_m) {
 bool VirtualFixture::surfaceAt(const Eigen::Vector3d& c, const Eigen::Vector3d& from, Eigen::Vector3d& point,
                                Eigen::Vector3d& normal, int& neighbors) {
   neighbors = model_->nearest(c, cfg_.n_neighbors, cfg_.search_radius_m, scratch_, idx_);
-  if (neighbors < cfg_.min_neighbors) return false;
+  if (neighbors < cfg_.min_neighbors) {
+    // a hole: the last contact plane continues across it (bridging), else free space
+    if (!have_normal_ || (c - last_fit_proxy_).norm() > cfg_.hole_bridge_m) return false;
+    point = last_point_;
+    normal = last_normal_;
+    bridged_ = true;
+    return true;
+  }
+  bridged_ = false;
   const PlaneFit f = fitPlane(model_->points(), idx_);
   if (f.n_points < 3) return false;
   normal = f.normal;
@@ -55,6 +64,8 @@ bool VirtualFixture::surfaceAt(const Eigen::Vector3d& c, const Eigen::Vector3d& 
     // fall through); keep the last contact normal, or push away from the points' centroid
     if (have_normal_) {
       normal = last_normal_;
+    } else if (cfg_.use_viewpoint) {
+      normal = (cfg_.viewpoint_m - f.centroid).normalized();
     } else {
       const Eigen::Vector3d away = from - f.centroid;
       if (away.norm() < 1e-9) return false;
@@ -69,7 +80,10 @@ bool VirtualFixture::surfaceAt(const Eigen::Vector3d& c, const Eigen::Vector3d& 
   // and a proxy resting on one can lie below the next one's plane (taking that as the outside
   // flipped the normal and let the HIP fall through). Coming from free space, the proxy's
   // previous position `from` is outside.
-  if (have_normal_) {
+  const Eigen::Vector3d to_camera = (cfg_.viewpoint_m - f.centroid).normalized();
+  if (cfg_.use_viewpoint && std::abs(normal.dot(to_camera)) > 0.1) {
+    if (normal.dot(to_camera) < 0.0) normal = -normal;
+  } else if (have_normal_) {
     if (normal.dot(last_normal_) < 0.0) normal = -normal;
   } else if ((from - f.centroid).dot(normal) < 0.0) {
     normal = -normal;
@@ -118,6 +132,7 @@ FixtureOutput VirtualFixture::update(const Eigen::Vector3d& hip, const Eigen::Ve
         n_contact = n;
         m_contact = m;
         last_normal_ = n;
+        if (!bridged_) last_point_ = m, last_fit_proxy_ = c;
         have_normal_ = true;
       }
       continue;
@@ -127,6 +142,7 @@ FixtureOutput VirtualFixture::update(const Eigen::Vector3d& hip, const Eigen::Ve
     n_contact = n;
     m_contact = m;
     last_normal_ = n;
+    if (!bridged_) last_point_ = m, last_fit_proxy_ = c;
     have_normal_ = true;
     p = c - s * n;
     const Eigen::Vector3d g = hip - (hip - m).dot(n) * n;

@@ -41,6 +41,17 @@ struct VirtualFixtureConfig {
   /// the previous contact normal (or the direction from the points' centroid to the proxy) is
   /// used instead. Points are never ignored, so a noisy patch cannot be fallen through.
   double max_curvature = 0.25;
+  /// Holes in the cloud (occlusion, sparse returns): while in contact, where fewer than
+  /// min_neighbors points are found the last contact plane continues, up to this distance from
+  /// the proxy's last position on a fitted plane (m); the HIP cannot drop into the hole.
+  /// 0: no bridging.
+  double hole_bridge_m = 0.04;
+  /// Where the camera that captured the cloud was (common frame, m). A camera sees only
+  /// surfaces that face it, so when set a fitted normal is turned to face this point (unless
+  /// the plane is nearly edge-on to it); the proxy's side of a rough, sparse patch is weaker
+  /// evidence. Unset: orientation from contact history and the proxy's side only.
+  bool use_viewpoint = false;
+  Eigen::Vector3d viewpoint_m = Eigen::Vector3d::Zero();
   /// Convergence: the proxy stops when it is this close to its goal (m).
   double tolerance_m = 1e-6;
 };
@@ -85,6 +96,9 @@ class VirtualFixture {
   bool initialized_ = false;
   bool have_normal_ = false;  // a contact normal from the previous tick orients the next fit
   Eigen::Vector3d last_normal_ = Eigen::Vector3d::UnitZ();
+  Eigen::Vector3d last_point_ = Eigen::Vector3d::Zero();  // a point of the last fitted contact plane
+  Eigen::Vector3d last_fit_proxy_ = Eigen::Vector3d::Zero();  // the proxy candidate it was fitted at
+  bool bridged_ = false;  // the last surfaceAt() continued that plane over a hole
   PointCloudModel::Scratch scratch_;
   std::vector<std::uint32_t> idx_;
   FixtureOutput out_;

@@ -265,11 +265,68 @@ TEST(VirtualFixture, SlidingOnASparseNoisyCloudNeverFallsThrough) {
       hip.x() = std::min(0.08, -0.08 + 1e-6 * k);
       const FixtureOutput o = vf.update(hip, {0.001, 0, 0});
       const double f = o.force_n.norm();
-      hip.z() += f < 0.05 ? -1e-5 : 0.004 * (0.5 - f) * kDt;  // 10 mm/s in free space; 4 mm/(N s)
+      hip.z() -= f < 0.05 ? 1e-5 : 0.004 * (0.5 - f) * kDt;  // 10 mm/s in free space; 4 mm/(N s)
       lowest = std::min(lowest, hip.z());
     }
     std::printf("sparse noisy cloud, seed %u: HIP at worst %.2f mm below the mean surface\n", seed, -lowest * 1e3);
     // 0.5 N at 600 N/m is 0.8 mm; the noise adds a few mm at most, a fall-through goes on for cm
     EXPECT_GT(lowest, -0.006) << "seed " << seed;
   }
+}
+
+// Camera clouds have holes (occlusion by the arm, sparse returns). A hand sliding across a 40 mm
+// hole while pressing must not drop into it: the last contact plane continues over the hole (up
+// to hole_bridge_m). Without the bridge the pressing loop descends without limit.
+TEST(VirtualFixture, ContactBridgesAHoleInTheCloud) {
+  std::mt19937 rng(4);
+  std::vector<Vector3d> pts;
+  for (const auto& p : planeCloud({0, 0, 0}, Vector3d::UnitX(), Vector3d::UnitY(), 0.1, 0.05, 0.004, 0.0005, rng))
+    if (p.head<2>().norm() > 0.02) pts.push_back(p);
+  auto model = makeModel(pts);
+  for (double bridge : {0.04, 0.0}) {
+    VirtualFixtureConfig cfg;
+    cfg.n_neighbors = 32;
+    cfg.search_radius_m = 0.012;
+    cfg.hole_bridge_m = bridge;
+    VirtualFixture vf(model, cfg);
+    Vector3d hip(-0.06, 0.0, 0.01);
+    vf.reset(hip);
+    double lowest = 0.0;
+    for (int k = 0; k < 120000; ++k) {  // 120 mm at 1 mm/s, across the hole
+      hip.x() = -0.06 + 1e-6 * k;
+      const double f = vf.update(hip, {0.001, 0, 0}).force_n.norm();
+      hip.z() -= f < 0.05 ? 1e-5 : 0.004 * (0.5 - f) * kDt;
+      lowest = std::min(lowest, hip.z());
+    }
+    std::printf("hole, bridge %.0f mm: HIP at worst %.2f mm below the surface\n", bridge * 1e3, -lowest * 1e3);
+    if (bridge > 0) EXPECT_GT(lowest, -0.003);
+    else EXPECT_LT(lowest, -0.05) << "without the bridge the hand should fall into the hole (test sanity)";
+  }
+}
+
+// Teleoperation can (re)start with the probe already pressed into the patient: the proxy starts
+// at the HIP, below the surface, where its own side says nothing about the outside. With the
+// camera's viewpoint known (the cloud is what the camera saw, so every surface faces it) the
+// surface pushes the hand out; a hand pressing on from there stays within millimetres.
+TEST(VirtualFixture, ViewpointTellsTheOutsideWhenStartingBelowTheSurface) {
+  std::mt19937 rng(9);
+  auto model = makeModel(planeCloud({0, 0, 0}, Vector3d::UnitX(), Vector3d::UnitY(), 0.1, 0.1, 0.004, 0.0005, rng));
+  VirtualFixtureConfig cfg;
+  cfg.n_neighbors = 32;
+  cfg.search_radius_m = 0.012;
+  cfg.use_viewpoint = true;
+  cfg.viewpoint_m = Vector3d(0.05, -0.1, 0.6);  // a camera above and to the side
+  VirtualFixture vf(model, cfg);
+  Vector3d hip(0.0, 0.0, -0.002);
+  vf.reset(hip);
+  FixtureOutput o;
+  for (int k = 0; k < 3000; ++k) {  // 3 s of pressing and sliding
+    hip.x() = 1e-5 * k;
+    o = vf.update(hip, {0.01, 0, 0});
+    hip.z() -= o.force_n.norm() < 0.05 ? 1e-5 : 0.004 * (0.5 - o.force_n.norm()) * kDt;
+  }
+  EXPECT_TRUE(o.in_contact);
+  EXPECT_GT(o.force_n.z(), 0.2);
+  EXPECT_NEAR(o.proxy_m.z(), 0.0, 0.001);
+  EXPECT_GT(hip.z(), -0.003);
 }
