@@ -63,6 +63,8 @@ class ExpertStation {
   const AgeStats& stateAge() const { return state_age_; }  ///< ROBOT_STATE ages as received
   /// Commanded goals (utime, sTf) for command-tracking evaluation.
   std::function<void(utime_t, const Eigen::Isometry3d&)> on_goal;
+  /// Each Action of the operator, after it is applied (traces, overlays).
+  std::function<void(utime_t, const Action&)> on_action;
 
  private:
   void subscribe();

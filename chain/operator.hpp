@@ -76,6 +76,9 @@ class Operator {
   virtual Action act(const Percept& p) = 0;
   /// Per-run results for summary.json (task steps, times, workload proxies, ...).
   virtual nlohmann::json summary() const { return nlohmann::json::object(); }
+  /// One line of the operator's internal state (plan, beliefs, pressing) for the run's
+  /// operator_trace.tsv; empty when the operator has none to tell.
+  virtual std::string trace() const { return {}; }
 };
 
 using OperatorPtr = std::unique_ptr<Operator>;

@@ -7,6 +7,7 @@
 
 #include "chain/expert_station.hpp"
 #include "chain/follower_station.hpp"
+#include "chain/operator_trace.hpp"
 #include "chain/prepare.hpp"
 #include "comm/transport.hpp"
 
@@ -104,6 +105,8 @@ RunSummary runExpertRealtime(const Scenario& s, const std::string& out_dir, cons
   const expert::RecorderConfig rc = consoleRecorderConfig(s, out_dir);
   expert::ConsoleRecorder rec(rc);
   ExpertStation station(s.teleop, p.expert, bus, clock, *device, *op, &rec);
+  OperatorTrace trace((fs::path(out_dir) / "operator_trace.tsv").string(), s.output.operator_trace_hz, *op);
+  station.on_action = [&](utime_t t, const Action& a) { trace.record(t, a); };
   double cov = 0.0;
   uint64_t ncov = 0;
   station.setPreviewHook([&](utime_t, const Eigen::Isometry3d&, const cv::Mat&, const cv::Mat&, double c, bool on) {
@@ -118,6 +121,7 @@ RunSummary runExpertRealtime(const Scenario& s, const std::string& out_dir, cons
     return !station.finished();
   });
   rec.close();
+  trace.close();
   RunSummary sum;
   sum.interrupted = o.control.stopRequested();
   const ExpertFigures& ef = station.figures();

@@ -35,6 +35,7 @@ class AligningOperator : public Operator {
   explicit AligningOperator(OperatorPtr inner) : inner_(std::move(inner)) {}
   Action act(const Percept& p) override;
   nlohmann::json summary() const override { return inner_->summary(); }
+  std::string trace() const override { return inner_->trace(); }
 
  private:
   OperatorPtr inner_;

@@ -133,6 +133,8 @@ struct OutputSpec {
   bool lcm_log = true;
   bool state_csv = true;
   int camera_width = 320, camera_height = 240;
+  /// Rows per second of operator_trace.tsv (teleop: the operator's step and state); 0: none.
+  double operator_trace_hz = 2.0;
 };
 
 struct Scenario {

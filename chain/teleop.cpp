@@ -8,6 +8,7 @@
 
 #include "chain/expert_station.hpp"
 #include "chain/follower_station.hpp"
+#include "chain/operator_trace.hpp"
 #include "chain/prepare.hpp"
 #include "chain/scripted_operator.hpp"
 #include "comm/config.hpp"
@@ -95,6 +96,7 @@ class TeleopRun {
   OperatorPtr op_;
   std::unique_ptr<expert::ConsoleRecorder> rec_;
   std::unique_ptr<ExpertStation> expert_;
+  std::unique_ptr<OperatorTrace> trace_;
   std::unique_ptr<sim::UltrasoundSimulator> eval_us_;
   PreviewEval eval_{};
   CommandTracking track_{};
@@ -134,6 +136,9 @@ void TeleopRun::buildExpert() {
   });
   track_ = CommandTracking{fromSeconds(T.link.delay_s), p_.models.kin->fTu(), {}, 0, 0};
   expert_->on_goal = [this](utime_t t, const Iso& sTf) { track_.commanded.emplace_back(t, sTf); };
+  trace_ = std::make_unique<OperatorTrace>((fs::path(out_) / "operator_trace.tsv").string(),
+                                           s_.output.operator_trace_hz, *op_);
+  expert_->on_action = [this](utime_t t, const Action& a) { trace_->record(t, a); };
 }
 
 bool TeleopRun::tick(utime_t now) {
@@ -172,6 +177,7 @@ RunSummary TeleopRun::run() {
 
 void TeleopRun::finish(RunSummary& sum) {
   if (rec_) rec_->close();
+  trace_->close();
   if (log_) {
     sum.lcm_log_events = log_->events();
     log_->close();

@@ -71,7 +71,7 @@ void MotorSystem::update(double t, double felt_force_n, bool frozen) {
   // aimed force: slow Ornstein-Uhlenbeck drift (time constant 2 s) around the subject's target
   const double tau = 2.0;
   force_drift_ += -force_drift_ * dt / tau + s_.force_variability * std::sqrt(2 * dt / tau) * n01_(rng_);
-  force_aim_n_ = std::max(0.1, s_.force_target_n * (1.0 + force_drift_));
+  force_aim_n_ = std::max(0.1, s_.force_target_n * (1.0 + force_drift_) + force_offset_n_);
   // pressing: integrate the felt force error; free space -> approach at a bounded speed
   const double rate = felt_force_n < kContactForceN
                           ? kApproachSpeedMps

@@ -57,6 +57,12 @@ class MotorSystem {
   Eigen::Vector3d qWithTremor(double t_s) const;
   double depth() const { return depth_m_; }
   double forceTarget() const { return force_aim_n_; }
+  /// Presses harder (or lighter) from now on: adds dn (N, felt) to the aimed force, which stays
+  /// within [0.1 N, max_n]. The strategy calls it when the live image shows no coupling.
+  void addForceOffset(double dn, double max_n) {
+    force_offset_n_ = std::clamp(force_offset_n_ + dn, 0.0, std::max(0.0, max_n - s_.force_target_n));
+  }
+  double forceOffset() const { return force_offset_n_; }
   int submovements() const { return submovements_; }
 
  private:
@@ -71,6 +77,7 @@ class MotorSystem {
   double depth_m_ = 0.0;        ///< probe face below the surface (m, + = pressing)
   double force_drift_ = 0.0;    ///< OU deviation of the aimed force (fraction of the mean)
   double force_aim_n_ = 0.0;
+  double force_offset_n_ = 0.0;  ///< added after uncoupled images (N, felt)
   double t_last_ = 0.0;
   double tremor_phase_[2] = {0.0, 0.0};
   int submovements_ = 0;

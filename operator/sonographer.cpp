@@ -88,6 +88,18 @@ const ImageObservation* Sonographer::usable(double t, bool preview, double after
   return nullptr;
 }
 
+void Sonographer::regulateCoupling(double felt_n, double t) {
+  // judged on the live image only: the preview is a re-sliced sweep and always shows tissue
+  const double after = std::max(press_changed_s_ + cfg_.press_settle_s, awaiting_s_) +
+                       subject_.wait_factor * delay_shown_s_;
+  const ImageObservation* o = usable(t, false, after);
+  if (!o || !o->shown || o->coupled) return;
+  if (felt_n < 0.8 * motor_.forceTarget()) return;  // still pressing towards the aim
+  motor_.addForceOffset(cfg_.coupling_force_step_n, cfg_.max_felt_force_n);
+  press_changed_s_ = t;
+  ++coupling_steps_;
+}
+
 void Sonographer::startIndexing(double t) {
   idx_.stage = 1;
   idx_.t0_s = t;
@@ -151,7 +163,11 @@ chain::Action Sonographer::act(const chain::Percept& p) {
   perceive(p, t);
   if (!rec_.finished()) rec_.checkTimeout(t);
   const double felt = idx_.stage > 0 ? 0.0 : p.device.force_n.norm();
+  felt_n_ = felt;
+  seen_force_n_ = p.measured_force_n;
+  fsm_state_ = p.fsm_state;
   motor_.update(t, felt, idx_.stage > 0);
+  if (idx_.stage == 0) regulateCoupling(felt, t);
   stepIndexing(t);
   if (idx_.stage == 0) sTm_ = p.sTm;  // after a release: the re-indexed mapping
   if (idx_.stage == 0 && !rec_.finished()) decide(p, t, dt);
@@ -159,6 +175,13 @@ chain::Action Sonographer::act(const chain::Percept& p) {
   chain::Action a = handAction(t);
   a.finished = rec_.finished();
   return a;
+}
+
+std::string Sonographer::trace() const {
+  char buf[128];
+  std::snprintf(buf, sizeof buf, " felt=%.2fN seen_force=%.2fN coupling_steps=%d fsm=%s", felt_n_, seen_force_n_,
+                coupling_steps_, expert::toString(fsm_state_));
+  return debugLine(last_t_) + buf;
 }
 
 std::string Sonographer::debugLine(double t) const {
@@ -187,6 +210,7 @@ nlohmann::json Sonographer::summary() const {
   j["subject"] = toJson(subject_);
   j["mode"] = vh_ ? "VHMMT" : "MMT";
   j["delay_s"] = delay_shown_s_;
+  j["pressing"] = {{"coupling_steps", coupling_steps_}, {"force_offset_n", motor_.forceOffset()}};
   return j;
 }
 

@@ -39,6 +39,13 @@ struct SonographerConfig {
   /// Search pattern step across the image (m): offsets +s, -2s, +3s, ... from the search origin.
   double search_step_m = 0.008;
   int search_max_steps = 8;
+  /// Coupling: when a live image captured after the pressing settled shows no tissue (gel gap),
+  /// the aimed felt force rises by this step (N), up to max_felt_force_n (a Touch X renders
+  /// 1.75 N continuously); the image must then show the effect before the next step.
+  double coupling_force_step_n = 0.1;
+  double max_felt_force_n = 1.5;
+  /// The pressing loop's settling time after a change of the aimed force (s).
+  double press_settle_s = 0.6;
 };
 
 class Sonographer : public chain::Operator {
@@ -52,6 +59,8 @@ class Sonographer : public chain::Operator {
   const Eigen::Isometry3d& sTpEstimate() const { return sTp_; }
   /// One line of the operator's state (step, phase, plan, pressing) for logs.
   std::string debugLine(double t) const;
+  /// debugLine at the last act() plus the felt and the console's measured force.
+  std::string trace() const override;
 
  private:
   enum class Phase { kGross, kRotateT, kGotoStart, kCentreT, kRotateL, kCheckL, kSweep, kCentreBif, kIdle };
@@ -71,6 +80,7 @@ class Sonographer : public chain::Operator {
   void perceive(const chain::Percept& p, double t);
   const ImageObservation* usable(double t, bool preview, double reflect_after_s) const;
   void decide(const chain::Percept& p, double t, double dt);
+  void regulateCoupling(double felt_n, double t);
   const ImageObservation* observation(double t, bool* from_preview) const;
   void stepIndexing(double t);
   const std::string& stepVessel() const;
@@ -136,6 +146,10 @@ class Sonographer : public chain::Operator {
   double stopped_at_s_ = 0.0;
   Eigen::Vector3d check_origin_ = Eigen::Vector3d::Zero();
   Indexing idx_;
+  double press_changed_s_ = 0.0;  ///< last change of the aimed force (coupling)
+  int coupling_steps_ = 0;
+  expert::TeleopState fsm_state_ = expert::TeleopState::Idle;
+  double felt_n_ = 0.0, seen_force_n_ = -1.0;  ///< last act(): device force, console force
   Eigen::Vector3d last_hand_ = Eigen::Vector3d::Constant(std::nan(""));
   Eigen::Quaterniond hand_q_ = Eigen::Quaterniond::Identity();
   std::string status_;
