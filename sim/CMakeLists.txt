@@ -6,3 +6,8 @@ target_include_directories(vhmmt_sim PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(vhmmt_sim PUBLIC vhmmt::comm vhmmt::controllers mujoco::mujoco
                       PkgConfig::OSMESA ${OpenCV_LIBS} Eigen3::Eigen)
 add_library(vhmmt::sim ALIAS vhmmt_sim)
+# The ultrasound simulator's per-scatterer loops (sim/ultrasound.cpp) must auto-vectorise: square
+# roots without errno and if-converted selects (nothing in the file reads errno or FP traps).
+if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
+  set_source_files_properties(ultrasound.cpp PROPERTIES COMPILE_OPTIONS "-fno-math-errno;-fno-trapping-math")
+endif()

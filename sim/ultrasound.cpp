@@ -43,109 +43,150 @@ std::vector<float> gaussKernel(double sigma_px, int half) {
 
 constexpr int kHashBits = 11;  // tabulation hash period: 2048 cells (0.6 m at 0.3 mm) per axis
 constexpr uint32_t kHashMask = (1u << kHashBits) - 1;
-constexpr int kExpLut = 512;
 
 struct SplatGrid {
-  float* re;
-  float* im;
+  float* c;  // fine complex grid, (re, im) interleaved, `stride` complex samples per row
   int stride, ncol, nrow, nz;
   float fx0, inv_dx, pad, z0, zinv;
   const float* zlut;   // undeformed depth -> fine row
-  const float* elut;   // exp(-q)
   const float* gauss;  // complex Gaussian amplitudes
+};
+
+/// Two-way elevational beam at image row i (z = (i + 1/2) dz), as buildElevation tabulates it:
+/// sigma^2 = s2_focus + s2_slope (z - z_focus)^2; weight amplitude amp_k sigma^(-1/2) x
+/// exp(-gauss_k y^2 / (2 sigma^2)) for y^2 / (2 sigma^2) <= q_max. One cell thick (profile off):
+/// constant sigma with sigma^2 2 q_max = (h/2)^2 and gauss_k = 0 (uniform weight for |y| <= h/2).
+struct ElevBeam {
+  float s2_focus = 0, s2_slope = 0, z_focus = 0, dz = 0;
+  float amp_k = 0, q_max = 0, gauss_k = 1;
 };
 
 struct SplatRun {
   int n, ib0;
   uint32_t hak;        // hash of the cell's a and k indices
-  const uint32_t* tb;  // hash table of p axis b
+  const uint32_t* tb;  // hash table of p axis b, contiguous over the run (no wrap)
   int sha, shb, shk;
   float base[3], step[3];     // u (x, y, z0) of the cell centre at ib = ib0, step per ib
   float ja[3], jb[3], jk[3];  // u offset of a full-cell jitter along p axes a, b, k
-  const float* reach;  // per image row: elevational |y| limit, weight amplitude, 1/(2 sigma^2)
-  const float* amp;
-  const float* i2s;
+  ElevBeam beam;
   int rows, os;
 };
 
 constexpr int kRunMax = 256;  // cells per splat batch
 
-// pass 1 of a run (vectorises, gathers): jittered scatterer position -> fine-grid coordinates,
-// elevational weight x complex amplitude; a cell outside the slab or the grid gets weight 0
-__attribute__((target_clones("avx2", "default"), optimize("no-trapping-math"))) void runWeights(
-    const SplatRun& c, const SplatGrid& g, int n, float* __restrict fc_out, float* __restrict fr_out,
-    float* __restrict ar_out, float* __restrict ai_out) {
+// exp(-q) for q in [0, 8]: Taylor polynomial of exp(-q/16), squared four times (rel. error < 1e-4)
+inline float expNeg(float q) {
+  const float x = q * (1.0f / 16.0f);
+  float p = 1.0f - x * (1.0f - x * (0.5f - x * (1.0f / 6 - x * (1.0f / 24 - x * (1.0f / 120 - x * (1.0f / 720))))));
+  p *= p;
+  p *= p;
+  p *= p;
+  return p * p;
+}
+
+// pass 1 of a run (auto-vectorised): jittered scatterer position -> fine-grid column fc, depth
+// table coordinate zi, elevation y, and the index of its complex amplitude
+__attribute__((target_clones("avx2", "default"))) void runPositions(
+    const SplatRun& c, const SplatGrid& g, int n, float* __restrict fc_out, float* __restrict zi_out,
+    float* __restrict y_out, int* __restrict gi_out) {
   constexpr float kj = 1.0f / 1024.0f, kj0 = 0.5f - 0.5f / 1024.0f;
-  const float inv_os = 1.0f / float(c.os);
-  const float nz = float(g.nz) - 1e-3f, ncol = float(g.ncol) - 1e-3f, nrow = float(g.nrow) - 1e-3f;
-  const uint32_t* __restrict tb = c.tb;
-  const float* __restrict zlut = g.zlut;
-  const float* __restrict elut = g.elut;
-  const float* __restrict gauss = g.gauss;
-  const float* __restrict reach = c.reach;
-  const float* __restrict amp = c.amp;
-  const float* __restrict i2s = c.i2s;
-  const int rows1 = c.rows - 1;
+  const uint32_t* __restrict tb = c.tb + c.ib0;
+  const int sha = c.sha, shb = c.shb, shk = c.shk;
+  const uint32_t hak = c.hak;
+  const float b0 = c.base[0], b1 = c.base[1], b2 = c.base[2], s0 = c.step[0], s1 = c.step[1], s2 = c.step[2];
+  const float a0 = c.ja[0], a1 = c.ja[1], a2 = c.ja[2], j0 = c.jb[0], j1 = c.jb[1], j2 = c.jb[2];
+  const float k0 = c.jk[0], k1 = c.jk[1], k2 = c.jk[2];
+  const float inv_dx = g.inv_dx, fx0 = g.fx0, z0 = g.z0, zinv = g.zinv;
   for (int t = 0; t < n; ++t) {
-    const uint32_t hs = c.hak ^ tb[uint32_t(c.ib0 + t) & kHashMask];
-    const float ja = float(int((hs >> c.sha) & 1023u)) * kj - kj0;
-    const float jb = float(int((hs >> c.shb) & 1023u)) * kj - kj0;
-    const float jk = float(int((hs >> c.shk) & 1023u)) * kj - kj0;
+    const uint32_t hs = hak ^ tb[t];
+    const float ja = float(int((hs >> sha) & 1023u)) * kj - kj0;
+    const float jb = float(int((hs >> shb) & 1023u)) * kj - kj0;
+    const float jk = float(int((hs >> shk) & 1023u)) * kj - kj0;
     const float ft = float(t);
-    const float y = c.base[1] + ft * c.step[1] + ja * c.ja[1] + jb * c.jb[1] + jk * c.jk[1];
-    const float x = c.base[0] + ft * c.step[0] + ja * c.ja[0] + jb * c.jb[0] + jk * c.jk[0];
-    const float z = c.base[2] + ft * c.step[2] + ja * c.ja[2] + jb * c.jb[2] + jk * c.jk[2];
-    const float fc = x * g.inv_dx + g.fx0;
-    const float zi = (z - g.z0) * g.zinv;
-    const float zic0 = zi > 0.0f ? zi : 0.0f;
-    const float zic = zic0 < nz ? zic0 : nz;
-    const int zk = int(zic);
-    const float frr = zlut[zk] + (zic - float(zk)) * (zlut[zk + 1] - zlut[zk]);
-    const float fr = frr + g.pad;
-    const int row0 = int(frr * inv_os);
-    const int row1 = row0 > 0 ? row0 : 0;
-    const int row = row1 < rows1 ? row1 : rows1;
-    const float q0 = y * y * i2s[row];
-    const float q = q0 < float(kExpLut) ? q0 : float(kExpLut);
-    const int qi = int(q);
-    const bool ok = (zi >= 0.0f) & (zi <= nz) & (fc >= 0.0f) & (fc <= ncol) & (fr >= 0.0f) & (fr <= nrow) &
-                    (y <= reach[row]) & (-y <= reach[row]);
-    const float okf = ok ? 1.0f : 0.0f;
-    const float w = okf * amp[row] * (elut[qi] + (q - float(qi)) * (elut[qi + 1] - elut[qi]));
-    const int gi = int(((hs * 0x9E3779B1u) >> (32 - kGaussTableBits)) * 2u);
-    fc_out[t] = okf * fc;
-    fr_out[t] = okf * fr;
-    ar_out[t] = w * gauss[gi];
-    ai_out[t] = w * gauss[gi + 1];
+    fc_out[t] = (b0 + ft * s0 + ja * a0 + jb * j0 + jk * k0) * inv_dx + fx0;
+    y_out[t] = b1 + ft * s1 + ja * a1 + jb * j1 + jk * k1;
+    zi_out[t] = (b2 + ft * s2 + ja * a2 + jb * j2 + jk * k2 - z0) * zinv;
+    gi_out[t] = int(((hs * 0x9E3779B1u) >> (32 - kGaussTableBits)) * 2u);
   }
+}
+
+// pass 2 (scalar: table reads): depth table coordinate -> fine row (padded) and image row
+void runDepths(const SplatGrid& g, int n, int rows, int os, const float* __restrict zi_in, float* __restrict fr_out,
+               float* __restrict row_out) {
+  const float nz = float(g.nz) - 1e-3f, inv_os = 1.0f / float(os);
+  for (int t = 0; t < n; ++t) {
+    const float zic = std::clamp(zi_in[t], 0.0f, nz);
+    const int zk = int(zic);
+    const float frr = g.zlut[zk] + (zic - float(zk)) * (g.zlut[zk + 1] - g.zlut[zk]);
+    fr_out[t] = frr + g.pad;
+    row_out[t] = float(std::clamp(int(frr * inv_os), 0, rows - 1));
+  }
+}
+
+// pass 3 (auto-vectorised): elevational weight at the scatterer's image row; a cell outside the
+// slab or the grid gets weight 0 (and is splatted, harmlessly, at the grid origin)
+__attribute__((target_clones("avx2", "default"))) void runWeights(
+    const ElevBeam& e, const SplatGrid& g, int n, const float* __restrict zi, const float* __restrict y,
+    const float* __restrict row, float* __restrict fc, float* __restrict fr, float* __restrict w) {
+  const float nz = float(g.nz) - 1e-3f, ncol = float(g.ncol) - 1e-3f, nrow = float(g.nrow) - 1e-3f;
+  const float s2f = e.s2_focus, s2s = e.s2_slope, dz = e.dz, zf = e.z_focus, qmax = e.q_max, amp_k = e.amp_k;
+  const float gk = e.gauss_k;
+  for (int t = 0; t < n; ++t) {
+    const float dzr = (row[t] + 0.5f) * dz - zf;
+    const float inv_s2 = 1.0f / (s2f + s2s * dzr * dzr);
+    const float q = 0.5f * y[t] * y[t] * inv_s2;
+    const bool in_slab = q <= qmax;
+    const float qc = gk * (q < qmax ? q : qmax);
+    const float amp = amp_k * __builtin_sqrtf(__builtin_sqrtf(inv_s2)) * expNeg(qc);
+    const bool ok = (zi[t] >= 0.0f) & (zi[t] <= nz) & (fc[t] >= 0.0f) & (fc[t] <= ncol) & (fr[t] >= 0.0f) &
+                    (fr[t] <= nrow) & in_slab;
+    const float okf = ok ? 1.0f : 0.0f;
+    fc[t] *= okf;
+    fr[t] *= okf;
+    w[t] = okf * amp;
+  }
+}
+
+typedef float v4f __attribute__((vector_size(16)));
+
+// += a 2 x 2 block of complex samples (two adjacent samples in two rows)
+inline void addBlock(float* p, size_t row_floats, v4f top, v4f bot) {
+  v4f x;
+  std::memcpy(&x, p, sizeof x);
+  x += top;
+  std::memcpy(p, &x, sizeof x);
+  std::memcpy(&x, p + row_floats, sizeof x);
+  x += bot;
+  std::memcpy(p + row_floats, &x, sizeof x);
 }
 
 // a run of lattice cells along p axis b (the one closest to the image's lateral axis, so that
 // consecutive cells land on different pixels): weights (vectorised), then a bilinear splat of
 // each complex amplitude onto the fine grid
 void splatRun(const SplatRun& c, const SplatGrid& g) {
-  alignas(32) float fc[kRunMax], fr[kRunMax], ar[kRunMax], ai[kRunMax];
+  alignas(32) float fc[kRunMax], zi[kRunMax], y[kRunMax], fr[kRunMax], row[kRunMax], w[kRunMax];
+  alignas(32) int gi[kRunMax];
   SplatRun part = c;
-  for (int done = 0; done < c.n; done += kRunMax) {
-    const int n = std::min(kRunMax, c.n - done);
-    part.ib0 = c.ib0 + done;
+  const size_t row_floats = 2 * size_t(g.stride);
+  for (int done = 0; done < c.n;) {
+    // a batch ends at kRunMax cells or where the hash table of axis b wraps
+    const int ib0 = c.ib0 + done;
+    const int to_wrap = int(kHashMask + 1 - (uint32_t(ib0) & kHashMask));
+    const int n = std::min({kRunMax, c.n - done, to_wrap});
+    part.ib0 = int(uint32_t(ib0) & kHashMask);
+    part.tb = c.tb;
     for (int q = 0; q < 3; ++q) part.base[q] = c.base[q] + float(done) * c.step[q];
-    runWeights(part, g, n, fc, fr, ar, ai);
+    runPositions(part, g, n, fc, zi, y, gi);
+    runDepths(g, n, c.rows, c.os, zi, fr, row);
+    runWeights(c.beam, g, n, zi, y, row, fc, fr, w);
     for (int t = 0; t < n; ++t) {
       const int c0 = int(fc[t]), r0 = int(fr[t]);
       const float u = fc[t] - float(c0), v = fr[t] - float(r0);
-      float* __restrict pr = g.re + size_t(r0) * g.stride + c0;
-      float* __restrict pi = g.im + size_t(r0) * g.stride + c0;
-      const float w10 = (1 - u) * v, w11 = u * v, w00 = (1 - u) - w10, w01 = u - w11;
-      pr[0] += w00 * ar[t];
-      pi[0] += w00 * ai[t];
-      pr[1] += w01 * ar[t];
-      pi[1] += w01 * ai[t];
-      pr[g.stride] += w10 * ar[t];
-      pi[g.stride] += w10 * ai[t];
-      pr[g.stride + 1] += w11 * ar[t];
-      pi[g.stride + 1] += w11 * ai[t];
+      const float ar = w[t] * g.gauss[gi[t]], ai = w[t] * g.gauss[gi[t] + 1];
+      const v4f a = {(1 - u) * ar, (1 - u) * ai, u * ar, u * ai};
+      addBlock(g.c + 2 * (size_t(r0) * g.stride + c0), row_floats, a * (1 - v), a * v);
     }
+    done += n;
   }
 }
 
@@ -180,40 +221,39 @@ __attribute__((target_clones("avx2", "default"), optimize("no-trapping-math"))) 
   }
 }
 
-// out = sum_t k[t] in[j + t - hw] (complex), in padded by >= hw on both sides
+// g[m] *= w[m]
+__attribute__((target_clones("avx2", "default"))) void scaleRow(size_t n, const float* __restrict w,
+                                                               float* __restrict g) {
+  for (size_t m = 0; m < n; ++m) g[m] *= w[m];
+}
+
+// out[j] = sum_t k[t] in[j + t - hw] over W complex samples ((re, im) interleaved), in padded
+// by >= hw samples on both sides
 __attribute__((target_clones("avx2", "default"), optimize("no-trapping-math"))) void lateralRow(
-    int W, int hw, const float* __restrict k, const float* __restrict ir, const float* __restrict ii,
-    float* __restrict orr, float* __restrict oi) {
-  for (int j = 0; j < W; ++j) orr[j] = oi[j] = 0.0f;
+    int W, int hw, const float* __restrict k, const float* __restrict in, float* __restrict out) {
+  const int n = 2 * W;
+  for (int m = 0; m < n; ++m) out[m] = 0.0f;
   for (int t = -hw; t <= hw; ++t) {
     const float w = k[t + hw];
-    for (int j = 0; j < W; ++j) {
-      orr[j] += w * ir[j + t];
-      oi[j] += w * ii[j + t];
-    }
+    const float* __restrict src = in + 2 * t;
+    for (int m = 0; m < n; ++m) out[m] += w * src[m];
   }
 }
 
-// out[j] = sum_t k[t] in[t * stride + j] over n columns (complex): the axial filter of one row
+// out[m] = sum_t k[t] in[t * stride + m] over n floats: the axial filter of one row
 __attribute__((target_clones("avx2", "default"), optimize("no-trapping-math"))) void axialRow(
-    int n, int taps, size_t stride, const float* __restrict k, const float* __restrict ir,
-    const float* __restrict ii, float* __restrict orr, float* __restrict oi) {
-  for (int j = 0; j < n; ++j) orr[j] = oi[j] = 0.0f;
+    int n, int taps, size_t stride, const float* __restrict k, const float* __restrict in, float* __restrict out) {
+  for (int m = 0; m < n; ++m) out[m] = 0.0f;
   for (int t = 0; t < taps; ++t) {
     const float w = k[t];
-    const float* __restrict sr = ir + t * stride;
-    const float* __restrict si = ii + t * stride;
-    for (int j = 0; j < n; ++j) {
-      orr[j] += w * sr[j];
-      oi[j] += w * si[j];
-    }
+    const float* __restrict src = in + t * stride;
+    for (int m = 0; m < n; ++m) out[m] += w * src[m];
   }
 }
 
 struct OutputRowArgs {
   int W;
-  const float* iqr;  // lateral-filtered IQ of the row
-  const float* iqi;
+  const float* iq;   // lateral-filtered IQ of the row, (re, im) interleaved
   float gain;        // TGC x focal gain
   float tgc;         // noise and reverberation see the TGC only
   const float* nr;
@@ -232,8 +272,7 @@ struct OutputRowArgs {
 // attenuation, TGC, coupling, reverberation, noise, log compression (LUT) for one row
 __attribute__((target_clones("avx2", "default"), optimize("no-trapping-math"))) void outputRow(const OutputRowArgs& a) {
   const int W = a.W;
-  const float* __restrict iqr = a.iqr;
-  const float* __restrict iqi = a.iqi;
+  const float* __restrict iq = a.iq;
   const float* __restrict nr = a.nr;
   const float* __restrict ni = a.ni;
   const float* __restrict st = a.step;
@@ -245,8 +284,8 @@ __attribute__((target_clones("avx2", "default"), optimize("no-trapping-math"))) 
   for (int j = 0; j < W; ++j) {
     const float g = col_att[j] * gain;
     const float rev = tgc * tex[j] * (a.rev_c * cpl[j] + a.rev_u * (1.0f - cpl[j]));
-    const float re = iqr[j] * g + nr[j] * tgc + rev;
-    const float im = iqi[j] * g + ni[j] * tgc;
+    const float re = iq[2 * j] * g + nr[j] * tgc + rev;
+    const float im = iq[2 * j + 1] * g + ni[j] * tgc;
     pw[j] = re * re + im * im;
     col_att[j] *= st[j];
   }
@@ -259,6 +298,31 @@ __attribute__((target_clones("avx2", "default"), optimize("no-trapping-math"))) 
   }
   if (a.env)
     for (int j = 0; j < W; ++j) a.env[j] = std::sqrt(pw[j]);
+}
+
+// the elevational beam of the lens (one-way FWHM sqrt((1.02 lambda z_f / A_y)^2 + (0.5 A_y |z - z_f| /
+// z_f)^2), sigma_2way = FWHM / (2.3548 sqrt 2)) and the splat weight: a scatterer of a cell of
+// volume h^3 at elevation y carries amplitude sqrt(h^3 / (sigma sqrt(pi) dA)) exp(-y^2 / (2 sigma^2)),
+// dA the area of one fine-grid sample, so the mean speckle power does not depend on sigma
+ElevBeam elevBeam(const UltrasoundConfig& cfg, double c, double dx, double dz, double dzf) {
+  const double lambda = c / cfg.center_frequency_hz;
+  const double ay = cfg.elevation_aperture_m, zf = cfg.elevation_focus_m, h = cfg.lattice_spacing_m;
+  const double k = 1.0 / (2.3548 * 2.3548 * 2.0);
+  ElevBeam e;
+  e.z_focus = float(zf);
+  e.dz = float(dz);
+  e.q_max = float(0.5 * cfg.elevation_extent_sigmas * cfg.elevation_extent_sigmas);
+  if (cfg.elevation_profile) {
+    e.s2_focus = float(std::pow(1.02 * lambda * zf / ay, 2) * k);
+    e.s2_slope = float(std::pow(0.5 * ay / zf, 2) * k);
+    e.amp_k = float(std::sqrt(h * h * h / (std::sqrt(M_PI) * dx * dzf)));
+  } else {  // one cell thick, uniform: integral of w^2 over y is h
+    const double s2 = 0.25 * h * h / (2.0 * e.q_max);
+    e.s2_focus = float(s2);
+    e.amp_k = float(std::sqrt(h * h / (dx * dzf)) * std::pow(s2, 0.25));
+    e.gauss_k = 0.0f;
+  }
+  return e;
 }
 
 void writeMatrixJson(std::ostream& o, const Eigen::Isometry3d& T) {
@@ -357,20 +421,16 @@ UltrasoundSimulator::UltrasoundSimulator(const PhantomSpec& phantom, const Ultra
   stride_ = W_ + 2 * KL_ + 1;
   PADF_ = KA_ + 2;
   const size_t fine = static_cast<size_t>(HF_ + 2 * PADF_) * stride_;
-  // one buffer; the imaginary part starts 176 B after a 4 KiB boundary of the real part so that
-  // the splat's paired stores do not alias in the store buffer (4K aliasing)
   fine_n_ = fine;
-  fgrid_.assign(2 * fine + 1024 + 44, 0.0f);
-  fre_p_ = fgrid_.data();
-  fim_p_ = fgrid_.data() + ((fine + 1023) / 1024) * 1024 + 44;
-  rowr_.assign(stride_, 0.0f);
-  rowi_.assign(stride_, 0.0f);
+  fgrid_.assign(2 * fine, 0.0f);  // complex, (re, im) interleaved
+  rowc_.assign(2 * static_cast<size_t>(stride_), 0.0f);
+  reflx_.assign(2 * static_cast<size_t>(stride_), 0.0f);
   cosang_.assign(static_cast<size_t>(W_) * H_, 0.0f);
   vcls_.assign(static_cast<size_t>(W_) * H_, 0);
   refl_.assign(static_cast<size_t>(W_) * H_, 0.0f);
   step_.assign(static_cast<size_t>(W_) * H_, 0.0f);
-  iqr_.assign(W_, 0.0f);
-  iqi_.assign(W_, 0.0f);
+  iq_.assign(2 * static_cast<size_t>(W_), 0.0f);
+  pw_.assign(W_, 0.0f);
   row_z0_.resize(H_);
   col_att_.resize(W_);
   col_cpl_.resize(W_);
@@ -425,42 +485,23 @@ void UltrasoundSimulator::buildKernels() {
 void UltrasoundSimulator::buildElevation() {
   // two-way elevational beam of the lens-focused element height A_y (same one-way beam on
   // transmit and receive: sigma_2way = sigma_1way / sqrt(2)); weights normalised so that the
-  // mean speckle power is background_echo^2 whatever the slice thickness
-  const double lambda = phantom_.tissue.speed_of_sound_mps / cfg_.center_frequency_hz;
-  const double ay = cfg_.elevation_aperture_m, zf = cfg_.elevation_focus_m;
-  const double h = cfg_.lattice_spacing_m;
-  const double area = dx_ * dzf_;  // area of one fine-grid sample
+  // mean speckle power is background_echo^2 whatever the slice thickness (elevBeam)
+  UltrasoundConfig with_profile = cfg_;
+  with_profile.elevation_profile = true;  // the beam itself, also when the slice is one cell thick
+  const ElevBeam e = elevBeam(with_profile, phantom_.tissue.speed_of_sound_mps, dx_, dz_, dzf_);
   elev_sigma_m_.resize(H_);
-  elev_amp_.resize(H_);
-  elev_inv2s2_.resize(H_);
   elev_reach_.resize(H_);
   focal_amp_.resize(H_);
   double s_min = 1e9;
   for (int i = 0; i < H_; ++i) {
-    const double z = (i + 0.5) * dz_;
-    const double fwhm_f = 1.02 * lambda * zf / ay;
-    const double spread = 0.5 * ay * std::abs(z - zf) / zf;
-    const double s = std::sqrt(fwhm_f * fwhm_f + spread * spread) / (2.3548 * std::sqrt(2.0));
+    const double dzr = (i + 0.5) * dz_ - cfg_.elevation_focus_m;
+    const double s = std::sqrt(double(e.s2_focus) + double(e.s2_slope) * dzr * dzr);
     elev_sigma_m_[i] = s;
     s_min = std::min(s_min, s);
-    if (cfg_.elevation_profile) {
-      elev_amp_[i] = float(std::sqrt(h * h * h / (s * std::sqrt(M_PI) * area)));
-      elev_inv2s2_[i] = float(0.5 / (s * s));
-      elev_reach_[i] = float(cfg_.elevation_extent_sigmas * s);
-    } else {  // one cell thick, uniform: integral of w^2 over y is h
-      elev_amp_[i] = float(std::sqrt(h * h / area));
-      elev_inv2s2_[i] = 0.0f;
-      elev_reach_[i] = float(0.5 * h);
-    }
+    elev_reach_[i] = float(cfg_.elevation_profile ? cfg_.elevation_extent_sigmas * s : 0.5 * cfg_.lattice_spacing_m);
   }
   for (int i = 0; i < H_; ++i)
     focal_amp_[i] = cfg_.focal_gain ? float(std::sqrt(s_min / elev_sigma_m_[i])) : 1.0f;
-  const double qmax = 0.5 * cfg_.elevation_extent_sigmas * cfg_.elevation_extent_sigmas;
-  exp_lut_.resize(kExpLut + 2);
-  for (int k = 0; k < kExpLut + 2; ++k) exp_lut_[k] = float(std::exp(-qmax * k / kExpLut));
-  exp_lut_scale_ = float(kExpLut / qmax);
-  elev_i2s_lut_.resize(H_);
-  for (int i = 0; i < H_; ++i) elev_i2s_lut_[i] = elev_inv2s2_[i] * exp_lut_scale_;
 }
 
 void UltrasoundSimulator::buildReverb() {
@@ -719,8 +760,7 @@ void UltrasoundSimulator::buildDepthLut() {
 }
 
 void UltrasoundSimulator::splatScatterers(const Eigen::Isometry3d& pTu) {
-  std::fill(fre_p_, fre_p_ + fine_n_, 0.0f);
-  std::fill(fim_p_, fim_p_ + fine_n_, 0.0f);
+  std::fill(fgrid_.begin(), fgrid_.end(), 0.0f);
   const Eigen::Matrix3d R = pTu.linear();
   const Eigen::Vector3d o = pTu.translation(), ex = R.col(0), ey = R.col(1), ez = R.col(2);
   // walk the lattice cells of the slab |y_u| <= reach(z): every cell once, whatever the plane
@@ -748,8 +788,7 @@ void UltrasoundSimulator::splatScatterers(const Eigen::Isometry3d& pTu) {
   const double zmid = 0.5 * (zlo + zhi), zhalf = 0.5 * (zhi - zlo);
   const int sh[3] = {0, 10, 20};  // jitter bits per p axis
   SplatGrid sp;
-  sp.re = fre_p_;
-  sp.im = fim_p_;
+  sp.c = fgrid_.data();
   sp.stride = stride_;
   sp.fx0 = float(0.5 * W_ - 0.5 + KL_);
   sp.inv_dx = float(1.0 / dx_);
@@ -760,16 +799,13 @@ void UltrasoundSimulator::splatScatterers(const Eigen::Isometry3d& pTu) {
   sp.nz = int(zlut_.size()) - 1;
   sp.z0 = zlut_z0_;
   sp.zinv = zlut_inv_;
-  sp.elut = exp_lut_.data();
   sp.gauss = gauss_.data();
   SplatRun run;
   run.tb = hash_[b].data();
   run.sha = sh[a];
   run.shb = sh[b];
   run.shk = sh[k];
-  run.reach = elev_reach_.data();
-  run.amp = elev_amp_.data();
-  run.i2s = elev_i2s_lut_.data();
+  run.beam = elevBeam(cfg_, phantom_.tissue.speed_of_sound_mps, dx_, dz_, dzf_);
   run.rows = H_;
   run.os = OS_;
   for (int q = 0; q < 3; ++q) {
@@ -807,16 +843,17 @@ void UltrasoundSimulator::splatScatterers(const Eigen::Isometry3d& pTu) {
 
 void UltrasoundSimulator::applyReflectivity() {
   // scatterer strength x the local reflectivity of the image pixel the fine sample lies in
+  // (padding columns take the edge pixel's); reflx_ = one image row, spread over (re, im)
+  const size_t n = 2 * static_cast<size_t>(stride_);
+  int built = -1;
   for (int r = 0; r < HF_ + 2 * PADF_; ++r) {
     const int i = std::clamp((r - PADF_) / OS_ - (r < PADF_ ? 1 : 0), 0, H_ - 1);
-    const float* rf = &refl_[static_cast<size_t>(i) * W_];
-    float* fr = &fre_p_[static_cast<size_t>(r) * stride_];
-    float* fi = &fim_p_[static_cast<size_t>(r) * stride_];
-    for (int m = 0; m < stride_; ++m) {
-      const float w = rf[std::clamp(m - KL_, 0, W_ - 1)];
-      fr[m] *= w;
-      fi[m] *= w;
+    if (i != built) {
+      const float* rf = &refl_[static_cast<size_t>(i) * W_];
+      for (int m = 0; m < stride_; ++m) reflx_[2 * m] = reflx_[2 * m + 1] = rf[std::clamp(m - KL_, 0, W_ - 1)];
+      built = i;
     }
+    scaleRow(n, reflx_.data(), &fgrid_[static_cast<size_t>(r) * n]);
   }
 }
 
@@ -856,18 +893,15 @@ void UltrasoundSimulator::formImage(uint64_t noise_seed, UltrasoundFrame* out) {
   const int KW = 2 * KL_ + 1;
   OutputRowArgs oa;
   oa.W = W;
-  oa.iqr = iqr_.data();
-  oa.iqi = iqi_.data();
+  oa.iq = iq_.data();
   oa.rev_tex = rev_tex_.data();
   oa.col_cpl = col_cpl_.data();
   oa.col_att = col_att_.data();
   oa.lut = lut_.data();
-  std::vector<float>& pw = rowr_;  // reused after the lateral filter has read it
   for (int i = 0; i < H; ++i) {
     const size_t top = static_cast<size_t>(i * OS_ + (OS_ - 1) / 2 + PADF_ - KA_) * stride_;
-    axialRow(stride_, 2 * KA_ + 1, stride_, ax_kernel_.data(), &fre_p_[top], &fim_p_[top], rowr_.data(), rowi_.data());
-    lateralRow(W, lat_half_[i], &lat_kernel_[static_cast<size_t>(i) * KW], &rowr_[KL_], &rowi_[KL_], iqr_.data(),
-               iqi_.data());
+    axialRow(2 * stride_, 2 * KA_ + 1, 2 * size_t(stride_), ax_kernel_.data(), &fgrid_[2 * top], rowc_.data());
+    lateralRow(W, lat_half_[i], &lat_kernel_[static_cast<size_t>(i) * KW], &rowc_[2 * KL_], iq_.data());
     double tgc_db = tgc_db_per_row * i;
     if (sl.size() == 1) tgc_db += sl[0];
     if (sl.size() >= 2) {
@@ -882,7 +916,7 @@ void UltrasoundSimulator::formImage(uint64_t noise_seed, UltrasoundFrame* out) {
     oa.rev_c = rev_c_[i];
     oa.rev_u = rev_u_[i];
     oa.step = &step_[static_cast<size_t>(i) * W];
-    oa.pw = pw.data();
+    oa.pw = pw_.data();
     oa.img = out->image.ptr<uint8_t>(i);
     oa.env = keep ? out->envelope.ptr<float>(i) : nullptr;
     outputRow(oa);

@@ -208,10 +208,7 @@ class UltrasoundSimulator {
   std::vector<float> lat_kernel_;  // H_ x (2 KL_ + 1), unit L2 norm per row
   std::vector<int> lat_half_;      // per-row half width
   std::vector<float> ax_kernel_;   // 2 KA_ + 1 (fine rows), unit L2 norm
-  std::vector<float> elev_amp_, elev_inv2s2_, elev_reach_;  // per image row
-  std::vector<float> exp_lut_;     // exp(-q), q in [0, q_max]
-  float exp_lut_scale_ = 0.0f;
-  std::vector<float> elev_i2s_lut_;  // elev_inv2s2_ x exp LUT scale
+  std::vector<float> elev_reach_;  // per image row: elevational half-thickness of the slab (m)
   std::vector<float> focal_amp_;   // per row amplitude factor (focal gain)
   std::vector<float> rev_c_, rev_u_, rev_tex_;  // reverberation: row profiles, column texture
   std::vector<float> gauss_;                // complex Gaussian table (re, im interleaved)
@@ -220,16 +217,16 @@ class UltrasoundSimulator {
   std::vector<uint8_t> lut_;                // power (float bits >> 17) -> grey
   std::vector<Segment> segments_;
   // scratch
-  std::vector<float> fgrid_;                // fine complex scatterer grid (padded): re, then im
-  size_t fine_n_ = 0;
-  float* fre_p_ = nullptr;
-  float* fim_p_ = nullptr;
-  std::vector<float> rowr_, rowi_;          // one axially filtered row (padded)
+  std::vector<float> fgrid_;                // fine complex scatterer grid (padded), (re, im) interleaved
+  size_t fine_n_ = 0;                       // complex samples in fgrid_
+  std::vector<float> rowc_;                 // one axially filtered row (padded, complex interleaved)
+  std::vector<float> reflx_;                // one row of reflectivity per fine-grid float
   std::vector<float> cosang_;               // wall incidence |cos| per pixel
   std::vector<uint8_t> vcls_;               // vessel class: 0 none, 1 wall, 2 lumen
   std::vector<float> refl_;                 // reflectivity per pixel
   std::vector<float> step_;                 // per-pixel amplitude transmission (attenuation, shadow)
-  std::vector<float> iqr_, iqi_;            // one row of IQ
+  std::vector<float> iq_;                   // one row of IQ, (re, im) interleaved
+  std::vector<float> pw_;                   // one row of power
   std::vector<float> row_z0_;               // undeformed u-depth per row
   std::vector<float> zlut_;                 // undeformed u-depth -> fine row
   float zlut_z0_ = 0.0f, zlut_inv_ = 0.0f;
