@@ -179,13 +179,17 @@ void splatRun(const SplatRun& c, const SplatGrid& g) {
     runPositions(part, g, n, fc, zi, y, gi);
     runDepths(g, n, c.rows, c.os, zi, fr, row);
     runWeights(c.beam, g, n, zi, y, row, fc, fr, w);
-    for (int t = 0; t < n; ++t) {
-      const int c0 = int(fc[t]), r0 = int(fr[t]);
-      const float u = fc[t] - float(c0), v = fr[t] - float(r0);
-      const float ar = w[t] * g.gauss[gi[t]], ai = w[t] * g.gauss[gi[t] + 1];
-      const v4f a = {(1 - u) * ar, (1 - u) * ai, u * ar, u * ai};
-      addBlock(g.c + 2 * (size_t(r0) * g.stride + c0), row_floats, a * (1 - v), a * v);
-    }
+    // cells 4 apart along the run land >= 4 columns apart: a read-modify-write never waits for
+    // the overlapping store of the cell just before it (store-to-load forwarding)
+    for (int t0 = 0; t0 < 4; ++t0)
+      for (int t = t0; t < n; t += 4) {
+        if (w[t] == 0.0f) continue;  // outside the slab or the grid
+        const int c0 = int(fc[t]), r0 = int(fr[t]);
+        const float u = fc[t] - float(c0), v = fr[t] - float(r0);
+        const float ar = w[t] * g.gauss[gi[t]], ai = w[t] * g.gauss[gi[t] + 1];
+        const v4f a = {(1 - u) * ar, (1 - u) * ai, u * ar, u * ai};
+        addBlock(g.c + 2 * (size_t(r0) * g.stride + c0), row_floats, a * (1 - v), a * v);
+      }
     done += n;
   }
 }
