@@ -69,11 +69,23 @@ TEST(SweepWithSimulator, ObliquePreviewMatchesSimulatedFrame) {
   std::vector<PosedImage> sweep;
   const auto t0 = std::chrono::steady_clock::now();
   int k = 0;
-  for (double x = -0.035; x <= 0.035 + 1e-9; x += 0.0005, ++k)
+  // sweep frame spacing, voxel size and compounding slice sigma (m); the environment overrides
+  // them (VHMMT_SWEEP_FRAME_M, VHMMT_SWEEP_VOXEL_M, VHMMT_SWEEP_SLICE_SIGMA_M) for the preview
+  // fidelity table in docs/ultrasound.md. 0.2 mm voxels with a 0.25 mm slice: raw NCC 0.73
+  // (0.3 mm voxels, 0.5 mm slice, the compounding defaults: 0.68)
+  auto env = [](const char* name, double dflt) {
+    const char* e = std::getenv(name);
+    return e ? std::atof(e) : dflt;
+  };
+  const double fs = env("VHMMT_SWEEP_FRAME_M", 0.0005);
+  for (double x = -0.035; x <= 0.035 + 1e-9; x += fs, ++k)
     sweep.push_back(toPosed(render(us, ph, probeOnSurface(ph, x, 0.010, 0.0, 3 * kDeg * std::sin(0.3 * k)), k)));
   const double sim_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   const auto t1 = std::chrono::steady_clock::now();
-  SweepVolume vol = SweepVolume::fromSweep(sweep, 0.0003, 0.002);
+  SweepVolumeConfig vcfg;
+  vcfg.slice_sigma_m = env("VHMMT_SWEEP_SLICE_SIGMA_M", 0.00025);
+  const double voxel_m = env("VHMMT_SWEEP_VOXEL_M", 0.0002);
+  SweepVolume vol = SweepVolume::fromSweep(sweep, voxel_m, 0.002, vcfg);
   const double comp_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count();
   std::printf("sweep: %zu frames simulated in %.2f s, compounded in %.3f s (%.0f frames/s incl. hole filling), grid %dx%dx%d\n",
               sweep.size(), sim_s, comp_s, sweep.size() / comp_s, vol.grid().nx, vol.grid().ny, vol.grid().nz);
@@ -88,18 +100,20 @@ TEST(SweepWithSimulator, ObliquePreviewMatchesSimulatedFrame) {
   const ResliceResult res = reslice(vol, wTu, g);
   const double ncc_raw = normalizedCrossCorrelation(res.image, truth.image, res.mask);
   // raw (unblurred) preview against the live image: the speckle decorrelates over the slice
-  // thickness (~0.8 mm FWHM), so frames 0.5 mm apart keep much of it (0.68 measured; the
-  // anatomy-scale comparison below is the other half of the check)
+  // thickness (~0.8 mm FWHM), so frames 0.5 mm apart keep much of it; the voxels (trilinear in,
+  // trilinear out) blur the 0.19 mm axial grain (0.73 measured; the anatomy-scale comparison
+  // below is the other half of the check)
   cv::Mat a, b;
   cv::GaussianBlur(res.image, a, cv::Size(), 4.0);
   cv::GaussianBlur(truth.image, b, cv::Size(), 4.0);
   cv::Mat inner;
   cv::erode(res.mask, inner, cv::Mat(), cv::Point(-1, -1), 8);
   const double ncc_smooth = normalizedCrossCorrelation(a, b, inner);
-  std::printf("simulator oblique preview: coverage %.3f NCC raw %.3f, NCC smoothed (sigma 4 px) %.3f\n",
-              res.coverage, ncc_raw, ncc_smooth);
+  std::printf("simulator oblique preview (frames %.3f mm apart, voxels %.3f mm, slice sigma %.3f mm): coverage "
+              "%.3f NCC raw %.3f, NCC smoothed (sigma 4 px) %.3f\n",
+              1e3 * fs, 1e3 * voxel_m, 1e3 * vcfg.slice_sigma_m, res.coverage, ncc_raw, ncc_smooth);
   EXPECT_GT(res.coverage, 0.9);
-  EXPECT_GT(ncc_raw, 0.6);
+  EXPECT_GT(ncc_raw, 0.7);
   EXPECT_GE(ncc_smooth, 0.8);
 
   // the paper's metric on both images: the preview must show the vessel where the real frame
