@@ -86,7 +86,7 @@ inline float expNeg(float q) {
 
 // pass 1 of a run (auto-vectorised): jittered scatterer position -> fine-grid column fc, depth
 // table coordinate zi, elevation y, and the index of its complex amplitude
-__attribute__((target_clones("avx2", "default"))) void runPositions(
+__attribute__((target_clones("avx512f", "avx2", "default"))) void runPositions(
     const SplatRun& c, const SplatGrid& g, int n, float* __restrict fc_out, float* __restrict zi_out,
     float* __restrict y_out, int* __restrict gi_out) {
   constexpr float kj = 1.0f / 1024.0f, kj0 = 0.5f - 0.5f / 1024.0f;
@@ -123,11 +123,14 @@ void runDepths(const SplatGrid& g, int n, int rows, int os, const float* __restr
   }
 }
 
-// pass 3 (auto-vectorised): elevational weight at the scatterer's image row; a cell outside the
-// slab or the grid gets weight 0 (and is splatted, harmlessly, at the grid origin)
-__attribute__((target_clones("avx2", "default"))) void runWeights(
+// pass 3 (auto-vectorised): elevational weight at the scatterer's image row (0 for a cell outside
+// the slab or the grid), the grid offset (floats) of its 2 x 2 block and the bilinear weights
+// inside it (fc, fr become the fractional column and row)
+__attribute__((target_clones("avx512f", "avx2", "default"))) void runWeights(
     const ElevBeam& e, const SplatGrid& g, int n, const float* __restrict zi, const float* __restrict y,
-    const float* __restrict row, float* __restrict fc, float* __restrict fr, float* __restrict w) {
+    const float* __restrict row, float* __restrict fc, float* __restrict fr, float* __restrict w,
+    int* __restrict off) {
+  const int stride = g.stride;
   const float nz = float(g.nz) - 1e-3f, ncol = float(g.ncol) - 1e-3f, nrow = float(g.nrow) - 1e-3f;
   const float s2f = e.s2_focus, s2s = e.s2_slope, dz = e.dz, zf = e.z_focus, qmax = e.q_max, amp_k = e.amp_k;
   const float gk = e.gauss_k;
@@ -141,8 +144,10 @@ __attribute__((target_clones("avx2", "default"))) void runWeights(
     const bool ok = (zi[t] >= 0.0f) & (zi[t] <= nz) & (fc[t] >= 0.0f) & (fc[t] <= ncol) & (fr[t] >= 0.0f) &
                     (fr[t] <= nrow) & in_slab;
     const float okf = ok ? 1.0f : 0.0f;
-    fc[t] *= okf;
-    fr[t] *= okf;
+    const int c0 = ok ? int(fc[t]) : 0, r0 = ok ? int(fr[t]) : 0;
+    off[t] = 2 * (r0 * stride + c0);
+    fc[t] = okf * (fc[t] - float(c0));  // bilinear weights inside the cell
+    fr[t] = okf * (fr[t] - float(r0));
     w[t] = okf * amp;
   }
 }
@@ -164,8 +169,8 @@ inline void addBlock(float* p, size_t row_floats, v4f top, v4f bot) {
 // consecutive cells land on different pixels): weights (vectorised), then a bilinear splat of
 // each complex amplitude onto the fine grid
 void splatRun(const SplatRun& c, const SplatGrid& g) {
-  alignas(32) float fc[kRunMax], zi[kRunMax], y[kRunMax], fr[kRunMax], row[kRunMax], w[kRunMax];
-  alignas(32) int gi[kRunMax];
+  alignas(64) float fc[kRunMax], zi[kRunMax], y[kRunMax], fr[kRunMax], row[kRunMax], w[kRunMax];
+  alignas(64) int gi[kRunMax], off[kRunMax];
   SplatRun part = c;
   const size_t row_floats = 2 * size_t(g.stride);
   for (int done = 0; done < c.n;) {
@@ -178,17 +183,20 @@ void splatRun(const SplatRun& c, const SplatGrid& g) {
     for (int q = 0; q < 3; ++q) part.base[q] = c.base[q] + float(done) * c.step[q];
     runPositions(part, g, n, fc, zi, y, gi);
     runDepths(g, n, c.rows, c.os, zi, fr, row);
-    runWeights(c.beam, g, n, zi, y, row, fc, fr, w);
+    runWeights(c.beam, g, n, zi, y, row, fc, fr, w, off);
     // cells 4 apart along the run land >= 4 columns apart: a read-modify-write never waits for
     // the overlapping store of the cell just before it (store-to-load forwarding)
     for (int t0 = 0; t0 < 4; ++t0)
       for (int t = t0; t < n; t += 4) {
+        if (t + 32 < n) {  // the grid rows of the cell 8 steps ahead
+          __builtin_prefetch(g.c + off[t + 32], 1);
+          __builtin_prefetch(g.c + off[t + 32] + row_floats, 1);
+        }
         if (w[t] == 0.0f) continue;  // outside the slab or the grid
-        const int c0 = int(fc[t]), r0 = int(fr[t]);
-        const float u = fc[t] - float(c0), v = fr[t] - float(r0);
+        const float u = fc[t], v = fr[t];
         const float ar = w[t] * g.gauss[gi[t]], ai = w[t] * g.gauss[gi[t] + 1];
         const v4f a = {(1 - u) * ar, (1 - u) * ai, u * ar, u * ai};
-        addBlock(g.c + 2 * (size_t(r0) * g.stride + c0), row_floats, a * (1 - v), a * v);
+        addBlock(g.c + off[t], row_floats, a * (1 - v), a * v);
       }
     done += n;
   }
@@ -206,7 +214,7 @@ bool runRange(double p, double s, double r, int* lo, int* hi) {
 
 // one image row: reflectivity (0 outside the block) and amplitude transmission per pixel
 // (gel / blood attenuation, refraction loss on walls at grazing incidence, 0 in air)
-__attribute__((target_clones("avx2", "default"), optimize("no-trapping-math"))) void tissueRow(
+__attribute__((target_clones("avx512f", "avx2", "default"), optimize("no-trapping-math"))) void tissueRow(
     int W, float x0, float dx, float P0, float P1, float P2, float e0, float e1, float e2, float hx, float hy,
     float ztop, float zbot, float bg, float dl, float wall, float smin, float s_gel, float s_blood, float k_shadow,
     const uint8_t* __restrict vcls, const float* __restrict cosang, float* __restrict rf, float* __restrict st) {
@@ -226,14 +234,14 @@ __attribute__((target_clones("avx2", "default"), optimize("no-trapping-math"))) 
 }
 
 // g[m] *= w[m]
-__attribute__((target_clones("avx2", "default"))) void scaleRow(size_t n, const float* __restrict w,
+__attribute__((target_clones("avx512f", "avx2", "default"))) void scaleRow(size_t n, const float* __restrict w,
                                                                float* __restrict g) {
   for (size_t m = 0; m < n; ++m) g[m] *= w[m];
 }
 
 // out[j] = sum_t k[t] in[j + t - hw] over W complex samples ((re, im) interleaved), in padded
 // by >= hw samples on both sides
-__attribute__((target_clones("avx2", "default"), optimize("no-trapping-math"))) void lateralRow(
+__attribute__((target_clones("avx512f", "avx2", "default"), optimize("no-trapping-math"))) void lateralRow(
     int W, int hw, const float* __restrict k, const float* __restrict in, float* __restrict out) {
   const int n = 2 * W;
   for (int m = 0; m < n; ++m) out[m] = 0.0f;
@@ -245,7 +253,7 @@ __attribute__((target_clones("avx2", "default"), optimize("no-trapping-math"))) 
 }
 
 // out[m] = sum_t k[t] in[t * stride + m] over n floats: the axial filter of one row
-__attribute__((target_clones("avx2", "default"), optimize("no-trapping-math"))) void axialRow(
+__attribute__((target_clones("avx512f", "avx2", "default"), optimize("no-trapping-math"))) void axialRow(
     int n, int taps, size_t stride, const float* __restrict k, const float* __restrict in, float* __restrict out) {
   for (int m = 0; m < n; ++m) out[m] = 0.0f;
   for (int t = 0; t < taps; ++t) {
@@ -274,7 +282,7 @@ struct OutputRowArgs {
 };
 
 // attenuation, TGC, coupling, reverberation, noise, log compression (LUT) for one row
-__attribute__((target_clones("avx2", "default"), optimize("no-trapping-math"))) void outputRow(const OutputRowArgs& a) {
+__attribute__((target_clones("avx512f", "avx2", "default"), optimize("no-trapping-math"))) void outputRow(const OutputRowArgs& a) {
   const int W = a.W;
   const float* __restrict iq = a.iq;
   const float* __restrict nr = a.nr;
