@@ -196,6 +196,38 @@ TEST_F(SpeckleTest, TgcCompensatesAttenuationAsConfigured) {
   EXPECT_NEAR(sl - full, 12.0 * 30.0 / 50.0, 1.5);
 }
 
+TEST_F(SpeckleTest, MeanSpecklePowerDoesNotDependOnTheSliceThickness) {
+  // the splat weights are normalised so that the gel's mean echo power is background_echo^2
+  // (full TGC, no focal gain, no noise, no reverberation): in the thinnest slice (elevation
+  // focus), in the thick slice at depth and with a one-cell-thick slice alike
+  const ContactState c = fullContact(0.0, ph_.contact.stiffness_n_per_m);
+  auto power = [&](bool profile, double z0_mm, double z1_mm) {  // mean envelope^2 over 4 poses
+    UltrasoundConfig cfg;
+    cfg.elevation_profile = profile;
+    cfg.focal_gain = false;
+    cfg.electronic_noise = false;
+    cfg.reverberation = false;
+    cfg.tgc_compensation = 1.0;
+    cfg.keep_envelope = true;
+    UltrasoundSimulator us(ph_, cfg);
+    double sum = 0.0;
+    for (int k = 0; k < 4; ++k) {
+      const UltrasoundFrame f = frame(us, probe(-0.047 + 0.002 * k, -0.03, 0.0, 0, 0), c);
+      const int r0 = int(z0_mm * 1e-3 / f.pixel_spacing_axial_m), r1 = int(z1_mm * 1e-3 / f.pixel_spacing_axial_m);
+      cv::Mat e2;
+      cv::pow(f.envelope.rowRange(r0, r1).colRange(24, f.envelope.cols - 24), 2.0, e2);
+      sum += 0.25 * cv::mean(e2)[0];
+    }
+    return 10.0 * std::log10(sum / std::pow(ph_.tissue.background_echo, 2));
+  };
+  const double focus = power(true, 17, 23), deep = power(true, 40, 46), thin = power(false, 17, 23);
+  std::printf("mean speckle power re. background^2 (dB): slice at 17-23 mm %.2f, at 40-46 mm %.2f, "
+              "one cell thick %.2f\n", focus, deep, thin);
+  EXPECT_NEAR(focus, 0.0, 1.0);
+  EXPECT_NEAR(deep, 0.0, 1.0);
+  EXPECT_NEAR(thin, 0.0, 1.0);
+}
+
 TEST_F(SpeckleTest, NoiseFloorShowsAtDepthWhenThereIsNoEcho) {
   ContactState off;  // uncoupled: no tissue echo
   UltrasoundSimulator us(ph_);
