@@ -85,6 +85,7 @@ TEST(SweepWithSimulator, ObliquePreviewMatchesSimulatedFrame) {
   SweepVolumeConfig vcfg;
   vcfg.slice_sigma_m = env("VHMMT_SWEEP_SLICE_SIGMA_M", 0.00025);
   const double voxel_m = env("VHMMT_SWEEP_VOXEL_M", 0.0002);
+  if (env("VHMMT_SWEEP_NEAREST", 0.0) > 0) vcfg.splatting = Splatting::kNearest;
   SweepVolume vol = SweepVolume::fromSweep(sweep, voxel_m, 0.002, vcfg);
   const double comp_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count();
   std::printf("sweep: %zu frames simulated in %.2f s, compounded in %.3f s (%.0f frames/s incl. hole filling), grid %dx%dx%d\n",
