@@ -293,6 +293,7 @@ void addCases(Tune& t, const TunePoint& p, const YAML::Node& scenario, std::map<
     YAML::Emitter e;
     e << sortedClone(sc);
     c.yaml = "# vhmmt tune " + s.name + ", case " + c.label + " (id " + c.id + ")\n" + e.c_str() + "\n";
+    c.x_values = {{"x", nullptr}, {"series", nullptr}};  // the manifest reads both
     for (const auto& [key, v] : p.params) {
       if (key == s.heat_x) c.x_values["x"] = v;
       if (key == s.heat_y) c.x_values["series"] = v;

@@ -66,7 +66,8 @@ def heatmap(table, metric, d):
 def pareto(table, d):
     px, py = table["pareto"]["x"], table["pareto"]["y"]
     labels = {m["name"]: m["label"] for m in table["metrics"]}
-    fig, ax = plt.subplots(figsize=(7, 5))
+    fig, ax = plt.subplots(figsize=(8, 5.5))
+    one_variant = len({p["variant"] for p in table["points"]}) == 1
     front = []
     for p in table["points"]:
         mx, my = p["metrics"][px], p["metrics"][py]
@@ -77,7 +78,8 @@ def pareto(table, d):
         on = p.get("pareto", False)
         ax.errorbar([mx["mean"]], [my["mean"]], xerr=ex, yerr=ey, fmt="o", ms=7 if on else 5, capsize=3,
                     color="tab:red" if on else "tab:gray", alpha=1.0 if on else 0.7)
-        ax.annotate(p["point"], (mx["mean"], my["mean"]), fontsize=6, xytext=(4, 4), textcoords="offset points")
+        name = p["point"].split("__", 1)[-1] if one_variant else p["point"]
+        ax.annotate(name, (mx["mean"], my["mean"]), fontsize=6, xytext=(4, 4), textcoords="offset points")
         if on:
             front.append((mx["mean"], my["mean"]))
     if front:

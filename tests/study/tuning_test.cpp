@@ -144,6 +144,22 @@ TEST(TuneExpansion, WithoutSeedsEachPointRunsOnceWithTheBaseSeed) {
   EXPECT_EQ(t.spec.heat_y, "teleop.press_depth_m");
 }
 
+TEST(TuneExpansion, VariantsOnlySweepHasOnePointPerVariantAndAManifest) {
+  const fs::path d = freshDir("vhmmt_tune_variants");
+  write(d / "base.yaml", kTeleopBase);
+  const std::string sweep = write(d / "sweep.yaml",
+                                  "base: base.yaml\nvariants:\n  - {name: a, set: {teleop.delay_s: 0.2}}\n"
+                                  "  - {name: b, set: {teleop: {delay_s: 0.3}}}\n");
+  const Tune t = expandTune(loadTune(sweep));
+  ASSERT_EQ(t.points.size(), 2u);
+  EXPECT_EQ(t.points[1].label, "b");
+  EXPECT_TRUE(t.spec.heat_x.empty());
+  EXPECT_DOUBLE_EQ(getDotted(YAML::Load(t.study.cases[1].yaml), "teleop.delay_s").as<double>(), 0.3);
+  const auto m = manifest(t.study);  // what the runner writes as study.json
+  EXPECT_EQ(m["cases"].size(), 2u);
+  EXPECT_EQ(m["conditions"][1], "b");
+}
+
 TEST(TuneSpecErrors, BadSweepFilesNameFileKeyAndValue) {
   const fs::path d = freshDir("vhmmt_tune_errors");
   auto has = [](const std::string& msg, const std::string& part) {
@@ -165,9 +181,11 @@ TEST(TuneSpecErrors, BadSweepFilesNameFileKeyAndValue) {
   has(m, "nobase.yaml"), has(m, "base");
 }
 
-// SciPy 1.10: scipy.stats.t.ppf(0.975, df) for df 1, 2, 4 and t.ppf(0.95, 4)
-constexpr double kT975[] = {0, 12.706204736174707, 4.302652729749464, 0, 2.7764451051977987};
-constexpr double kT95df4 = 2.131846786326649;
+// /usr/bin/python3 -c "import scipy.stats as s; print(repr(s.t.ppf(0.975, df)))" for df 1, 2, 4 and
+// t.ppf(0.95, 4). SciPy's t.ppf (cdflib) is accurate to ~1e-9 relative (tests/study/scipy_ref.py), so
+// the interval half-widths below are compared to 1e-8 relative.
+constexpr double kT975[] = {0, 12.706204736432095, 4.302652729911275, 0, 2.7764451051977987};
+constexpr double kT95df4 = 2.13184678133629;
 
 TEST(TuneStats, MeanAndStudentTIntervalMatchAHandComputation) {
   const MeanCi a = meanCi({1.0, 2.0, 3.0, 4.0, 5.0});
@@ -175,15 +193,17 @@ TEST(TuneStats, MeanAndStudentTIntervalMatchAHandComputation) {
   EXPECT_DOUBLE_EQ(a.mean, 3.0);
   EXPECT_NEAR(a.sd, std::sqrt(2.5), 1e-15);  // sum of squares 10 / 4
   const double h = kT975[4] * std::sqrt(2.5) / std::sqrt(5.0);
-  EXPECT_NEAR(a.lo, 3.0 - h, 1e-8);
-  EXPECT_NEAR(a.hi, 3.0 + h, 1e-8);
+  EXPECT_NEAR(a.lo, 3.0 - h, 1e-8 * h);
+  EXPECT_NEAR(a.hi, 3.0 + h, 1e-8 * h);
   const MeanCi b = meanCi({1.0, 2.0, 3.0, 4.0, 5.0}, 0.90);
-  EXPECT_NEAR(b.hi - b.mean, kT95df4 * std::sqrt(2.5) / std::sqrt(5.0), 1e-8);
+  const double hb = kT95df4 * std::sqrt(2.5) / std::sqrt(5.0);
+  EXPECT_NEAR(b.hi - b.mean, hb, 1e-8 * hb);
   // two values (df 1) with a NaN (a missing metric) dropped
   const MeanCi c = meanCi({0.010, std::nan(""), 0.014});
   EXPECT_EQ(c.n, 2);
   EXPECT_NEAR(c.mean, 0.012, 1e-15);
-  EXPECT_NEAR(c.hi - c.mean, kT975[1] * (0.004 / std::sqrt(2.0)) / std::sqrt(2.0), 1e-9);
+  const double hc = kT975[1] * (0.004 / std::sqrt(2.0)) / std::sqrt(2.0);  // sd of {0.010, 0.014}
+  EXPECT_NEAR(c.hi - c.mean, hc, 1e-8 * hc);
   const MeanCi d = meanCi({0.5, 0.5, 0.5});
   EXPECT_DOUBLE_EQ(d.lo, 0.5);
   EXPECT_DOUBLE_EQ(d.hi, 0.5);
@@ -245,7 +265,8 @@ TEST(TuneTable, AggregatesCaseResultsPerPointWithCountsCiAndPareto) {
   EXPECT_EQ(p0["metrics"]["rms"]["n"], 3);
   EXPECT_NEAR(p0["metrics"]["rms"]["mean"].get<double>(), 0.014, 1e-15);
   const double sd = std::sqrt((0.004 * 0.004 + 0.002 * 0.002 + 0.006 * 0.006) / 2.0);
-  EXPECT_NEAR(p0["metrics"]["rms"]["ci_hi"].get<double>(), 0.014 + kT975[2] * sd / std::sqrt(3.0), 1e-9);
+  const double h0 = kT975[2] * sd / std::sqrt(3.0);
+  EXPECT_NEAR(p0["metrics"]["rms"]["ci_hi"].get<double>(), 0.014 + h0, 1e-8 * h0);
   EXPECT_NEAR(p0["metrics"]["rms"]["ci_lo"].get<double>(), want.lo, 1e-15);
   EXPECT_NEAR(p0["metrics"]["force"]["mean"].get<double>(), 6.0, 1e-12);
   EXPECT_EQ(p1["metrics"]["rms"]["n"], 1);
