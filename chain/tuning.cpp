@@ -1,219 +1,35 @@
 #include "chain/tuning.hpp"
 
-#include <yaml-cpp/yaml.h>
-
-#include <atomic>
 #include <filesystem>
-#include <iostream>
-#include <mutex>
-#include <nlohmann/json.hpp>
-#include <sstream>
-#include <thread>
+#include <set>
 
+#include "chain/spec.hpp"
 #include "comm/config.hpp"
-#include "chain/output.hpp"
 
 namespace vhmmt::chain {
 namespace fs = std::filesystem;
 
-namespace {
-
-// b merged over a (maps recursively; everything else replaced)
-YAML::Node merge(const YAML::Node& a, const YAML::Node& b) {
-  if (!a.IsMap() || !b.IsMap()) return YAML::Clone(b);
-  YAML::Node out = YAML::Clone(a);
-  for (const auto& kv : b) {
-    const std::string k = kv.first.as<std::string>();
-    out[k] = out[k].IsDefined() ? merge(out[k], kv.second) : YAML::Clone(kv.second);
-  }
-  return out;
-}
-
-void setDotted(YAML::Node root, const std::string& dotted, const YAML::Node& value) {
-  std::stringstream ss(dotted);
-  std::string part;
-  std::vector<std::string> parts;
-  while (std::getline(ss, part, '.')) parts.push_back(part);
-  YAML::Node n = root;
-  for (size_t i = 0; i + 1 < parts.size(); ++i) {
-    if (!n[parts[i]].IsDefined() || !n[parts[i]].IsMap()) n[parts[i]] = YAML::Node(YAML::NodeType::Map);
-    n.reset(n[parts[i]]);  // rebind (operator= would overwrite the parent's content)
-  }
-  n[parts.back()] = YAML::Clone(value);
-}
-
-std::string scalarText(const YAML::Node& n) {
-  if (n.IsScalar()) return n.Scalar();
-  YAML::Emitter e;
-  e << YAML::Flow << n;
-  return e.c_str();
-}
-
-std::string safeName(std::string s) {
-  for (char& ch : s)
-    if (!std::isalnum(static_cast<unsigned char>(ch)) && ch != '-' && ch != '_' && ch != '.') ch = '_';
-  return s;
-}
-
-std::string fmt(double v) {
-  char buf[32];
-  std::snprintf(buf, sizeof(buf), "%.6g", v);
-  return buf;
-}
-
-}  // namespace
-
-std::vector<SweepCase> expandSweep(const std::string& sweep_path, const std::string& out_dir) {
-  const Config c = Config::load(sweep_path);
-  const std::string base_path = c.getPath("base", "");
-  if (base_path.empty()) c.fail("base", "is required (the scenario every case starts from)");
-  YAML::Node base;
-  try {
-    base = YAML::LoadFile(base_path);
-  } catch (const YAML::Exception& e) {
-    throw ConfigError(base_path + ": not valid YAML: " + e.what());
-  }
-  // model paths in the base are relative to the base's folder: make them absolute so that the
-  // merged file can live anywhere
-  const fs::path base_dir = fs::absolute(fs::path(base_path)).parent_path();
-  std::vector<std::pair<std::string, YAML::Node>> variants;
-  const Config vs = c.child("variants");
-  for (const Config& v : vs.elements()) {
-    const std::string name = v.requireString("name");
-    const YAML::Node set = v.opaque("set");  // validated when the merged scenario is loaded
-    if (set.IsDefined() && !set.IsNull() && !set.IsMap()) v.fail("set", "must be a map of scenario keys");
-    variants.emplace_back(name, set);
-  }
-  if (variants.empty()) variants.emplace_back("base", YAML::Node(YAML::NodeType::Map));
-
-  // grid: list of {key: dotted.path, values: [...]}
-  std::vector<std::pair<std::string, std::vector<YAML::Node>>> grid;
-  for (const Config& g : c.child("grid").elements()) {
-    const std::string key = g.requireString("key");
-    const YAML::Node values = g.opaque("values");
-    if (!values.IsSequence() || values.size() == 0) g.fail("values", "needs a non-empty list of values");
-    std::vector<YAML::Node> vals;
-    for (const auto& x : values) vals.push_back(x);
-    grid.emplace_back(key, vals);
-  }
-  c.finish();
-
+void validateTune(const study::Tune& t, const std::string& out_dir) {
+  std::set<std::string> seen;
   fs::create_directories(fs::path(out_dir) / "cases");
-  std::vector<SweepCase> cases;
-  for (const auto& [vname, vset] : variants) {
-    std::vector<size_t> idx(grid.size(), 0);
-    while (true) {
-      YAML::Node merged = merge(base, vset.IsDefined() && !vset.IsNull() ? vset : YAML::Node(YAML::NodeType::Map));
-      SweepCase sc;
-      sc.name = vname;
-      for (size_t k = 0; k < grid.size(); ++k) {
-        setDotted(merged, grid[k].first, grid[k].second[idx[k]]);
-        const std::string v = scalarText(grid[k].second[idx[k]]);
-        sc.params.emplace_back(grid[k].first, v);
-        sc.name += "__" + grid[k].first.substr(grid[k].first.rfind('.') + 1) + "=" + v;
-      }
-      sc.name = safeName(sc.name);
-      if (merged["models"].IsMap()) {
-        for (const char* key : {"urdf", "phantom"}) {
-          if (merged["models"][key].IsDefined()) {
-            const fs::path p(merged["models"][key].as<std::string>());
-            if (p.is_relative() && fs::exists(base_dir / p)) merged["models"][key] = (base_dir / p).lexically_normal().string();
-          }
-        }
-      }
-      merged["name"] = sc.name;
-      YAML::Emitter e;
-      e << merged;
-      sc.scenario_path = (fs::path(out_dir) / "cases" / (sc.name + ".yaml")).string();
-      sc.out_dir = (fs::path(out_dir) / "runs" / sc.name).string();
-      writeFileAtomic(sc.scenario_path, std::string("# generated by vhmmt from ") + sweep_path + "\n" + e.c_str() + "\n");
-      cases.push_back(sc);
-      // next grid combination
-      size_t k = 0;
-      while (k < grid.size() && ++idx[k] == grid[k].second.size()) idx[k++] = 0;
-      if (k == grid.size()) break;
+  for (const auto& c : t.study.cases) {
+    if (!seen.insert(c.condition).second) continue;  // the seeds of a point differ only in the seed
+    const std::string path = (fs::path(out_dir) / "cases" / (c.id + ".yaml")).string();
+    study::writeAtomic(path, c.yaml);
+    try {
+      loadScenario(path);
+    } catch (const ConfigError& e) {
+      throw ConfigError(t.spec.source + ": point '" + c.condition + "' is not a valid scenario: " + e.what());
     }
   }
-  return cases;
 }
 
-std::vector<SweepResult> runSweep(const std::vector<SweepCase>& cases, const std::string& out_dir, int jobs,
-                                  bool quiet) {
-  std::vector<SweepResult> res(cases.size());
-  // load every case first: a bad case fails the sweep before anything runs
-  for (size_t i = 0; i < cases.size(); ++i) {
-    res[i].c = cases[i];
-    res[i].s = loadScenario(cases[i].scenario_path);
-    res[i].s.output.video = false;
-  }
-  std::atomic<size_t> next{0};
-  std::mutex mtx;
-  std::exception_ptr err;
-  size_t done = 0;
-  auto worker = [&]() {
-    for (size_t i; (i = next++) < res.size();) {
-      try {
-        res[i].r = runLockstep(res[i].s, res[i].c.out_dir);
-      } catch (...) {
-        std::lock_guard<std::mutex> l(mtx);
-        if (!err) err = std::current_exception();
-        return;
-      }
-      std::lock_guard<std::mutex> l(mtx);
-      ++done;
-      if (!quiet)
-        std::cerr << "  [" << done << "/" << res.size() << "] " << res[i].c.name << ": tracking RMS "
-                  << res[i].r.follower.tracking_rms_m * 1e3 << " mm, final drift " << res[i].r.follower.final_drift_m * 1e3
-                  << " mm, peak force " << res[i].r.follower.max_contact_force_n << " N\n";
-    }
-  };
-  std::vector<std::thread> pool;
-  for (int j = 0; j < std::max(1, jobs); ++j) pool.emplace_back(worker);
-  for (auto& t : pool) t.join();
-  if (err) std::rethrow_exception(err);
-
-  std::ostringstream csv;
-  csv << "case,controller,K_p,K_d,K_e,k_trans,k_rot,tracking_rms_m,tracking_rms_tangential_m,tracking_rms_free_m,"
-         "tracking_max_m,final_error_m,final_drift_m,peak_force_n,mean_press_force_n,ik_failures,reflex";
-  std::vector<std::string> keys;
-  if (!res.empty())
-    for (const auto& p : res[0].c.params) keys.push_back(p.first);
-  for (const auto& k : keys) csv << "," << k;
-  csv << "\n";
-  nlohmann::json js = nlohmann::json::array();
-  auto vec = [](const ctrl::Vec7& v) {
-    std::string s;
-    for (int i = 0; i < 7; ++i) s += (i ? " " : "") + fmt(v[i]);
-    return s;
-  };
-  for (const auto& x : res) {
-    const bool cart = x.s.controller == "cartesian_impedance";
-    csv << x.c.name << "," << x.s.controller << "," << (cart ? "" : vec(x.s.algorithm1.k)) << ","
-        << (cart ? "" : vec(x.s.algorithm1.d)) << "," << (cart ? "" : vec(x.s.algorithm1.k_e)) << ","
-        << (cart ? fmt(x.s.cartesian.k_trans) : "") << "," << (cart ? fmt(x.s.cartesian.k_rot) : "") << ","
-        << fmt(x.r.follower.tracking_rms_m) << "," << fmt(x.r.follower.tracking_rms_tangential_m) << "," << fmt(x.r.follower.tracking_rms_free_m)
-        << "," << fmt(x.r.follower.tracking_max_m) << "," << fmt(x.r.follower.final_error_m) << "," << fmt(x.r.follower.final_drift_m) << "," << fmt(x.r.follower.max_contact_force_n) << "," << fmt(x.r.follower.mean_press_force_n) << ","
-        << x.r.follower.safety.rejected_ik << "," << (x.r.follower.reflex.empty() ? "" : "\"" + x.r.follower.reflex + "\"");
-    for (const auto& p : x.c.params) csv << "," << p.second;
-    csv << "\n";
-    nlohmann::json j = {{"case", x.c.name},
-                        {"controller", x.s.controller},
-                        {"run_dir", x.c.out_dir},
-                        {"tracking_rms_m", x.r.follower.tracking_rms_m},
-                        {"tracking_rms_free_m", x.r.follower.tracking_rms_free_m},
-                        {"tracking_max_m", x.r.follower.tracking_max_m},
-                        {"final_error_m", x.r.follower.final_error_m},
-                        {"final_drift_m", x.r.follower.final_drift_m},
-                        {"tracking_rms_tangential_m", x.r.follower.tracking_rms_tangential_m},
-                        {"peak_force_n", x.r.follower.max_contact_force_n},
-                        {"mean_press_force_n", x.r.follower.mean_press_force_n},
-                        {"reflex", x.r.follower.reflex}};
-    for (const auto& p : x.c.params) j["params"][p.first] = p.second;
-    js.push_back(j);
-  }
-  writeFileAtomic((fs::path(out_dir) / "results.csv").string(), csv.str());
-  writeFileAtomic((fs::path(out_dir) / "results.json").string(), js.dump(2) + "\n");
-  return res;
+TuneRun runTune(const study::Tune& t, const study::RunOptions& o, bool validate) {
+  if (validate) validateTune(t, o.out_dir);
+  TuneRun r;
+  r.stats = study::runStudy(t.study, o);
+  if (!r.stats.interrupted) r.table = study::aggregateTune(t, o.out_dir);
+  return r;
 }
 
 }  // namespace vhmmt::chain

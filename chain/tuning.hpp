@@ -1,36 +1,28 @@
-// Parameter sweeps over scenarios (controller tuning, the drift experiment): a base scenario,
-// named variants (each a partial scenario merged over the base) and an optional grid (dotted
-// keys with value lists, crossed with every variant). Each combination becomes a complete
-// scenario file, validated strictly like any other, and runs in lockstep.
+// Tuning sweeps over the chain (`vhmmt tune`, scenarios/tuning/README.md): the sweep is expanded
+// by study/tune.hpp into cases (lockstep or teleop scenarios), every point's first case is
+// validated here as a chain scenario, and the study runner runs the cases as `vhmmt run`
+// subprocesses (jobs, resume, atomic results) before the per-point table is written.
 #pragma once
 
+#include <nlohmann/json.hpp>
 #include <string>
-#include <vector>
 
-#include "chain/lockstep.hpp"
+#include "study/runner.hpp"
+#include "study/tune.hpp"
 
 namespace vhmmt::chain {
 
-struct SweepCase {
-  std::string name;           ///< variant name + grid values
-  std::string scenario_path;  ///< the merged scenario written under out_dir/cases/
-  std::string out_dir;        ///< the case's run outputs
-  std::vector<std::pair<std::string, std::string>> params;  ///< grid key -> value
+/// Writes DIR/cases/ID.yaml of every point's first case and loads it as a scenario.
+/// @throws vhmmt::ConfigError naming the sweep file, the point, the case file and the key.
+void validateTune(const study::Tune& t, const std::string& out_dir);
+
+struct TuneRun {
+  study::RunStats stats;  ///< cases run, resumed, failed; wall times; interrupted
+  nlohmann::json table;   ///< table.json (null when interrupted: nothing aggregated)
 };
 
-/// Expands a sweep file into cases (merged scenarios written to out_dir/cases/NAME.yaml).
-/// @throws vhmmt::ConfigError naming the file and key.
-std::vector<SweepCase> expandSweep(const std::string& sweep_path, const std::string& out_dir);
-
-struct SweepResult {
-  SweepCase c;
-  Scenario s;
-  RunSummary r;
-};
-
-/// Runs every case (`jobs` at a time; results do not depend on `jobs`), writes
-/// out_dir/results.csv and out_dir/results.json atomically, and returns the results in case order.
-std::vector<SweepResult> runSweep(const std::vector<SweepCase>& cases, const std::string& out_dir,
-                                  int jobs, bool quiet);
+/// Validates (unless `validate` is false), runs the unfinished cases with `o` (o.out_dir is the
+/// sweep's output folder) and writes results.csv|json and table.csv|json.
+TuneRun runTune(const study::Tune& t, const study::RunOptions& o, bool validate = true);
 
 }  // namespace vhmmt::chain

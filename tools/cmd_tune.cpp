@@ -6,12 +6,8 @@
 #include <cstdlib>
 #include <filesystem>
 #include <iostream>
-#include <set>
 
-#include "chain/spec.hpp"
-#include "comm/config.hpp"
-#include "study/runner.hpp"
-#include "study/tune.hpp"
+#include "chain/tuning.hpp"
 #include "tools/command.hpp"
 
 namespace {
@@ -25,23 +21,6 @@ struct TuneOptions {
   int jobs = 2;
   bool quiet = false, no_plot = false, list = false, retry_failed = false, no_validate = false;
 };
-
-/// The first case of every point must load as a scenario: the error names the sweep file, the
-/// point and the generated case file with its key.
-void validateCases(const Tune& t, const std::string& out) {
-  std::set<std::string> seen;
-  fs::create_directories(fs::path(out) / "cases");
-  for (const auto& c : t.study.cases) {
-    if (!seen.insert(c.condition).second) continue;
-    const std::string path = out + "/cases/" + c.id + ".yaml";
-    writeAtomic(path, c.yaml);
-    try {
-      vhmmt::chain::loadScenario(path);
-    } catch (const vhmmt::ConfigError& e) {
-      throw vhmmt::ConfigError(t.spec.source + ": point '" + c.condition + "' is not a valid scenario: " + e.what());
-    }
-  }
-}
 
 std::string meanText(const nlohmann::json& m) {
   if (!m["mean"].is_number()) return "-";
@@ -70,7 +49,7 @@ void writeTiming(const std::string& out, const RunStats& r, int jobs, double tot
   writeAtomic(out + "/timing.json", j.dump(1) + "\n");
 }
 
-int runTune(const TuneOptions& o) {
+int runTuneCommand(const TuneOptions& o) {
   const auto t0 = std::chrono::steady_clock::now();
   const Tune t = expandTune(loadTune(o.sweep));
   if (o.list) {
@@ -78,18 +57,18 @@ int runTune(const TuneOptions& o) {
       std::cout << i << " " << t.study.cases[i].id << " " << t.study.cases[i].label << "\n";
     return 0;
   }
-  if (!o.no_validate) validateCases(t, o.out);
   RunOptions ro;
   ro.out_dir = o.out, ro.jobs = o.jobs, ro.vhmmt_exe = o.runner, ro.retry_failed = o.retry_failed, ro.quiet = o.quiet;
   if (!o.quiet)
     std::cerr << "vhmmt tune: " << t.points.size() << " points x " << std::max<size_t>(1, t.spec.seeds.size()) << " seeds = "
               << t.study.cases.size() << " cases from " << o.sweep << " -> " << o.out << ", " << o.jobs << " jobs\n";
-  const RunStats r = runStudy(t.study, ro);
+  const auto run = vhmmt::chain::runTune(t, ro, !o.no_validate);
+  const RunStats& r = run.stats;
   if (r.interrupted) {
     std::cerr << "vhmmt tune: interrupted; " << r.ran << " cases recorded, run the same command again to resume\n";
     return 130;
   }
-  const nlohmann::json table = aggregateTune(t, o.out);
+  const nlohmann::json& table = run.table;
   if (!o.no_plot) {
     const std::string cmd = "/usr/bin/python3 '" + std::string(VHMMT_SOURCE_DIR) + "/tools/plot_tune.py' '" + o.out + "'";
     if (std::system(cmd.c_str()) != 0) std::cerr << "vhmmt tune: plotting failed (python3-matplotlib?): " << cmd << "\n";
@@ -128,7 +107,7 @@ std::function<int()> setupTune(CLI::App& app) {
       "(one row per point: mean, CI low/high, SD and n per metric, Pareto flag), DIR/heatmap_METRIC.png, "
       "DIR/pareto.png, DIR/tracking.png and DIR/timing.json. Exit codes: 0 every case ok, 1 some case failed, "
       "2 bad input, 3 some case stopped by a reflex, 130 interrupted (run again to resume).");
-  return [o]() { return runTune(*o); };
+  return [o]() { return runTuneCommand(*o); };
 }
 
 }  // namespace
