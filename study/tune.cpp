@@ -104,7 +104,7 @@ void readMetrics(const Config& c, TuneSpec& s) {
     x.path = m.getString("path", x.name);
     if (!dottedKeyOk(x.path)) m.fail("path", "'" + x.path + "' is not a dotted summary.json path");
     x.label = m.getString("label", x.name);
-    x.minimize = m.getEnum("goal", "min", {"min", "max"}) == "min";
+    x.minimize = m.getEnum("goal", x.minimize ? "min" : "max", {"min", "max"}) == "min";
     m.finish();
     s.metrics.push_back(x);
   }

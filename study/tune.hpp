@@ -40,7 +40,7 @@ struct TuneVariant {
 
 struct TuneSpec {
   std::string source;       ///< the sweep file
-  std::string name = "tune";
+  std::string name = "tune";  ///< loadTune's default: the sweep file's stem
   std::string base;         ///< base scenario path (resolved relative to the sweep file)
   YAML::Node set;           ///< dotted or nested overrides applied to every case before its variant
   std::vector<TuneVariant> variants;  ///< empty: one variant "base"
