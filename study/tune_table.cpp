@@ -70,9 +70,9 @@ void writeCaseTables(const Tune& t, const std::vector<CaseResult>& res, const st
                        {"seed", t.case_seed[i]}, {"status", res[i].status}, {"exit_code", res[i].exit_code},
                        {"run_dir", (fs::path(out_dir) / "runs" / c.id).string()}};
     if (res[i].status == "failed") row["error"] = res[i].error;
-    if (res[i].summary.is_object())  // the summary's own top-level numbers and strings
+    if (res[i].summary.is_object())  // the summary's own top-level numbers and strings (not its name: `case` is)
       for (const auto& kv : res[i].summary.items())
-        if (kv.value().is_primitive() && !row.contains(kv.key())) row[kv.key()] = kv.value();
+        if (kv.value().is_primitive() && !row.contains(kv.key()) && kv.key() != "name") row[kv.key()] = kv.value();
     for (const auto& m : t.spec.metrics) {
       const double v = res[i].summary.is_object() ? jsonPathNumber(res[i].summary, m.path) : std::nan("");
       csv << "," << num(v);

@@ -247,7 +247,7 @@ TEST(TuneTable, AggregatesCaseResultsPerPointWithCountsCiAndPareto) {
   ASSERT_EQ(t.study.cases.size(), 6u);
   const fs::path out = d / "out";
   const auto& c = t.study.cases;
-  fakeResult(out, c[0], "ok", 0, "{\"command_tracking_rms_m\": 0.010, \"max_contact_force_n\": 4.0}");
+  fakeResult(out, c[0], "ok", 0, "{\"command_tracking_rms_m\": 0.010, \"max_contact_force_n\": 4.0, \"name\": \"tt_x\"}");
   fakeResult(out, c[1], "ok", 0, "{\"command_tracking_rms_m\": 0.012, \"max_contact_force_n\": 5.0}");
   fakeResult(out, c[2], "failed", 3, "{\"command_tracking_rms_m\": 0.020, \"max_contact_force_n\": 9.0}");  // reflex
   fakeResult(out, c[3], "ok", 0, "{\"command_tracking_rms_m\": 0.030, \"max_contact_force_n\": 2.0}");
@@ -285,5 +285,14 @@ TEST(TuneTable, AggregatesCaseResultsPerPointWithCountsCiAndPareto) {
   rows = 0;
   while (std::getline(rc, line)) rows += line.find(",missing,") != std::string::npos;
   EXPECT_EQ(rows, 1);
+  // results.json: one row per case, keyed by `case` (tools/figures.py), with the summary's numbers
+  std::ifstream rj(out / "results.json");
+  const auto rows_j = nlohmann::json::parse(rj);
+  ASSERT_EQ(rows_j.size(), 6u);
+  EXPECT_EQ(rows_j[0]["case"], c[0].label);
+  EXPECT_FALSE(rows_j[0].contains("name"));
+  EXPECT_DOUBLE_EQ(rows_j[0]["command_tracking_rms_m"].get<double>(), 0.010);
+  EXPECT_EQ(rows_j[2]["status"], "reflex");
+  EXPECT_EQ(rows_j[5]["status"], "missing");
   EXPECT_FALSE(fs::exists((out / "table.json").string() + ".tmp." + std::to_string(::getpid())));
 }
