@@ -88,8 +88,7 @@ int runTuneCommand(const TuneOptions& o) {
 std::function<int()> setupTune(CLI::App& app) {
   auto o = std::make_shared<TuneOptions>();
   app.add_option("sweep", o->sweep, "sweep YAML: base scenario, variants, grid, seeds, metrics (scenarios/tuning/README.md)")
-      ->check(CLI::ExistingFile)
-      ->capture_default_str();
+      ->capture_default_str();  // a missing file is a ConfigError (exit 2), not a CLI11 error
   app.add_option("--out,-o", o->out, "output folder (running again resumes: finished cases are not run again)")
       ->capture_default_str();
   app.add_option("--jobs,-j", o->jobs, "cases run at once, each a `vhmmt run` process (results do not depend on it)")

@@ -90,6 +90,7 @@ expect2() {  # expect2 FILE PART...
   [ "$rc" = 2 ] || fail "$f: expected exit 2, got $rc: $(cat "$T/err")"
   for p in "$@"; do grep -qF -- "$p" "$T/err" || fail "$f: error lacks '$p': $(cat "$T/err")"; done
 }
+expect2 "$T/no_such_sweep.yaml" no_such_sweep.yaml
 sed 's/seeds: \[1, 2\]/seeds: [1, -4]/' "$T/sweep.yaml" > "$T/bad_seed.yaml"
 expect2 "$T/bad_seed.yaml" bad_seed.yaml seeds "'-4'"
 sed 's/^seeds: \[1, 2\]$/variants:\n  - {name: typo, set: {controller.K_pp: [1]}}/' "$T/sweep.yaml" > "$T/bad_key.yaml"
