@@ -74,6 +74,7 @@ void ExpertStation::subscribe() {
       pi.spacing_lateral_m = u.spacing[0];
       pi.spacing_axial_m = u.spacing[1];
       pi.utime = u.utime;
+      CpuScope scope(prof_, "live_integration");
       m_.volume->integrateLive(pi);
     }
   });
@@ -110,12 +111,19 @@ void ExpertStation::sendGoal(utime_t now) {
   if (on_goal) on_goal(now, to.sTf_goal);
 }
 
+void ExpertStation::notePreviewPose(utime_t now) {
+  if (preview_pose_time_ == now) return;
+  // the FSM's mapping (T_off changes at alignment and indexing)
+  preview_sTu_ = fsm_.mapping().commandedProbe(dev_.state().mTh);
+  preview_pose_time_ = now;
+}
+
 void ExpertStation::updatePreview(utime_t now) {
+  notePreviewPose(now);
   if (preview_time_ == now) return;
   static const expert::ImageGeometry geom = expert::ImageGeometry::defaultProbe();
   cv::Mat1b img, mask;
-  // the FSM's mapping (T_off changes at alignment and indexing)
-  preview_cov_ = expert::reslice(*m_.volume, fsm_.mapping().commandedProbe(dev_.state().mTh), geom, img, mask);
+  preview_cov_ = expert::reslice(*m_.volume, preview_sTu_, geom, img, mask);
   preview_.image = img;
   preview_.mask = mask;
   preview_.spacing_lateral_m = geom.spacing_lateral_m;
@@ -131,8 +139,12 @@ Percept ExpertStation::percept(utime_t now) {
   p.mode = t_.mode == "mmt" ? expert::ConsoleMode::kMMT : expert::ConsoleMode::kVHMMT;
   p.delay_s_shown = t_.link.delay_s;
   if (p.mode == expert::ConsoleMode::kVHMMT) {
-    updatePreview(now);
-    p.preview = preview_;
+    if (op_.looksAtPreview()) {
+      updatePreview(now);
+      p.preview = preview_;
+    } else {
+      notePreviewPose(now);  // resliced only if the console shows it in this tick
+    }
   }
   p.live_us = live_;
   if (!live_.image.empty()) p.live_us.age_s = toSeconds(now - live_time_);

@@ -60,6 +60,12 @@ class ExpertStation {
   const ExpertFigures& figures() const { return fig_; }
   const expert::TeleopFsm& fsm() const { return fsm_; }
   void setPreviewHook(PreviewHook h) { hook_ = std::move(h); }
+  /// Benchmarks: CPU time per task (operator, haptics, goal, console) and of the live frames'
+  /// integration into the sweep volume goes to `p` (null: off).
+  void setProfile(CpuProfile* p) {
+    prof_ = p;
+    sched_.setProfile(p);
+  }
   const AgeStats& stateAge() const { return state_age_; }  ///< ROBOT_STATE ages as received
   /// Commanded goals (utime, sTf) for command-tracking evaluation.
   std::function<void(utime_t, const Eigen::Isometry3d&)> on_goal;
@@ -70,6 +76,9 @@ class ExpertStation {
   void decide(utime_t now);
   void sendGoal(utime_t now);
   void console(utime_t now);
+  /// The preview of tick `now` is resliced at the commanded pose as it was when first asked for
+  /// in that tick (the operator perceives before the haptic step; the console shows the same).
+  void notePreviewPose(utime_t now);
   void updatePreview(utime_t now);
   Percept percept(utime_t now);
 
@@ -87,6 +96,7 @@ class ExpertStation {
   comm::InputValidator iv_;
   Scheduler sched_;
   PreviewHook hook_;
+  CpuProfile* prof_ = nullptr;
   expert::HandTarget hand_;
   expert::TeleopLoop::Tick tick_;
   ExpertFigures fig_;
@@ -99,7 +109,8 @@ class ExpertStation {
   ShownImage live_, preview_;
   cv::Mat rgb_;
   utime_t live_time_ = 0;
-  utime_t preview_time_ = -1;
+  utime_t preview_time_ = -1, preview_pose_time_ = -1;
+  Eigen::Isometry3d preview_sTu_ = Eigen::Isometry3d::Identity();
   double preview_cov_ = 0.0;
   int64_t goal_seq_ = 0;
   std::string step_;

@@ -80,7 +80,12 @@ void FollowerStation::onGoal(const vhmmt_msgs::goal_pose_t& g, utime_t now) {
 bool FollowerStation::step(utime_t now) {
   // before the first goal, keep re-issuing the hold goal so that the watchdog stays quiet
   if (!has_goal_ && hold_timer_.due(now)) rig_.submitGoal(rig_.now(), hold_sTf_);
-  if (!rig_.step()) {
+  bool ok;
+  {
+    CpuScope scope(prof_, "physics_control");
+    ok = rig_.step();
+  }
+  if (!ok) {
     fig_.reflex = rig_.reflex();
     return false;
   }

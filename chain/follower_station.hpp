@@ -49,6 +49,12 @@ class FollowerStation {
   /// Holds the current flange pose until the first goal arrives (called before teleoperation).
   void holdCurrentPose();
   Follower& rig() { return rig_; }
+  /// Benchmarks: CPU time of physics + control and of each stream (ROBOT_STATE, US_FRAME,
+  /// RGB_FRAME: sensor rendering and message encoding) goes to `p` (null: off).
+  void setProfile(CpuProfile* p) {
+    prof_ = p;
+    streams_.setProfile(p);
+  }
   FollowerFigures figures() const;
   const comm::GoalValidator& goalValidator() const { return gv_; }
   bool hasGoal() const { return has_goal_; }
@@ -72,6 +78,7 @@ class FollowerStation {
   sim::UltrasoundFrame usf_;
   sim::RgbdFrame rgbd_;
   Scheduler streams_;
+  CpuProfile* prof_ = nullptr;
   int64_t state_seq_ = 0, us_seq_ = 0, rgb_seq_ = 0;
   bool has_goal_ = false;
   Eigen::Isometry3d hold_sTf_ = Eigen::Isometry3d::Identity();

@@ -74,6 +74,10 @@ class Operator {
  public:
   virtual ~Operator() = default;
   virtual Action act(const Percept& p) = 0;
+  /// Whether this operator looks at the re-sliced preview (Percept::preview). One that does not
+  /// (a script) gets an empty preview and spares the station a reslice per decision; the
+  /// console shows the preview either way.
+  virtual bool looksAtPreview() const { return true; }
   /// Per-run results for summary.json (task steps, times, workload proxies, ...).
   virtual nlohmann::json summary() const { return nlohmann::json::object(); }
 };

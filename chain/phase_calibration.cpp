@@ -1,6 +1,7 @@
 // Hand-eye calibration phase: the robot is placed at random still poses (calibration is static),
 // the colour stream is rendered at full resolution and the known ArUco markers (fTai) are
 // detected; sTr is solved (separable solution + reprojection refinement).
+#include <cstdio>
 #include <random>
 #include <sstream>
 
@@ -63,12 +64,16 @@ CalibrationResult calibrationPhase(const Scenario& s, const Models& m, const std
   in << cs.views << " " << cs.width << " " << cs.height << " " << cs.min_detections;
   const std::string key = phaseKey("calibration", s, in.str());
   if (auto hit = cache.get(key)) {
-    Bytes b{*hit};
-    CalibrationResult r;
-    r.sTr_estimate = b.getIso();
-    r.markers_used = b.get<int>();
-    r.cached = true;
-    return r;
+    try {
+      ByteReader b{hit->bytes()};
+      CalibrationResult r;
+      r.sTr_estimate = b.getIso();
+      r.markers_used = b.get<int>();
+      r.cached = true;
+      if (b.done()) return r;
+    } catch (const std::runtime_error&) {
+    }
+    std::fprintf(stderr, "phase cache: %s: unreadable entry; running the phase again\n", cache.path(key).c_str());
   }
   CalibrationResult r = calibrate(s, m, out_dir);
   Bytes b;

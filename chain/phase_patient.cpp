@@ -1,6 +1,7 @@
 // Patient-model phase: the depth camera's frames averaged per pixel (the camera's noise would
 // thicken a 3D voxel average), back-projected through the station's sTr, cropped around the
 // scan area and compounded into one smooth cloud in s.
+#include <cstdio>
 #include <sstream>
 
 #include "chain/phase_bytes.hpp"
@@ -54,15 +55,18 @@ PatientModelResult patientModelPhase(const Scenario& s, Follower& rig, const Eig
   const std::string key = phaseKey("patient_model", s, in.str());
   PatientModelResult r;
   if (auto hit = cache.get(key)) {
-    Bytes b{*hit};
-    const auto n = b.get<uint64_t>();
-    for (uint64_t i = 0; i < n; ++i) {
-      Eigen::Vector3d p;
-      for (int k = 0; k < 3; ++k) p[k] = b.get<double>();
-      r.cloud_s.push_back(p);
+    try {
+      ByteReader b{hit->bytes()};
+      const auto n = b.get<uint64_t>();
+      if (n > hit->bytes().size() / (3 * sizeof(double))) throw std::runtime_error("truncated");
+      r.cloud_s.resize(n);
+      for (auto& p : r.cloud_s) b.getRaw(p.data(), 3 * sizeof(double));
+      r.cached = true;
+      if (b.done()) return r;
+    } catch (const std::runtime_error&) {
     }
-    r.cached = true;
-    return r;
+    std::fprintf(stderr, "phase cache: %s: unreadable entry; running the phase again\n", cache.path(key).c_str());
+    r = PatientModelResult{};
   }
   r.cloud_s = compound(s, rig, sTr, scan_centre_s);
   Bytes b;

@@ -1,6 +1,7 @@
 // Autonomous sweep phase: transverse passes along x at each configured y, pressing at the sweep
 // force; frames posed by the follower's kinematics and probe calibration fTu, sent over the
 // delayed link as SWEEP_FRAME and validated by the expert, who keeps what arrives.
+#include <cstdio>
 #include <sstream>
 
 #include "chain/messages.hpp"
@@ -176,8 +177,8 @@ void store(const PhaseCache& cache, const std::string& key, const SweepResult& r
   cache.put(key, b.b);
 }
 
-SweepResult load(const std::string& bytes) {
-  Bytes b{bytes};
+SweepResult load(std::string_view bytes) {
+  ByteReader b{bytes};
   SweepResult r;
   for (double& q : r.q_end) q = b.get<double>();
   const auto n = b.get<uint64_t>();
@@ -188,24 +189,33 @@ SweepResult load(const std::string& bytes) {
     f.spacing_axial_m = b.get<double>();
     f.utime = b.get<decltype(f.utime)>();
     const int rows = b.get<int32_t>(), cols = b.get<int32_t>();
-    if (rows <= 0 || cols <= 0 || b.pos + static_cast<size_t>(rows) * cols > b.b.size())
-      throw std::runtime_error("phase cache: sweep frame " + std::to_string(i) + " is truncated");
+    if (rows <= 0 || cols <= 0) throw std::runtime_error("phase cache: sweep frame " + std::to_string(i) + " is empty");
     f.image = cv::Mat1b(rows, cols);
-    std::memcpy(f.image.data, b.b.data() + b.pos, static_cast<size_t>(rows) * cols);
-    b.pos += static_cast<size_t>(rows) * cols;
+    b.getRaw(f.image.data, static_cast<size_t>(rows) * cols);
     r.frames.push_back(f);
   }
+  if (!b.done()) throw std::runtime_error("phase cache: sweep entry has trailing bytes");
+  r.frame_count = r.frames.size();
   r.cached = true;
   return r;
 }
 
 }  // namespace
 
+std::string sweepKey(const Scenario& s) { return phaseKey("sweep", s, sweepInputs(s)); }
+
 SweepResult sweepPhase(const Scenario& s, const Models& m, const std::string& out_dir, const PhaseCache& cache) {
-  const std::string key = phaseKey("sweep", s, sweepInputs(s));
-  if (auto hit = cache.get(key)) return load(*hit);
+  const std::string key = sweepKey(s);
+  if (auto hit = cache.get(key)) {
+    try {
+      return load(hit->bytes());
+    } catch (const std::runtime_error& e) {
+      std::fprintf(stderr, "phase cache: %s: %s; running the phase again\n", cache.path(key).c_str(), e.what());
+    }
+  }
   SweepRun run(s, m, out_dir);
   SweepResult r = run.run();
+  r.frame_count = r.frames.size();
   store(cache, key, r);
   return r;
 }

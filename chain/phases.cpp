@@ -1,11 +1,15 @@
 #include "chain/phases.hpp"
 
+#include <cstdio>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <random>
 #include <sstream>
+#include <fcntl.h>
+#include <sys/mman.h>
 #include <sys/stat.h>
+#include <unistd.h>
 
 #include "chain/messages.hpp"
 #include "chain/output.hpp"
@@ -25,19 +29,103 @@ using Iso = Eigen::Isometry3d;
 
 // ---- cache ----
 
-std::optional<std::string> PhaseCache::get(const std::string& key) const {
+namespace {
+
+constexpr char kMagic[8] = {'V', 'H', 'M', 'M', 'T', 'P', 'C', '1'};
+constexpr uint32_t kFormatVersion = 1;
+
+/// Header size for a key of `key_len` bytes: magic, version, key length, key, payload size, checksum.
+size_t headerSize(size_t key_len) { return sizeof(kMagic) + 4 + 4 + key_len + 8 + 8; }
+
+/// Why the mapped file `f` (n bytes) is not a valid entry for `key`, or "" if it is; sets
+/// `payload` on success.
+std::string validateEntry(const char* f, size_t n, const std::string& key, std::string_view* payload) {
+  if (n < headerSize(0)) return "shorter than a header (" + std::to_string(n) + " bytes)";
+  if (std::memcmp(f, kMagic, sizeof(kMagic)) != 0) return "not a phase cache file (bad magic)";
+  uint32_t version = 0, key_len = 0;
+  std::memcpy(&version, f + 8, 4);
+  std::memcpy(&key_len, f + 12, 4);
+  if (version != kFormatVersion) return "format version " + std::to_string(version) + ", expected " + std::to_string(kFormatVersion);
+  if (n < headerSize(key_len)) return "header truncated";
+  if (std::string_view(f + 16, key_len) != key) return "holds another key";
+  uint64_t size = 0, sum = 0;
+  std::memcpy(&size, f + 16 + key_len, 8);
+  std::memcpy(&sum, f + 24 + key_len, 8);
+  const size_t body = n - headerSize(key_len);
+  if (size != body) return "payload is " + std::to_string(body) + " bytes, header says " + std::to_string(size);
+  const std::string_view p(f + headerSize(key_len), body);
+  if (cacheChecksum(p) != sum) return "checksum mismatch (corrupted)";
+  *payload = p;
+  return "";
+}
+
+}  // namespace
+
+uint64_t cacheChecksum(std::string_view b) {
+  constexpr uint64_t kPrime = 1099511628211ull;
+  uint64_t h[4] = {1469598103934665603ull, 0x9e3779b97f4a7c15ull, 0xc2b2ae3d27d4eb4full, 0x165667b19e3779f9ull};
+  const size_t n32 = b.size() / 32 * 32;
+  for (size_t i = 0; i < n32; i += 32)
+    for (int l = 0; l < 4; ++l) {
+      uint64_t w;
+      std::memcpy(&w, b.data() + i + 8 * l, 8);
+      h[l] = (h[l] ^ w) * kPrime;
+      h[l] ^= h[l] >> 32;
+    }
+  for (size_t i = n32; i < b.size(); ++i) h[0] = (h[0] ^ static_cast<unsigned char>(b[i])) * kPrime;
+  uint64_t r = b.size();
+  for (uint64_t x : h) {
+    r = (r ^ x) * kPrime;
+    r ^= r >> 29;
+  }
+  return r;
+}
+
+PhaseCache::Entry::~Entry() {
+  if (map_) ::munmap(map_, map_size_);
+}
+
+std::string PhaseCache::path(const std::string& key) const { return (fs::path(dir_) / (key + ".bin")).string(); }
+
+std::optional<PhaseCache::Entry> PhaseCache::get(const std::string& key, std::string* why) const {
   if (!enabled()) return std::nullopt;
-  std::ifstream f(fs::path(dir_) / (key + ".bin"), std::ios::binary);
-  if (!f) return std::nullopt;
-  std::ostringstream ss;
-  ss << f.rdbuf();
-  return ss.str();
+  const std::string file = path(key);
+  const int fd = ::open(file.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0) return std::nullopt;  // not cached yet
+  struct stat st {};
+  std::string reason;
+  void* map = nullptr;
+  const size_t n = ::fstat(fd, &st) == 0 ? static_cast<size_t>(st.st_size) : 0;
+  if (n >= headerSize(0)) {
+    map = ::mmap(nullptr, n, PROT_READ, MAP_PRIVATE, fd, 0);
+    if (map == MAP_FAILED) map = nullptr;
+  }
+  ::close(fd);
+  std::string_view payload;
+  reason = map ? validateEntry(static_cast<const char*>(map), n, key, &payload)
+               : "shorter than a header (" + std::to_string(n) + " bytes)";
+  if (reason.empty()) return Entry(map, n, payload);
+  if (map) ::munmap(map, n);
+  std::fprintf(stderr, "phase cache: %s: %s; running the phase again\n", file.c_str(), reason.c_str());
+  if (why) *why = reason;
+  return std::nullopt;
 }
 
 void PhaseCache::put(const std::string& key, const std::string& bytes) const {
   if (!enabled()) return;
   fs::create_directories(dir_);
-  writeFileAtomic((fs::path(dir_) / (key + ".bin")).string(), bytes);
+  AtomicFile f(path(key));
+  const uint32_t key_len = static_cast<uint32_t>(key.size());
+  const uint64_t size = bytes.size(), sum = cacheChecksum(bytes);
+  std::ofstream& o = f.stream();
+  o.write(kMagic, sizeof(kMagic));
+  o.write(reinterpret_cast<const char*>(&kFormatVersion), 4);
+  o.write(reinterpret_cast<const char*>(&key_len), 4);
+  o.write(key.data(), key_len);
+  o.write(reinterpret_cast<const char*>(&size), 8);
+  o.write(reinterpret_cast<const char*>(&sum), 8);
+  o.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+  f.commit();
 }
 
 namespace {

@@ -8,8 +8,10 @@
 #pragma once
 
 #include <array>
+#include <memory>
 #include <optional>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "chain/follower.hpp"
@@ -18,20 +20,48 @@
 
 namespace vhmmt::chain {
 
-/// A folder of phase results, each under "<phase>-<hash>.bin", written atomically. An empty
-/// folder name disables the cache.
+/// A folder of phase results, each under "<phase>-<hash>.bin", written atomically (tmp +
+/// rename). A file is a header (magic "VHMMTPC1", format version, its own key, payload size,
+/// 64-bit checksum of the payload) and the raw payload. get() validates all of it: a missing,
+/// truncated, corrupted or foreign file is a miss (a corrupted one is reported on stderr) and the
+/// phase is run again and the entry rewritten. An empty folder name disables the cache.
 class PhaseCache {
  public:
+  /// A validated entry, mapped read-only; the bytes stay valid while the Entry lives.
+  class Entry {
+   public:
+    Entry(const Entry&) = delete;
+    Entry(Entry&& o) noexcept : map_(o.map_), map_size_(o.map_size_), payload_(o.payload_) { o.map_ = nullptr; }
+    Entry& operator=(const Entry&) = delete;
+    Entry& operator=(Entry&&) = delete;
+    ~Entry();
+    std::string_view bytes() const { return payload_; }
+
+   private:
+    friend class PhaseCache;
+    Entry(void* map, size_t map_size, std::string_view payload) : map_(map), map_size_(map_size), payload_(payload) {}
+    void* map_;
+    size_t map_size_;
+    std::string_view payload_;
+  };
+
   PhaseCache() = default;
   explicit PhaseCache(std::string dir) : dir_(std::move(dir)) {}
   bool enabled() const { return !dir_.empty(); }
-  std::optional<std::string> get(const std::string& key) const;
+  /// The entry, or nullopt if there is none or it fails validation (`why`, if given, says which).
+  std::optional<Entry> get(const std::string& key, std::string* why = nullptr) const;
+  /// Stores `bytes` under `key`. @throws std::runtime_error naming the file on I/O errors.
   void put(const std::string& key, const std::string& bytes) const;
+  /// The file that holds `key`.
+  std::string path(const std::string& key) const;
   const std::string& dir() const { return dir_; }
 
  private:
   std::string dir_;
 };
+
+/// The checksum PhaseCache files carry (64 bit, 4 interleaved FNV-style lanes over 8-byte words).
+uint64_t cacheChecksum(std::string_view bytes);
 
 /// Key "<phase>-<16 hex digits>" of the FNV-1a hash of `inputs` plus the run's models and the
 /// executable's identity (size and modification time: any rebuild invalidates the cache).
@@ -49,10 +79,29 @@ CalibrationResult calibrationPhase(const Scenario& s, const Models& m, const std
 struct SweepResult {
   std::vector<expert::PosedImage> frames;  ///< as the expert received them (validated)
   std::array<double, 7> q_end{};           ///< the follower's configuration after the sweep
+  uint64_t frame_count = 0;                ///< frames received (`frames` may be left empty, see below)
   bool cached = false;
 };
 /// @throws std::runtime_error on a reflex or a sweep of fewer than 10 frames.
 SweepResult sweepPhase(const Scenario& s, const Models& m, const std::string& out_dir, const PhaseCache& cache);
+/// The sweep's cache key: every input the sweep depends on (models, code, seed, sweep, link,
+/// controller, safety and rate settings, initial pose).
+std::string sweepKey(const Scenario& s);
+
+struct SweepVolumeResult {
+  std::shared_ptr<expert::SweepVolume> volume;  ///< the compounded sweep (expert side, s)
+  /// The scan area's surface: the mean probe-face position over the sweep (s, m).
+  Eigen::Vector3d scan_centre_s = Eigen::Vector3d::Zero();
+  bool cached = false;
+};
+/// Key of the compounded volume: the sweep's key plus the volume spacing and margin and the
+/// station's calibration (the US model, phantom and code are in every key already).
+std::string sweepVolumeKey(const Scenario& s, const CalibrationResult& calib);
+/// The sweep and its compounded volume. On a cache hit of the volume the sweep is not even read:
+/// `sweep` then holds q_end and frame_count only (no frames, cached = true). Otherwise the sweep
+/// phase runs (itself cached), the frames are compounded and the volume is stored.
+SweepVolumeResult sweepVolumePhase(const Scenario& s, const Models& m, const std::string& out_dir,
+                                   const CalibrationResult& calib, const PhaseCache& cache, SweepResult* sweep);
 
 struct PatientModelResult {
   std::vector<Eigen::Vector3d> cloud_s;

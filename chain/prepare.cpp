@@ -20,7 +20,13 @@ PreparedChain prepareChain(const Scenario& s, const std::string& out_dir, const 
   };
   p.calib = calibrationPhase(s, p.models, out_dir, cache);
   lap("calibration");
-  p.sweep = sweepPhase(s, p.models, out_dir, cache);
+  // the expert side needs the compounded volume; a cached one spares reading the sweep's frames
+  SweepVolumeResult vol;
+  if (expert_side)
+    vol = sweepVolumePhase(s, p.models, out_dir, p.calib, cache, &p.sweep);
+  else
+    p.sweep = sweepPhase(s, p.models, out_dir, cache);
+  p.volume_cached = vol.cached;
   lap("sweep");
   RigOptions ro = markerRig(out_dir, "scene.xml");
   ro.initial_q = p.sweep.q_end;
@@ -38,13 +44,9 @@ PreparedChain prepareChain(const Scenario& s, const std::string& out_dir, const 
   p.expert.kin = p.models.kin;
   lap("teleop_rig");
   if (!expert_side) return p;
-  p.expert.volume = std::make_shared<expert::SweepVolume>(
-      expert::SweepVolume::fromSweep(p.sweep.frames, T.sweep.volume_spacing_m, T.sweep.volume_margin_m));
+  p.expert.volume = vol.volume;
   // the scan area's surface: the mean probe-face position over the sweep (expert-side data)
-  Eigen::Vector3d scan_centre = Eigen::Vector3d::Zero();
-  for (const auto& f : p.sweep.frames) scan_centre += f.sTu.translation() / static_cast<double>(p.sweep.frames.size());
-  lap("sweep_volume");
-  p.patient = patientModelPhase(s, *p.rig, p.expert.cal.sTr, scan_centre, cache);
+  p.patient = patientModelPhase(s, *p.rig, p.expert.cal.sTr, vol.scan_centre_s, cache);
   p.expert.pcm = std::make_shared<expert::PointCloudModel>();
   p.expert.pcm->build(p.patient.cloud_s);
   lap("patient_model");

@@ -18,7 +18,8 @@ namespace vhmmt::chain {
 struct PreparedChain {
   Models models;
   CalibrationResult calib;
-  SweepResult sweep;
+  SweepResult sweep;                  ///< frames empty when the volume came from the cache
+  bool volume_cached = false;         ///< the compounded sweep volume came from the cache
   PatientModelResult patient;
   std::unique_ptr<Follower> rig;      ///< the teleoperation rig (robot at the sweep's end pose)
   ExpertModels expert;                ///< what the expert station holds

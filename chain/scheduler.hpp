@@ -4,8 +4,11 @@
 // exactly and never drifts. Deterministic: integer instants, no accumulated floating point.
 #pragma once
 
+#include <time.h>
+
 #include <cmath>
 #include <functional>
+#include <map>
 #include <string>
 #include <vector>
 
@@ -35,9 +38,39 @@ class RateTimer {
   int64_t k_ = 0;
 };
 
+/// CPU time of this thread spent per named part (s), for benchmarks: stations fill one only
+/// when given one (setProfile), so a run without it reads no clock.
+struct CpuProfile {
+  std::map<std::string, double> cpu_s;
+  /// This thread's CPU time (s).
+  static double now() {
+    timespec ts;
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+    return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+  }
+};
+
+/// Adds the CPU time of its scope to `part` of a profile (nothing if the profile is null).
+class CpuScope {
+ public:
+  CpuScope(CpuProfile* p, const char* part) : p_(p), part_(part), t0_(p ? CpuProfile::now() : 0.0) {}
+  ~CpuScope() {
+    if (p_) p_->cpu_s[part_] += CpuProfile::now() - t0_;
+  }
+  CpuScope(const CpuScope&) = delete;
+  CpuScope& operator=(const CpuScope&) = delete;
+
+ private:
+  CpuProfile* p_;
+  const char* part_;
+  double t0_;
+};
+
 /// Named rate tasks stepped in registration order at each tick.
 class Scheduler {
  public:
+  /// Tasks then add their CPU time to `p` under their names (null: off).
+  void setProfile(CpuProfile* p) { prof_ = p; }
   using Task = std::function<void(utime_t now)>;
   /// Adds a task; hz <= 0 registers nothing (a stream that is off).
   void add(const std::string& name, double hz, Task task, utime_t start = 0) {
@@ -47,9 +80,9 @@ class Scheduler {
   void everyTick(const std::string& name, Task task) { ticks_.push_back({name, RateTimer(), std::move(task)}); }
   /// Runs every task due at `now` (every-tick tasks first, then rate tasks, each in order).
   void tick(utime_t now) {
-    for (auto& t : ticks_) t.fn(now);
+    for (auto& t : ticks_) run(t, now);
     for (auto& t : tasks_)
-      if (t.timer.due(now)) t.fn(now);
+      if (t.timer.due(now)) run(t, now);
   }
 
  private:
@@ -58,7 +91,13 @@ class Scheduler {
     RateTimer timer;
     Task fn;
   };
+  void run(Entry& t, utime_t now) {
+    if (!prof_) return t.fn(now);
+    CpuScope scope(prof_, t.name.c_str());
+    t.fn(now);
+  }
   std::vector<Entry> ticks_, tasks_;
+  CpuProfile* prof_ = nullptr;
 };
 
 }  // namespace vhmmt::chain

@@ -18,6 +18,7 @@ class ScriptedOperator : public Operator {
   ScriptedOperator(std::vector<Waypoint> waypoints, const Eigen::Isometry3d& sTp_script, double align_time_s,
                    double press_depth_m);
   Action act(const Percept& p) override;
+  bool looksAtPreview() const override { return false; }  ///< a script never looks at images
 
  private:
   std::vector<Waypoint> wps_;
@@ -35,6 +36,7 @@ class AligningOperator : public Operator {
   explicit AligningOperator(OperatorPtr inner) : inner_(std::move(inner)) {}
   Action act(const Percept& p) override;
   nlohmann::json summary() const override { return inner_->summary(); }
+  bool looksAtPreview() const override { return inner_->looksAtPreview(); }
 
  private:
   OperatorPtr inner_;

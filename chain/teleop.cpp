@@ -206,11 +206,12 @@ void TeleopRun::finish(RunSummary& sum) {
   t.haptic_force_max_n = ef.haptic_force_max_n;
   t.goals_sent = ef.goals_sent;
   t.console_frames = ef.console_frames;
-  t.sweep_frames = p_.sweep.frames.size();
+  t.sweep_frames = p_.sweep.frame_count;
   t.cloud_points = p_.patient.cloud_s.size();
   t.fsm_state_at_end = expert::toString(expert_->fsm().state());
   t.command_tracking_rms_m = track_.n ? std::sqrt(track_.sq / track_.n) : 0.0;
-  t.phases_cached = {{"calibration", p_.calib.cached}, {"sweep", p_.sweep.cached}, {"patient_model", p_.patient.cached}};
+  t.phases_cached = {{"calibration", p_.calib.cached}, {"sweep", p_.sweep.cached}, {"patient_model", p_.patient.cached},
+                      {"sweep_volume", p_.volume_cached}};
   LinkFigures& l = sum.link;
   const auto &e2f = link_->statsE2F(), &f2e = link_->statsF2E();
   // as the receivers measured them from the message time stamps

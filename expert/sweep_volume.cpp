@@ -137,6 +137,16 @@ VolumeGrid VolumeGrid::fromSweep(const std::vector<PosedImage>& frames, double s
 
 // ---------------------------------------------------------------- SweepVolume
 SweepVolume::SweepVolume(const VolumeGrid& grid, const SweepVolumeConfig& config)
+    : SweepVolume(grid, config, NoAlloc{}) {
+  const size_t n = grid.voxelCount();
+  sum_.assign(n, 0.0f);
+  weight_.assign(n, 0.0f);
+  display_.assign(n, 0);
+  quad_.assign(quad_layer_ * size_t(grid.nz), 0);
+  if (config.latest_weight > 0) stamp_.assign(n, 0);
+}
+
+SweepVolume::SweepVolume(const VolumeGrid& grid, const SweepVolumeConfig& config, NoAlloc)
     : grid_(grid), config_(config) {
   if (grid.nx < 2 || grid.ny < 2 || grid.nz < 2 || !(grid.spacing_m > 0))
     throw std::invalid_argument("SweepVolume: grid must be at least 2x2x2 with spacing > 0, got " +
@@ -153,9 +163,6 @@ SweepVolume::SweepVolume(const VolumeGrid& grid, const SweepVolumeConfig& config
     throw std::invalid_argument("SweepVolume: live_fill_radius_vox must be in [0,8], got " +
                                 std::to_string(config.live_fill_radius_vox));
   const size_t n = grid.voxelCount();
-  sum_.assign(n, 0.0f);
-  weight_.assign(n, 0.0f);
-  display_.assign(n, 0);
   const size_t nxb = size_t(grid.nx + 3) / 4, nyb = size_t(grid.ny + 3) / 4;
   quad_row_ = nxb * 16;
   quad_layer_ = nxb * nyb * 16;
@@ -163,8 +170,31 @@ SweepVolume::SweepVolume(const VolumeGrid& grid, const SweepVolumeConfig& config
     throw std::invalid_argument("SweepVolume: grid " + std::to_string(grid.nx) + "x" +
                                 std::to_string(grid.ny) + "x" + std::to_string(grid.nz) +
                                 " too large for 32-bit voxel indices");
-  quad_.assign(quad_layer_ * size_t(grid.nz), 0);
-  if (config.latest_weight > 0) stamp_.assign(n, 0);
+}
+
+SweepVolume SweepVolume::fromState(SweepVolumeState&& st) {
+  SweepVolume v(st.grid, st.config, NoAlloc{});
+  const size_t n = st.grid.voxelCount();
+  const size_t n_stamp = st.config.latest_weight > 0 ? n : 0;
+  auto check = [](const char* what, size_t got, size_t want) {
+    if (got != want)
+      throw std::invalid_argument(std::string("SweepVolume::fromState: ") + what + " has " + std::to_string(got) +
+                                  " entries, the grid needs " + std::to_string(want));
+  };
+  check("sum", st.sum.size(), n);
+  check("weight", st.weight.size(), n);
+  check("display", st.display.size(), n);
+  check("stamp", st.stamp.size(), n_stamp);
+  v.sum_ = std::move(st.sum);
+  v.weight_ = std::move(st.weight);
+  v.display_ = std::move(st.display);
+  v.stamp_ = std::move(st.stamp);
+  v.frame_id_ = st.frame_id;
+  v.stats_ = st.stats;
+  v.quad_.resize(v.quad_layer_ * size_t(st.grid.nz));
+  const int lo[3] = {0, 0, 0}, hi[3] = {st.grid.nx - 1, st.grid.ny - 1, st.grid.nz - 1};
+  v.updateQuads(lo, hi);
+  return v;
 }
 
 SweepVolume SweepVolume::fromSweep(const std::vector<PosedImage>& frames, double spacing_m,
@@ -334,10 +364,16 @@ void SweepVolume::refresh(int fill_radius_vox) {
           display_[v] = (den[a] >= thr && den[a] > 0) ? toDisplay(num[a] / den[a]) : 0;
         }
   }
-  // quads of voxels whose 2x2 (x, y) footprint touches the refreshed region
-  for (int k = dlo[2]; k <= dhi[2]; ++k)
-    for (int j = std::max(0, dlo[1] - 1); j <= dhi[1]; ++j)
-      for (int i = std::max(0, dlo[0] - 1); i <= dhi[0]; ++i) {
+  updateQuads(dlo, dhi);
+  dirty_ = false;
+  stats_.refresh_s += nowS() - t0;
+}
+
+void SweepVolume::updateQuads(const int lo[3], const int hi[3]) {
+  const int n[3] = {grid_.nx, grid_.ny, grid_.nz};
+  for (int k = lo[2]; k <= hi[2]; ++k)
+    for (int j = std::max(0, lo[1] - 1); j <= hi[1]; ++j)
+      for (int i = std::max(0, lo[0] - 1); i <= hi[0]; ++i) {
         const size_t v = idx(i, j, k);
         const bool xi = i + 1 < n[0], yj = j + 1 < n[1];
         const uint32_t b0 = display_[v];
@@ -346,8 +382,6 @@ void SweepVolume::refresh(int fill_radius_vox) {
         const uint32_t b3 = (xi && yj) ? display_[v + size_t(n[0]) + 1] : 0;
         quad_[quadIndex(i, j, k)] = b0 | (b1 << 8) | (b2 << 16) | (b3 << 24);
       }
-  dirty_ = false;
-  stats_.refresh_s += nowS() - t0;
 }
 
 size_t SweepVolume::nonEmptyVoxels() const {

@@ -133,9 +133,33 @@ struct SweepVolumeStats {
   double refresh_s = 0.0;     ///< wall time spent in refresh()
 };
 
+/// Everything a SweepVolume accumulates, for saving it and restoring it bit for bit (the phase
+/// cache): per-voxel sums and weights, the display volume (hole filling included), latest-wins
+/// stamps (empty unless latest_weight > 0), the frame counter and the statistics.
+struct SweepVolumeState {
+  VolumeGrid grid;
+  SweepVolumeConfig config;
+  std::vector<float> sum, weight;
+  std::vector<uint8_t> display;
+  std::vector<uint32_t> stamp;
+  uint32_t frame_id = 0;
+  SweepVolumeStats stats;
+};
+
 class SweepVolume {
  public:
   SweepVolume(const VolumeGrid& grid, const SweepVolumeConfig& config = {});
+
+  /// A volume restored from a saved state (quads rebuilt from the display volume); continuing
+  /// to integrate frames into it gives the same voxels as into the volume it was saved from.
+  /// Throws std::invalid_argument if an array's size does not match the grid.
+  static SweepVolume fromState(SweepVolumeState&& st);
+  /// Read-only views of the accumulators, for saving (see SweepVolumeState).
+  const std::vector<float>& sums() const { return sum_; }
+  const std::vector<float>& weights() const { return weight_; }
+  const std::vector<uint8_t>& display() const { return display_; }
+  const std::vector<uint32_t>& stamps() const { return stamp_; }
+  uint32_t frameId() const { return frame_id_; }
 
   /// Grid from the sweep poses (VolumeGrid::fromSweep), integrate all frames, refresh.
   static SweepVolume fromSweep(const std::vector<PosedImage>& frames, double spacing_m = 0.0003,
@@ -197,8 +221,12 @@ class SweepVolume {
   size_t idx(int i, int j, int k) const {
     return size_t(i) + size_t(grid_.nx) * (size_t(j) + size_t(grid_.ny) * size_t(k));
   }
+  struct NoAlloc {};
+  SweepVolume(const VolumeGrid& grid, const SweepVolumeConfig& config, NoAlloc);
   void touch(int i, int j, int k);
   void add(size_t v, float value, float w);
+  /// Recomputes the quads of voxels whose 2x2 (x, y) footprint touches box [lo, hi].
+  void updateQuads(const int lo[3], const int hi[3]);
   /// Adds one pixel at continuous voxel position q; false if it lies outside the grid.
   bool splat(const Eigen::Vector3d& q, float value, float w);
 

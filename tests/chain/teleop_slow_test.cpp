@@ -63,7 +63,31 @@ TEST(TeleopDemo, DelayedChainWorksEndToEndAndTheCacheChangesNothing) {
   EXPECT_TRUE(r3.tele.phases_cached.at("sweep"));
   EXPECT_TRUE(r3.tele.phases_cached.at("calibration"));
   EXPECT_TRUE(r3.tele.phases_cached.at("patient_model"));
-  for (const auto* x : {&r2, &r3}) {
+  EXPECT_FALSE(r2.tele.phases_cached.at("sweep_volume"));
+  EXPECT_TRUE(r3.tele.phases_cached.at("sweep_volume"));
+  EXPECT_EQ(r3.tele.sweep_frames, r.tele.sweep_frames);  // counted without reading the frames
+  // a corrupted volume entry is found out and rebuilt, with the same results
+  const fs::path cache_dir = out / "cache";
+  fs::path vol_file;
+  for (const auto& e : fs::directory_iterator(cache_dir))
+    if (e.path().filename().string().rfind("sweep_volume-", 0) == 0) vol_file = e.path();
+  ASSERT_FALSE(vol_file.empty());
+  const auto vol_size = fs::file_size(vol_file);
+  {
+    std::fstream f(vol_file, std::ios::in | std::ios::out | std::ios::binary);
+    f.seekg(static_cast<std::streamoff>(vol_size / 2));
+    const char c = static_cast<char>(f.get());
+    f.seekp(static_cast<std::streamoff>(vol_size / 2));
+    f.put(static_cast<char>(c ^ 0x5a));
+  }
+  const auto r4 = chain::runTeleop(s, (out / "rebuilt").string(), cached);
+  EXPECT_FALSE(r4.tele.phases_cached.at("sweep_volume"));
+  EXPECT_TRUE(r4.tele.phases_cached.at("sweep"));  // the sweep entry was still good
+  fs::resize_file(vol_file, vol_size - 100);       // ... and a truncated one likewise
+  const auto r5 = chain::runTeleop(s, (out / "truncated").string(), cached);
+  EXPECT_FALSE(r5.tele.phases_cached.at("sweep_volume"));
+  EXPECT_EQ(fs::file_size(vol_file), vol_size);    // rewritten whole
+  for (const auto* x : {&r2, &r3, &r4, &r5}) {
     EXPECT_EQ(r.tele.preview_ncc_mean, x->tele.preview_ncc_mean);
     EXPECT_EQ(r.tele.haptic_force_max_n, x->tele.haptic_force_max_n);
     EXPECT_EQ(r.follower.max_contact_force_n, x->follower.max_contact_force_n);

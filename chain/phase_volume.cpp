@@ -1,0 +1,143 @@
+// Sweep-volume phase: the sweep's frames compounded into the expert's voxel volume (the paper's
+// local visual model). Compounding ~17 M voxels takes seconds, so the volume itself is cached
+// (sums, weights, display voxels: the live frames continue to integrate into it exactly as into
+// a freshly compounded one); on a hit the sweep's frames are not read at all.
+#include <cstdio>
+#include <sstream>
+
+#include "chain/phase_bytes.hpp"
+#include "chain/phases.hpp"
+
+namespace vhmmt::chain {
+
+namespace {
+
+void putGrid(Bytes& b, const expert::VolumeGrid& g) {
+  b.putIso(g.sTv);
+  b.put(g.spacing_m);
+  b.put(static_cast<int32_t>(g.nx));
+  b.put(static_cast<int32_t>(g.ny));
+  b.put(static_cast<int32_t>(g.nz));
+}
+
+expert::VolumeGrid getGrid(ByteReader& b) {
+  expert::VolumeGrid g;
+  g.sTv = b.getIso();
+  g.spacing_m = b.get<double>();
+  g.nx = b.get<int32_t>();
+  g.ny = b.get<int32_t>();
+  g.nz = b.get<int32_t>();
+  return g;
+}
+
+void putConfig(Bytes& b, const expert::SweepVolumeConfig& c) {
+  b.put(static_cast<int32_t>(c.splatting));
+  b.put(c.slice_sigma_m);
+  b.put(c.live_slice_sigma_m);
+  b.put(c.latest_weight);
+  b.put(static_cast<int32_t>(c.fill_radius_vox));
+  b.put(c.fill_min_fraction);
+  b.put(static_cast<int32_t>(c.live_fill_radius_vox));
+}
+
+expert::SweepVolumeConfig getConfig(ByteReader& b) {
+  expert::SweepVolumeConfig c;
+  c.splatting = static_cast<expert::Splatting>(b.get<int32_t>());
+  c.slice_sigma_m = b.get<double>();
+  c.live_slice_sigma_m = b.get<double>();
+  c.latest_weight = b.get<double>();
+  c.fill_radius_vox = b.get<int32_t>();
+  c.fill_min_fraction = b.get<double>();
+  c.live_fill_radius_vox = b.get<int32_t>();
+  return c;
+}
+
+std::string encode(const SweepResult& sw, const SweepVolumeResult& r) {
+  const expert::SweepVolume& v = *r.volume;
+  Bytes b;
+  for (double q : sw.q_end) b.put(q);
+  b.put(sw.frame_count);
+  for (int k = 0; k < 3; ++k) b.put(r.scan_centre_s[k]);
+  putGrid(b, v.grid());
+  putConfig(b, v.config());
+  b.put(v.frameId());
+  const expert::SweepVolumeStats& st = v.stats();
+  for (size_t x : {st.frames, st.pixels_in, st.pixels_out}) b.put(static_cast<uint64_t>(x));
+  b.put(st.integrate_s);
+  b.put(st.refresh_s);
+  b.putArray(v.sums());
+  b.putArray(v.weights());
+  b.putArray(v.display());
+  b.putArray(v.stamps());
+  return std::move(b.b);
+}
+
+SweepVolumeResult decode(std::string_view bytes, SweepResult* sw) {
+  ByteReader b{bytes};
+  SweepResult s;
+  for (double& q : s.q_end) q = b.get<double>();
+  s.frame_count = b.get<uint64_t>();
+  s.cached = true;
+  SweepVolumeResult r;
+  for (int k = 0; k < 3; ++k) r.scan_centre_s[k] = b.get<double>();
+  expert::SweepVolumeState st;
+  st.grid = getGrid(b);
+  st.config = getConfig(b);
+  st.frame_id = b.get<uint32_t>();
+  st.stats.frames = b.get<uint64_t>();
+  st.stats.pixels_in = b.get<uint64_t>();
+  st.stats.pixels_out = b.get<uint64_t>();
+  st.stats.integrate_s = b.get<double>();
+  st.stats.refresh_s = b.get<double>();
+  st.sum = b.getArray<float>();
+  st.weight = b.getArray<float>();
+  st.display = b.getArray<uint8_t>();
+  st.stamp = b.getArray<uint32_t>();
+  if (!b.done()) throw std::runtime_error("trailing bytes after the volume");
+  try {
+    r.volume = std::make_shared<expert::SweepVolume>(expert::SweepVolume::fromState(std::move(st)));
+  } catch (const std::invalid_argument& e) {
+    throw std::runtime_error(e.what());
+  }
+  r.cached = true;
+  *sw = std::move(s);
+  return r;
+}
+
+SweepVolumeResult compound(const Scenario& s, const SweepResult& sw) {
+  const SweepSpec& spec = s.teleop.sweep;
+  SweepVolumeResult r;
+  r.volume = std::make_shared<expert::SweepVolume>(
+      expert::SweepVolume::fromSweep(sw.frames, spec.volume_spacing_m, spec.volume_margin_m));
+  for (const auto& f : sw.frames) r.scan_centre_s += f.sTu.translation() / static_cast<double>(sw.frames.size());
+  return r;
+}
+
+}  // namespace
+
+std::string sweepVolumeKey(const Scenario& s, const CalibrationResult& calib) {
+  std::ostringstream in;
+  in.precision(17);
+  const SweepSpec& spec = s.teleop.sweep;
+  in << sweepKey(s) << "|" << spec.volume_spacing_m << " " << spec.volume_margin_m << "|"
+     << calib.sTr_estimate.matrix() << " " << calib.markers_used;
+  return phaseKey("sweep_volume", s, in.str());
+}
+
+SweepVolumeResult sweepVolumePhase(const Scenario& s, const Models& m, const std::string& out_dir,
+                                   const CalibrationResult& calib, const PhaseCache& cache, SweepResult* sweep) {
+  const std::string key = sweepVolumeKey(s, calib);
+  if (auto hit = cache.get(key)) {
+    try {
+      return decode(hit->bytes(), sweep);
+    } catch (const std::runtime_error& e) {
+      std::fprintf(stderr, "phase cache: %s: %s; running the phase again\n", cache.path(key).c_str(), e.what());
+    }
+  }
+  *sweep = sweepPhase(s, m, out_dir, cache);
+  SweepVolumeResult r = compound(s, *sweep);
+  if (cache.enabled()) cache.put(key, encode(*sweep, r));
+  return r;
+}
+
+}  // namespace vhmmt::chain
