@@ -32,10 +32,11 @@ using Iso = Eigen::Isometry3d;
 namespace {
 
 constexpr char kMagic[8] = {'V', 'H', 'M', 'M', 'T', 'P', 'C', '1'};
-constexpr uint32_t kFormatVersion = 1;
+constexpr uint32_t kFormatVersion = 2;
 
-/// Header size for a key of `key_len` bytes: magic, version, key length, key, payload size, checksum.
-size_t headerSize(size_t key_len) { return sizeof(kMagic) + 4 + 4 + key_len + 8 + 8; }
+/// Header size for a key of `key_len` bytes: magic, version, key length, key, payload size,
+/// checksum, zero padding to 64 bytes (the payload starts aligned).
+size_t headerSize(size_t key_len) { return (sizeof(kMagic) + 4 + 4 + key_len + 8 + 8 + 63) / 64 * 64; }
 
 /// Why the mapped file `f` (n bytes) is not a valid entry for `key`, or "" if it is; sets
 /// `payload` on success.
@@ -97,7 +98,7 @@ std::optional<PhaseCache::Entry> PhaseCache::get(const std::string& key, std::st
   void* map = nullptr;
   const size_t n = ::fstat(fd, &st) == 0 ? static_cast<size_t>(st.st_size) : 0;
   if (n >= headerSize(0)) {
-    map = ::mmap(nullptr, n, PROT_READ, MAP_PRIVATE, fd, 0);
+    map = ::mmap(nullptr, n, PROT_READ, MAP_PRIVATE | MAP_POPULATE, fd, 0);  // one call, not a fault per page
     if (map == MAP_FAILED) map = nullptr;
   }
   ::close(fd);
@@ -124,6 +125,8 @@ void PhaseCache::put(const std::string& key, const std::string& bytes) const {
   o.write(key.data(), key_len);
   o.write(reinterpret_cast<const char*>(&size), 8);
   o.write(reinterpret_cast<const char*>(&sum), 8);
+  const std::string pad(headerSize(key_len) - (sizeof(kMagic) + 4 + 4 + key_len + 8 + 8), '\0');
+  o.write(pad.data(), static_cast<std::streamsize>(pad.size()));
   o.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
   f.commit();
 }

@@ -32,8 +32,10 @@ PreparedChain prepareChain(const Scenario& s, const std::string& out_dir, const 
   ro.initial_q = p.sweep.q_end;
   p.rig = std::make_unique<Follower>(s, p.models, ro);
   // the truth, for the summary's calibration error only
-  sim::RgbdCamera truth_cam(p.rig->world().model(), sim::RgbdCameraConfig{});
-  p.sTr_true = p.rig->sTw() * truth_cam.wTr(p.rig->world().data());
+  const sim::World& w = p.rig->world();
+  const int cam = mj_name2id(w.model(), mjOBJ_CAMERA, sim::RgbdCameraConfig{}.camera_name.c_str());
+  if (cam < 0) throw std::runtime_error("the teleoperation rig's model has no camera 'rgbd'");
+  p.sTr_true = p.rig->sTw() * sim::cameraWTr(w.data(), cam);  // the pose only: no renderer
   expert::CalibrationErrorConfig ce;
   ce.sTr_translation_mm = T.calibration.sTr_error_mm;
   ce.sTr_rotation_deg = T.calibration.sTr_error_deg;

@@ -49,13 +49,15 @@ RgbdCamera::RgbdCamera(const mjModel* m, const RgbdCameraConfig& cfg)
   raw_depth_.resize(static_cast<size_t>(cfg.width) * cfg.height);
 }
 
-Eigen::Isometry3d RgbdCamera::wTr(const mjData* d) const {
+Eigen::Isometry3d RgbdCamera::wTr(const mjData* d) const { return cameraWTr(d, cam_id_); }
+
+Eigen::Isometry3d cameraWTr(const mjData* d, int cam_id) {
   Eigen::Isometry3d wTc = Eigen::Isometry3d::Identity();
-  const mjtNum* R = d->cam_xmat + 9 * cam_id_;  // row-major, columns = camera axes in world
+  const mjtNum* R = d->cam_xmat + 9 * cam_id;  // row-major, columns = camera axes in world
   for (int r = 0; r < 3; ++r)
     for (int c = 0; c < 3; ++c) wTc.linear()(r, c) = R[3 * r + c];
-  wTc.translation() = Eigen::Vector3d(d->cam_xpos[3 * cam_id_], d->cam_xpos[3 * cam_id_ + 1],
-                                      d->cam_xpos[3 * cam_id_ + 2]);
+  wTc.translation() = Eigen::Vector3d(d->cam_xpos[3 * cam_id], d->cam_xpos[3 * cam_id + 1],
+                                      d->cam_xpos[3 * cam_id + 2]);
   // MuJoCo camera (x right, y up, looks along -z) -> OpenCV (x right, y down, z forward)
   Eigen::Isometry3d cTr = Eigen::Isometry3d::Identity();
   cTr.linear() = Eigen::Vector3d(1, -1, -1).asDiagonal();

@@ -64,6 +64,10 @@ struct RgbdFrame {
   utime_t time_us = 0;
 };
 
+/// Ground-truth extrinsics wTr (OpenCV frame r in world) of MuJoCo camera `cam_id` for the
+/// state in d, without a renderer.
+Eigen::Isometry3d cameraWTr(const mjData* d, int cam_id);
+
 class RgbdCamera {
  public:
   /// @throws std::invalid_argument if the model has no camera `cfg.camera_name`;
