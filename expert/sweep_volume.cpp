@@ -1,5 +1,6 @@
 #include "expert/sweep_volume.hpp"
 
+#include <sys/mman.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -20,6 +21,21 @@ double nowS() {
 uint8_t toDisplay(double v) {
   const double r = std::round(v);
   return static_cast<uint8_t>(std::clamp(r, 1.0, 255.0));
+}
+
+/// Reserves n elements mapped in at once (transparent huge pages, populated by one call): a
+/// restored volume's quads cost no page fault per 4 kB.
+template <class T>
+void reserveMapped(std::vector<T>& v, size_t n) {
+  v.reserve(n);
+  constexpr uintptr_t kHuge = uintptr_t(2) << 20;
+  const uintptr_t lo = (reinterpret_cast<uintptr_t>(v.data()) + kHuge - 1) & ~(kHuge - 1);
+  const uintptr_t hi = reinterpret_cast<uintptr_t>(v.data() + n) & ~(kHuge - 1);
+  if (hi <= lo) return;
+  ::madvise(reinterpret_cast<void*>(lo), hi - lo, MADV_HUGEPAGE);
+#ifdef MADV_POPULATE_WRITE
+  ::madvise(reinterpret_cast<void*>(lo), hi - lo, MADV_POPULATE_WRITE);
+#endif
 }
 
 /// Tent-kernel weights w[d + R] = R + 1 - |d|, d in [-R, R].
@@ -191,6 +207,7 @@ SweepVolume SweepVolume::fromState(SweepVolumeState&& st) {
   v.stamp_ = std::move(st.stamp);
   v.frame_id_ = st.frame_id;
   v.stats_ = st.stats;
+  reserveMapped(v.quad_, v.quad_layer_ * size_t(st.grid.nz));
   v.quad_.resize(v.quad_layer_ * size_t(st.grid.nz));
   const int lo[3] = {0, 0, 0}, hi[3] = {st.grid.nx - 1, st.grid.ny - 1, st.grid.nz - 1};
   v.updateQuads(lo, hi);
