@@ -12,7 +12,8 @@ void writeFileAtomic(const std::string& path, const std::string& content) {
   f.commit();
 }
 
-AtomicFile::AtomicFile(const std::string& path) : path_(path), tmp_(path + ".tmp") {
+AtomicFile::AtomicFile(const std::string& path, const std::string& tmp_suffix)
+    : path_(path), tmp_(path + ".tmp" + tmp_suffix) {
   out_.open(tmp_, std::ios::binary | std::ios::trunc);
   if (!out_) throw std::runtime_error("cannot write '" + tmp_ + "'");
 }

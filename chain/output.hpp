@@ -14,7 +14,8 @@ void writeFileAtomic(const std::string& path, const std::string& content);
 /// A stream to `path` that appears under its name only on commit().
 class AtomicFile {
  public:
-  explicit AtomicFile(const std::string& path);
+  /// The temporary is PATH.tmp + `tmp_suffix` (a suffix of its own for writers that may race).
+  explicit AtomicFile(const std::string& path, const std::string& tmp_suffix = "");
   ~AtomicFile();  ///< not committed: the temporary is removed
   std::ofstream& stream() { return out_; }
   void commit();

@@ -115,7 +115,9 @@ std::optional<PhaseCache::Entry> PhaseCache::get(const std::string& key, std::st
 void PhaseCache::put(const std::string& key, const std::string& bytes) const {
   if (!enabled()) return;
   fs::create_directories(dir_);
-  AtomicFile f(path(key));
+  // a temporary of this process's own: two processes preparing the same phase at once (the
+  // real-time follower and expert) must not write into one file
+  AtomicFile f(path(key), "." + std::to_string(::getpid()));
   const uint32_t key_len = static_cast<uint32_t>(key.size());
   const uint64_t size = bytes.size(), sum = cacheChecksum(bytes);
   std::ofstream& o = f.stream();

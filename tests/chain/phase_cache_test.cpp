@@ -52,7 +52,8 @@ TEST(PhaseCache, RoundTripsAnEntry) {
   const auto e = cache.get("sweep-0000000000000001");
   ASSERT_TRUE(e);
   EXPECT_EQ(e->bytes(), p);
-  EXPECT_FALSE(fs::exists(cache.path("sweep-0000000000000001") + ".tmp"));  // renamed into place
+  for (const auto& f : fs::directory_iterator(fs::path(cache.dir())))  // renamed into place
+    EXPECT_EQ(f.path().extension(), ".bin") << f.path();
 }
 
 TEST(PhaseCache, ACorruptedTruncatedOrForeignEntryIsAMissWithAReason) {
