@@ -95,7 +95,8 @@ Follower::Follower(const Scenario& s, const Models& m, const RigOptions& opt) : 
     sc.surface_half_extent = g.half_extent;
   };
   if (s.controller == "cartesian_impedance") {
-    auto cfg = s.cartesianConfig();  // the surface guards are validated with Algorithm 1 only
+    auto cfg = s.cartesianConfig();
+    guarded(cfg.safety);  // the same motion guards and force cap as Algorithm 1
     cfg.surface_normal = (wc.wTs.inverse().linear() * m.phantom->wTp.linear()).col(2);
     for (int i = 0; i < 7; ++i) cfg.q_rest[i] = wc.initial_q[i];
     cart_ = std::make_unique<ctrl::CartesianImpedanceController>(*kin_, robot_->model(), cfg);
