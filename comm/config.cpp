@@ -132,7 +132,12 @@ Config Config::child(const std::string& key, bool required) const {
     return c;
   }
   if (!n.IsMap() && !n.IsSequence()) fail(key, "must be a map or a list, got " + show(n));
-  Config c(n, state_, keyPath(key));
+  // a child read twice shares one record of used keys (else finish() would call the keys the
+  // other copy read unknown)
+  const std::string path = keyPath(key);
+  for (const Config& c : used_->children)
+    if (c.path_ == path) return c;
+  Config c(n, state_, path);
   used_->children.push_back(c);
   return c;
 }

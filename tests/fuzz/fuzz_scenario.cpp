@@ -1,0 +1,90 @@
+// libFuzzer target: the scenario loader proper (chain::parseScenario: the strict reader with every
+// section, cross-field check and the URDF joint-limit check of robot.initial_q). The input is the
+// scenario text and stays in memory. Model paths are the only keys that reach the disk: a
+// `models:` section in the input is replaced by one that names committed files only (the panda
+// URDF, the phantom, a YAML file standing in as a garbage URDF, a directory), chosen by the
+// input's own values, so every branch of the path handling is reached without opening arbitrary
+// files. Any input may be rejected with vhmmt::ConfigError; nothing else may escape, crash or
+// trip a sanitizer.
+#include <yaml-cpp/yaml.h>
+
+#include <cstdint>
+#include <cstdio>
+#include <cstdlib>
+#include <functional>
+#include <string>
+
+#include "chain/spec.hpp"
+#include "comm/config.hpp"
+
+using namespace vhmmt;
+
+namespace {
+/// A committed path for a fuzzed model value (relative paths resolve against the source tree).
+std::string committedPath(const YAML::Node& v) {
+  static const char* paths[] = {"models/panda/panda_probe.urdf", "models/phantom/branched_vessel.yaml",
+                                "models/panda", "models/no_such_file.urdf"};
+  const std::string s = v.IsScalar() ? v.Scalar() : "";
+  for (const char* p : paths) {  // a name of a committed file (as the seeds have it) stays
+    const std::string base = std::string(p).substr(std::string(p).rfind('/') + 1);
+    if (s.size() >= base.size() && s.compare(s.size() - base.size(), base.size(), base) == 0) return p;
+  }
+  return paths[std::hash<std::string>{}(s) % 4];
+}
+
+/// The input with its top-level `models:` section (if any) pointed at committed files. Returns
+/// false if the text has no top-level models key (then it is parsed as it is).
+bool pinModels(const std::string& text, std::string* out) {
+  YAML::Node root;
+  try {
+    root = YAML::Load(text);
+  } catch (const std::exception&) {
+    return false;  // not YAML: the loader's own error path
+  }
+  if (!root.IsMap()) return false;
+  bool found = false;
+  YAML::Node pinned(YAML::NodeType::Map);
+  for (auto it = root.begin(); it != root.end(); ++it) {
+    if (!it->first.IsScalar() || it->first.Scalar() != "models") {
+      pinned[it->first] = it->second;
+      continue;
+    }
+    found = true;
+    YAML::Node m = it->second;
+    YAML::Node safe(YAML::NodeType::Map);
+    if (m.IsMap())
+      for (auto e = m.begin(); e != m.end(); ++e) safe[e->first] = committedPath(e->second);
+    pinned["models"] = m.IsMap() ? safe : m;  // a non-map stays (the loader must reject it)
+  }
+  if (!found) return false;
+  YAML::Emitter em;
+  em << pinned;
+  *out = em.c_str();
+  return true;
+}
+}  // namespace
+
+extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
+  std::string text(reinterpret_cast<const char*>(data), size);
+  std::string pinned;
+  try {
+    if (pinModels(text, &pinned)) text.swap(pinned);
+  } catch (const std::exception&) {
+    return 0;  // yaml-cpp could not re-emit it (e.g. an unemittable key): nothing to test
+  }
+  try {
+    const chain::Scenario s = chain::parseScenario(text, "fuzz_scenario.yaml");
+    // what the loader accepted must be usable: the derived configurations are built from it
+    (void)s.algorithm1Config();
+    (void)s.cartesianConfig();
+    (void)chain::freshness(s.teleop.link);
+    if (!(s.rates.control_hz > 0.0) || (!s.teleop.enabled && s.waypoints.empty())) std::abort();
+    if (s.teleop.enabled && (s.teleop.sweep.lines_y_m.empty() ||
+                             (s.teleop.operator_type == "scripted" && s.teleop.operator_waypoints.empty())))
+      std::abort();
+  } catch (const ConfigError& e) {
+    static const bool verbose = std::getenv("VHMMT_FUZZ_VERBOSE") != nullptr;  // seed checking
+    if (verbose) std::fprintf(stderr, "rejected: %s\n", e.what());
+  }
+  return 0;
+}
