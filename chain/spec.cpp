@@ -25,6 +25,7 @@ comm::LinkConfig linkConfig(const LinkSpec& l) {
   lp.spike_rate_hz = l.spike_rate_hz;
   lp.spike_duration_s = l.spike_duration_s;
   lp.spike_delay_us = fromSeconds(l.spike_delay_s);
+  lp.reorder = l.reorder;
   return comm::LinkConfig::symmetric(lp);
 }
 
@@ -207,6 +208,7 @@ void readLink(const Config& tp, LinkSpec& x) {
   x.spike_rate_hz = f.getDouble("spike_rate_hz", x.spike_rate_hz, 0.0, 10.0);
   x.spike_duration_s = f.getDouble("spike_duration_s", x.spike_duration_s, 0.0, 60.0);
   x.spike_delay_s = f.getDouble("spike_delay_s", x.spike_delay_s, 0.0, 10.0);
+  x.reorder = f.getBool("reorder", x.reorder);
 }
 
 void readExpert(const Config& tp, TeleopSpec& t) {

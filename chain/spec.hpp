@@ -51,6 +51,7 @@ struct LinkSpec {
   /// spikes starting at spike_rate_hz, lasting spike_duration_s, adding spike_delay_s.
   double outage_rate_hz = 0.0, outage_min_s = 0.5, outage_max_s = 5.0;
   double spike_rate_hz = 0.0, spike_duration_s = 0.2, spike_delay_s = 0.2;
+  bool reorder = false;  ///< jittered messages may overtake each other (else they keep their order)
 };
 
 /// The freshness window of every message that crosses the link: expected delay, and allowed

@@ -1,17 +1,27 @@
 #!/usr/bin/env bash
 # Builds the libFuzzer targets of tests/fuzz/ (clang-14, -fsanitize=fuzzer,address,undefined)
 # in their own build directory and runs each one from its committed corpus for a budget.
-# Usage: tools/fuzz.sh [SECONDS_PER_TARGET (default 60)] [RUNS_PER_TARGET (default 1000000)]
-#   Each target stops at RUNS executions or SECONDS, whichever comes first; a crash, leak or
+# Usage: tools/fuzz.sh [--help] [SECONDS_PER_TARGET] [RUNS_PER_TARGET (default 1000000)]
+#   Each target stops at RUNS executions or its time budget, whichever comes first. Without
+#   SECONDS_PER_TARGET every target has its own CI budget (below): all five together take about
+#   6 minutes on 2 cores, the targets running in two lanes side by side. A crash, leak or
 #   sanitizer report fails the script (exit 1) and leaves the reproducer in build-fuzz/crashes/.
 #   New corpus entries go to build-fuzz/corpus/ (merge the interesting ones into
-#   tests/fuzz/corpus/ by hand, small). Env: FUZZ_BUILD_DIR, FUZZ_TARGETS ("lcm config follower").
+#   tests/fuzz/corpus/ by hand, small). Writes build-fuzz/fuzz_summary.csv
+#   (target,executions,seconds,exec_per_s,crash_files).
+#   Env: FUZZ_BUILD_DIR, FUZZ_TARGETS (default all five), FUZZ_LANES (2), FUZZ_JOBS (build, 2).
 set -euo pipefail
 cd "$(dirname "$0")/.."
-SECONDS_PER_TARGET=${1:-60}
+if [ "${1:-}" = "--help" ] || [ "${1:-}" = "-h" ]; then sed -n '2,12p' "$0" | sed 's/^# \{0,1\}//'; exit 0; fi
+SECONDS_PER_TARGET=${1:-}
 RUNS=${2:-1000000}
 B=${FUZZ_BUILD_DIR:-build-fuzz}
-TARGETS=${FUZZ_TARGETS:-"lcm config follower"}
+TARGETS=${FUZZ_TARGETS:-"lcm follower config scenario phantom"}
+LANES=${FUZZ_LANES:-2}
+# CI budget (s) and longest input (bytes) per target. lcm, config and phantom reach 10^6
+# executions inside it; follower and scenario cannot (tests/fuzz/README.md: measured rates).
+declare -A BUDGET=([lcm]=60 [config]=150 [phantom]=140 [follower]=175 [scenario]=175)
+declare -A MAXLEN=([lcm]=512 [config]=512 [phantom]=1024 [follower]=258 [scenario]=1024)
 mkdir -p "$B"
 command -v clang++-14 > /dev/null || { echo "fuzz: clang++-14 missing (tools/setup.sh installs it)"; exit 2; }
 cmake -S tests/fuzz -B "$B" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_COMPILER=clang++-14 \
@@ -19,24 +29,54 @@ cmake -S tests/fuzz -B "$B" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_COMPIL
   || { cat "$B/cmake.log"; exit 1; }
 cmake --build "$B" -j"${FUZZ_JOBS:-2}" > "$B/build.log" 2>&1 || { tail -50 "$B/build.log"; exit 1; }
 mkdir -p "$B/crashes"
-export ASAN_OPTIONS=detect_leaks=1:abort_on_error=1:malloc_context_size=0:quarantine_size_mb=16
+# a small quarantine and no malloc fill: the YAML targets are allocation-bound (~25 % faster);
+# use-after-free within the last 1 MB freed is still caught
+export ASAN_OPTIONS=detect_leaks=1:abort_on_error=1:malloc_context_size=0:quarantine_size_mb=1:max_malloc_fill_size=0
 export UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
-status=0
-for t in $TARGETS; do
+
+# fuzz_one TARGET: regressions, then the budgeted run; appends a row to the summary; rc 1 on failure
+fuzz_one() {
+  local t=$1 log="$B/fuzz_$1.log" secs=${SECONDS_PER_TARGET:-${BUDGET[$1]:-60}} rc=0
   mkdir -p "$B/corpus/$t"
-  log="$B/fuzz_$t.log"
   # every input that once crashed a target is replayed first (they are gtest regressions too)
+  local regs
   regs=$(ls tests/fuzz/regressions/${t}_* 2> /dev/null || true)
   if [ -n "$regs" ] && ! "$B/fuzz_$t" $regs > "$B/regressions_$t.log" 2>&1; then
-    echo "fuzz: $t fails a regression input"; tail -30 "$B/regressions_$t.log"; status=1
+    echo "fuzz: $t fails a regression input"; tail -30 "$B/regressions_$t.log"; rc=1
   fi
-  echo "fuzz: $t for up to $RUNS runs / $SECONDS_PER_TARGET s"
-  if ! "$B/fuzz_$t" -runs="$RUNS" -max_total_time="$SECONDS_PER_TARGET" -max_len="${FUZZ_MAX_LEN:-512}" \
+  echo "fuzz: $t for up to $RUNS runs / $secs s"
+  local t0=$SECONDS
+  if ! "$B/fuzz_$t" -runs="$RUNS" -max_total_time="$secs" -max_len="${FUZZ_MAX_LEN:-${MAXLEN[$t]:-512}}" \
        -artifact_prefix="$B/crashes/${t}_" -print_final_stats=1 \
        "$B/corpus/$t" "tests/fuzz/corpus/$t" > "$log" 2>&1; then
-    echo "fuzz: $t FAILED (see $log and $B/crashes/)"; tail -30 "$log"; status=1
+    echo "fuzz: $t FAILED (see $log and $B/crashes/)"; tail -30 "$log"; rc=1
   fi
+  local runs dt crashes
   runs=$(grep -Eo 'stat::number_of_executed_units: *[0-9]+' "$log" | grep -Eo '[0-9]+$' || echo 0)
-  echo "fuzz: $t: $runs executions, $(ls "$B/crashes" | grep -c "^${t}_" || true) crash files"
+  dt=$((SECONDS - t0)); [ "$dt" -gt 0 ] || dt=1
+  crashes=$(ls "$B/crashes" | grep -c "^${t}_" || true)
+  echo "fuzz: $t: $runs executions in $dt s ($((runs / dt))/s), $crashes crash files"
+  echo "$t,$runs,$dt,$((runs / dt)),$crashes" >> "$B/fuzz_summary.csv"
+  return $rc
+}
+
+echo "target,executions,seconds,exec_per_s,crash_files" > "$B/fuzz_summary.csv"
+# the targets in LANES lanes side by side (round robin), each lane one after the other
+pids=()
+
+for l in $(seq 0 $((LANES - 1))); do
+  mine=""
+  i=0
+  for t in $TARGETS; do
+    [ $((i % LANES)) -eq "$l" ] && mine="$mine $t"
+    i=$((i + 1))
+  done
+  [ -n "$mine" ] || continue
+  ( st=0; for t in $mine; do fuzz_one "$t" || st=1; done; exit $st ) &
+  pids+=($!)
+
 done
+status=0
+for p in "${pids[@]}"; do wait "$p" || status=1; done
+column -s, -t < "$B/fuzz_summary.csv" || cat "$B/fuzz_summary.csv"
 exit $status

@@ -35,6 +35,8 @@ std::string committedPath(const YAML::Node& v) {
 /// The input with its top-level `models:` section (if any) pointed at committed files. Returns
 /// false if the text has no top-level models key (then it is parsed as it is).
 bool pinModels(const std::string& text, std::string* out) {
+  // a key can only read "models" if the text spells it, or escapes it in a double-quoted scalar
+  if (text.find("models") == std::string::npos && text.find('\\') == std::string::npos) return false;
   YAML::Node root;
   try {
     root = YAML::Load(text);
