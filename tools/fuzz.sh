@@ -8,7 +8,7 @@
 #   sanitizer report fails the script (exit 1) and leaves the reproducer in build-fuzz/crashes/.
 #   New corpus entries go to build-fuzz/corpus/ (merge the interesting ones into
 #   tests/fuzz/corpus/ by hand, small). Writes build-fuzz/fuzz_summary.csv
-#   (target,executions,seconds,exec_per_s,crash_files).
+#   (target,executions,seconds,exec_per_s,cpu_s,exec_per_cpu_s,crash_files).
 #   Env: FUZZ_BUILD_DIR, FUZZ_TARGETS (default all five), FUZZ_LANES (2), FUZZ_JOBS (build, 2).
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -20,8 +20,8 @@ TARGETS=${FUZZ_TARGETS:-"lcm follower config scenario phantom"}
 LANES=${FUZZ_LANES:-2}
 # CI budget (s) and longest input (bytes) per target. lcm, config and phantom reach 10^6
 # executions inside it; follower and scenario cannot (tests/fuzz/README.md: measured rates).
-declare -A BUDGET=([lcm]=60 [config]=150 [phantom]=140 [follower]=175 [scenario]=175)
-declare -A MAXLEN=([lcm]=512 [config]=512 [phantom]=1024 [follower]=258 [scenario]=1024)
+declare -A BUDGET=([lcm]=30 [config]=190 [phantom]=150 [follower]=180 [scenario]=170)
+declare -A MAXLEN=([lcm]=512 [config]=512 [phantom]=768 [follower]=258 [scenario]=1024)
 mkdir -p "$B"
 command -v clang++-14 > /dev/null || { echo "fuzz: clang++-14 missing (tools/setup.sh installs it)"; exit 2; }
 cmake -S tests/fuzz -B "$B" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_COMPILER=clang++-14 \
@@ -45,22 +45,26 @@ fuzz_one() {
     echo "fuzz: $t fails a regression input"; tail -30 "$B/regressions_$t.log"; rc=1
   fi
   echo "fuzz: $t for up to $RUNS runs / $secs s"
-  local t0=$SECONDS
-  if ! "$B/fuzz_$t" -runs="$RUNS" -max_total_time="$secs" -max_len="${FUZZ_MAX_LEN:-${MAXLEN[$t]:-512}}" \
+  local t0=$SECONDS TIMEFORMAT='%U %S'
+  # CPU time too: on a shared machine executions per CPU second is what the budget buys
+  if ! { time "$B/fuzz_$t" -runs="$RUNS" -max_total_time="$secs" -max_len="${FUZZ_MAX_LEN:-${MAXLEN[$t]:-512}}" \
        -artifact_prefix="$B/crashes/${t}_" -print_final_stats=1 \
-       "$B/corpus/$t" "tests/fuzz/corpus/$t" > "$log" 2>&1; then
+       "$B/corpus/$t" "tests/fuzz/corpus/$t" > "$log" 2>&1; } 2> "$B/cpu_$t.txt"; then
     echo "fuzz: $t FAILED (see $log and $B/crashes/)"; tail -30 "$log"; rc=1
   fi
-  local runs dt crashes
+  local runs dt cpu crashes
   runs=$(grep -Eo 'stat::number_of_executed_units: *[0-9]+' "$log" | grep -Eo '[0-9]+$' || echo 0)
   dt=$((SECONDS - t0)); [ "$dt" -gt 0 ] || dt=1
+  cpu=$(awk '{ c = $1 + $2; print (c > 0.01 ? c : 0.01) }' "$B/cpu_$t.txt" 2> /dev/null || echo 0.01)
   crashes=$(ls "$B/crashes" | grep -c "^${t}_" || true)
-  echo "fuzz: $t: $runs executions in $dt s ($((runs / dt))/s), $crashes crash files"
-  echo "$t,$runs,$dt,$((runs / dt)),$crashes" >> "$B/fuzz_summary.csv"
+  local per_cpu
+  per_cpu=$(awk -v r="$runs" -v c="$cpu" 'BEGIN { printf "%d", r / c }')
+  echo "fuzz: $t: $runs executions in $dt s ($((runs / dt))/s; $cpu CPU s, $per_cpu/CPU s), $crashes crash files"
+  echo "$t,$runs,$dt,$((runs / dt)),$cpu,$per_cpu,$crashes" >> "$B/fuzz_summary.csv"
   return $rc
 }
 
-echo "target,executions,seconds,exec_per_s,crash_files" > "$B/fuzz_summary.csv"
+echo "target,executions,seconds,exec_per_s,cpu_s,exec_per_cpu_s,crash_files" > "$B/fuzz_summary.csv"
 # the targets in LANES lanes side by side (round robin), each lane one after the other
 pids=()
 

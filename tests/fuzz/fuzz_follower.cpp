@@ -70,11 +70,11 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     }
     for (int k = 0; k < 2; ++k) {
       // the plane z = 0.06 pushes back on the probe face with 5000 N/m
-      const Eigen::Isometry3d sTu = kin().forward(s.q) * kin().fTu();
-      const double depth = 0.06 - sTu.translation().z();
+      const Eigen::Isometry3d sTf = kin().forward(s.q);  // once per cycle: the costliest call
+      const double depth = 0.06 - (sTf * kin().fTu()).translation().z();
       s.O_F_ext_hat_K.setZero();
       if (depth > 0) s.O_F_ext_hat_K[2] = 5000.0 * depth;
-      Eigen::Map<Eigen::Matrix4d>(s.O_T_EE.data()) = kin().forward(s.q).matrix();
+      Eigen::Map<Eigen::Matrix4d>(s.O_T_EE.data()) = sTf.matrix();
       const ctrl::Torques t = ctl.update(s, 0.001);
       for (int j = 0; j < 7; ++j)
         if (!std::isfinite(t.tau[j]) || std::fabs(t.tau[j]) > tau_max[j] + 1e-9) std::abort();

@@ -4,6 +4,7 @@
 // positive extents, a finite rigid pose, and vessel distances that are >= 0 or +inf (no vessel).
 #include <cmath>
 #include <cstdint>
+#include <cstdio>
 #include <cstdlib>
 #include <string>
 
@@ -17,7 +18,9 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   sim::PhantomSpec ph;
   try {
     ph = sim::PhantomSpec::parse(text, "fuzz_phantom.yaml");
-  } catch (const ConfigError&) {
+  } catch (const ConfigError& e) {
+    static const bool verbose = std::getenv("VHMMT_FUZZ_VERBOSE") != nullptr;  // seed checking
+    if (verbose) std::fprintf(stderr, "rejected: %s\n", e.what());
     return 0;
   }
   if (!ph.size_m.allFinite() || (ph.size_m.array() <= 0.0).any()) std::abort();
