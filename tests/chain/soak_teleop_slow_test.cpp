@@ -19,6 +19,7 @@
 #include <random>
 
 #include "chain/teleop.hpp"
+#include "comm/config.hpp"
 #include "comm/lcm_log.hpp"
 #include "controllers/kinematics.hpp"
 #include "vhmmt_msgs/robot_state_t.hpp"
@@ -187,4 +188,14 @@ TEST(SoakTeleop, TheChainThroughAFaultyLink) {
   for (const char* k : {"e2f_sent", "e2f_delivered", "f2e_sent", "f2e_delivered", "stale_inputs"})
     EXPECT_TRUE(j["link"].contains(k)) << "summary.json lacks link." << k;
   if (!::testing::Test::HasFailure()) fs::remove_all(out);
+}
+
+TEST(SoakTeleop, ReorderingIsAScenarioKeyThatReachesTheLink) {
+  const std::string base = "teleop:\n  operator_waypoints: [{t: 0, xyz: [0, 0, 0.02]}]\n";
+  const chain::Scenario off = chain::parseScenario(base, "reorder_off.yaml");
+  const chain::Scenario on = chain::parseScenario(base + "  faults: {reorder: true}\n", "reorder_on.yaml");
+  EXPECT_FALSE(chain::linkConfig(off.teleop.link).e2f.reorder);
+  EXPECT_TRUE(chain::linkConfig(on.teleop.link).e2f.reorder);
+  EXPECT_TRUE(chain::linkConfig(on.teleop.link).f2e.reorder);
+  EXPECT_THROW(chain::parseScenario(base + "  faults: {reorder: 3}\n", "reorder_bad.yaml"), ConfigError);
 }
