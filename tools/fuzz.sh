@@ -16,11 +16,11 @@ if [ "${1:-}" = "--help" ] || [ "${1:-}" = "-h" ]; then sed -n '2,12p' "$0" | se
 SECONDS_PER_TARGET=${1:-}
 RUNS=${2:-1000000}
 B=${FUZZ_BUILD_DIR:-build-fuzz}
-TARGETS=${FUZZ_TARGETS:-"lcm follower config scenario phantom"}
+TARGETS=${FUZZ_TARGETS:-"lcm follower config phantom scenario"}
 LANES=${FUZZ_LANES:-2}
 # CI budget (s) and longest input (bytes) per target. lcm, config and phantom reach 10^6
 # executions inside it; follower and scenario cannot (tests/fuzz/README.md: measured rates).
-declare -A BUDGET=([lcm]=30 [config]=190 [phantom]=150 [follower]=180 [scenario]=170)
+declare -A BUDGET=([lcm]=60 [config]=185 [scenario]=165 [follower]=130 [phantom]=230)
 declare -A MAXLEN=([lcm]=512 [config]=512 [phantom]=768 [follower]=258 [scenario]=1024)
 mkdir -p "$B"
 command -v clang++-14 > /dev/null || { echo "fuzz: clang++-14 missing (tools/setup.sh installs it)"; exit 2; }

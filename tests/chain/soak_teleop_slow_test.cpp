@@ -128,6 +128,23 @@ Motion motionFromLog(const std::string& path, const Eigen::Isometry3d& fTu) {
   }
   return mo;
 }
+/// summary.json is complete: every safety counter, the link figures, and the run's values.
+void expectCompleteSummary(const fs::path& file, const chain::RunSummary& r) {
+  std::ifstream f(file);
+  ASSERT_TRUE(f) << file;
+  const nlohmann::json j = nlohmann::json::parse(f);
+  for (const char* k : {"goals_received", "goals_accepted", "rejected_invalid", "rejected_stale", "rejected_jump",
+                        "rejected_ik", "watchdog_holds", "velocity_clips", "joint_margin_clips", "torque_clips",
+                        "torque_rate_clips", "force_limit_cycles", "nonfinite_commands", "rejected_guard",
+                        "force_cap_cycles", "approach_brake_cycles", "reapproaches", "link_goal_rejections"})
+    EXPECT_TRUE(j["safety"].contains(k)) << "summary.json lacks safety." << k;
+  EXPECT_EQ(j["safety"]["watchdog_holds"].get<uint64_t>(), r.follower.safety.watchdog_holds);
+  EXPECT_EQ(j["interrupted"].get<bool>(), false);
+  EXPECT_EQ(j["reflex"].get<std::string>(), "");
+  EXPECT_DOUBLE_EQ(j["max_contact_force_n"].get<double>(), r.follower.max_contact_force_n);
+  for (const char* k : {"e2f_sent", "e2f_delivered", "f2e_sent", "f2e_delivered", "stale_inputs"})
+    EXPECT_TRUE(j["link"].contains(k)) << "summary.json lacks link." << k;
+}
 }  // namespace
 
 TEST(SoakTeleop, TheChainThroughAFaultyLink) {
@@ -160,7 +177,7 @@ TEST(SoakTeleop, TheChainThroughAFaultyLink) {
   EXPECT_LE(r.follower.max_contact_force_n, forceBound(limit));
   EXPECT_GT(r.follower.max_contact_force_n, 0.8 * limit);  // it did press up to the limit
   EXPECT_GT(c.force_cap_cycles, 0u);
-  // no jump: the flange never moved faster than a limited re-approach allows, and no step
+  // no jump: the probe never moved faster than the guards allow, and no step
   // between two received states (<= 5 s apart) came near the goal-jump guard
   EXPECT_GT(mo.states, size_t(soak_s * s.teleop.streams.state_hz * 0.5));
   EXPECT_LT(mo.max_speed_mps, 0.6);          // as the follower-level soak
@@ -172,21 +189,7 @@ TEST(SoakTeleop, TheChainThroughAFaultyLink) {
   // the faults happened: outages silenced the link, loss dropped goals
   EXPECT_GT(c.watchdog_holds, 0u);
   EXPECT_LT(r.link.e2f_delivered, r.link.e2f_sent);
-  // a complete summary with every safety counter
-  std::ifstream f(out / "summary.json");
-  ASSERT_TRUE(f);
-  const nlohmann::json j = nlohmann::json::parse(f);
-  for (const char* k : {"goals_received", "goals_accepted", "rejected_invalid", "rejected_stale", "rejected_jump",
-                        "rejected_ik", "watchdog_holds", "velocity_clips", "joint_margin_clips", "torque_clips",
-                        "torque_rate_clips", "force_limit_cycles", "nonfinite_commands", "rejected_guard",
-                        "force_cap_cycles", "approach_brake_cycles", "reapproaches", "link_goal_rejections"})
-    EXPECT_TRUE(j["safety"].contains(k)) << "summary.json lacks safety." << k;
-  EXPECT_EQ(j["safety"]["watchdog_holds"].get<uint64_t>(), c.watchdog_holds);
-  EXPECT_EQ(j["interrupted"].get<bool>(), false);
-  EXPECT_EQ(j["reflex"].get<std::string>(), "");
-  EXPECT_DOUBLE_EQ(j["max_contact_force_n"].get<double>(), r.follower.max_contact_force_n);
-  for (const char* k : {"e2f_sent", "e2f_delivered", "f2e_sent", "f2e_delivered", "stale_inputs"})
-    EXPECT_TRUE(j["link"].contains(k)) << "summary.json lacks link." << k;
+  expectCompleteSummary(out / "summary.json", r);  // with every safety counter
   if (!::testing::Test::HasFailure()) fs::remove_all(out);
 }
 
