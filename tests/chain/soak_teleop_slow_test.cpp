@@ -165,15 +165,16 @@ TEST(SoakTeleop, TheChainThroughAFaultyLink) {
   const double limit = s.safety.force_limit_n;
   std::printf("soak summary: %.1f s teleoperation (%.3f h simulated), wall %.0f s; max contact %.2f N "
               "(limit %.0f, bound %.1f N); %zu robot states received: max probe speed %.3f m/s (at t %.2f "
-              "s), max step %.1f mm, %zu silences >= 1 s, max speed within 2 s after one %.3f m/s; goals sent %llu, e2f delivered %llu of %llu; reflex '%s'; %s\n",
+              "s), max step %.1f mm, max |F| %.2f N, %zu silences >= 1 s, max speed within 2 s after one %.3f m/s; goals sent %llu, e2f delivered %llu of %llu; reflex '%s'; %s\n",
               r.tele.teleop_duration_s, r.sim_duration_s / 3600.0, r.wall_time_s, r.follower.max_contact_force_n,
-              limit, forceBound(limit), mo.states, mo.max_speed_mps, mo.t_max_speed_s, 1e3 * mo.max_step_m, mo.silences, mo.max_resume_speed_mps,
+              limit, forceBound(limit), mo.states, mo.max_speed_mps, mo.t_max_speed_s, 1e3 * mo.max_step_m, mo.max_force_n, mo.silences, mo.max_resume_speed_mps,
               (unsigned long long)r.tele.goals_sent, (unsigned long long)r.link.e2f_delivered,
               (unsigned long long)r.link.e2f_sent, r.follower.reflex.c_str(), c.summary().c_str());
   // the whole soak ran, the limit held in every control cycle, the robot never had to stop
   EXPECT_GE(r.tele.teleop_duration_s, soak_s - 0.01);
   EXPECT_FALSE(r.interrupted);
   EXPECT_EQ(r.follower.reflex, "");
+  // every control cycle's normal force (summary), and |F| of every state the expert received
   EXPECT_LE(r.follower.max_contact_force_n, forceBound(limit));
   EXPECT_GT(r.follower.max_contact_force_n, 0.8 * limit);  // it did press up to the limit
   EXPECT_GT(c.force_cap_cycles, 0u);
