@@ -22,13 +22,17 @@ Lumen toLumen(const expert::VesselEllipse& e, const chain::ShownImage& img) {
   return l;
 }
 
-int medianGrey(const cv::Mat& m) {
+/// Median grey of the pixels where `mask` (same size, may be empty = all) is non-zero.
+int medianGrey(const cv::Mat& m, const cv::Mat& mask = cv::Mat()) {
   int hist[256] = {0};
+  long total = 0;
   for (int r = 0; r < m.rows; r += 2) {
     const uchar* p = m.ptr<uchar>(r);
-    for (int c = 0; c < m.cols; c += 2) ++hist[p[c]];
+    const uchar* k = mask.empty() ? nullptr : mask.ptr<uchar>(r);
+    for (int c = 0; c < m.cols; c += 2)
+      if (!k || k[c]) ++hist[p[c]], ++total;
   }
-  const long total = long((m.rows + 1) / 2) * long((m.cols + 1) / 2);
+  if (total == 0) return 0;
   long acc = 0;
   for (int g = 0; g < 256; ++g)
     if ((acc += hist[g]) > total / 2) return g;
@@ -55,17 +59,24 @@ ImageObservation observeImage(const chain::ShownImage& img, double shown_time_s,
   if (img.image.empty() || img.image.type() != CV_8UC1) return o;
   o.shown = true;
   o.width_m = img.image.cols * img.spacing_lateral_m;
-  const int med = medianGrey(img.image);
+  // a preview shows no data where the sweep did not pass: a person reads that as "nothing
+  // recorded here", never as a dark lumen, so it is painted with the recorded tissue's grey
+  const bool masked = !img.mask.empty() && img.mask.size() == img.image.size() && img.mask.type() == CV_8UC1;
+  const int med = medianGrey(img.image, masked ? img.mask : cv::Mat());
   o.coupled = med >= cfg.min_median_grey;
   if (!o.coupled) return o;
   const double max_area = cfg.max_area_frac * double(img.image.total());
   cv::Mat work = img.image;
+  if (masked && cv::countNonZero(img.mask) < static_cast<int>(img.mask.total())) {
+    work = img.image.clone();
+    work.setTo(cv::Scalar(med), img.mask == 0);
+  }
   for (int k = 0; k < 2; ++k) {
     const expert::VesselEllipse e =
         expert::segmentVessel(work, img.spacing_lateral_m, img.spacing_axial_m, cfg.seg);
     if (!e.found || e.area_px > max_area || e.semi_minor_m < cfg.min_lumen_semi_minor_m) break;
     o.lumen[o.n_lumens++] = toLumen(e, img);
-    if (k == 0) work = maskOut(img.image, e, med);
+    if (k == 0) work = maskOut(work, e, med);
   }
   if (o.n_lumens == 0) return o;
   const Lumen& a = o.lumen[0];

@@ -96,6 +96,7 @@ class Sonographer : public chain::Operator {
   void centreBifurcation(const ImageObservation& o, bool from_preview, double t);
   void accept(bool from_preview, double t);
   void search(double t);
+  void uncoupled(double t);
   // helpers
   bool moveTo(const Eigen::Vector3d& q_goal, double width_m, double t);
   bool moveBy(const Eigen::Vector3d& dq, double width_m, double t);

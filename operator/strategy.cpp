@@ -127,6 +127,14 @@ void Sonographer::rotateTo(double psi, Phase next, double t) {
   }
 }
 
+void Sonographer::uncoupled(double t) {
+  // pressing harder has not brought the image (probe over an edge, a gap in the gel): the view
+  // is lost, so move on with the search pattern; otherwise keep pressing (regulateCoupling)
+  const bool at_most = subject_.force_target_n + motor_.forceOffset() + cfg_.coupling_force_step_n > cfg_.max_felt_force_n;
+  if (at_most && felt_n_ >= 0.8 * motor_.forceTarget())
+    search(t);
+}
+
 void Sonographer::search(double t) {
   if (search_k_ == 0) search_origin_ = motor_.q(t);
   ++search_k_;
@@ -138,7 +146,7 @@ void Sonographer::search(double t) {
 }
 
 void Sonographer::centreTransverse(const ImageObservation& o, bool from_preview, double t) {
-  if (!o.coupled) return;  // still pressing towards the surface
+  if (!o.coupled) return uncoupled(t);
   const Lumen* l = targetLumen(o);
   if (!l) return search(t);
   search_k_ = 0;
@@ -151,7 +159,7 @@ void Sonographer::centreTransverse(const ImageObservation& o, bool from_preview,
 }
 
 void Sonographer::checkLongitudinal(const ImageObservation& o, bool from_preview, double t) {
-  if (!o.coupled) return;
+  if (!o.coupled) return uncoupled(t);
   const bool branch = rec_.step() == TaskStep::kLongBranch;
   const double r = rec_.radius(branch);
   // the view must lie where the task wants it (left of the marker / on the branch)
@@ -215,7 +223,7 @@ void Sonographer::sweep(const ImageObservation& o, bool from_preview, const chai
 }
 
 void Sonographer::centreBifurcation(const ImageObservation& o, bool from_preview, double t) {
-  if (!o.coupled) return;
+  if (!o.coupled) return uncoupled(t);
   const Eigen::Vector2d along = beliefDirection(cfg_.task.large_vessel);
   Eigen::Vector3d dq = Eigen::Vector3d::Zero();
   if (o.bifurcation) {

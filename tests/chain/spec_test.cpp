@@ -59,6 +59,7 @@ std::map<std::string, std::string> structDefaults() {
       {"teleop.faults.outage_max_s", num(t.link.outage_max_s)}, {"teleop.faults.spike_rate_hz", num(t.link.spike_rate_hz)},
       {"teleop.faults.spike_duration_s", num(t.link.spike_duration_s)},
       {"teleop.faults.spike_delay_s", num(t.link.spike_delay_s)},
+      {"teleop.faults.reorder", t.link.reorder ? "true" : "false"},
       {"teleop.sweep.lines_y_m", list({t.sweep.lines_y_m[0], t.sweep.lines_y_m[1]})},
       {"teleop.sweep.x_range_m", list({t.sweep.x_range_m[0], t.sweep.x_range_m[1]})},
       {"teleop.sweep.pass_duration_s", num(t.sweep.pass_duration_s)}, {"teleop.sweep.force_n", num(t.sweep.force_n)},

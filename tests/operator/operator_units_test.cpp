@@ -142,3 +142,26 @@ TEST(Loader, StrictOperatorSection) {
   EXPECT_EQ(makeOperator(YAML::Load("{type: scripted}"), test::phantomPath()), nullptr);
   EXPECT_NE(makeOperator(YAML::Load("{type: sonographer}"), test::phantomPath()), nullptr);
 }
+
+// A preview is black where the sweep did not pass (mask 0). That region is "no data", not a
+// lumen: with it drawn at the edge of the image, the vessel is still the one lumen seen, and
+// reading the same picture without its mask does see a second, false lumen (test sanity).
+TEST(Perception, PreviewRegionsWithoutSweepDataAreNotLumens) {
+  test::KinematicPlant plant(test::HarnessConfig{});
+  const double r = 0.004;
+  chain::ShownImage img = shown(plant, -0.04, 0.005, M_PI / 2, 0.0005);
+  img.mask = cv::Mat(img.image.size(), CV_8UC1, cv::Scalar(255));
+  const int band = img.image.cols / 5;  // the left fifth (the lumen sits right of the centre)
+  img.image.colRange(0, band).setTo(cv::Scalar(0));
+  img.mask.colRange(0, band).setTo(cv::Scalar(0));
+  const ImageObservation o = observeImage(img, 0.0, r);
+  ASSERT_TRUE(o.coupled);
+  ASSERT_EQ(o.n_lumens, 1);
+  EXPECT_NEAR(o.lumen[0].lateral_m, 0.005, 0.0007);
+  chain::ShownImage unmasked = img;
+  unmasked.mask = cv::Mat();
+  const ImageObservation u = observeImage(unmasked, 0.0, r);
+  bool false_lumen = false;
+  for (int i = 0; i < u.n_lumens; ++i) false_lumen |= u.lumen[i].lateral_m < -0.01;
+  EXPECT_TRUE(false_lumen) << "the black band should look like a lumen without the mask";
+}
