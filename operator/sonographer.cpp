@@ -51,6 +51,7 @@ bool Sonographer::init(const chain::Percept& p, double t) {
   const Eigen::Vector3d q0 = probeInP(p.sTu_commanded);
   const double depth0 = -(sTp_.inverse() * p.sTu_commanded).translation().z();
   motor_.reset(q0, depth0, t);
+  psi0_ = q0.z();
   t0_s_ = t;
   rec_.start(t);
   enterStep(TaskStep::kLongLarge, t);

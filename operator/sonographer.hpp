@@ -147,6 +147,7 @@ class Sonographer : public chain::Operator {
   double stopped_at_s_ = 0.0;
   Eigen::Vector3d check_origin_ = Eigen::Vector3d::Zero();
   Indexing idx_;
+  double psi0_ = 0.0;             ///< probe roll when teleoperation started (rad, p frame)
   double press_changed_s_ = 0.0;  ///< last change of the aimed force (coupling)
   int coupling_steps_ = 0;
   expert::TeleopState fsm_state_ = expert::TeleopState::Idle;

@@ -84,8 +84,15 @@ bool Sonographer::moveBy(const Eigen::Vector3d& dq, double width_m, double t) {
 }
 
 bool Sonographer::moveTo(const Eigen::Vector3d& goal, double width_m, double t) {
-  Eigen::Vector3d dq = goal - motor_.q(t);
-  dq.z() = std::remainder(dq.z(), M_PI);  // an image flipped left-right is the same view
+  const Eigen::Vector3d q = motor_.q(t);
+  Eigen::Vector3d dq = goal - q;
+  // an image flipped left-right is the same view: of the two rolls, the nearer one, kept within
+  // +-90 deg of the roll teleoperation started with (the hand's and the arm's comfortable range:
+  // the Panda's last joint cannot turn the probe a full turn)
+  double psi = q.z() + std::remainder(dq.z(), M_PI);
+  if (psi - psi0_ > M_PI / 2 + 1e-6) psi -= M_PI;
+  if (psi - psi0_ < -M_PI / 2 - 1e-6) psi += M_PI;
+  dq.z() = psi - q.z();
   return moveBy(dq, width_m, t);
 }
 

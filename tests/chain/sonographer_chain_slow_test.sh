@@ -1,0 +1,50 @@
+#!/bin/bash
+# The simulated sonographer in the full chain (lockstep: follower with MuJoCo, link, expert with
+# the fixture on the camera cloud and the re-sliced preview): the paper's five-step task
+# (scenarios/task_paper.yaml) under MMT 0 ms and VH-MMT 1000 ms, one subject. Each run completes
+# every step in order within the task timeout, presses within the force limit, couples the probe
+# (the live image is the only proof of contact the operator has), and writes operator_trace.tsv
+# whose step column walks through the five steps. Same cache for both runs (one calibration/sweep).
+set -euo pipefail
+BIN=$(cd "${1:?build/bin directory}" && pwd)
+W=$(mktemp -d)
+trap 'rm -rf "$W"' EXIT
+base=scenarios/task_paper.yaml
+run() {  # NAME MODE DELAY
+  sed -e "s/^  mode: .*/  mode: $2/" -e "s/^  delay_s: .*/  delay_s: $3/" \
+      -e 's/^output: .*/output: {frames: false, video: false, lcm_log: false}/' "$base" > "$W/$1.yaml"
+  grep -q "mode: $2" "$W/$1.yaml" && grep -q "delay_s: $3" "$W/$1.yaml" || { echo "FAIL: could not set the condition"; exit 1; }
+  "$BIN/vhmmt" run "$W/$1.yaml" --out "$W/$1" --cache "$W/cache" -q
+}
+check() {  # NAME MODE
+  python3 - "$W/$1" "$2" <<'PY'
+import csv, json, sys
+d, mode = sys.argv[1], sys.argv[2]
+s = json.load(open(d + "/summary.json"))
+t = s["task"]
+fail = []
+if not t["completed"]: fail.append("task not completed")
+ends = [x["end_s"] for x in t["steps"]]
+if not all(x["success"] for x in t["steps"]): fail.append("a step failed: %s" % [x["name"] for x in t["steps"] if not x["success"]])
+if any(e is None for e in ends) or ends != sorted(ends): fail.append("step ends not in order: %s" % ends)
+if t["mode"] != mode.upper(): fail.append("mode %s" % t["mode"])
+limit = 30.0
+if not 0.5 < s["max_contact_force_n"] < limit: fail.append("peak contact %.2f N" % s["max_contact_force_n"])
+if s["reflex"]: fail.append("reflex " + s["reflex"])
+rows = list(csv.DictReader(open(d + "/operator_trace.tsv"), delimiter="\t"))
+seen = []
+for r in rows:
+    if r["step"] not in seen and r["step"] not in ("-", "waiting"): seen.append(r["step"])
+want = ["longitudinal_large", "sweep_large", "centre_bifurcation", "sweep_branch", "longitudinal_branch"]
+if [x for x in seen if x in want][:5] != want: fail.append("trace steps %s" % seen)
+print("%s: total %.1f s, steps %s, peak %.2f N, lateral RMSE %.2f px, trace rows %d"
+      % (d.rsplit("/", 1)[1], ends[-1] or -1, ends, s["max_contact_force_n"], t["lateral_rmse_px"] or -1, len(rows)))
+if fail:
+    print("FAIL: " + "; ".join(fail)); sys.exit(1)
+PY
+}
+run mmt0 mmt 0.0
+check mmt0 mmt
+run vh1000 vhmmt 1.0
+check vh1000 vhmmt
+echo PASS
