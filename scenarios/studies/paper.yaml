@@ -10,6 +10,11 @@ repetitions: 1
 order: latin_square
 set:
   operator.type: sonographer
+  # light cases: the metrics and operator_trace.tsv only; render one case again with
+  # `vhmmt run OUT/cases/ID.yaml` (or `vhmmt video`) for its console video
+  output.frames: false
+  output.video: false
+  output.lcm_log: false
 subjects:
   count: 15
   seed_key: operator.subject_seed
