@@ -1,6 +1,8 @@
 #include "video/compose.hpp"
 
+#include <algorithm>
 #include <chrono>
+#include <cstdlib>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -35,7 +37,7 @@ double ms(Clock::duration d) { return std::chrono::duration<double, std::milli>(
 /// What the overlay shows for one run at one moment.
 struct Status {
   double t_s = 0, delay_s = 0, force_n = 0;
-  std::string state, label;
+  std::string state, label, step;  ///< step: the operator's task step (operator_trace.tsv), or empty
 };
 
 void drawOverlay(cv::Mat& img, const Status& st) {
@@ -44,8 +46,9 @@ void drawOverlay(cv::Mat& img, const Status& st) {
   cv::Mat roi = img(cv::Rect(0, 0, img.cols, std::min(bar, img.rows)));
   roi *= 0.35;  // darken, keep the scene visible beneath
   char text[256];
-  std::snprintf(text, sizeof(text), "%s%st %6.2f s   delay %.2f s   force %5.1f N   %s", st.label.c_str(),
-                st.label.empty() ? "" : "   ", st.t_s, st.delay_s, st.force_n, st.state.c_str());
+  std::snprintf(text, sizeof(text), "%s%st %6.2f s   delay %.2f s   force %5.1f N   %s%s%s", st.label.c_str(),
+                st.label.empty() ? "" : "   ", st.t_s, st.delay_s, st.force_n, st.state.c_str(),
+                st.step.empty() ? "" : "   step: ", st.step.c_str());
   cv::putText(img, text, cv::Point(int(10 * scale), int(bar * 0.68)), cv::FONT_HERSHEY_SIMPLEX, 0.7 * scale,
               cv::Scalar(255, 255, 255), std::max(1, int(std::round(1.5 * scale))), cv::LINE_AA);
 }
@@ -104,6 +107,27 @@ class RunView {
     if (src_.label.empty()) src_.label = j.value("name", "");
     if (j.contains("mode") && j["mode"].is_string()) src_.mode = j["mode"];
     if (src_.delay_s < 0 && j.contains("delay_s") && j["delay_s"].is_number()) src_.delay_s = j["delay_s"];
+    readSteps(dir / "operator_trace.tsv");
+  }
+
+  /// The operator's task step over time, from the run's operator_trace.tsv (if it has one).
+  void readSteps(const fs::path& path) {
+    std::ifstream in(path);
+    std::string line;
+    if (!in || !std::getline(in, line)) return;  // no trace, or no header
+    while (std::getline(in, line)) {
+      const auto a = line.find('\t'), b = line.find('\t', a + 1);
+      if (a == std::string::npos || b == std::string::npos) continue;
+      const std::string step = line.substr(a + 1, b - a - 1);
+      if (step == "-" || step == "waiting" || step == "alignment") continue;
+      steps_.emplace_back(fromSeconds(std::atof(line.substr(0, a).c_str())), step);
+    }
+  }
+
+  std::string stepAt(utime_t t) const {
+    auto it = std::upper_bound(steps_.begin(), steps_.end(), t,
+                               [](utime_t v, const std::pair<utime_t, std::string>& s) { return v < s.first; });
+    return it == steps_.begin() ? std::string() : std::prev(it)->second;
   }
 
   /// fTu from a US frame and the state sampled at the same follower time (both logged).
@@ -124,6 +148,7 @@ class RunView {
     st.delay_s = src_.delay_s >= 0 ? src_.delay_s : seen ? toSeconds(seen->at - seen->t) : 0.0;
     const GoalSample* g = tl_.goalSeen(t);
     st.state = g ? expert::toString(static_cast<expert::TeleopState>(g->mode)) : "scripted";
+    st.step = stepAt(t);
     return st;
   }
 
@@ -135,6 +160,7 @@ class RunView {
   std::unique_ptr<expert::ExpertConsole> console_;
   std::optional<expert::SweepVolume> vol_;
   Eigen::Isometry3d fTu_ = Eigen::Isometry3d::Identity();
+  std::vector<std::pair<utime_t, std::string>> steps_;  ///< (time, task step) from the trace
   cv::Mat1b preview_, mask_;
   cv::Mat out_;
   ctrl::Kinematics kin_ = ctrl::Kinematics::fromUrdf(std::string(VHMMT_SOURCE_DIR) + "/models/panda/panda_probe.urdf");
@@ -146,7 +172,8 @@ expert::ConsoleInput RunView::consoleInput(utime_t t, const Status& st) {
   ci.time_s = st.t_s;
   ci.delay_s = st.delay_s;
   ci.state = st.state;
-  ci.note = src_.label + " (replayed from " + fs::path(src_.log_path).filename().string() + ")";
+  ci.note = src_.label + (st.step.empty() ? "" : ": " + st.step) + " (replayed from " +
+            fs::path(src_.log_path).filename().string() + ")";
   const StateSample* s = tl_.stateSeen(t);
   ci.measured_force_n = s ? s->force_n : -1.0;
   const GoalSample* g = tl_.goalSeen(t);
