@@ -103,8 +103,7 @@ YAML::Node getDotted(const YAML::Node& root, const std::string& dotted) {
   return n;
 }
 
-// maps with keys sorted, for the case files
-static YAML::Node sortedClone(const YAML::Node& n) {
+YAML::Node sortedClone(const YAML::Node& n) {
   if (n.IsSequence()) {
     YAML::Node out(YAML::NodeType::Sequence);
     for (const auto& e : n) out.push_back(sortedClone(e));

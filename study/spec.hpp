@@ -121,4 +121,7 @@ struct Rng {
 };
 uint64_t mixSeed(uint64_t a, uint64_t b);
 
+/// A copy of `n` with every map's keys in sorted order (canonical case files).
+YAML::Node sortedClone(const YAML::Node& n);
+
 }  // namespace vhmmt::study

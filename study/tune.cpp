@@ -226,20 +226,6 @@ std::string safeName(std::string s) {
   return s;
 }
 
-YAML::Node sortedClone(const YAML::Node& n) {
-  if (n.IsSequence()) {
-    YAML::Node out(YAML::NodeType::Sequence);
-    for (const auto& e : n) out.push_back(sortedClone(e));
-    return out;
-  }
-  if (!n.IsMap()) return YAML::Clone(n);
-  std::map<std::string, YAML::Node> sorted;
-  for (const auto& kv : n) sorted[kv.first.as<std::string>()] = kv.second;
-  YAML::Node out(YAML::NodeType::Map);
-  for (const auto& [k, v] : sorted) out[k] = sortedClone(v);
-  return out;
-}
-
 /// Every combination of the grid (first factor fastest), as value indices.
 std::vector<std::vector<size_t>> gridCombinations(const std::vector<TuneFactor>& grid) {
   std::vector<std::vector<size_t>> out;
