@@ -35,10 +35,10 @@ grep -q "0 of 9 hot paths slower" "$T/same.txt"
 fake "$T/noise" 1.4 none 1.0
 $PC --from-json "$T/noise" > /dev/null
 
-fake "$T/slow" 1.0 BM_UltrasoundTransverse/256/384 1.0
+fake "$T/slow" 1.0 BM_UltrasoundTransverse/256/384/0 1.0
 rc=0; $PC --from-json "$T/slow" > "$T/slow.txt" || rc=$?
 [ "$rc" = 1 ]
-grep -q "BM_UltrasoundTransverse/256/384 .* NO" "$T/slow.txt"
+grep -q "BM_UltrasoundTransverse/256/384/0 .* NO" "$T/slow.txt"
 grep -q "1 of 9 hot paths slower" "$T/slow.txt"
 
 # a slower machine (reference 2x, every path 2x): ratios unchanged, passes
@@ -51,7 +51,7 @@ python3 - "$T/ratios.json" bench/perf_ratios.json <<'PY'
 import json, sys
 new, old = (json.load(open(p)) for p in sys.argv[1:3])
 for a, b in zip(new["paths"], old["paths"]):
-    want = b["ratio"] * (2.0 if a["benchmark"] == "BM_UltrasoundTransverse/256/384" else 1.0)
+    want = b["ratio"] * (2.0 if a["benchmark"] == "BM_UltrasoundTransverse/256/384/0" else 1.0)
     assert abs(a["ratio"] - want) <= 1e-3 * want, (a, want)
 PY
 echo "perf_check_test: ok"
