@@ -80,9 +80,9 @@ bool VirtualFixture::surfaceAt(const Eigen::Vector3d& c, const Eigen::Vector3d& 
   // and a proxy resting on one can lie below the next one's plane (taking that as the outside
   // flipped the normal and let the HIP fall through). Coming from free space, the proxy's
   // previous position `from` is outside.
-  const Eigen::Vector3d to_camera = (cfg_.viewpoint_m - f.centroid).normalized();
-  if (cfg_.use_viewpoint && std::abs(normal.dot(to_camera)) > 0.1) {
-    if (normal.dot(to_camera) < 0.0) normal = -normal;
+  const double facing = cfg_.use_viewpoint ? normal.dot((cfg_.viewpoint_m - f.centroid).normalized()) : 0.0;
+  if (std::abs(facing) > 0.1) {
+    if (facing < 0.0) normal = -normal;
   } else if (have_normal_) {
     if (normal.dot(last_normal_) < 0.0) normal = -normal;
   } else if ((from - f.centroid).dot(normal) < 0.0) {

@@ -390,17 +390,6 @@ std::vector<Subject> makeSubjects(const StudySpec& s) {
   return out;
 }
 
-YAML::Node loadBase(const StudySpec& s) {
-  YAML::Node base;
-  try {
-    base = YAML::LoadFile(s.base);
-  } catch (const YAML::Exception& e) {
-    throw ConfigError(s.source + ": key 'base': '" + s.base + "' is not valid YAML: " + e.what());
-  }
-  if (!base.IsMap()) throw ConfigError(s.source + ": key 'base': '" + s.base + "' is not a map of scenario keys");
-  return base;
-}
-
 nlohmann::json scalarJson(const YAML::Node& n) {
   if (!n.IsDefined() || n.IsNull()) return nullptr;
   if (!n.IsScalar()) return canonicalText(n);
@@ -411,10 +400,21 @@ nlohmann::json scalarJson(const YAML::Node& n) {
 
 }  // namespace
 
+YAML::Node loadBaseScenario(const std::string& source, const std::string& base_path) {
+  YAML::Node base;
+  try {
+    base = YAML::LoadFile(base_path);
+  } catch (const YAML::Exception& e) {
+    throw ConfigError(source + ": key 'base': '" + base_path + "' is not valid YAML: " + e.what());
+  }
+  if (!base.IsMap()) throw ConfigError(source + ": key 'base': '" + base_path + "' is not a map of scenario keys");
+  return base;
+}
+
 Study expandStudy(const StudySpec& spec) {
   Study st;
   st.spec = spec;
-  const YAML::Node base = loadBase(spec);
+  const YAML::Node base = loadBaseScenario(spec.source, spec.base);
   const auto subjects = makeSubjects(spec);
   const int nc = static_cast<int>(spec.conditions.size());
   std::map<std::string, std::string> seen;  // id -> label

@@ -121,6 +121,9 @@ struct Rng {
 };
 uint64_t mixSeed(uint64_t a, uint64_t b);
 
+/// The base scenario file named by key 'base' of `source`, as YAML.
+/// @throws ConfigError naming the source, the key and the file when it is not a YAML map.
+YAML::Node loadBaseScenario(const std::string& source, const std::string& base_path);
 /// A copy of `n` with every map's keys in sorted order (canonical case files).
 YAML::Node sortedClone(const YAML::Node& n);
 

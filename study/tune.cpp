@@ -123,17 +123,6 @@ std::vector<TuneMetric> defaultMetrics(bool teleop) {
           {"max_contact_force_n", "max_contact_force_n", "peak contact force (N)", true}};
 }
 
-YAML::Node loadBaseScenario(const TuneSpec& s) {
-  YAML::Node base;
-  try {
-    base = YAML::LoadFile(s.base);
-  } catch (const YAML::Exception& e) {
-    throw ConfigError(s.source + ": key 'base': '" + s.base + "' is not valid YAML: " + e.what());
-  }
-  if (!base.IsMap()) throw ConfigError(s.source + ": key 'base': '" + s.base + "' is not a map of scenario keys");
-  return base;
-}
-
 bool hasMetric(const TuneSpec& s, const std::string& n) {
   return std::any_of(s.metrics.begin(), s.metrics.end(), [&](const TuneMetric& m) { return m.name == n; });
 }
@@ -176,7 +165,7 @@ TuneSpec loadTune(const std::string& path) {
   readGrid(c, s);
   readSeeds(c, s);
   readMetrics(c, s);
-  if (s.metrics.empty()) s.metrics = defaultMetrics(loadBaseScenario(s)["teleop"].IsDefined());
+  if (s.metrics.empty()) s.metrics = defaultMetrics(loadBaseScenario(s.source, s.base)["teleop"].IsDefined());
   s.confidence = c.getDouble("confidence", s.confidence, 0.5, 0.999);
   readPlots(c, s);
   c.finish();
@@ -295,7 +284,7 @@ void addCases(Tune& t, const TunePoint& p, const YAML::Node& scenario, std::map<
 Tune expandTune(const TuneSpec& spec) {
   Tune t;
   t.spec = spec;
-  YAML::Node base = loadBaseScenario(spec);
+  YAML::Node base = loadBaseScenario(spec.source, spec.base);
   absoluteModelPaths(base, spec.base);
   applySet(base, "", spec.set);
   std::vector<TuneVariant> variants = spec.variants;
