@@ -161,6 +161,12 @@ Percept ExpertStation::percept(utime_t now) {
   p.sTu_commanded = map.commandedProbe(dev_.state().mTh);
   p.sTu_measured = sTf_meas_ * m_.cal.fTu;
   p.sTm = map.T_off() * map.sTr();
+  if (have_state_) {
+    p.wrist_q_rad = q_meas_[6];
+    p.wrist_min_rad = m_.kin->qMin()[6];
+    p.wrist_max_rad = m_.kin->qMax()[6];
+    p.wrist_axis_s = sTf_meas_.linear().col(2);  // the last joint turns the flange about its z
+  }
   p.workspace_center_m = dev_.workspaceCenter();
   p.workspace_half_extent_m = dev_.workspaceHalfExtent();
   return p;

@@ -56,6 +56,12 @@ struct Percept {
   /// The visual-motor mapping a practised operator has learned: a handle motion in m moves the
   /// drawn probe by sTm (= T_off sTr, shown by the console's aligned views).
   Eigen::Isometry3d sTm = Eigen::Isometry3d::Identity();
+  /// The arm as the console draws it (measured, one delay old): the last joint's angle, its
+  /// published range and its axis (s). A practised operator turns the probe the way the wrist
+  /// can follow. wrist_max_rad <= wrist_min_rad: unknown.
+  double wrist_q_rad = 0.0;
+  double wrist_min_rad = 0.0, wrist_max_rad = 0.0;
+  Eigen::Vector3d wrist_axis_s = Eigen::Vector3d::Zero();
   /// The device workspace the hand can reach (m, device base), for indexing decisions.
   Eigen::Vector3d workspace_center_m = Eigen::Vector3d::Zero();
   Eigen::Vector3d workspace_half_extent_m = Eigen::Vector3d::Zero();

@@ -153,7 +153,7 @@ std::string sweepInputs(const Scenario& s) {
     << c.damping_ratio << " " << c.k_null;
   const auto& f = s.safety;
   o << "|" << f.force_limit_n << " " << f.goal_max_age_s << " " << f.goal_timeout_s << " " << f.max_goal_jump_m
-    << " " << f.joint_margin_rad;
+    << " " << f.max_goal_jump_rad << " " << f.stream_confirm_goals << " " << f.joint_margin_rad;
   o << "|" << s.rates.physics_hz << " " << s.rates.control_hz << " " << s.rates.goal_hz << " " << s.friction_scale
     << " " << s.limit_rate << " " << s.force_gain_m_per_ns << " " << s.max_press_depth_m << " "
     << s.initial_q_given;

@@ -145,6 +145,8 @@ void readSafety(const Config& sf, ctrl::SafetyConfig& sc) {
   sc.goal_max_age_s = sf.getDouble("goal_max_age_s", sc.goal_max_age_s, 0.0, 10.0);
   sc.goal_timeout_s = sf.getDouble("goal_timeout_s", sc.goal_timeout_s, 0.0, 60.0);
   sc.max_goal_jump_m = sf.getDouble("max_goal_jump_m", sc.max_goal_jump_m, 0.0, 2.0);
+  sc.max_goal_jump_rad = sf.getDouble("max_goal_jump_rad", sc.max_goal_jump_rad, 0.0, 3.2);
+  sc.stream_confirm_goals = static_cast<int>(sf.getInt("stream_confirm_goals", sc.stream_confirm_goals, 0, 100000));
   sc.joint_margin_rad = sf.getDouble("joint_margin_rad", sc.joint_margin_rad, 0.0, 0.5);
 }
 

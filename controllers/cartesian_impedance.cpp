@@ -50,7 +50,8 @@ SafetyCounters CartesianImpedanceController::counters() const { return c_; }
 
 void CartesianImpedanceController::consider(const Goal& g, const Eigen::Isometry3d& sTf,
                                             int64_t now) {
-  const Safety::GoalVerdict v = safety_.checkGoal(g.utime, g.sTf, sTf, now, nullptr);
+  Safety::GoalVerdict v = safety_.checkGoal(g.utime, g.sTf, stream_.reference(sTf), now, nullptr);
+  if (v == Safety::GoalVerdict::kJump && stream_.confirm(g.sTf)) v = Safety::GoalVerdict::kAccept;
   safety_.count(v, c_);
   if (v != Safety::GoalVerdict::kAccept) return;
   if (!safety_.guardGoal(g.sTf, kin_.fTu(), nullptr)) {
@@ -58,6 +59,7 @@ void CartesianImpedanceController::consider(const Goal& g, const Eigen::Isometry
     return;
   }
   ++c_.goals_accepted;
+  stream_.accepted(g.sTf);
   goal_ = g.sTf;
   goal_tag_ = g.tag;
   last_goal_us_ = now;

@@ -84,6 +84,7 @@ class CartesianImpedanceController {
   const ModelInterface& model_;
   CartesianImpedanceConfig cfg_;
   Safety safety_;
+  GoalStream stream_{safety_.config()};
   NewestQueue<Goal> queue_;
   bool initialized_ = false;
   Eigen::Isometry3d goal_ = Eigen::Isometry3d::Identity();      // accepted goal

@@ -83,11 +83,14 @@ void JointImpedanceController::processGoal(const GoalIn& g) {
     ++c_no_state_;
     return;
   }
-  const Safety::GoalVerdict v = safety_.checkGoal(g.utime, g.sTf, kin_.forward(q_m), now, nullptr);
+  const Safety::GoalVerdict v = safety_.checkGoal(g.utime, g.sTf, stream_.reference(kin_.forward(q_m)), now, nullptr);
   switch (v) {
     case Safety::GoalVerdict::kInvalid: ++c_invalid_; return;
     case Safety::GoalVerdict::kStale: ++c_stale_; return;
-    case Safety::GoalVerdict::kJump: ++c_jump_; return;
+    case Safety::GoalVerdict::kJump:
+      if (stream_.confirm(g.sTf)) break;  // a new continuous stream: re-approached below
+      ++c_jump_;
+      return;
     default: break;
   }
   if (!safety_.guardGoal(g.sTf, kin_.fTu(), nullptr)) {
@@ -109,6 +112,7 @@ void JointImpedanceController::processGoal(const GoalIn& g) {
     return;
   }
   ++c_accepted_;
+  stream_.accepted(g.sTf);
   prev_solution_ = r.q;
   have_prev_solution_ = true;
   JointGoal jg;

@@ -146,6 +146,7 @@ class JointImpedanceController {
   JointImpedanceConfig cfg_;
   InverseKinematics ik_;
   Safety safety_;
+  GoalStream stream_{safety_.config()};
   Otg otg_;
   std::unique_ptr<Queues> queues_;
 

@@ -65,6 +65,23 @@ Safety::GoalVerdict Safety::checkGoal(int64_t goal_utime, const Eigen::Isometry3
   return GoalVerdict::kAccept;
 }
 
+bool GoalStream::near(const Eigen::Isometry3d& a, const Eigen::Isometry3d& b) const {
+  const Vec6 e = poseError(a, b);
+  return !(max_m_ > 0 && e.head<3>().norm() > max_m_) && !(max_rad_ > 0 && e.tail<3>().norm() > max_rad_);
+}
+
+bool GoalStream::confirm(const Eigen::Isometry3d& g) {
+  candidate_n_ = candidate_n_ > 0 && near(g, candidate_) ? candidate_n_ + 1 : 1;
+  candidate_ = g;
+  return confirm_n_ > 0 && candidate_n_ > confirm_n_;
+}
+
+void GoalStream::accepted(const Eigen::Isometry3d& g) {
+  ref_ = g;
+  have_ref_ = true;
+  candidate_n_ = 0;
+}
+
 void Safety::count(GoalVerdict v, SafetyCounters& c) const {
   ++c.goals_received;
   switch (v) {

@@ -36,9 +36,14 @@ struct SafetyConfig {
   double goal_timeout_s = 0.5;
   /// While holding, the stiffness is multiplied by this (compliant hold).
   double hold_stiffness_scale = 0.5;
-  /// Goals farther than this from the current flange pose are rejected (m, rad); <= 0 disables.
+  /// Goals farther than this from the goal stream's last accepted goal (before the first one:
+  /// the current flange pose) are jumps (m, rad); <= 0 disables. A jump is accepted only once
+  /// stream_confirm_goals further goals have stayed continuous with it (a new stream: after an
+  /// outage, or a robot held behind its goals); the controller then re-approaches with limited
+  /// velocity. A lone outlier is never confirmed.
   double max_goal_jump_m = 0.15;
   double max_goal_jump_rad = 1.0;
+  int stream_confirm_goals = 20;
 
   // ---- torque-level force cap (holds whatever the goal generator does) ----
   /// The push the commanded task torques exert at the probe face along the contact normal is
@@ -118,6 +123,33 @@ struct SafetyCounters {
   uint64_t approach_brake_cycles = 0; ///< cycles where the inward speed was braked
   uint64_t reapproaches = 0;          ///< goals approached with limited velocity
   std::string summary() const;
+};
+
+/// The continuity of a goal stream (one per controller): jumps are measured from the last
+/// accepted goal, and a jump starts a candidate stream that is accepted after
+/// SafetyConfig::stream_confirm_goals continuous goals. Not thread-safe.
+class GoalStream {
+ public:
+  explicit GoalStream(const SafetyConfig& cfg)
+      : max_m_(cfg.max_goal_jump_m), max_rad_(cfg.max_goal_jump_rad), confirm_n_(cfg.stream_confirm_goals) {}
+  /// The pose jumps are measured from: the last accepted goal, else sTf_now.
+  const Eigen::Isometry3d& reference(const Eigen::Isometry3d& sTf_now) const {
+    return have_ref_ ? ref_ : sTf_now;
+  }
+  /// A goal that checkGoal() called a jump from reference(): true once it confirms a candidate
+  /// stream (the caller then treats it as accepted).
+  bool confirm(const Eigen::Isometry3d& sTf_goal);
+  /// The goal was accepted: it becomes the reference.
+  void accepted(const Eigen::Isometry3d& sTf_goal);
+
+ private:
+  bool near(const Eigen::Isometry3d& a, const Eigen::Isometry3d& b) const;
+  double max_m_, max_rad_;
+  int confirm_n_;
+  bool have_ref_ = false;
+  Eigen::Isometry3d ref_ = Eigen::Isometry3d::Identity();
+  Eigen::Isometry3d candidate_ = Eigen::Isometry3d::Identity();
+  int candidate_n_ = 0;
 };
 
 /// Stateless checks and stateful limiters. Not thread-safe (one per control loop), except

@@ -162,6 +162,11 @@ chain::Action Sonographer::act(const chain::Percept& p) {
   delay_shown_s_ = p.delay_s_shown;
   vh_ = p.mode == expert::ConsoleMode::kVHMMT;
   perceive(p, t);
+  wrist_q_ = p.wrist_q_rad;
+  wrist_min_ = p.wrist_min_rad;
+  wrist_max_ = p.wrist_max_rad;
+  wrist_axis_s_ = p.wrist_axis_s;
+  wrist_psi_ = probeInP(p.sTu_measured).z();
   if (!rec_.finished()) rec_.checkTimeout(t);
   const double felt = idx_.stage > 0 ? 0.0 : p.device.force_n.norm();
   felt_n_ = felt;

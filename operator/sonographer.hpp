@@ -46,6 +46,9 @@ struct SonographerConfig {
   double max_felt_force_n = 1.5;
   /// The pressing loop's settling time after a change of the aimed force (s).
   double press_settle_s = 0.6;
+  /// Of the two equivalent rolls, one that leaves the arm's last joint (as the console shows
+  /// it) at least this far inside its range (rad).
+  double wrist_margin_rad = 0.3;
 };
 
 class Sonographer : public chain::Operator {
@@ -113,6 +116,8 @@ class Sonographer : public chain::Operator {
   double vesselAngle(const std::string& vessel) const;
   double transverseAngle(const std::string& vessel) const;
   Eigen::Vector3d probeInP(const Eigen::Isometry3d& sTu) const;
+  /// psi, or the equivalent roll psi -+ pi if only that one keeps the wrist inside its range.
+  double rollTheWristCanFollow(double psi_now, double psi) const;
 
   PhantomLayout layout_;
   SonographerConfig cfg_;
@@ -148,6 +153,10 @@ class Sonographer : public chain::Operator {
   Eigen::Vector3d check_origin_ = Eigen::Vector3d::Zero();
   Indexing idx_;
   double psi0_ = 0.0;             ///< probe roll when teleoperation started (rad, p frame)
+  /// The wrist as last seen on the console: joint angle, range, axis (s), and the measured
+  /// probe roll it belongs to (rad, p frame).
+  double wrist_q_ = 0, wrist_min_ = 0, wrist_max_ = 0, wrist_psi_ = 0;
+  Eigen::Vector3d wrist_axis_s_ = Eigen::Vector3d::Zero();
   double press_changed_s_ = 0.0;  ///< last change of the aimed force (coupling)
   int coupling_steps_ = 0;
   expert::TeleopState fsm_state_ = expert::TeleopState::Idle;

@@ -92,8 +92,24 @@ bool Sonographer::moveTo(const Eigen::Vector3d& goal, double width_m, double t) 
   double psi = q.z() + std::remainder(dq.z(), M_PI);
   if (psi - psi0_ > M_PI / 2 + 1e-6) psi -= M_PI;
   if (psi - psi0_ < -M_PI / 2 - 1e-6) psi += M_PI;
+  psi = rollTheWristCanFollow(q.z(), psi);
   dq.z() = psi - q.z();
   return moveBy(dq, width_m, t);
+}
+
+double Sonographer::rollTheWristCanFollow(double psi_now, double psi) const {
+  // turning the last joint by d turns the probe about the surface normal by c d
+  const double c = wrist_axis_s_.dot(sTp_.linear().col(2));
+  if (wrist_max_ <= wrist_min_ || std::fabs(c) < 0.5) return psi;
+  // the console's wrist angle goes with the measured roll, not with the commanded one
+  const double from_measured = std::remainder(psi_now - wrist_psi_, 2 * M_PI);
+  auto inside = [&](double target) {
+    const double q7 = wrist_q_ + (from_measured + target - psi_now) / c;
+    return q7 > wrist_min_ + cfg_.wrist_margin_rad && q7 < wrist_max_ - cfg_.wrist_margin_rad;
+  };
+  if (inside(psi)) return psi;
+  const double other = psi + (psi > psi_now ? -M_PI : M_PI);
+  return inside(other) ? other : psi;
 }
 
 void Sonographer::correctLateral(double off, double width_m, double t) {

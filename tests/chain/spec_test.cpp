@@ -47,6 +47,8 @@ std::map<std::string, std::string> structDefaults() {
       {"controller.friction_compensation_scale", num(a.friction.scale)},
       {"safety.force_limit_n", num(d.safety.force_limit_n)}, {"safety.goal_max_age_s", num(d.safety.goal_max_age_s)},
       {"safety.goal_timeout_s", num(d.safety.goal_timeout_s)}, {"safety.max_goal_jump_m", num(d.safety.max_goal_jump_m)},
+      {"safety.max_goal_jump_rad", num(d.safety.max_goal_jump_rad)},
+      {"safety.stream_confirm_goals", num(d.safety.stream_confirm_goals)},
       {"safety.joint_margin_rad", num(d.safety.joint_margin_rad)},
       {"goal.force_gain_m_per_ns", num(d.force_gain_m_per_ns)}, {"goal.max_press_depth_m", num(d.max_press_depth_m)},
       {"output.frames", "true"}, {"output.video", "true"}, {"output.lcm_log", "true"}, {"output.state_csv", "true"},

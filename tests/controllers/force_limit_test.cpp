@@ -175,6 +175,56 @@ TEST(ForceLimitCases, ResumingAfterThreeSecondsOfSilenceReapproachesSlowly) {
   EXPECT_LT(err_slow, 0.005);       // and it does get there
 }
 
+TEST(ForceLimitCases, AFollowerHeldBehindItsGoalsReacquiresTheStreamSlowly) {
+  // before: goals were jumps when far from the current pose, so a robot left behind (held by
+  // the watchdog while the operator moved on) rejected every later goal and never followed again
+  FollowerRig rig;
+  FollowerRig::Options o;
+  o.validator = false;  // only the controller judges the stream
+  const Eigen::Vector3d start(0.5, 0.0, 0.30);
+  rig.reset(o, probeAt(start));
+  for (int k = 0; k < 200; ++k) {
+    if (k % 5 == 0) rig.send(probeAt(start));
+    ASSERT_TRUE(rig.step());
+  }
+  for (int k = 0; k < 1000; ++k) ASSERT_TRUE(rig.step());  // silence: watchdog hold
+  // the operator's stream resumes 25 cm away (beyond max_goal_jump_m) and keeps moving slowly
+  const Eigen::Vector3d resume = start + Eigen::Vector3d(0.0, 0.25, 0.0);
+  double max_v = 0;
+  Eigen::Vector3d goal = resume;
+  for (int k = 0; k < 8000; ++k) {
+    goal = resume + Eigen::Vector3d(0.0, 0.0, 0.02 * std::min(1.0, k / 4000.0));
+    if (k % 5 == 0) rig.send(probeAt(goal));
+    ASSERT_TRUE(rig.step());
+    max_v = std::max(max_v, rig.probeVelocity().norm());
+  }
+  const ctrl::SafetyCounters c = rig.controller().counters();
+  const double err = (rig.probe().translation() - goal).norm();
+  std::printf("stream resumed 25 cm away: %llu jumps rejected before it was confirmed, %llu "
+              "re-approaches, max probe speed %.3f m/s, final error %.2f mm\n",
+              (unsigned long long)c.rejected_jump, (unsigned long long)c.reapproaches, max_v, err * 1e3);
+  EXPECT_EQ(c.rejected_jump, static_cast<uint64_t>(ctrl::SafetyConfig().stream_confirm_goals));
+  EXPECT_GE(c.reapproaches, 1u);
+  EXPECT_LT(max_v, 0.2);   // limited velocity, no jump
+  EXPECT_LT(err, 0.005);   // and it follows the stream again
+}
+
+TEST(ForceLimitCases, ALoneOutlierIsNeverConfirmed) {
+  FollowerRig rig;
+  FollowerRig::Options o;
+  o.validator = false;
+  const Eigen::Vector3d start(0.5, 0.0, 0.30);
+  rig.reset(o, probeAt(start));
+  for (int k = 0; k < 2000; ++k) {
+    // every 10th goal is 30 cm off: never two continuous far goals in a row
+    const bool outlier = k % 50 == 0 && k > 0;
+    if (k % 5 == 0) rig.send(probeAt(outlier ? start + Eigen::Vector3d(0, 0.3, 0) : start));
+    ASSERT_TRUE(rig.step());
+  }
+  EXPECT_EQ(rig.controller().counters().rejected_jump, 39u);
+  EXPECT_LT((rig.probe().translation() - start).norm(), 0.002);
+}
+
 TEST(ForceLimitCases, ADroppedGoalIsNotAcknowledged) {
   // before: a 0.3 m goal the controller dropped was still acknowledged in ROBOT_STATE.goal_seq
   FollowerRig rig;
