@@ -70,7 +70,7 @@ void ExpertStation::subscribe() {
     live_time_ = u.utime;
     ++fig_.live_frames;
     // integrate the live frame into the sweep (the paper keeps the model up to date)
-    if (u.contact_force > 0.5) {
+    if (u.contact_force > m_.volume->config().live_min_contact_force_n) {
       expert::PosedImage pi;
       pi.image = live_.image;
       pi.sTu = getPose(u.sTi.position, u.sTi.orientation);

@@ -16,6 +16,7 @@
 
 namespace vhmmt::chain {
 using Iso = Eigen::Isometry3d;
+using vhmmt_msgs::us_frame_t;
 
 namespace {
 
@@ -203,6 +204,38 @@ SweepResult load(std::string_view bytes) {
 }  // namespace
 
 std::string sweepKey(const Scenario& s) { return phaseKey("sweep", s, sweepInputs(s)); }
+
+std::vector<vhmmt_msgs::sweep_frame_t> sweepFrameMessages(const std::vector<expert::PosedImage>& frames) {
+  std::vector<vhmmt_msgs::sweep_frame_t> v;
+  const int32_t n = static_cast<int32_t>(frames.size());
+  for (int32_t i = 0; i < n; ++i) {
+    const expert::PosedImage& f = frames[i];
+    vhmmt_msgs::sweep_frame_t m{};
+    us_frame_t& u = m.frame;
+    u.utime = f.utime;
+    u.seq = i + 1;
+    u.width = f.image.cols;
+    u.height = f.image.rows;
+    u.spacing[0] = f.spacing_lateral_m;
+    u.spacing[1] = f.spacing_axial_m;
+    putPose(f.sTu, u.sTi.position, u.sTi.orientation);
+    u.num_pixels = u.width * u.height;
+    u.pixels.assign(f.image.data, f.image.data + f.image.total());
+    m.utime = f.utime;
+    m.sweep_id = 1;
+    m.index = i;
+    m.count = -1;
+    v.push_back(std::move(m));
+  }
+  if (n > 0) {  // as the sweep ends: the last frame again, flagged last, with the final count
+    vhmmt_msgs::sweep_frame_t end = v.back();
+    end.index = n;
+    end.count = n + 1;
+    end.last = true;
+    v.push_back(std::move(end));
+  }
+  return v;
+}
 
 SweepResult sweepPhase(const Scenario& s, const Models& m, const std::string& out_dir, const PhaseCache& cache) {
   const std::string key = sweepKey(s);

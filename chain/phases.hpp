@@ -17,6 +17,7 @@
 #include "chain/follower.hpp"
 #include "chain/spec.hpp"
 #include "expert/sweep_volume.hpp"
+#include "vhmmt_msgs/sweep_frame_t.hpp"
 
 namespace vhmmt::chain {
 
@@ -87,6 +88,11 @@ SweepResult sweepPhase(const Scenario& s, const Models& m, const std::string& ou
 /// The sweep's cache key: every input the sweep depends on (models, code, seed, sweep, link,
 /// controller, safety and rate settings, initial pose).
 std::string sweepKey(const Scenario& s);
+/// The sweep as the expert holds it, as the SWEEP_FRAME messages of the sweep: the frames in
+/// order (index i, seq i + 1, each stamped with its acquisition time; the contact force is not
+/// kept: 0), then the end marker repeating the last frame, flagged last. A function of the frames
+/// alone, so the same whether the sweep ran or came from the cache.
+std::vector<vhmmt_msgs::sweep_frame_t> sweepFrameMessages(const std::vector<expert::PosedImage>& frames);
 
 struct SweepVolumeResult {
   std::shared_ptr<expert::SweepVolume> volume;  ///< the compounded sweep (expert side, s)

@@ -65,6 +65,7 @@ void putTeleop(nlohmann::json& j, const TeleopFigures& t, const LinkFigures& l) 
   j["wall_to_teleop_s"] = t.wall_to_teleop_s;
   j["phases_cached"] = t.phases_cached;
   j["phase_wall_s"] = t.phase_wall_s;
+  j["sweep_volume"] = {{"spacing_m", t.sweep_volume_spacing_m}, {"margin_m", t.sweep_volume_margin_m}};
   j["link"] = {{"delay_e2f_mean_s", l.delay_e2f_mean_s}, {"delay_f2e_mean_s", l.delay_f2e_mean_s},
                {"delay_e2f_max_s", l.delay_e2f_max_s}, {"delay_f2e_max_s", l.delay_f2e_max_s},
                {"e2f_sent", l.e2f_sent}, {"e2f_delivered", l.e2f_delivered},

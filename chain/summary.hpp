@@ -73,6 +73,8 @@ struct TeleopFigures {
   double wall_to_teleop_s = 0.0;        ///< wall time until teleoperation started (phases, cache)
   std::map<std::string, bool> phases_cached;  ///< calibration / sweep / patient_model from the cache
   std::map<std::string, double> phase_wall_s;  ///< wall time of each preparation step (s)
+  /// The sweep volume's voxel edge and margin (m): a replay compounds the logged sweep the same way.
+  double sweep_volume_spacing_m = 0.0, sweep_volume_margin_m = 0.0;
 };
 
 struct RunSummary {

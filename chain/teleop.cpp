@@ -13,10 +13,12 @@
 #include "chain/scripted_operator.hpp"
 #include "comm/config.hpp"
 #include "comm/lcm_log.hpp"
+#include "comm/channels.hpp"
 #include "comm/link.hpp"
 #include "expert/image_metrics.hpp"
 #include "sim/rgbd_camera.hpp"
 #include "sim/ultrasound.hpp"
+#include "vhmmt_msgs/point_cloud_t.hpp"
 
 namespace vhmmt::chain {
 namespace fs = std::filesystem;
@@ -80,6 +82,7 @@ class TeleopRun {
  private:
   void prepare();
   void buildExpert();
+  void logExpertModels();
   bool tick(utime_t now);
   void finish(RunSummary& sum);
 
@@ -118,6 +121,7 @@ void TeleopRun::buildExpert() {
   if (s_.output.lcm_log) {
     log_ = std::make_unique<comm::LogRecorder>((fs::path(out_) / "run.lcm").string(), ".*", &clock_);
     log_->attach(link_->expert());
+    logExpertModels();
   }
   const FollowerStationConfig fc = followerStationConfig(s_, p_.expert.cal.sTr);
   follower_ = std::make_unique<FollowerStation>(*p_.rig, link_->follower(), clock_, fc);
@@ -139,6 +143,34 @@ void TeleopRun::buildExpert() {
   trace_ = std::make_unique<OperatorTrace>((fs::path(out_) / "operator_trace.tsv").string(),
                                            s_.output.operator_trace_hz, *op_);
   expert_->on_action = [this](utime_t t, const Action& a) { trace_->record(t, a); };
+}
+
+/// The log opens with what the expert holds before teleoperation, at log time 0: the sweep frames
+/// it received (SWEEP_FRAME) and the patient model (one POINT_CLOUD), so that a replay needs
+/// nothing else. Built from the frames alone: the same log whether the phases ran or came from
+/// the cache (a cached volume spares reading the frames, so they are read here).
+void TeleopRun::logExpertModels() {
+  SweepResult read;
+  const SweepResult* sweep = &p_.sweep;
+  if (sweep->frames.empty()) {
+    read = sweepPhase(s_, p_.models, out_, opt_.cache);
+    sweep = &read;
+  }
+  comm::LogWriter& w = log_->writer();
+  for (const auto& m : sweepFrameMessages(sweep->frames)) {
+    const std::vector<uint8_t> b = comm::encode(m);
+    w.write(0, comm::ch::kSweepFrame, b.data(), b.size());
+  }
+  vhmmt_msgs::point_cloud_t pc{};
+  pc.seq = 1;
+  for (const auto& p : p_.expert.pcm->points()) {
+    pc.x.push_back(static_cast<float>(p.x()));
+    pc.y.push_back(static_cast<float>(p.y()));
+    pc.z.push_back(static_cast<float>(p.z()));
+  }
+  pc.num_points = static_cast<int32_t>(pc.x.size());
+  const std::vector<uint8_t> b = comm::encode(pc);
+  w.write(0, comm::ch::kPointCloud, b.data(), b.size());
 }
 
 bool TeleopRun::tick(utime_t now) {
@@ -213,6 +245,8 @@ void TeleopRun::finish(RunSummary& sum) {
   t.goals_sent = ef.goals_sent;
   t.console_frames = ef.console_frames;
   t.sweep_frames = p_.sweep.frame_count;
+  t.sweep_volume_spacing_m = s_.teleop.sweep.volume_spacing_m;
+  t.sweep_volume_margin_m = s_.teleop.sweep.volume_margin_m;
   t.cloud_points = p_.patient.cloud_s.size();
   t.fsm_state_at_end = expert::toString(expert_->fsm().state());
   t.command_tracking_rms_m = track_.n ? std::sqrt(track_.sq / track_.n) : 0.0;

@@ -122,6 +122,9 @@ struct SweepVolumeConfig {
   /// they measured (a live frame's pixels are denser than the voxels, so its own plane has no
   /// holes) and leave hole-filled voxels as they are: ~10x cheaper per live frame.
   int live_fill_radius_vox = 0;
+  /// The expert station integrates a live frame only if it was acquired in contact: at least this
+  /// probe force (N). The console replay (video/) applies the same rule to the logged frames.
+  double live_min_contact_force_n = 0.5;
 };
 
 /// Compounding statistics (for reports and benchmarks).

@@ -74,7 +74,7 @@ class RunView {
       cc.width = part.width;
       cc.height = part.height;
       console_ = std::make_unique<expert::ExpertConsole>(cc);
-      if (!tl_.sweep.empty()) vol_.emplace(expert::SweepVolume::fromSweep(tl_.sweep, 0.0003, 0.002));
+      if (!tl_.sweep.empty()) vol_.emplace(expert::SweepVolume::fromSweep(tl_.sweep, vol_spacing_m_, vol_margin_m_));
       fTu_ = probeInFlange();
     }
   }
@@ -107,6 +107,10 @@ class RunView {
     if (src_.label.empty()) src_.label = j.value("name", "");
     if (j.contains("mode") && j["mode"].is_string()) src_.mode = j["mode"];
     if (src_.delay_s < 0 && j.contains("delay_s") && j["delay_s"].is_number()) src_.delay_s = j["delay_s"];
+    if (j.contains("sweep_volume") && j["sweep_volume"].is_object()) {
+      vol_spacing_m_ = j["sweep_volume"].value("spacing_m", vol_spacing_m_);
+      vol_margin_m_ = j["sweep_volume"].value("margin_m", vol_margin_m_);
+    }
     readSteps(dir / "operator_trace.tsv");
   }
 
@@ -153,12 +157,16 @@ class RunView {
   }
 
   expert::ConsoleInput consoleInput(utime_t t, const Status& st);
+  void integrateLive(utime_t before);
 
   Source src_;
   Timeline tl_;
   std::unique_ptr<SceneView> scene_;
   std::unique_ptr<expert::ExpertConsole> console_;
   std::optional<expert::SweepVolume> vol_;
+  /// The run's volume grid (summary.json "sweep_volume"; these for logs written before it).
+  double vol_spacing_m_ = 0.0003, vol_margin_m_ = 0.002;
+  size_t live_integrated_ = 0;  ///< US frames of the log looked at for live integration so far
   Eigen::Isometry3d fTu_ = Eigen::Isometry3d::Identity();
   std::vector<std::pair<utime_t, std::string>> steps_;  ///< (time, task step) from the trace
   cv::Mat1b preview_, mask_;
@@ -166,6 +174,25 @@ class RunView {
   ctrl::Kinematics kin_ = ctrl::Kinematics::fromUrdf(std::string(VHMMT_SOURCE_DIR) + "/models/panda/panda_probe.urdf");
 };
 
+/// The live frames the station integrated into its sweep volume, up to log time `before` (in
+/// order, the station's contact rule; frames the station's validator refused are not marked in
+/// the log and are integrated too). Time only moves forward in a video.
+void RunView::integrateLive(utime_t before) {
+  for (; live_integrated_ < tl_.us.size() && tl_.us[live_integrated_].at < before; ++live_integrated_) {
+    const ImageSample& u = tl_.us[live_integrated_];
+    if (!(u.force_n > vol_->config().live_min_contact_force_n)) continue;
+    expert::PosedImage pi;
+    pi.image = u.image;
+    pi.sTu = u.sTi;
+    pi.spacing_lateral_m = u.spacing_lateral_m;
+    pi.spacing_axial_m = u.spacing_axial_m;
+    pi.utime = u.t;
+    vol_->integrateLive(pi);
+  }
+}
+
+// The station's console at tick t sees follower messages delivered before t (the link delivers
+// after the station's tick: log time < t) and its own goal of tick t (log time <= t).
 expert::ConsoleInput RunView::consoleInput(utime_t t, const Status& st) {
   expert::ConsoleInput ci;
   ci.mode = src_.mode == "mmt" ? expert::ConsoleMode::kMMT : expert::ConsoleMode::kVHMMT;
@@ -174,16 +201,21 @@ expert::ConsoleInput RunView::consoleInput(utime_t t, const Status& st) {
   ci.state = st.state;
   ci.note = src_.label + (st.step.empty() ? "" : ": " + st.step) + " (replayed from " +
             fs::path(src_.log_path).filename().string() + ")";
-  const StateSample* s = tl_.stateSeen(t);
+  const StateSample* s = tl_.stateSeen(t - 1);
   ci.measured_force_n = s ? s->force_n : -1.0;
   const GoalSample* g = tl_.goalSeen(t);
   ci.force_n = g ? g->force_n : 0.0;
-  if (const ImageSample* u = tl_.imageSeen(tl_.us, t)) {
+  if (const ImageSample* u = tl_.imageSeen(tl_.us, t - 1)) {
     ci.live_us = &u->image;
     ci.live_us_age_s = toSeconds(t - u->t);
     ci.us_spacing_lateral_m = u->spacing_lateral_m;
   }
-  if (const ImageSample* r = tl_.imageSeen(tl_.rgb, t)) ci.rgb = &r->image;
+  if (const ImageSample* r = tl_.imageSeen(tl_.rgb, t - 1)) ci.rgb = &r->image;
+  if (!tl_.cloud.empty()) ci.points_s = &tl_.cloud;
+  if (vol_) {
+    integrateLive(t);
+    ci.sweep_box = &vol_->grid();
+  }
   if (g) {
     ci.has_probe = true;
     ci.probe_sTu = g->sTf * fTu_;
@@ -191,7 +223,6 @@ expert::ConsoleInput RunView::consoleInput(utime_t t, const Status& st) {
       ci.preview_coverage = expert::reslice(*vol_, ci.probe_sTu, expert::ImageGeometry::defaultProbe(), preview_, mask_);
       ci.preview = &preview_;
       ci.preview_mask = &mask_;
-      ci.sweep_box = &vol_->grid();
     }
   }
   if (s)  // the delayed measured robot: joint positions from the logged joint angles

@@ -7,6 +7,7 @@
 #include "comm/channels.hpp"
 #include "comm/lcm_log.hpp"
 #include "vhmmt_msgs/goal_pose_t.hpp"
+#include "vhmmt_msgs/point_cloud_t.hpp"
 #include "vhmmt_msgs/rgb_frame_t.hpp"
 #include "vhmmt_msgs/robot_state_t.hpp"
 #include "vhmmt_msgs/sweep_frame_t.hpp"
@@ -29,6 +30,7 @@ ImageSample usSample(const vhmmt_msgs::us_frame_t& m, utime_t at) {
   s.image = cv::Mat(m.height, m.width, CV_8UC1, const_cast<uint8_t*>(m.pixels.data())).clone();
   s.sTi = pose(m.sTi.position, m.sTi.orientation);
   s.spacing_lateral_m = m.spacing[0];
+  s.spacing_axial_m = m.spacing[1];
   s.force_n = m.contact_force;
   return s;
 }
@@ -74,6 +76,10 @@ bool add(Timeline& tl, const comm::LogRecord& r) {
     pi.spacing_axial_m = m.frame.spacing[1];
     pi.utime = m.frame.utime;
     tl.sweep.push_back(pi);
+  } else if (r.channel == comm::ch::kPointCloud) {
+    vhmmt_msgs::point_cloud_t m{};
+    if (!r.decode(m) || m.x.size() != m.y.size() || m.x.size() != m.z.size()) return false;
+    for (size_t i = 0; i < m.x.size(); ++i) tl.cloud.emplace_back(m.x[i], m.y[i], m.z[i]);
   }
   return true;
 }

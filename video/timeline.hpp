@@ -1,7 +1,9 @@
 // A run's LCM log (run.lcm, as `vhmmt run` records it) as time-indexed streams for replay.
 // Two clocks: `t` is the sender's stamp (msg.utime: when the follower measured / the expert
 // sent), `at` is the log stamp (when the message was seen on the logged side: in a teleop log,
-// the expert side, so follower streams arrive one delay late). Times in us.
+// the expert side, so follower streams arrive one delay late). Times in us. A teleop log opens,
+// at log time 0, with what the expert holds before teleoperation: the sweep frames it received
+// (SWEEP_FRAME) and the patient model (POINT_CLOUD).
 #pragma once
 
 #include <Eigen/Geometry>
@@ -26,7 +28,7 @@ struct ImageSample {
   utime_t t = 0, at = 0;
   cv::Mat image;                        ///< US: CV_8UC1; RGB: CV_8UC3 BGR
   Eigen::Isometry3d sTi = Eigen::Isometry3d::Identity();  ///< image plane (US) / camera (RGB) in s
-  double spacing_lateral_m = 0.0, force_n = 0.0;
+  double spacing_lateral_m = 0.0, spacing_axial_m = 0.0, force_n = 0.0;  ///< US: pixel spacing (m), contact (N)
 };
 
 struct GoalSample {
@@ -42,6 +44,7 @@ struct Timeline {
   std::vector<ImageSample> us, rgb;  ///< US_FRAME, RGB_FRAME
   std::vector<GoalSample> goals;     ///< GOAL_POSE
   std::vector<expert::PosedImage> sweep;  ///< SWEEP_FRAME (the pre-acquired sweep)
+  std::vector<Eigen::Vector3d> cloud;     ///< POINT_CLOUD, all messages (the patient model, s, m)
   utime_t t_begin = 0, t_end = 0;    ///< span of the ROBOT_STATE stamps
 
   /// Reads every known channel. @throws std::runtime_error naming the file if it cannot be
