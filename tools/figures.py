@@ -70,7 +70,7 @@ def measure(out):
     f["physics"] = bench("bench_physics", out)["BM_PhysicsAndControlOneSecondInContact/min_time:2.000"]
     f["ik"] = bench("bench_ik", out)
     f["otg"] = bench("bench_otg", out, "BM_OtgTeleop")
-    f["us"] = bench("bench_ultrasound", out, "BM_UltrasoundTransverse/256/384")
+    f["us"] = bench("bench_ultrasound", out, "BM_UltrasoundTransverse/256/384/(0|7)$")
     f["camera"] = bench("bench_camera", out, "BM_RgbdCapture/(320/240|640/480)/1")
     f["reslice"] = bench("bench_reslice", out, "BM_Reslice/(aligned|oblique|transverse)_256x384$")
     f["haptics"] = bench("bench_haptics", out, "BM_ProxyUpdateContact")
@@ -138,7 +138,9 @@ def fmt_rows(f):
         ("link model, 500 ms +- 20 ms jitter, 5 % loss, 10,000 messages", "mean %.1f ms (%.1f-%.1f), loss %.2f %%"
          % (c["link_delays/delay_mean_ms"], c["link_delays/delay_min_ms"], c["link_delays/delay_max_ms"], 100 * c["link_delays/loss_fraction"]),
          "`build/bin/vhmmt probe link_delay scenarios/regression/link_delays/scenario.yaml`"),
-        ("ultrasound frame 256x384", "%.2f ms CPU" % cpu_ms(f["us"]["BM_UltrasoundTransverse/256/384"]), "`build/bin/bench_ultrasound`"),
+        ("ultrasound frame 256x384 (every effect on / all off)", "%.2f / %.2f ms CPU"
+         % (cpu_ms(f["us"]["BM_UltrasoundTransverse/256/384/0"]), cpu_ms(f["us"]["BM_UltrasoundTransverse/256/384/7"])),
+         "`build/bin/bench_ultrasound`"),
         ("RGB-D frame 320x240 / 640x480 (llvmpipe)", "%.1f / %.1f ms CPU" % (cpu_ms(cam["320"]), cpu_ms(cam["640"])), "`build/bin/bench_camera`"),
         ("reslice 256x384 from the sweep volume", "%.2f-%.2f ms CPU" % (rs[0] / 1e3, rs[-1] / 1e3), "`build/bin/bench_reslice`"),
         ("haptic proxy update at 1e5 points", "%.1f us CPU (%.1f us wide neighbourhood)" % (hp[0], hp[-1]), "`build/bin/bench_haptics`"),
