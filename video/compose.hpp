@@ -2,8 +2,10 @@
 // layout with overlays, encoded to H.264.
 //   scene:        the follower scene (SceneView) at the follower's time, overlays on top
 //   console:      the expert console (expert::ExpertConsole) as the expert saw it: delayed
-//                 live US and RGB, the re-sliced preview from the logged sweep at the logged
-//                 goal (VH-MMT; covered in MMT), the delayed measured robot in the 3D view
+//                 live US and RGB, the re-sliced preview from the logged sweep (compounded with
+//                 the run's spacing, live frames in contact integrated as the station did) at the
+//                 logged goal (VH-MMT; covered in MMT), the logged patient cloud and the delayed
+//                 measured robot in the 3D view
 //   side-by-side: two runs, each half showing `panel` (scene, console, or both: the console above
 //                 the scene), labelled
 #pragma once
