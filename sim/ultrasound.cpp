@@ -214,7 +214,7 @@ bool runRange(double p, double s, double r, int* lo, int* hi) {
 
 // one image row: reflectivity (0 outside the block) and amplitude transmission per pixel
 // (gel / blood attenuation, refraction loss on walls at grazing incidence, 0 in air)
-__attribute__((target_clones("avx512f", "avx2", "default"), optimize("no-trapping-math"))) void tissueRow(
+__attribute__((target_clones("avx512f", "avx2", "default"))) void tissueRow(
     int W, float x0, float dx, float P0, float P1, float P2, float e0, float e1, float e2, float hx, float hy,
     float ztop, float zbot, float bg, float dl, float wall, float smin, float s_gel, float s_blood, float k_shadow,
     const uint8_t* __restrict vcls, const float* __restrict cosang, float* __restrict rf, float* __restrict st) {
@@ -239,28 +239,40 @@ __attribute__((target_clones("avx512f", "avx2", "default"))) void scaleRow(size_
   for (size_t m = 0; m < n; ++m) g[m] *= w[m];
 }
 
-// out[j] = sum_t k[t] in[j + t - hw] over W complex samples ((re, im) interleaved), in padded
-// by >= hw samples on both sides
-__attribute__((target_clones("avx512f", "avx2", "default"), optimize("no-trapping-math"))) void lateralRow(
-    int W, int hw, const float* __restrict k, const float* __restrict in, float* __restrict out) {
-  const int n = 2 * W;
-  for (int m = 0; m < n; ++m) out[m] = 0.0f;
-  for (int t = -hw; t <= hw; ++t) {
-    const float w = k[t + hw];
-    const float* __restrict src = in + 2 * t;
-    for (int m = 0; m < n; ++m) out[m] += w * src[m];
+typedef float v16f __attribute__((vector_size(64)));
+
+// out[m] = sum_t k[t] in[t * step + m] over n floats, taps accumulated in registers 16 floats at
+// a time (each output is written once)
+inline void firRow(int n, int taps, size_t step, const float* __restrict k, const float* __restrict in,
+                   float* __restrict out) {
+  int m = 0;
+  for (; m + 16 <= n; m += 16) {
+    v16f acc = {};
+    for (int t = 0; t < taps; ++t) {
+      v16f x;
+      std::memcpy(&x, in + t * step + m, sizeof x);
+      acc += k[t] * x;
+    }
+    std::memcpy(out + m, &acc, sizeof acc);
+  }
+  for (; m < n; ++m) {
+    float acc = 0.0f;
+    for (int t = 0; t < taps; ++t) acc += k[t] * in[t * step + m];
+    out[m] = acc;
   }
 }
 
+// out[j] = sum_t k[t] in[j + t - hw] over W complex samples ((re, im) interleaved), in padded
+// by >= hw samples on both sides
+__attribute__((target_clones("avx512f", "avx2", "default"))) void lateralRow(
+    int W, int hw, const float* __restrict k, const float* __restrict in, float* __restrict out) {
+  firRow(2 * W, 2 * hw + 1, 2, k, in - 2 * hw, out);
+}
+
 // out[m] = sum_t k[t] in[t * stride + m] over n floats: the axial filter of one row
-__attribute__((target_clones("avx512f", "avx2", "default"), optimize("no-trapping-math"))) void axialRow(
+__attribute__((target_clones("avx512f", "avx2", "default"))) void axialRow(
     int n, int taps, size_t stride, const float* __restrict k, const float* __restrict in, float* __restrict out) {
-  for (int m = 0; m < n; ++m) out[m] = 0.0f;
-  for (int t = 0; t < taps; ++t) {
-    const float w = k[t];
-    const float* __restrict src = in + t * stride;
-    for (int m = 0; m < n; ++m) out[m] += w * src[m];
-  }
+  firRow(n, taps, stride, k, in, out);
 }
 
 struct OutputRowArgs {
@@ -281,26 +293,27 @@ struct OutputRowArgs {
   float* env;
 };
 
-// attenuation, TGC, coupling, reverberation, noise, log compression (LUT) for one row
-__attribute__((target_clones("avx512f", "avx2", "default"), optimize("no-trapping-math"))) void outputRow(const OutputRowArgs& a) {
-  const int W = a.W;
-  const float* __restrict iq = a.iq;
-  const float* __restrict nr = a.nr;
-  const float* __restrict ni = a.ni;
-  const float* __restrict st = a.step;
-  const float* __restrict cpl = a.col_cpl;
-  const float* __restrict tex = a.rev_tex;
-  float* __restrict col_att = a.col_att;
-  float* __restrict pw = a.pw;
-  const float gain = a.gain, tgc = a.tgc;
+// power of one row after attenuation, TGC, coupling, reverberation and noise; col_att advances
+// by this row's transmission (restrict parameters: the loop vectorises)
+__attribute__((target_clones("avx512f", "avx2", "default"))) void powerRow(
+    int W, const float* __restrict iq, float gain, float tgc, const float* __restrict nr, const float* __restrict ni,
+    float rev_c, float rev_u, const float* __restrict tex, const float* __restrict cpl, const float* __restrict st,
+    float* __restrict col_att, float* __restrict pw) {
   for (int j = 0; j < W; ++j) {
     const float g = col_att[j] * gain;
-    const float rev = tgc * tex[j] * (a.rev_c * cpl[j] + a.rev_u * (1.0f - cpl[j]));
+    const float rev = tgc * tex[j] * (rev_c * cpl[j] + rev_u * (1.0f - cpl[j]));
     const float re = iq[2 * j] * g + nr[j] * tgc + rev;
     const float im = iq[2 * j + 1] * g + ni[j] * tgc;
     pw[j] = re * re + im * im;
     col_att[j] *= st[j];
   }
+}
+
+// attenuation, TGC, coupling, reverberation, noise, log compression (LUT) for one row
+void outputRow(const OutputRowArgs& a) {
+  const int W = a.W;
+  const float* pw = a.pw;
+  powerRow(W, a.iq, a.gain, a.tgc, a.nr, a.ni, a.rev_c, a.rev_u, a.rev_tex, a.col_cpl, a.step, a.col_att, a.pw);
   const uint8_t* __restrict lut = a.lut;
   uint8_t* __restrict img = a.img;
   for (int j = 0; j < W; ++j) {
