@@ -218,11 +218,11 @@ double reslice(const SweepVolume& volume, const Eigen::Isometry3d& sTu, const Im
   if (image.rows != geom.height || image.cols != geom.width) image.create(geom.height, geom.width);
   if (mask.rows != geom.height || mask.cols != geom.width) mask.create(geom.height, geom.width);
   const VolumeGrid& g = volume.grid();
-  const double inv_h = 1.0 / g.spacing_m;
+  const Eigen::Vector3d inv_h = g.spacing().cwiseInverse();  // per v axis
   const Eigen::Isometry3d vTu = g.sTv.inverse() * sTu;
-  const Eigen::Vector3d q00 = vTu * geom.pixelToProbe(0, 0) * inv_h;
-  const Eigen::Vector3d dc = vTu.linear().col(0) * (geom.spacing_lateral_m * inv_h);
-  const Eigen::Vector3d dr = vTu.linear().col(2) * (geom.spacing_axial_m * inv_h);
+  const Eigen::Vector3d q00 = (vTu * geom.pixelToProbe(0, 0)).cwiseProduct(inv_h);
+  const Eigen::Vector3d dc = (vTu.linear().col(0) * geom.spacing_lateral_m).cwiseProduct(inv_h);
+  const Eigen::Vector3d dr = (vTu.linear().col(2) * geom.spacing_axial_m).cwiseProduct(inv_h);
   const int64_t D[3] = {std::llround(dc.x() * kOne), std::llround(dc.y() * kOne),
                         std::llround(dc.z() * kOne)};
   // valid fixed-point range per axis: [0, (n - 1) * kOne - 1] so that index + 1 <= n - 1

@@ -115,11 +115,15 @@ void ImageGeometry::validate() const {
 
 // ---------------------------------------------------------------- VolumeGrid
 VolumeGrid VolumeGrid::fromSweep(const std::vector<PosedImage>& frames, double spacing_m,
-                                 double margin_m, const Eigen::Matrix3d& sRv, size_t max_voxels) {
+                                 double margin_m, const Eigen::Matrix3d& sRv, size_t max_voxels,
+                                 double spacing_z_m) {
   if (frames.empty()) throw std::invalid_argument("VolumeGrid::fromSweep: empty sweep");
   if (!(spacing_m > 0))
     throw std::invalid_argument("VolumeGrid::fromSweep: spacing_m must be > 0, got " +
                                 std::to_string(spacing_m));
+  if (!(spacing_z_m >= 0))
+    throw std::invalid_argument("VolumeGrid::fromSweep: spacing_z_m must be >= 0 (0 = spacing_m), got " +
+                                std::to_string(spacing_z_m));
   Eigen::Vector3d lo = Eigen::Vector3d::Constant(1e300), hi = Eigen::Vector3d::Constant(-1e300);
   const Eigen::Matrix3d vRs = sRv.transpose();
   for (const auto& f : frames) {
@@ -137,10 +141,11 @@ VolumeGrid VolumeGrid::fromSweep(const std::vector<PosedImage>& frames, double s
   hi.array() += margin_m;
   VolumeGrid g;
   g.spacing_m = spacing_m;
-  const Eigen::Vector3d ext = hi - lo;
-  g.nx = int(std::ceil(ext.x() / spacing_m)) + 1;
-  g.ny = int(std::ceil(ext.y() / spacing_m)) + 1;
-  g.nz = int(std::ceil(ext.z() / spacing_m)) + 1;
+  g.spacing_z_m = spacing_z_m;
+  const Eigen::Vector3d ext = (hi - lo).cwiseQuotient(g.spacing());
+  g.nx = int(std::ceil(ext.x())) + 1;
+  g.ny = int(std::ceil(ext.y())) + 1;
+  g.nz = int(std::ceil(ext.z())) + 1;
   if (g.voxelCount() > max_voxels)
     throw std::invalid_argument("VolumeGrid::fromSweep: " + std::to_string(g.nx) + "x" +
                                 std::to_string(g.ny) + "x" + std::to_string(g.nz) +
@@ -164,11 +169,12 @@ SweepVolume::SweepVolume(const VolumeGrid& grid, const SweepVolumeConfig& config
 
 SweepVolume::SweepVolume(const VolumeGrid& grid, const SweepVolumeConfig& config, NoAlloc)
     : grid_(grid), config_(config) {
-  if (grid.nx < 2 || grid.ny < 2 || grid.nz < 2 || !(grid.spacing_m > 0))
+  if (grid.nx < 2 || grid.ny < 2 || grid.nz < 2 || !(grid.spacing_m > 0) || !(grid.spacing_z_m >= 0))
     throw std::invalid_argument("SweepVolume: grid must be at least 2x2x2 with spacing > 0, got " +
                                 std::to_string(grid.nx) + "x" + std::to_string(grid.ny) + "x" +
                                 std::to_string(grid.nz) + " spacing " +
-                                std::to_string(grid.spacing_m));
+                                std::to_string(grid.spacing_m) + " spacing_z " +
+                                std::to_string(grid.spacing_z_m));
   if (config.latest_weight < 0 || config.latest_weight > 1)
     throw std::invalid_argument("SweepVolume: latest_weight must be in [0,1], got " +
                                 std::to_string(config.latest_weight));
@@ -215,8 +221,10 @@ SweepVolume SweepVolume::fromState(SweepVolumeState&& st) {
 }
 
 SweepVolume SweepVolume::fromSweep(const std::vector<PosedImage>& frames, double spacing_m,
-                                   double margin_m, const SweepVolumeConfig& config) {
-  SweepVolume vol(VolumeGrid::fromSweep(frames, spacing_m, margin_m), config);
+                                   double margin_m, const SweepVolumeConfig& config, double spacing_z_m) {
+  SweepVolume vol(VolumeGrid::fromSweep(frames, spacing_m, margin_m, Eigen::Matrix3d::Identity(),
+                                        size_t(1) << 27, spacing_z_m),
+                  config);
   for (const auto& f : frames) vol.integrate(f);
   vol.refresh();
   return vol;
@@ -264,11 +272,11 @@ void SweepVolume::integrate(const PosedImage& frame, double slice_sigma_m) {
   g.validate();
   const double t0 = nowS();
   ++frame_id_;
-  const double inv_h = 1.0 / grid_.spacing_m;
+  const Eigen::Vector3d inv_h = grid_.spacing().cwiseInverse();  // per v axis
   const Eigen::Isometry3d vTu = grid_.sTv.inverse() * frame.sTu;
-  const Eigen::Vector3d q00 = vTu * g.pixelToProbe(0, 0) * inv_h;
-  const Eigen::Vector3d dc = vTu.linear().col(0) * (g.spacing_lateral_m * inv_h);
-  const Eigen::Vector3d dr = vTu.linear().col(2) * (g.spacing_axial_m * inv_h);
+  const Eigen::Vector3d q00 = (vTu * g.pixelToProbe(0, 0)).cwiseProduct(inv_h);
+  const Eigen::Vector3d dc = (vTu.linear().col(0) * g.spacing_lateral_m).cwiseProduct(inv_h);
+  const Eigen::Vector3d dr = (vTu.linear().col(2) * g.spacing_axial_m).cwiseProduct(inv_h);
 
   // dirty box from the four corners (the mapping is affine), +1 for the trilinear neighbours
   Eigen::Vector3d lo = q00, hi = q00;
@@ -286,10 +294,11 @@ void SweepVolume::integrate(const PosedImage& frame, double slice_sigma_m) {
     bhi[a] = std::min(n[a] - 1, int(std::ceil(hi[a])) + 1);
     if (blo[a] > bhi[a]) any = false;
   }
-  // elevational samples of the slice profile (Gaussian, to 2.5 sigma), one voxel apart
-  const double sig = std::max(0.0, slice_sigma_m) * inv_h;  // voxels
+  // elevational samples of the slice profile (Gaussian, to 2.5 sigma), spacing_m apart
+  const double sig = std::max(0.0, slice_sigma_m) / grid_.spacing_m;  // samples
   const int M = sig > 0.0 ? int(std::floor(2.5 * sig)) : 0;
-  const Eigen::Vector3d de = vTu.linear().col(1);  // one voxel along u y, in voxels
+  const Eigen::Vector3d ez(1.0, 1.0, grid_.spacing_m / grid_.spacing().z());  // 1 for cubic voxels
+  const Eigen::Vector3d de = vTu.linear().col(1).cwiseProduct(ez);  // one sample along u y, in voxels
   std::vector<float> we(2 * M + 1, 1.0f);
   double wsum = 0.0;
   for (int m = -M; m <= M; ++m) wsum += we[m + M] = float(sig > 0.0 ? std::exp(-0.5 * m * m / (sig * sig)) : 1.0);
@@ -410,7 +419,7 @@ void SweepVolume::saveNrrd(const std::string& path) const {
   {
     std::ofstream f(tmp, std::ios::binary | std::ios::trunc);
     if (!f) throw std::runtime_error("SweepVolume::saveNrrd: cannot open " + tmp + " for writing");
-    const Eigen::Matrix3d D = grid_.sTv.linear() * (grid_.spacing_m * 1000.0);
+    const Eigen::Matrix3d D = grid_.sTv.linear() * (grid_.spacing() * 1000.0).asDiagonal();
     const Eigen::Vector3d o = grid_.sTv.translation() * 1000.0;
     char buf[512];
     f << "NRRD0004\n";

@@ -7,7 +7,8 @@
 //   u  ultrasound image frame: origin at the centre of the probe face, x lateral (image columns,
 //      left to right), z along the beam into tissue (image rows, top to bottom), y = z cross x
 //      (elevation, normal to the image plane).
-//   v  voxel frame: voxel (i, j, k) has its centre at v-point (i, j, k) * spacing; sTv is rigid.
+//   v  voxel frame: voxel (i, j, k) has its centre at v-point (i sx, j sy, k sz), spacing()
+//      = (spacing_m, spacing_m, spacing_z_m or spacing_m); sTv is rigid.
 //   Pixel (col c, row r) of a W x H image has its centre at
 //      u-point ( x0 + c * spacing_lateral, 0, z0 + r * spacing_axial )
 //   with, by default (ImageGeometry::centred), x0 = -(W - 1)/2 * spacing_lateral and
@@ -68,26 +69,34 @@ struct PosedImage {
   }
 };
 
-/// Regular voxel grid with a rigid pose in s.
+/// Regular voxel grid with a rigid pose in s. Voxels may be finer along v z than along v x, v y
+/// (spacing_z_m): for a probe that looks down v z, the axial speckle grain (~0.19 mm FWHM) is
+/// finer than the lateral one and than the frame spacing (docs/ultrasound.md, preview fidelity).
 struct VolumeGrid {
   Eigen::Isometry3d sTv = Eigen::Isometry3d::Identity();  ///< voxel (0,0,0) centre at sTv.translation()
-  double spacing_m = 0.0003;
+  double spacing_m = 0.0003;  ///< voxel edge along v x and v y (and v z if spacing_z_m is 0)
+  double spacing_z_m = 0.0;   ///< voxel edge along v z; 0 = spacing_m (cubic voxels)
   int nx = 0, ny = 0, nz = 0;
 
   size_t voxelCount() const { return size_t(nx) * size_t(ny) * size_t(nz); }
+  /// Voxel edges (m) along v x, y, z.
+  Eigen::Vector3d spacing() const {
+    return {spacing_m, spacing_m, spacing_z_m > 0 ? spacing_z_m : spacing_m};
+  }
   /// Continuous voxel index of a point in s.
   Eigen::Vector3d sToIndex(const Eigen::Vector3d& p_s) const {
-    return sTv.inverse() * p_s / spacing_m;
+    return (sTv.inverse() * p_s).cwiseQuotient(spacing());
   }
   /// Point in s of a (continuous) voxel index.
-  Eigen::Vector3d indexToS(const Eigen::Vector3d& ijk) const { return sTv * (ijk * spacing_m); }
-  /// Grid whose axes are the columns of sRv, spacing `spacing_m`, that contains all pixel centres
-  /// of `frames` plus `margin_m` on every side. Throws std::invalid_argument on an empty sweep,
-  /// a non-positive spacing, or more than `max_voxels` voxels (naming the dimensions).
+  Eigen::Vector3d indexToS(const Eigen::Vector3d& ijk) const { return sTv * ijk.cwiseProduct(spacing()); }
+  /// Grid whose axes are the columns of sRv, spacing `spacing_m` (`spacing_z_m` along v z, 0 =
+  /// spacing_m), that contains all pixel centres of `frames` plus `margin_m` on every side.
+  /// Throws std::invalid_argument on an empty sweep, a non-positive spacing, a negative
+  /// spacing_z_m, or more than `max_voxels` voxels (naming the dimensions).
   static VolumeGrid fromSweep(const std::vector<PosedImage>& frames, double spacing_m,
                               double margin_m,
                               const Eigen::Matrix3d& sRv = Eigen::Matrix3d::Identity(),
-                              size_t max_voxels = size_t(1) << 27);
+                              size_t max_voxels = size_t(1) << 27, double spacing_z_m = 0.0);
 };
 
 enum class Splatting {
@@ -98,7 +107,7 @@ enum class Splatting {
 struct SweepVolumeConfig {
   Splatting splatting = Splatting::kTrilinear;
   /// Slice thickness used in compounding: each pixel is spread along its frame's elevational
-  /// axis (u y) with a Gaussian of this sigma (m), sampled every voxel to 2.5 sigma, so that
+  /// axis (u y) with a Gaussian of this sigma (m), sampled every spacing_m to 2.5 sigma, so that
   /// frames ~0.9 mm apart fill the voxels between them without stripes (a Gaussian summed over
   /// frames d apart ripples by exp(-pi^2 sigma^2 / d^2): 3 % at sigma = 0.6 d; the probe's slice
   /// is ~0.8 mm FWHM at its elevation focus, docs/ultrasound.md). 0 = an infinitely thin plane.
@@ -162,8 +171,10 @@ class SweepVolume {
   uint32_t frameId() const { return frame_id_; }
 
   /// Grid from the sweep poses (VolumeGrid::fromSweep), integrate all frames, refresh.
+  /// spacing_z_m: voxel edge along v z (s z here), 0 = spacing_m.
   static SweepVolume fromSweep(const std::vector<PosedImage>& frames, double spacing_m = 0.0003,
-                               double margin_m = 0.002, const SweepVolumeConfig& config = {});
+                               double margin_m = 0.002, const SweepVolumeConfig& config = {},
+                               double spacing_z_m = 0.0);
 
   /// Accumulates one frame (pixels outside the grid are dropped and counted). The display
   /// volume is not updated until refresh(). Throws std::invalid_argument on an empty image or
@@ -213,7 +224,7 @@ class SweepVolume {
   /// Writes the display volume as NRRD (uint8, raw, little endian) that 3D Slicer opens:
   /// "space: right-anterior-superior" with the s-frame axes written as the RAS axes, so
   /// Slicer's RAS coordinates (mm) equal s-frame coordinates x 1000; space origin = centre of
-  /// voxel (0,0,0) in mm; space directions = columns of sRv x spacing in mm. Atomic (temp file
+  /// voxel (0,0,0) in mm; space directions = columns of sRv x spacing() in mm. Atomic (temp file
   /// + rename). Throws std::runtime_error naming the path on I/O failure.
   void saveNrrd(const std::string& path) const;
 

@@ -69,10 +69,11 @@ TEST(SweepWithSimulator, ObliquePreviewMatchesSimulatedFrame) {
   std::vector<PosedImage> sweep;
   const auto t0 = std::chrono::steady_clock::now();
   int k = 0;
-  // sweep frame spacing, voxel size and compounding slice sigma (m); the environment overrides
-  // them (VHMMT_SWEEP_FRAME_M, VHMMT_SWEEP_VOXEL_M, VHMMT_SWEEP_SLICE_SIGMA_M) for the preview
-  // fidelity table in docs/ultrasound.md. 0.2 mm voxels with a 0.25 mm slice: raw NCC 0.73
-  // (0.3 mm voxels, 0.5 mm slice, the compounding defaults: 0.68)
+  // sweep frame spacing, voxel size (lateral, and along s z = the beam) and compounding slice
+  // sigma (m); the environment overrides them (VHMMT_SWEEP_FRAME_M, VHMMT_SWEEP_VOXEL_M,
+  // VHMMT_SWEEP_VOXEL_Z_M, VHMMT_SWEEP_SLICE_SIGMA_M) for the preview fidelity table in
+  // docs/ultrasound.md. 0.25 x 0.25 x 0.1 mm voxels with a 0.25 mm slice: raw NCC 0.754 (cubic
+  // 0.2 mm voxels: 0.730; 0.3 mm voxels, 0.5 mm slice, the compounding defaults: 0.68)
   auto env = [](const char* name, double dflt) {
     const char* e = std::getenv(name);
     return e ? std::atof(e) : dflt;
@@ -84,9 +85,10 @@ TEST(SweepWithSimulator, ObliquePreviewMatchesSimulatedFrame) {
   const auto t1 = std::chrono::steady_clock::now();
   SweepVolumeConfig vcfg;
   vcfg.slice_sigma_m = env("VHMMT_SWEEP_SLICE_SIGMA_M", 0.00025);
-  const double voxel_m = env("VHMMT_SWEEP_VOXEL_M", 0.0002);
+  const double voxel_m = env("VHMMT_SWEEP_VOXEL_M", 0.00025);
+  const double voxel_z_m = env("VHMMT_SWEEP_VOXEL_Z_M", 0.0001);
   if (env("VHMMT_SWEEP_NEAREST", 0.0) > 0) vcfg.splatting = Splatting::kNearest;
-  SweepVolume vol = SweepVolume::fromSweep(sweep, voxel_m, 0.002, vcfg);
+  SweepVolume vol = SweepVolume::fromSweep(sweep, voxel_m, 0.002, vcfg, voxel_z_m);
   const double comp_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count();
   std::printf("sweep: %zu frames simulated in %.2f s, compounded in %.3f s (%.0f frames/s incl. hole filling), grid %dx%dx%d\n",
               sweep.size(), sim_s, comp_s, sweep.size() / comp_s, vol.grid().nx, vol.grid().ny, vol.grid().nz);
@@ -101,20 +103,22 @@ TEST(SweepWithSimulator, ObliquePreviewMatchesSimulatedFrame) {
   const ResliceResult res = reslice(vol, wTu, g);
   const double ncc_raw = normalizedCrossCorrelation(res.image, truth.image, res.mask);
   // raw (unblurred) preview against the live image: the speckle decorrelates over the slice
-  // thickness (~0.8 mm FWHM), so frames 0.5 mm apart keep much of it; the voxels (trilinear in,
-  // trilinear out) blur the 0.19 mm axial grain (0.73 measured; the anatomy-scale comparison
-  // below is the other half of the check)
+  // thickness (~0.8 mm FWHM), so frames 0.5 mm apart keep much of it; voxels 0.1 mm along the
+  // beam keep most of the 0.19 mm axial grain that trilinear splatting and sampling of 0.2-0.3 mm
+  // voxels blur (0.754 measured; what is left is the oblique cut and the interpolation between
+  // frames, docs/ultrasound.md; the anatomy-scale comparison below is the other half of the check)
   cv::Mat a, b;
   cv::GaussianBlur(res.image, a, cv::Size(), 4.0);
   cv::GaussianBlur(truth.image, b, cv::Size(), 4.0);
   cv::Mat inner;
   cv::erode(res.mask, inner, cv::Mat(), cv::Point(-1, -1), 8);
   const double ncc_smooth = normalizedCrossCorrelation(a, b, inner);
-  std::printf("simulator oblique preview (frames %.3f mm apart, voxels %.3f mm, slice sigma %.3f mm): coverage "
-              "%.3f NCC raw %.3f, NCC smoothed (sigma 4 px) %.3f\n",
-              1e3 * fs, 1e3 * voxel_m, 1e3 * vcfg.slice_sigma_m, res.coverage, ncc_raw, ncc_smooth);
+  std::printf("simulator oblique preview (frames %.3f mm apart, voxels %.3f x %.3f x %.3f mm, slice sigma %.3f mm, "
+              "%.0f MB): coverage %.3f NCC raw %.4f, NCC smoothed (sigma 4 px) %.3f\n",
+              1e3 * fs, 1e3 * voxel_m, 1e3 * voxel_m, 1e3 * vol.grid().spacing().z(), 1e3 * vcfg.slice_sigma_m,
+              13e-6 * double(vol.grid().voxelCount()), res.coverage, ncc_raw, ncc_smooth);
   EXPECT_GT(res.coverage, 0.9);
-  EXPECT_GT(ncc_raw, 0.7);
+  EXPECT_GT(ncc_raw, 0.74);
   EXPECT_GE(ncc_smooth, 0.8);
 
   // the paper's metric on both images: the preview must show the vessel where the real frame

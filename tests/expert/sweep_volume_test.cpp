@@ -99,6 +99,45 @@ TEST(SweepVolume, MarkerVoxelAppearsWhereThePoseSays) {
   }
 }
 
+TEST(SweepVolume, AxiallyFinerVoxelsKeepTheGeometry) {
+  // voxels 0.3 x 0.3 x 0.1 mm in a rotated grid: the marker still lands at sTu * pixel, in the
+  // volume and through the NRRD header, whose space directions carry the per-axis spacing
+  const Eigen::Isometry3d sTu = downwardProbe({0.41, -0.12, 0.23}, 33 * kDeg, -21 * kDeg);
+  const int mc = 20, mr = 70;
+  const auto frames = markerSweep(sTu, mc, mr, 9, 0.0003);
+  const Eigen::Matrix3d sRv = Eigen::AngleAxisd(0.4, Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix();
+  SweepVolumeConfig cfg;
+  cfg.slice_sigma_m = 0.0;
+  const VolumeGrid cubic = VolumeGrid::fromSweep(frames, 0.0003, 0.002, sRv);
+  SweepVolume vol(VolumeGrid::fromSweep(frames, 0.0003, 0.002, sRv, size_t(1) << 27, 0.0001), cfg);
+  const VolumeGrid& g = vol.grid();
+  EXPECT_EQ(g.nx, cubic.nx);
+  EXPECT_EQ(g.ny, cubic.ny);
+  EXPECT_NEAR(g.nz - 1, 3 * (cubic.nz - 1), 3);
+  const Eigen::Vector3d p(0.40, -0.11, 0.21);
+  EXPECT_LT((g.indexToS(g.sToIndex(p)) - p).norm(), 1e-12);
+  for (const auto& f : frames) vol.integrate(f);
+  vol.refresh();
+  int bi = 0, bj = 0, bk = 0, best = -1;
+  for (int k = 0; k < g.nz; ++k)
+    for (int j = 0; j < g.ny; ++j)
+      for (int i = 0; i < g.nx; ++i)
+        if (vol.at(i, j, k) > best) best = vol.at(i, j, k), bi = i, bj = j, bk = k;
+  const Eigen::Vector3d expected = sTu * frames[0].geometry().pixelToProbe(mc, mr);
+  EXPECT_GT(best, 150);
+  EXPECT_LT((g.indexToS(Eigen::Vector3d(bi, bj, bk)) - expected).norm(), 0.0006);
+  const std::string path = tmpPath("marker_aniso.nrrd");
+  vol.saveNrrd(path);
+  const NrrdVolume n = readNrrd(path);
+  EXPECT_TRUE(n.space_directions_mm.isApprox(sRv * Eigen::Vector3d(0.3, 0.3, 0.1).asDiagonal().toDenseMatrix(), 1e-9));
+  EXPECT_LT((n.indexToSpaceMm(Eigen::Vector3d(bi, bj, bk)) - expected * 1000.0).norm(), 0.6);
+  // the re-sliced marker frame shows the marker where it was drawn
+  const ResliceResult r = reslice(vol, frames[4].sTu, frames[4].geometry());
+  EXPECT_GT(r.image(mr, mc), 150);
+  EXPECT_NEAR(r.image(mr, mc + 8), 40, 3);
+  EXPECT_THROW(VolumeGrid::fromSweep(frames, 0.0003, 0.002, sRv, size_t(1) << 27, -0.0001), std::invalid_argument);
+}
+
 TEST(SweepVolume, NrrdRoundTrip) {
   const ImageGeometry g = ImageGeometry::centred(40, 60, 0.0005, 0.0005);
   const auto frames = linearSweep(analyticField, -0.004, 0.004, 0.0005, g);
