@@ -110,17 +110,57 @@ __attribute__((target_clones("avx512f", "avx2", "default"))) void runPositions(
   }
 }
 
-// pass 2 (scalar: table reads): depth table coordinate -> fine row (padded) and image row
+// depth table (undeformed depth coordinate -> fine row, unpadded) at a continuous coordinate
+inline float depthTable(const SplatGrid& g, float zi) {
+  const float zic = std::clamp(zi, 0.0f, float(g.nz) - 1e-3f);
+  const int zk = int(zic);
+  return g.zlut[zk] + (zic - float(zk)) * (g.zlut[zk + 1] - g.zlut[zk]);
+}
+
+// pass 2, general (scalar: table reads): depth table coordinate -> fine row (padded), image row
 void runDepths(const SplatGrid& g, int n, int rows, int os, const float* __restrict zi_in, float* __restrict fr_out,
                float* __restrict row_out) {
-  const float nz = float(g.nz) - 1e-3f, inv_os = 1.0f / float(os);
+  const float inv_os = 1.0f / float(os);
   for (int t = 0; t < n; ++t) {
-    const float zic = std::clamp(zi_in[t], 0.0f, nz);
-    const int zk = int(zic);
-    const float frr = g.zlut[zk] + (zic - float(zk)) * (g.zlut[zk + 1] - g.zlut[zk]);
+    const float frr = depthTable(g, zi_in[t]);
     fr_out[t] = frr + g.pad;
     row_out[t] = float(std::clamp(int(frr * inv_os), 0, rows - 1));
   }
+}
+
+// pass 2 for a batch whose cells span at most kQuadSpan table entries (auto-vectorised): the
+// depth table as the parabola through its values at the ends and the middle of the span (the
+// table samples a smooth map 4 times per image row; over <= 2 mm the parabola is within ~1e-3
+// fine rows of it)
+__attribute__((target_clones("avx512f", "avx2", "default"))) void runDepthsQuad(
+    const SplatGrid& g, int n, int rows, int os, float z_lo, float c0, float c1, float c2,
+    const float* __restrict zi_in, float* __restrict fr_out, float* __restrict row_out) {
+  const float nz = float(g.nz) - 1e-3f, inv_os = 1.0f / float(os), pad = g.pad;
+  for (int t = 0; t < n; ++t) {
+    const float x = std::min(std::max(zi_in[t], 0.0f), nz) - z_lo;
+    const float frr = c0 + x * (c1 + x * c2);
+    fr_out[t] = frr + pad;
+    row_out[t] = float(std::min(std::max(int(frr * inv_os), 0), rows - 1));
+  }
+}
+
+constexpr float kQuadSpan = 64.0f;  // table entries (16 image rows, ~2 mm)
+
+// pass 2: the parabola when the batch's depth span is short (every batch of a plane near
+// the lattice axes), else the table
+void batchDepths(const SplatRun& c, const SplatGrid& g, int n, const float* zi, float* fr, float* row) {
+  // depth coordinates of the batch: base + t step +- the jitter reach, t in [0, n - 1]
+  const float jr = 0.5f * (std::abs(c.ja[2]) + std::abs(c.jb[2]) + std::abs(c.jk[2]));
+  const float e0 = c.base[2], e1 = c.base[2] + float(n - 1) * c.step[2];
+  const float nz = float(g.nz) - 1e-3f;
+  const float lo = std::clamp((std::min(e0, e1) - jr - g.z0) * g.zinv, 0.0f, nz);
+  const float hi = std::clamp((std::max(e0, e1) + jr - g.z0) * g.zinv, 0.0f, nz);
+  if (!(hi - lo <= kQuadSpan)) return runDepths(g, n, c.rows, c.os, zi, fr, row);
+  const float h = 0.5f * (hi - lo);
+  const float f0 = depthTable(g, lo), f1 = depthTable(g, lo + h), f2 = depthTable(g, hi);
+  const float c2 = h > 1e-3f ? (f2 - 2.0f * f1 + f0) / (2.0f * h * h) : 0.0f;
+  const float c1 = h > 1e-3f ? (f1 - f0) / h - c2 * h : 0.0f;
+  runDepthsQuad(g, n, c.rows, c.os, lo, f0, c1, c2, zi, fr, row);
 }
 
 // pass 3 (auto-vectorised): elevational weight at the scatterer's image row (0 for a cell outside
@@ -182,7 +222,7 @@ void splatRun(const SplatRun& c, const SplatGrid& g) {
     part.tb = c.tb;
     for (int q = 0; q < 3; ++q) part.base[q] = c.base[q] + float(done) * c.step[q];
     runPositions(part, g, n, fc, zi, y, gi);
-    runDepths(g, n, c.rows, c.os, zi, fr, row);
+    batchDepths(part, g, n, zi, fr, row);
     runWeights(c.beam, g, n, zi, y, row, fc, fr, w, off);
     // cells 4 apart along the run land >= 4 columns apart: a read-modify-write never waits for
     // the overlapping store of the cell just before it (store-to-load forwarding)
