@@ -273,6 +273,15 @@ __attribute__((target_clones("avx512f", "avx2", "default"))) void tissueRow(
   }
 }
 
+// out = one image row of reflectivity spread over the fine grid's padded row, (re, im) alike:
+// out[2 m] = out[2 m + 1] = rf[clamp(m - kl, 0, W - 1)], m < stride
+__attribute__((target_clones("avx512f", "avx2", "default"))) void expandRow(
+    int W, int kl, int stride, const float* __restrict rf, float* __restrict out) {
+  for (int m = 0; m < kl; ++m) out[2 * m] = out[2 * m + 1] = rf[0];
+  for (int j = 0; j < W; ++j) out[2 * (j + kl)] = out[2 * (j + kl) + 1] = rf[j];
+  for (int m = kl + W; m < stride; ++m) out[2 * m] = out[2 * m + 1] = rf[W - 1];
+}
+
 // g[m] *= w[m]
 __attribute__((target_clones("avx512f", "avx2", "default"))) void scaleRow(size_t n, const float* __restrict w,
                                                                float* __restrict g) {
@@ -914,8 +923,7 @@ void UltrasoundSimulator::applyReflectivity() {
   for (int r = 0; r < HF_ + 2 * PADF_; ++r) {
     const int i = std::clamp((r - PADF_) / OS_ - (r < PADF_ ? 1 : 0), 0, H_ - 1);
     if (i != built) {
-      const float* rf = &refl_[static_cast<size_t>(i) * W_];
-      for (int m = 0; m < stride_; ++m) reflx_[2 * m] = reflx_[2 * m + 1] = rf[std::clamp(m - KL_, 0, W_ - 1)];
+      expandRow(W_, KL_, stride_, &refl_[static_cast<size_t>(i) * W_], reflx_.data());
       built = i;
     }
     scaleRow(n, reflx_.data(), &fgrid_[static_cast<size_t>(r) * n]);
