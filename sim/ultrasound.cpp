@@ -228,10 +228,6 @@ void splatRun(const SplatRun& c, const SplatGrid& g) {
     // the overlapping store of the cell just before it (store-to-load forwarding)
     for (int t0 = 0; t0 < 4; ++t0)
       for (int t = t0; t < n; t += 4) {
-        if (t + 32 < n) {  // the grid rows of the cell 8 steps ahead
-          __builtin_prefetch(g.c + off[t + 32], 1);
-          __builtin_prefetch(g.c + off[t + 32] + row_floats, 1);
-        }
         if (w[t] == 0.0f) continue;  // outside the slab or the grid
         const float u = fc[t], v = fr[t];
         const float ar = w[t] * g.gauss[gi[t]], ai = w[t] * g.gauss[gi[t] + 1];
