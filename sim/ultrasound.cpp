@@ -226,13 +226,16 @@ void splatRun(const SplatRun& c, const SplatGrid& g) {
     runWeights(c.beam, g, n, zi, y, row, fc, fr, w, off);
     // cells 4 apart along the run land >= 4 columns apart: a read-modify-write never waits for
     // the overlapping store of the cell just before it (store-to-load forwarding)
+    float* const grid = g.c;
+    const float* const gauss = g.gauss;
     for (int t0 = 0; t0 < 4; ++t0)
       for (int t = t0; t < n; t += 4) {
-        if (w[t] == 0.0f) continue;  // outside the slab or the grid
+        const float wt = w[t];
+        if (wt == 0.0f) continue;  // outside the slab or the grid
         const float u = fc[t], v = fr[t];
-        const float ar = w[t] * g.gauss[gi[t]], ai = w[t] * g.gauss[gi[t] + 1];
-        const v4f a = {(1 - u) * ar, (1 - u) * ai, u * ar, u * ai};
-        addBlock(g.c + off[t], row_floats, a * (1 - v), a * v);
+        const float* amp = gauss + gi[t];
+        const v4f a = v4f{wt - u * wt, wt - u * wt, u * wt, u * wt} * v4f{amp[0], amp[1], amp[0], amp[1]};
+        addBlock(grid + off[t], row_floats, a * (1 - v), a * v);
       }
     done += n;
   }
