@@ -110,17 +110,57 @@ __attribute__((target_clones("avx512f", "avx2", "default"))) void runPositions(
   }
 }
 
-// pass 2 (scalar: table reads): depth table coordinate -> fine row (padded) and image row
+// depth table (undeformed depth coordinate -> fine row, unpadded) at a continuous coordinate
+inline float depthTable(const SplatGrid& g, float zi) {
+  const float zic = std::clamp(zi, 0.0f, float(g.nz) - 1e-3f);
+  const int zk = int(zic);
+  return g.zlut[zk] + (zic - float(zk)) * (g.zlut[zk + 1] - g.zlut[zk]);
+}
+
+// pass 2, general (scalar: table reads): depth table coordinate -> fine row (padded), image row
 void runDepths(const SplatGrid& g, int n, int rows, int os, const float* __restrict zi_in, float* __restrict fr_out,
                float* __restrict row_out) {
-  const float nz = float(g.nz) - 1e-3f, inv_os = 1.0f / float(os);
+  const float inv_os = 1.0f / float(os);
   for (int t = 0; t < n; ++t) {
-    const float zic = std::clamp(zi_in[t], 0.0f, nz);
-    const int zk = int(zic);
-    const float frr = g.zlut[zk] + (zic - float(zk)) * (g.zlut[zk + 1] - g.zlut[zk]);
+    const float frr = depthTable(g, zi_in[t]);
     fr_out[t] = frr + g.pad;
     row_out[t] = float(std::clamp(int(frr * inv_os), 0, rows - 1));
   }
+}
+
+// pass 2 for a batch whose cells span at most kQuadSpan table entries (auto-vectorised): the
+// depth table as the parabola through its values at the ends and the middle of the span (the
+// table samples a smooth map 4 times per image row; over <= 2 mm the parabola is within ~1e-3
+// fine rows of it)
+__attribute__((target_clones("avx512f", "avx2", "default"))) void runDepthsQuad(
+    const SplatGrid& g, int n, int rows, int os, float z_lo, float c0, float c1, float c2,
+    const float* __restrict zi_in, float* __restrict fr_out, float* __restrict row_out) {
+  const float nz = float(g.nz) - 1e-3f, inv_os = 1.0f / float(os), pad = g.pad;
+  for (int t = 0; t < n; ++t) {
+    const float x = std::min(std::max(zi_in[t], 0.0f), nz) - z_lo;
+    const float frr = c0 + x * (c1 + x * c2);
+    fr_out[t] = frr + pad;
+    row_out[t] = float(std::min(std::max(int(frr * inv_os), 0), rows - 1));
+  }
+}
+
+constexpr float kQuadSpan = 64.0f;  // table entries (16 image rows, ~2 mm)
+
+// pass 2: the parabola when the batch's depth span is short (every batch of a plane near
+// the lattice axes), else the table
+void batchDepths(const SplatRun& c, const SplatGrid& g, int n, const float* zi, float* fr, float* row) {
+  // depth coordinates of the batch: base + t step +- the jitter reach, t in [0, n - 1]
+  const float jr = 0.5f * (std::abs(c.ja[2]) + std::abs(c.jb[2]) + std::abs(c.jk[2]));
+  const float e0 = c.base[2], e1 = c.base[2] + float(n - 1) * c.step[2];
+  const float nz = float(g.nz) - 1e-3f;
+  const float lo = std::clamp((std::min(e0, e1) - jr - g.z0) * g.zinv, 0.0f, nz);
+  const float hi = std::clamp((std::max(e0, e1) + jr - g.z0) * g.zinv, 0.0f, nz);
+  if (!(hi - lo <= kQuadSpan)) return runDepths(g, n, c.rows, c.os, zi, fr, row);
+  const float h = 0.5f * (hi - lo);
+  const float f0 = depthTable(g, lo), f1 = depthTable(g, lo + h), f2 = depthTable(g, hi);
+  const float c2 = h > 1e-3f ? (f2 - 2.0f * f1 + f0) / (2.0f * h * h) : 0.0f;
+  const float c1 = h > 1e-3f ? (f1 - f0) / h - c2 * h : 0.0f;
+  runDepthsQuad(g, n, c.rows, c.os, lo, f0, c1, c2, zi, fr, row);
 }
 
 // pass 3 (auto-vectorised): elevational weight at the scatterer's image row (0 for a cell outside
@@ -182,21 +222,20 @@ void splatRun(const SplatRun& c, const SplatGrid& g) {
     part.tb = c.tb;
     for (int q = 0; q < 3; ++q) part.base[q] = c.base[q] + float(done) * c.step[q];
     runPositions(part, g, n, fc, zi, y, gi);
-    runDepths(g, n, c.rows, c.os, zi, fr, row);
+    batchDepths(part, g, n, zi, fr, row);
     runWeights(c.beam, g, n, zi, y, row, fc, fr, w, off);
     // cells 4 apart along the run land >= 4 columns apart: a read-modify-write never waits for
     // the overlapping store of the cell just before it (store-to-load forwarding)
+    float* const grid = g.c;
+    const float* const gauss = g.gauss;
     for (int t0 = 0; t0 < 4; ++t0)
       for (int t = t0; t < n; t += 4) {
-        if (t + 32 < n) {  // the grid rows of the cell 8 steps ahead
-          __builtin_prefetch(g.c + off[t + 32], 1);
-          __builtin_prefetch(g.c + off[t + 32] + row_floats, 1);
-        }
-        if (w[t] == 0.0f) continue;  // outside the slab or the grid
+        const float wt = w[t];
+        if (wt == 0.0f) continue;  // outside the slab or the grid
         const float u = fc[t], v = fr[t];
-        const float ar = w[t] * g.gauss[gi[t]], ai = w[t] * g.gauss[gi[t] + 1];
-        const v4f a = {(1 - u) * ar, (1 - u) * ai, u * ar, u * ai};
-        addBlock(g.c + off[t], row_floats, a * (1 - v), a * v);
+        const float* amp = gauss + gi[t];
+        const v4f a = v4f{wt - u * wt, wt - u * wt, u * wt, u * wt} * v4f{amp[0], amp[1], amp[0], amp[1]};
+        addBlock(grid + off[t], row_floats, a * (1 - v), a * v);
       }
     done += n;
   }
@@ -214,7 +253,7 @@ bool runRange(double p, double s, double r, int* lo, int* hi) {
 
 // one image row: reflectivity (0 outside the block) and amplitude transmission per pixel
 // (gel / blood attenuation, refraction loss on walls at grazing incidence, 0 in air)
-__attribute__((target_clones("avx512f", "avx2", "default"), optimize("no-trapping-math"))) void tissueRow(
+__attribute__((target_clones("avx512f", "avx2", "default"))) void tissueRow(
     int W, float x0, float dx, float P0, float P1, float P2, float e0, float e1, float e2, float hx, float hy,
     float ztop, float zbot, float bg, float dl, float wall, float smin, float s_gel, float s_blood, float k_shadow,
     const uint8_t* __restrict vcls, const float* __restrict cosang, float* __restrict rf, float* __restrict st) {
@@ -233,34 +272,55 @@ __attribute__((target_clones("avx512f", "avx2", "default"), optimize("no-trappin
   }
 }
 
+// out = one image row of reflectivity spread over the fine grid's padded row, (re, im) alike:
+// out[2 m] = out[2 m + 1] = rf[clamp(m - kl, 0, W - 1)], m < stride
+__attribute__((target_clones("avx512f", "avx2", "default"))) void expandRow(
+    int W, int kl, int stride, const float* __restrict rf, float* __restrict out) {
+  for (int m = 0; m < kl; ++m) out[2 * m] = out[2 * m + 1] = rf[0];
+  for (int j = 0; j < W; ++j) out[2 * (j + kl)] = out[2 * (j + kl) + 1] = rf[j];
+  for (int m = kl + W; m < stride; ++m) out[2 * m] = out[2 * m + 1] = rf[W - 1];
+}
+
 // g[m] *= w[m]
 __attribute__((target_clones("avx512f", "avx2", "default"))) void scaleRow(size_t n, const float* __restrict w,
                                                                float* __restrict g) {
   for (size_t m = 0; m < n; ++m) g[m] *= w[m];
 }
 
-// out[j] = sum_t k[t] in[j + t - hw] over W complex samples ((re, im) interleaved), in padded
-// by >= hw samples on both sides
-__attribute__((target_clones("avx512f", "avx2", "default"), optimize("no-trapping-math"))) void lateralRow(
-    int W, int hw, const float* __restrict k, const float* __restrict in, float* __restrict out) {
-  const int n = 2 * W;
-  for (int m = 0; m < n; ++m) out[m] = 0.0f;
-  for (int t = -hw; t <= hw; ++t) {
-    const float w = k[t + hw];
-    const float* __restrict src = in + 2 * t;
-    for (int m = 0; m < n; ++m) out[m] += w * src[m];
+typedef float v16f __attribute__((vector_size(64)));
+
+// out[m] = sum_t k[t] in[t * step + m] over n floats, taps accumulated in registers 16 floats at
+// a time (each output is written once)
+inline void firRow(int n, int taps, size_t step, const float* __restrict k, const float* __restrict in,
+                   float* __restrict out) {
+  int m = 0;
+  for (; m + 16 <= n; m += 16) {
+    v16f acc = {};
+    for (int t = 0; t < taps; ++t) {
+      v16f x;
+      std::memcpy(&x, in + t * step + m, sizeof x);
+      acc += k[t] * x;
+    }
+    std::memcpy(out + m, &acc, sizeof acc);
+  }
+  for (; m < n; ++m) {
+    float acc = 0.0f;
+    for (int t = 0; t < taps; ++t) acc += k[t] * in[t * step + m];
+    out[m] = acc;
   }
 }
 
+// out[j] = sum_t k[t] in[j + t - hw] over W complex samples ((re, im) interleaved), in padded
+// by >= hw samples on both sides
+__attribute__((target_clones("avx512f", "avx2", "default"))) void lateralRow(
+    int W, int hw, const float* __restrict k, const float* __restrict in, float* __restrict out) {
+  firRow(2 * W, 2 * hw + 1, 2, k, in - 2 * hw, out);
+}
+
 // out[m] = sum_t k[t] in[t * stride + m] over n floats: the axial filter of one row
-__attribute__((target_clones("avx512f", "avx2", "default"), optimize("no-trapping-math"))) void axialRow(
+__attribute__((target_clones("avx512f", "avx2", "default"))) void axialRow(
     int n, int taps, size_t stride, const float* __restrict k, const float* __restrict in, float* __restrict out) {
-  for (int m = 0; m < n; ++m) out[m] = 0.0f;
-  for (int t = 0; t < taps; ++t) {
-    const float w = k[t];
-    const float* __restrict src = in + t * stride;
-    for (int m = 0; m < n; ++m) out[m] += w * src[m];
-  }
+  firRow(n, taps, stride, k, in, out);
 }
 
 struct OutputRowArgs {
@@ -281,26 +341,27 @@ struct OutputRowArgs {
   float* env;
 };
 
-// attenuation, TGC, coupling, reverberation, noise, log compression (LUT) for one row
-__attribute__((target_clones("avx512f", "avx2", "default"), optimize("no-trapping-math"))) void outputRow(const OutputRowArgs& a) {
-  const int W = a.W;
-  const float* __restrict iq = a.iq;
-  const float* __restrict nr = a.nr;
-  const float* __restrict ni = a.ni;
-  const float* __restrict st = a.step;
-  const float* __restrict cpl = a.col_cpl;
-  const float* __restrict tex = a.rev_tex;
-  float* __restrict col_att = a.col_att;
-  float* __restrict pw = a.pw;
-  const float gain = a.gain, tgc = a.tgc;
+// power of one row after attenuation, TGC, coupling, reverberation and noise; col_att advances
+// by this row's transmission (restrict parameters: the loop vectorises)
+__attribute__((target_clones("avx512f", "avx2", "default"))) void powerRow(
+    int W, const float* __restrict iq, float gain, float tgc, const float* __restrict nr, const float* __restrict ni,
+    float rev_c, float rev_u, const float* __restrict tex, const float* __restrict cpl, const float* __restrict st,
+    float* __restrict col_att, float* __restrict pw) {
   for (int j = 0; j < W; ++j) {
     const float g = col_att[j] * gain;
-    const float rev = tgc * tex[j] * (a.rev_c * cpl[j] + a.rev_u * (1.0f - cpl[j]));
+    const float rev = tgc * tex[j] * (rev_c * cpl[j] + rev_u * (1.0f - cpl[j]));
     const float re = iq[2 * j] * g + nr[j] * tgc + rev;
     const float im = iq[2 * j + 1] * g + ni[j] * tgc;
     pw[j] = re * re + im * im;
     col_att[j] *= st[j];
   }
+}
+
+// attenuation, TGC, coupling, reverberation, noise, log compression (LUT) for one row
+void outputRow(const OutputRowArgs& a) {
+  const int W = a.W;
+  const float* pw = a.pw;
+  powerRow(W, a.iq, a.gain, a.tgc, a.nr, a.ni, a.rev_c, a.rev_u, a.rev_tex, a.col_cpl, a.step, a.col_att, a.pw);
   const uint8_t* __restrict lut = a.lut;
   uint8_t* __restrict img = a.img;
   for (int j = 0; j < W; ++j) {
@@ -861,8 +922,7 @@ void UltrasoundSimulator::applyReflectivity() {
   for (int r = 0; r < HF_ + 2 * PADF_; ++r) {
     const int i = std::clamp((r - PADF_) / OS_ - (r < PADF_ ? 1 : 0), 0, H_ - 1);
     if (i != built) {
-      const float* rf = &refl_[static_cast<size_t>(i) * W_];
-      for (int m = 0; m < stride_; ++m) reflx_[2 * m] = reflx_[2 * m + 1] = rf[std::clamp(m - KL_, 0, W_ - 1)];
+      expandRow(W_, KL_, stride_, &refl_[static_cast<size_t>(i) * W_], reflx_.data());
       built = i;
     }
     scaleRow(n, reflx_.data(), &fgrid_[static_cast<size_t>(r) * n]);
