@@ -265,6 +265,7 @@ void readOutput(const Config& o, OutputSpec& x) {
   x.camera_width = static_cast<int>(o.getInt("camera_width", x.camera_width, 16, 1280));
   x.camera_height = static_cast<int>(o.getInt("camera_height", x.camera_height, 16, 960));
   x.operator_trace_hz = o.getDouble("operator_trace_hz", x.operator_trace_hz, 0.0, 1000.0);
+  x.preview_eval_hz = o.getDouble("preview_eval_hz", x.preview_eval_hz, 0.0, 1000.0);
 }
 
 Scenario read(const Config& c, const std::string& source) {

@@ -136,6 +136,9 @@ struct OutputSpec {
   int camera_width = 320, camera_height = 240;
   /// Rows per second of operator_trace.tsv (teleop: the operator's step and state); 0: none.
   double operator_trace_hz = 2.0;
+  /// Teleop: preview evaluations per second against the simulator's true image at the commanded
+  /// pose (summary preview_ncc_*; evaluation only, no operator sees it); 0: none.
+  double preview_eval_hz = 2.0;
 };
 
 struct Scenario {

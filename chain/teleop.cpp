@@ -39,10 +39,11 @@ namespace {
 struct PreviewEval {
   sim::World* world;
   sim::UltrasoundSimulator* us;
+  RateTimer timer;  ///< output.preview_eval_hz (each evaluation renders one true image)
   double ncc = 0, ncc_raw = 0, cov = 0;
   uint64_t n = 0;
-  void operator()(utime_t, const Iso& sTu, const cv::Mat& preview, const cv::Mat& mask, double coverage, bool teleop) {
-    if (!teleop || coverage <= 0.5 || !world->contact().in_contact) return;
+  void operator()(utime_t t, const Iso& sTu, const cv::Mat& preview, const cv::Mat& mask, double coverage, bool teleop) {
+    if (!teleop || coverage <= 0.5 || !world->contact().in_contact || !timer.due(t)) return;
     sim::UltrasoundInput in = sim::ultrasoundInputFromWorld(*world, 0);
     in.wTu = world->wTs() * sTu;
     const cv::Mat truth = us->simulate(in).image;
@@ -134,7 +135,7 @@ void TeleopRun::buildExpert() {
     rec_ = std::make_unique<expert::ConsoleRecorder>(consoleRecorderConfig(s_, out_));
   expert_ = std::make_unique<ExpertStation>(T, p_.expert, link_->expert(), clock_, *device_, *op_, rec_.get());
   eval_us_ = std::make_unique<sim::UltrasoundSimulator>(p_.rig->world().phantom());
-  eval_ = PreviewEval{&p_.rig->world(), eval_us_.get()};
+  eval_ = PreviewEval{&p_.rig->world(), eval_us_.get(), RateTimer(s_.output.preview_eval_hz)};
   expert_->setPreviewHook([this](utime_t t, const Iso& sTu, const cv::Mat& p, const cv::Mat& m, double c, bool on) {
     eval_(t, sTu, p, m, c, on);
   });

@@ -53,6 +53,7 @@ std::map<std::string, std::string> structDefaults() {
       {"goal.force_gain_m_per_ns", num(d.force_gain_m_per_ns)}, {"goal.max_press_depth_m", num(d.max_press_depth_m)},
       {"output.frames", "true"}, {"output.video", "true"}, {"output.lcm_log", "true"}, {"output.state_csv", "true"},
       {"output.operator_trace_hz", num(d.output.operator_trace_hz)},
+      {"output.preview_eval_hz", num(d.output.preview_eval_hz)},
       {"teleop.mode", "`" + t.mode + "`"}, {"teleop.duration_s", num(t.duration_s)},
       {"teleop.delay_s", num(t.link.delay_s)}, {"teleop.jitter_s", num(t.link.jitter_s)},
       {"teleop.loss", num(t.link.loss)}, {"teleop.burst", num(t.link.burst)},
