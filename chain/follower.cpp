@@ -2,6 +2,7 @@
 
 #include <filesystem>
 #include <memory>
+#include <sstream>
 
 #include "controllers/ik.hpp"
 
@@ -95,26 +96,45 @@ Follower::Follower(const Scenario& s, const Models& m, const RigOptions& opt) : 
     sc.surface_half_extent = g.half_extent;
   };
   if (s.controller == "cartesian_impedance") {
-    auto cfg = s.cartesianConfig();
-    guarded(cfg.safety);  // the same motion guards and force cap as Algorithm 1
-    cfg.surface_normal = (wc.wTs.inverse().linear() * m.phantom->wTp.linear()).col(2);
-    for (int i = 0; i < 7; ++i) cfg.q_rest[i] = wc.initial_q[i];
-    cart_ = std::make_unique<ctrl::CartesianImpedanceController>(*kin_, robot_->model(), cfg);
+    cart_cfg_ = s.cartesianConfig();
+    guarded(cart_cfg_->safety);  // the same motion guards and force cap as Algorithm 1
+    cart_cfg_->surface_normal = (wc.wTs.inverse().linear() * m.phantom->wTp.linear()).col(2);
+    for (int i = 0; i < 7; ++i) cart_cfg_->q_rest[i] = wc.initial_q[i];
+  } else {
+    alg1_cfg_ = s.algorithm1Config();
+    guarded(alg1_cfg_->safety);
+  }
+  makeController();
+}
+
+void Follower::makeController() {
+  alg1_.reset();
+  cart_.reset();
+  if (cart_cfg_) {
+    cart_ = std::make_unique<ctrl::CartesianImpedanceController>(*kin_, robot_->model(), *cart_cfg_);
     callback_ = cart_->callback();
   } else {
-    auto cfg = s.algorithm1Config();
-    guarded(cfg.safety);
-    alg1_ = std::make_unique<ctrl::JointImpedanceController>(*kin_, robot_->model(), cfg);
+    alg1_ = std::make_unique<ctrl::JointImpedanceController>(*kin_, robot_->model(), *alg1_cfg_);
     callback_ = alg1_->callback();
   }
 }
 
 void Follower::submitGoal(utime_t utime, const Eigen::Isometry3d& sTf, int64_t tag) {
+  if (recovering_) {
+    ++replaced_.goals_dropped_recovering;
+    return;
+  }
   if (alg1_) alg1_->submitGoal(utime, sTf, tag);
   if (cart_) cart_->submitGoal(utime, sTf, tag);
 }
 
 int64_t Follower::goalTag() const { return alg1_ ? alg1_->goalTag() : cart_->goalTag(); }
+
+void accumulateContact(const sim::ContactState& c, FollowerFigures& f) {
+  f.max_contact_force_n = std::max(f.max_contact_force_n, c.force_w.norm());
+  f.max_normal_force_n = std::max(f.max_normal_force_n, c.normal_force_n);
+  f.max_indentation_m = std::max(f.max_indentation_m, c.indentation_m);
+}
 
 double forceReflexThreshold(double force_limit_n) {
   return force_limit_n + 0.5 * std::max(0.1 * force_limit_n, 1.0);
@@ -131,15 +151,60 @@ SurfaceGuard surfaceGuard(const sim::PhantomSpec& ph, const Eigen::Isometry3d& w
 
 bool Follower::step() {
   if (!reflex_.empty()) return false;
-  try {
-    robot_->controlOnce(callback_);
-  } catch (const ctrl::ControlException& e) {
-    reflex_ = e.what();
+  // a recovered robot steps in the same period (bounded: every reflex uses up one recovery)
+  for (;;) {
+    try {
+      robot_->controlOnce(callback_);
+      break;
+    } catch (const ctrl::ControlException& e) {
+      if (!recoverFrom(e.what())) return false;
+    }
+  }
+  if (recovering_) updateRecovery();
+  return reflex_.empty();
+}
+
+const ctrl::SafetyConfig& Follower::safetyConfig() const {
+  return alg1_cfg_ ? alg1_cfg_->safety : cart_cfg_->safety;
+}
+
+bool Follower::recoverFrom(const std::string& why) {
+  const ctrl::SafetyConfig& sc = safetyConfig();
+  const uint64_t done = replaced_.reflex_recoveries;
+  if (done >= static_cast<uint64_t>(std::max(0, sc.max_reflex_recoveries))) {
+    reflex_ = done == 0 ? why : why + " (after " + std::to_string(done) + " recoveries, the maximum)";
     return false;
   }
+  replaced_ += alg1_ ? alg1_->counters() : cart_->counters();  // they stay in the totals
+  ++replaced_.reflex_recoveries;
+  last_reflex_ = why;
+  robot_->recover();
+  makeController();  // starts from the measured state and holds there
+  recovering_ = true;
+  recovering_s_ = quiet_s_ = 0.0;
   return true;
 }
 
-ctrl::SafetyCounters Follower::counters() const { return alg1_ ? alg1_->counters() : cart_->counters(); }
+void Follower::updateRecovery() {
+  const ctrl::SafetyConfig& sc = safetyConfig();
+  const double dt = robot_->config().control_period_s;
+  const double f = robot_->lastState().O_F_ext_hat_K.head<3>().norm();
+  recovering_s_ += dt;
+  quiet_s_ = f < sc.force_limit_n ? quiet_s_ + dt : 0.0;
+  if (quiet_s_ >= sc.reflex_quiet_s) {
+    recovering_ = false;  // re-armed: the next goal is re-approached from here
+  } else if (recovering_s_ > sc.reflex_recovery_timeout_s) {
+    std::ostringstream os;
+    os << "reflex recovery: contact force " << f << " N still above the limit "
+       << sc.force_limit_n << " N " << sc.reflex_recovery_timeout_s << " s after: " << last_reflex_;
+    reflex_ = os.str();
+  }
+}
+
+ctrl::SafetyCounters Follower::counters() const {
+  ctrl::SafetyCounters c = alg1_ ? alg1_->counters() : cart_->counters();
+  c += replaced_;
+  return c;
+}
 
 }  // namespace vhmmt::chain

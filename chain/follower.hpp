@@ -11,6 +11,7 @@
 #include <string>
 
 #include "chain/spec.hpp"
+#include "chain/summary.hpp"
 #include "controllers/cartesian_impedance.hpp"
 #include "controllers/joint_impedance.hpp"
 #include "sim/robot.hpp"
@@ -45,15 +46,25 @@ class Follower {
   void submitGoal(utime_t utime, const Eigen::Isometry3d& sTf, int64_t tag = -1);
   /// The tag of the goal the control loop is executing (-1: none yet).
   int64_t goalTag() const;
-  /// One control period. Returns false (and sets reflex()) if the robot stopped the motion.
+  /// One control period. After a robot reflex the rig recovers automatically (the policy of
+  /// SafetyConfig::max_reflex_recoveries): the robot's error recovery, a fresh controller
+  /// holding compliantly from the measured pose, goals ignored until the force has been below
+  /// the limit for reflex_quiet_s. Returns false (and sets reflex() to the cause) once the
+  /// policy gives up: one reflex too many, or no quiet within reflex_recovery_timeout_s.
   bool step();
+  /// True while recovering from a reflex (goals are dropped and counted).
+  bool recovering() const { return recovering_; }
 
   sim::World& world() { return *world_; }
   const sim::World& world() const { return *world_; }
   sim::Robot& robot() { return *robot_; }
   const ctrl::Kinematics& kinematics() const { return *kin_; }
+  /// The controller's counters, those of controllers replaced by recoveries included.
   ctrl::SafetyCounters counters() const;
+  const ctrl::SafetyConfig& safetyConfig() const;
   const std::string& reflex() const { return reflex_; }
+  /// The last reflex the rig recovered from ("" if none).
+  const std::string& lastRecoveredReflex() const { return last_reflex_; }
   utime_t now() const { return world_->timeUs(); }
   Eigen::Isometry3d sTw() const { return world_->wTs().inverse(); }
   /// Probe pose the given flange goal corresponds to (world frame): wTs sTf fTu.
@@ -65,11 +76,24 @@ class Follower {
   std::shared_ptr<const ctrl::Kinematics> kin_;
   std::unique_ptr<sim::World> world_;
   std::unique_ptr<sim::Robot> robot_;
+  void makeController();                     // a fresh controller from the configs below
+  bool recoverFrom(const std::string& why);   // false: the recovery policy gives up
+  void updateRecovery();                      // quiet time while recovering
+
+  std::optional<ctrl::JointImpedanceConfig> alg1_cfg_;
+  std::optional<ctrl::CartesianImpedanceConfig> cart_cfg_;
   std::unique_ptr<ctrl::JointImpedanceController> alg1_;
   std::unique_ptr<ctrl::CartesianImpedanceController> cart_;
   ctrl::ControlCallback callback_;
-  std::string reflex_;
+  std::string reflex_, last_reflex_;
+  ctrl::SafetyCounters replaced_;  // counters of the controllers replaced by a recovery
+  bool recovering_ = false;
+  double recovering_s_ = 0.0, quiet_s_ = 0.0;
 };
+
+/// The contact figures of one control cycle: peak |F| (max_contact_force_n, as the force limit
+/// and the reflex measure it), peak normal force, peak indentation.
+void accumulateContact(const sim::ContactState& c, FollowerFigures& f);
 
 /// The robot's contact-force reflex (libfranka-like) above the controller's limit: the cap holds
 /// the force at the limit, the reflex stops the motion if it ever is exceeded by this margin.

@@ -97,8 +97,7 @@ bool FollowerStation::step(utime_t now) {
 void FollowerStation::accumulate() {
   ++fig_.control_cycles;
   const sim::ContactState& c = rig_.world().contact();
-  fig_.max_contact_force_n = std::max(fig_.max_contact_force_n, c.normal_force_n);
-  fig_.max_indentation_m = std::max(fig_.max_indentation_m, c.indentation_m);
+  accumulateContact(c, fig_);
 }
 
 void FollowerStation::publishState(utime_t tn) {

@@ -106,8 +106,7 @@ class ScriptedRun {
     ++fig_.control_cycles;
     const sim::World& w = f_.world();
     const sim::ContactState& c = w.contact();
-    fig_.max_contact_force_n = std::max(fig_.max_contact_force_n, c.normal_force_n);
-    fig_.max_indentation_m = std::max(fig_.max_indentation_m, c.indentation_m);
+    accumulateContact(c, fig_);
     track_.add(w.probePose().translation() - goal_w_, w.phantomPose().linear().col(2), c, force_target_, fig_);
   }
 

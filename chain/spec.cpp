@@ -146,6 +146,11 @@ void readSafety(const Config& sf, ctrl::SafetyConfig& sc) {
   sc.goal_timeout_s = sf.getDouble("goal_timeout_s", sc.goal_timeout_s, 0.0, 60.0);
   sc.max_goal_jump_m = sf.getDouble("max_goal_jump_m", sc.max_goal_jump_m, 0.0, 2.0);
   sc.joint_margin_rad = sf.getDouble("joint_margin_rad", sc.joint_margin_rad, 0.0, 0.5);
+  sc.max_reflex_recoveries =
+      static_cast<int>(sf.getInt("max_reflex_recoveries", sc.max_reflex_recoveries, 0, 1000));
+  sc.reflex_quiet_s = sf.getDouble("reflex_quiet_s", sc.reflex_quiet_s, 0.0, 60.0);
+  sc.reflex_recovery_timeout_s =
+      sf.getDouble("reflex_recovery_timeout_s", sc.reflex_recovery_timeout_s, 0.01, 600.0);
 }
 
 void readSweep(const Config& sw, SweepSpec& x) {

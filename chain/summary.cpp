@@ -17,11 +17,14 @@ nlohmann::json safetyJson(const ctrl::SafetyCounters& sc) {
           {"torque_rate_clips", sc.torque_rate_clips}, {"force_limit_cycles", sc.force_limit_cycles},
           {"nonfinite_commands", sc.nonfinite_commands}, {"rejected_guard", sc.rejected_guard},
           {"force_cap_cycles", sc.force_cap_cycles}, {"approach_brake_cycles", sc.approach_brake_cycles},
-          {"reapproaches", sc.reapproaches}};
+          {"reapproaches", sc.reapproaches}, {"tracking_reapproaches", sc.tracking_reapproaches},
+          {"reflex_recoveries", sc.reflex_recoveries},
+          {"goals_dropped_recovering", sc.goals_dropped_recovering}};
 }
 
 void putFollower(nlohmann::json& j, const FollowerFigures& f) {
   j["max_contact_force_n"] = f.max_contact_force_n;
+  j["max_normal_force_n"] = f.max_normal_force_n;
   j["mean_press_force_n"] = f.mean_press_force_n;
   j["max_indentation_m"] = f.max_indentation_m;
   j["tracking_rms_m"] = f.tracking_rms_m;

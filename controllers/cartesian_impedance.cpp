@@ -50,7 +50,9 @@ SafetyCounters CartesianImpedanceController::counters() const { return c_; }
 
 void CartesianImpedanceController::consider(const Goal& g, const Eigen::Isometry3d& sTf,
                                             int64_t now) {
-  const Safety::GoalVerdict v = safety_.checkGoal(g.utime, g.sTf, sTf, now, nullptr);
+  // a jump is a break in the goal stream: from the previous accepted goal (else the flange)
+  const Eigen::Isometry3d& ref = have_stream_ref_ ? stream_ref_ : sTf;
+  const Safety::GoalVerdict v = safety_.checkGoal(g.utime, g.sTf, ref, now, nullptr);
   safety_.count(v, c_);
   if (v != Safety::GoalVerdict::kAccept) return;
   if (!safety_.guardGoal(g.sTf, kin_.fTu(), nullptr)) {
@@ -58,7 +60,8 @@ void CartesianImpedanceController::consider(const Goal& g, const Eigen::Isometry
     return;
   }
   ++c_.goals_accepted;
-  goal_ = g.sTf;
+  stream_ref_ = goal_ = g.sTf;
+  have_stream_ref_ = true;
   goal_tag_ = g.tag;
   last_goal_us_ = now;
   tel_.holding = false;

@@ -87,6 +87,8 @@ class CartesianImpedanceController {
   NewestQueue<Goal> queue_;
   bool initialized_ = false;
   Eigen::Isometry3d goal_ = Eigen::Isometry3d::Identity();      // accepted goal
+  Eigen::Isometry3d stream_ref_ = Eigen::Isometry3d::Identity();  // last accepted (jump reference)
+  bool have_stream_ref_ = false;
   Eigen::Isometry3d filtered_ = Eigen::Isometry3d::Identity();  // filtered goal
   int64_t last_goal_us_ = 0;
   int64_t goal_tag_ = -1;

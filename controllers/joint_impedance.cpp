@@ -83,7 +83,10 @@ void JointImpedanceController::processGoal(const GoalIn& g) {
     ++c_no_state_;
     return;
   }
-  const Safety::GoalVerdict v = safety_.checkGoal(g.utime, g.sTf, kin_.forward(q_m), now, nullptr);
+  // a jump is a break in the goal stream: measured from the previous accepted goal, not from
+  // where the robot is (a robot held back re-approaches instead of rejecting every goal)
+  const Eigen::Isometry3d ref = have_stream_ref_ ? stream_ref_ : kin_.forward(q_m);
+  const Safety::GoalVerdict v = safety_.checkGoal(g.utime, g.sTf, ref, now, nullptr);
   switch (v) {
     case Safety::GoalVerdict::kInvalid: ++c_invalid_; return;
     case Safety::GoalVerdict::kStale: ++c_stale_; return;
@@ -109,6 +112,8 @@ void JointImpedanceController::processGoal(const GoalIn& g) {
     return;
   }
   ++c_accepted_;
+  stream_ref_ = g.sTf;
+  have_stream_ref_ = true;
   prev_solution_ = r.q;
   have_prev_solution_ = true;
   JointGoal jg;
@@ -132,15 +137,38 @@ void JointImpedanceController::startReapproach(const Vec7& q_new) {
   // far from the goal in use (the trajectory itself may sit off it by the force back-off)
   const bool far = (q_new - q_goal_).cwiseAbs().maxCoeff() > sc.reapproach_threshold_rad;
   if (!(tel_.holding || far) || tel_.reapproach) return;
+  slowDown();
+}
+
+bool JointImpedanceController::slowDown() {
+  const SafetyConfig& sc = cfg_.safety;
   const JointMotionLimits slow = cfg_.otg_limits.scaled(sc.reapproach_scale, sc.reapproach_scale,
                                                         sc.reapproach_scale);
   // only from (nearly) rest: the OTG limits must contain the current state
   if ((otg_in_.current_velocity.cwiseAbs() - slow.v_max).maxCoeff() > 0 ||
       (otg_in_.current_acceleration.cwiseAbs() - slow.a_max).maxCoeff() > 0)
-    return;
+    return false;
   tel_.reapproach = true;
   otg_in_.limits = slow;
   ++c2_.reapproaches;
+  return true;
+}
+
+void JointImpedanceController::restartAtMeasured(const RobotState& s) {
+  const SafetyConfig& sc = cfg_.safety;
+  if (!(sc.reapproach_tracking_rad > 0) || sc.reapproach_scale <= 0 || sc.reapproach_scale >= 1 ||
+      !((otg_in_.current_position - s.q).cwiseAbs().maxCoeff() > sc.reapproach_tracking_rad))
+    return;
+  // the trajectory restarts where the robot is, at most at the re-approach speed
+  const Vec7 v_slow = sc.reapproach_scale * cfg_.otg_limits.v_max;
+  otg_in_.current_position = s.q;
+  otg_in_.current_velocity =
+      s.dq.allFinite() ? Vec7(s.dq.cwiseMax(-v_slow).cwiseMin(v_slow)) : Vec7(Vec7::Zero());
+  otg_in_.current_acceleration.setZero();
+  q_last_ = s.q;
+  ++c2_.tracking_reapproaches;
+  tel_.reapproach = false;
+  slowDown();
 }
 
 SafetyCounters JointImpedanceController::counters() const {
@@ -241,6 +269,7 @@ Torques JointImpedanceController::update(const RobotState& s, double period_s) {
     v_goal_.setZero();
   }
   if (1e-6 * double(now - last_goal_us_) > cfg_.feedforward_timeout_s) v_goal_.setZero();
+  restartAtMeasured(s);  // held back or slowed down: never wind the spring up into a jump
   // ---- force limit: compliant back-off of the goal along the contact force ----
   Vec7 target = q_goal_;
   const Eigen::Vector3d off = safety_.updateBackoff(s.O_F_ext_hat_K.head<3>(), dt, c2_);

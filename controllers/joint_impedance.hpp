@@ -140,6 +140,8 @@ class JointImpedanceController {
   void processGoal(const GoalIn& g);  // thread 1 body for one goal
   void ikThread();
   void startReapproach(const Vec7& q_new);  // thread 2: limited-velocity approach of a far goal
+  bool slowDown();  // thread 2: OTG limits scaled by reapproach_scale (false: moving too fast)
+  void restartAtMeasured(const RobotState& s);  // thread 2: robot far from the trajectory
 
   Kinematics kin_;
   const ModelInterface& model_;
@@ -164,9 +166,11 @@ class JointImpedanceController {
   std::atomic<bool> running_{false};
   std::thread thread_;
 
-  // thread-1 state: previous IK solution
+  // thread-1 state: previous IK solution, previous accepted goal (the jump reference)
   Vec7 prev_solution_ = Vec7::Zero();
   bool have_prev_solution_ = false;
+  Eigen::Isometry3d stream_ref_ = Eigen::Isometry3d::Identity();
+  bool have_stream_ref_ = false;
 
   // lockstep delay line (thread 1 output not yet released)
   std::deque<JointGoal> delay_;

@@ -3,6 +3,7 @@
 #include <Eigen/Cholesky>
 #include <cmath>
 #include <sstream>
+#include <utility>
 
 #include "controllers/kinematics.hpp"
 
@@ -17,12 +18,31 @@ std::string SafetyCounters::summary() const {
      << ", torque rate " << torque_rate_clips << "; force-limit cycles " << force_limit_cycles
      << "; non-finite commands " << nonfinite_commands << "; guard " << rejected_guard
      << "; force-cap cycles " << force_cap_cycles << ", approach brakes " << approach_brake_cycles
-     << ", re-approaches " << reapproaches;
+     << ", re-approaches " << reapproaches << " (" << tracking_reapproaches
+     << " held back); reflex recoveries " << reflex_recoveries << " (" << goals_dropped_recovering
+     << " goals dropped meanwhile)";
   return os.str();
 }
 
+SafetyCounters& SafetyCounters::operator+=(const SafetyCounters& o) {
+  for (auto [a, b] : {std::pair{&goals_received, o.goals_received}, {&goals_accepted, o.goals_accepted},
+                      {&rejected_invalid, o.rejected_invalid}, {&rejected_stale, o.rejected_stale},
+                      {&rejected_no_state, o.rejected_no_state}, {&rejected_jump, o.rejected_jump},
+                      {&rejected_ik, o.rejected_ik}, {&watchdog_holds, o.watchdog_holds},
+                      {&velocity_clips, o.velocity_clips}, {&joint_margin_clips, o.joint_margin_clips},
+                      {&torque_clips, o.torque_clips}, {&torque_rate_clips, o.torque_rate_clips},
+                      {&force_limit_cycles, o.force_limit_cycles}, {&nonfinite_commands, o.nonfinite_commands},
+                      {&feedforward_stops, o.feedforward_stops}, {&rejected_guard, o.rejected_guard},
+                      {&force_cap_cycles, o.force_cap_cycles}, {&approach_brake_cycles, o.approach_brake_cycles},
+                      {&reapproaches, o.reapproaches}, {&tracking_reapproaches, o.tracking_reapproaches},
+                      {&reflex_recoveries, o.reflex_recoveries},
+                      {&goals_dropped_recovering, o.goals_dropped_recovering}})
+    *a += b;
+  return *this;
+}
+
 Safety::GoalVerdict Safety::checkGoal(int64_t goal_utime, const Eigen::Isometry3d& g,
-                                      const Eigen::Isometry3d& sTf, int64_t now_us,
+                                      const Eigen::Isometry3d& sTf_ref, int64_t now_us,
                                       std::string* why) const {
   const Eigen::Matrix3d R = g.linear();
   const double orth = (R.transpose() * R - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff();
@@ -48,14 +68,14 @@ Safety::GoalVerdict Safety::checkGoal(int64_t goal_utime, const Eigen::Isometry3
     }
   }
   if (cfg_.max_goal_jump_m > 0 || cfg_.max_goal_jump_rad > 0) {
-    const Vec6 e = poseError(g, sTf);
+    const Vec6 e = poseError(g, sTf_ref);
     const double dp = e.head<3>().norm(), dr = e.tail<3>().norm();
     if ((cfg_.max_goal_jump_m > 0 && dp > cfg_.max_goal_jump_m) ||
         (cfg_.max_goal_jump_rad > 0 && dr > cfg_.max_goal_jump_rad)) {
       if (why) {
         std::ostringstream os;
         os << "goal at t=" << goal_utime << " us jumps " << dp << " m / " << dr
-           << " rad from the current pose (max " << cfg_.max_goal_jump_m << " m / "
+           << " rad from the jump reference (max " << cfg_.max_goal_jump_m << " m / "
            << cfg_.max_goal_jump_rad << " rad)";
         *why = os.str();
       }

@@ -36,7 +36,9 @@ struct SafetyConfig {
   double goal_timeout_s = 0.5;
   /// While holding, the stiffness is multiplied by this (compliant hold).
   double hold_stiffness_scale = 0.5;
-  /// Goals farther than this from the current flange pose are rejected (m, rad); <= 0 disables.
+  /// Goals farther than this from the jump reference are rejected (m, rad); <= 0 disables. The
+  /// controllers pass the previous accepted goal (a break in the goal stream), or the flange
+  /// pose before the first goal: a robot held back behind its goals is no reason to reject them.
   double max_goal_jump_m = 0.15;
   double max_goal_jump_rad = 1.0;
 
@@ -95,6 +97,21 @@ struct SafetyConfig {
   /// limits scaled by reapproach_scale, until reached.
   double reapproach_threshold_rad = 0.05;
   double reapproach_scale = 0.1;
+  /// Algorithm 1: a measured configuration farther than reapproach_tracking_rad (joint
+  /// inf-norm) from the trajectory (the robot was held or slowed down) restarts the trajectory
+  /// at the measured state and re-approaches the goal with limited velocity: the impedance
+  /// spring never winds up into a jump.
+  double reapproach_tracking_rad = 0.1;
+
+  // ---- reflex recovery (chain::Follower; libfranka's automaticErrorRecovery) ----
+  /// After a robot reflex the follower recovers automatically, at most max_reflex_recoveries
+  /// times per run (0: the first reflex ends the run): a fresh controller holds compliantly
+  /// from the measured pose and ignores goals until |F| has stayed below force_limit_n for
+  /// reflex_quiet_s; then it takes goals again (re-approached with limited velocity). Not quiet
+  /// within reflex_recovery_timeout_s, or one reflex too many: the run ends with the cause.
+  int max_reflex_recoveries = 3;
+  double reflex_quiet_s = 0.5;
+  double reflex_recovery_timeout_s = 5.0;
 };
 
 struct SafetyCounters {
@@ -103,7 +120,7 @@ struct SafetyCounters {
   uint64_t rejected_invalid = 0;      ///< non-finite or non-rotation goals
   uint64_t rejected_stale = 0;        ///< older than goal_max_age_s (includes rejected_no_state)
   uint64_t rejected_no_state = 0;     ///< arrived before the first control cycle (no q_m yet)
-  uint64_t rejected_jump = 0;         ///< too far from the current pose
+  uint64_t rejected_jump = 0;         ///< too far from the previous accepted goal
   uint64_t rejected_ik = 0;           ///< IK found no solution (the last goal is kept)
   uint64_t watchdog_holds = 0;        ///< times the watchdog started a hold
   uint64_t velocity_clips = 0;        ///< cycles where dq_d was saturated
@@ -117,7 +134,12 @@ struct SafetyCounters {
   uint64_t force_cap_cycles = 0;      ///< cycles where the torque-level force cap acted
   uint64_t approach_brake_cycles = 0; ///< cycles where the inward speed was braked
   uint64_t reapproaches = 0;          ///< goals approached with limited velocity
+  uint64_t tracking_reapproaches = 0; ///< trajectory restarted at the measured (held-back) state
+  uint64_t reflex_recoveries = 0;     ///< reflexes recovered from (chain::Follower)
+  uint64_t goals_dropped_recovering = 0;  ///< goals ignored while recovering from a reflex
   std::string summary() const;
+  /// Adds every counter of `o` (the counters of a controller that was replaced).
+  SafetyCounters& operator+=(const SafetyCounters& o);
 };
 
 /// Stateless checks and stateful limiters. Not thread-safe (one per control loop), except
@@ -127,10 +149,11 @@ class Safety {
   explicit Safety(SafetyConfig cfg = {}) : cfg_(std::move(cfg)) {}
 
   enum class GoalVerdict { kAccept, kInvalid, kStale, kJump, kGuard };
-  /// Check a goal sTf_goal stamped goal_utime against the robot time now_us and the current
-  /// flange pose sTf. Does not count (the caller counts via count()).
+  /// Check a goal sTf_goal stamped goal_utime against the robot time now_us and the jump
+  /// reference sTf_ref (the previous accepted goal, else the flange pose). Does not count (the
+  /// caller counts via count()).
   GoalVerdict checkGoal(int64_t goal_utime, const Eigen::Isometry3d& sTf_goal,
-                        const Eigen::Isometry3d& sTf, int64_t now_us, std::string* why) const;
+                        const Eigen::Isometry3d& sTf_ref, int64_t now_us, std::string* why) const;
   void count(GoalVerdict v, SafetyCounters& c) const;
   /// Motion guards on a goal flange pose sTf_goal whose probe face is sTf_goal * fTu: surface
   /// plane penetration, floor, reach, base keep-out. Returns true if the goal passes.

@@ -1,5 +1,6 @@
 #include "sim/robot.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <sstream>
 
@@ -164,10 +165,13 @@ bool Robot::controlOnce(const ctrl::ControlCallback& callback) {
   sample();
   if (cfg_.force_reflex_n > 0) {
     const double f = state_.O_F_ext_hat_K.head<3>().norm();
-    if (!(f <= cfg_.force_reflex_n)) {
+    if (f <= cfg_.force_reflex_n) recovery_force_n_ = 0.0;  // relieved: the normal threshold again
+    const double thr = recovery_force_n_ > 0
+                           ? std::max(cfg_.force_reflex_n, recovery_force_n_ * (1.0 + cfg_.recovery_force_margin))
+                           : cfg_.force_reflex_n;
+    if (!(f <= thr)) {
       std::ostringstream os;
-      os << "reflex: cartesian_reflex: contact force " << f << " N above the threshold "
-         << cfg_.force_reflex_n << " N";
+      os << "reflex: cartesian_reflex: contact force " << f << " N above the threshold " << thr << " N";
       stop(os.str());
     }
   }

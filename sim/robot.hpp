@@ -8,6 +8,7 @@
 #pragma once
 
 #include <array>
+#include <cmath>
 #include <memory>
 #include <string>
 
@@ -26,6 +27,11 @@ struct RobotConfig {
   /// exceeds this (N) the robot stops the motion (ControlException naming the force and the
   /// threshold) and brakes: the joints are frozen where they are. <= 0 disables.
   double force_reflex_n = 0.0;
+  /// After recover() the contact reflex tolerates the force present at the recovery plus this
+  /// fraction of it (the first control cycle after the stop may still add a little) until the
+  /// force has fallen below force_reflex_n: a recovered robot may relieve the force it stopped
+  /// at, not press harder.
+  double recovery_force_margin = 0.05;
   /// Sensor noise on q (rad) and tau_J (Nm), std-dev; deterministic with the seed.
   double q_noise_rad = 0.0;
   double tau_noise_nm = 0.0;
@@ -51,10 +57,14 @@ class Robot : public ctrl::RobotInterface {
   /// Non-empty after a reflex: its message. A stopped robot stays braked (controlOnce throws).
   const std::string& reflex() const { return reflex_; }
   /// libfranka's automaticErrorRecovery(): clears the reflex; the next command starts afresh
-  /// (no torque-rate reference). The caller restarts its controller.
+  /// (no torque-rate reference). The caller restarts its controller. Until the contact force
+  /// is below force_reflex_n again, the reflex threshold is the force now times
+  /// 1 + recovery_force_margin (the stop left the probe pressed in).
   void recover() {
     reflex_.clear();
     have_last_ = false;
+    const double f = state_.O_F_ext_hat_K.head<3>().norm();
+    recovery_force_n_ = std::isfinite(f) ? f : 0.0;
   }
   /// Number of times torque/rate limiting clipped the command (limit_rate mode).
   uint64_t clippedCycles() const { return clipped_cycles_; }
@@ -76,6 +86,7 @@ class Robot : public ctrl::RobotInterface {
   uint64_t rng_state_;
   int substeps_ = 1;
   std::string reflex_;
+  double recovery_force_n_ = 0.0;  // force at the last recover() while still above the threshold
 };
 
 }  // namespace vhmmt::sim

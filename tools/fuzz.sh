@@ -36,7 +36,7 @@ export UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
 
 # fuzz_one TARGET: regressions, then the budgeted run; appends a row to the summary; rc 1 on failure
 fuzz_one() {
-  local t=$1 log="$B/fuzz_$1.log" secs=${SECONDS_PER_TARGET:-${BUDGET[$1]:-60}} rc=0
+  local t=$1 log="$B/fuzz_$1.log" secs=${SECONDS_PER_TARGET:-$2} maxlen=${FUZZ_MAX_LEN:-$3} rc=0
   mkdir -p "$B/corpus/$t"
   # every input that once crashed a target is replayed first (they are gtest regressions too)
   local regs
@@ -47,7 +47,7 @@ fuzz_one() {
   echo "fuzz: $t for up to $RUNS runs / $secs s"
   local t0=$SECONDS TIMEFORMAT='%U %S'
   # CPU time too: on a shared machine executions per CPU second is what the budget buys
-  if ! { time "$B/fuzz_$t" -runs="$RUNS" -max_total_time="$secs" -max_len="${FUZZ_MAX_LEN:-${MAXLEN[$t]:-512}}" \
+  if ! { time "$B/fuzz_$t" -runs="$RUNS" -max_total_time="$secs" -max_len="$maxlen" \
        -artifact_prefix="$B/crashes/${t}_" -print_final_stats=1 \
        "$B/corpus/$t" "tests/fuzz/corpus/$t" > "$log" 2>&1; } 2> "$B/cpu_$t.txt"; then
     echo "fuzz: $t FAILED (see $log and $B/crashes/)"; tail -30 "$log"; rc=1
@@ -65,22 +65,16 @@ fuzz_one() {
 }
 
 echo "target,executions,seconds,exec_per_s,cpu_s,exec_per_cpu_s,crash_files" > "$B/fuzz_summary.csv"
-# the targets in LANES lanes side by side (round robin), each lane one after the other
-pids=()
-
-for l in $(seq 0 $((LANES - 1))); do
-  mine=""
-  i=0
-  for t in $TARGETS; do
-    [ $((i % LANES)) -eq "$l" ] && mine="$mine $t"
-    i=$((i + 1))
-  done
-  [ -n "$mine" ] || continue
-  ( st=0; for t in $mine; do fuzz_one "$t" || st=1; done; exit $st ) &
-  pids+=($!)
-
-done
+# a work queue of LANES workers: the targets in the order given (longest first), each worker
+# taking the next one when its last is done, so both cores stay busy until the end
+export -f fuzz_one
+export B RUNS SECONDS_PER_TARGET FUZZ_MAX_LEN
 status=0
-for p in "${pids[@]}"; do wait "$p" || status=1; done
+for t in $TARGETS; do echo "$t ${BUDGET[$t]:-60} ${MAXLEN[$t]:-512}"; done |
+  xargs -P "$LANES" -L 1 bash -c 'fuzz_one "$@"' _ || status=1
 column -s, -t < "$B/fuzz_summary.csv" || cat "$B/fuzz_summary.csv"
+# report a target that stayed below RUNS executions in its time cap (not a failure: a loaded
+# machine buys fewer executions; crashes and sanitizer reports are the failures)
+awk -F, -v r="$RUNS" 'NR > 1 && $2 < r { printf "fuzz: %s reached %d of %d executions in its cap\n", $1, $2, r }' \
+  "$B/fuzz_summary.csv"
 exit $status

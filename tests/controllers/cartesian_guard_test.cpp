@@ -83,6 +83,7 @@ TEST(CartesianGuard, WithoutTheCapTheSamePressTripsTheReflex) {
   // until the robot's reflex stops it
   chain::Scenario s = cartesianScenario(10.0);
   s.safety.force_cap = false;
+  s.safety.max_reflex_recoveries = 0;  // the first reflex ends the run (no automatic recovery)
   chain::ForceLoop loop{s.force_gain_m_per_ns, s.max_press_depth_m};
   const PressRun r = drive(s, 4.0, [&](double, double fn) { return loop.update(40.0, fn, 0.01); });
   std::printf("cartesian, cap off: max %.2f N, reflex '%s'\n", r.max_force_n, r.reflex.c_str());

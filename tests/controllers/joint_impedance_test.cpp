@@ -6,6 +6,7 @@
 
 #include <atomic>
 #include <cmath>
+#include <cstdio>
 #include <thread>
 
 using namespace vhmmt::ctrl;
@@ -150,6 +151,56 @@ TEST(JointImpedance, WatchdogHoldsWhenGoalsStop) {
   c.submitGoal(r.s.time_us, kin().forward(r.s.q));
   for (int k = 0; k < 5; ++k) r.step(c);
   EXPECT_FALSE(c.telemetry().holding);
+}
+
+// A robot held back (e.g. by a hand or an obstacle) while its goal stream moves on 20 cm: the
+// goals are a continuous stream, so none is a jump (the jump is measured from the previous
+// accepted goal, not from the held robot). The trajectory never runs away from the held robot
+// by more than reapproach_tracking_rad (the impedance spring cannot wind up into a jump), and
+// once released the robot re-approaches the goals with the limited re-approach velocity.
+TEST(JointImpedance, AHeldBackRobotTakesItsGoalsAndReapproachesThemSlowly) {
+  FakeModel model;
+  const JointImpedanceConfig cfg = lockstepConfig();
+  JointImpedanceController c(kin(), model, cfg);
+  PerfectRobot r(start());
+  r.step(c);
+  Eigen::Isometry3d g = kin().forward(start());
+  const Vec7 q_held = r.s.q;
+  const double lead_max = cfg.safety.reapproach_tracking_rad + 0.01;
+  double lead = 0;  // how far the trajectory got from the held robot (rad, joint inf-norm)
+  for (int k = 0; k < 2000; ++k) {  // 2 s held; goals at 100 Hz, 0.1 m/s along y
+    g.translation().y() += 0.0001;
+    if (k % 10 == 0) c.submitGoal(r.s.time_us, g);
+    r.step(c);
+    lead = std::max(lead, (c.telemetry().q_n - q_held).cwiseAbs().maxCoeff());
+    r.s.q = q_held;  // held: the robot does not move
+    r.s.dq.setZero();
+  }
+  const SafetyCounters held = c.counters();
+  EXPECT_EQ(held.rejected_jump, 0u) << held.summary();
+  EXPECT_EQ(held.goals_accepted, held.goals_received);
+  EXPECT_LE(lead, lead_max);
+  EXPECT_GT(held.tracking_reapproaches, 0u);
+  // released: it converges on the last goal, the trajectory no faster than the re-approach
+  const Vec7 v_slow = cfg.safety.reapproach_scale * cfg.otg_limits.v_max;
+  double worst = 0;  // max over the joints of |dq_n| / v_slow while re-approaching
+  int k = 0, slow_cycles = 0;
+  Vec7 q_end_of_slow = r.s.q;
+  for (; k < 20000 && poseError(g, kin().forward(r.s.q)).head<3>().norm() > 1e-4; ++k) {
+    if (k % 10 == 0) c.submitGoal(r.s.time_us, g);  // the stream goes on, standing still
+    r.step(c);
+    if (!c.telemetry().reapproach) continue;
+    worst = std::max(worst, c.telemetry().dq_n.cwiseAbs().cwiseQuotient(v_slow).maxCoeff());
+    ++slow_cycles;
+    q_end_of_slow = c.telemetry().q_n;
+  }
+  std::printf("held back 20 cm: lead %.3f rad; converged in %.2f s, peak speed %.2f x the "
+              "re-approach speed; %s\n", lead, 1e-3 * k, worst, c.counters().summary().c_str());
+  EXPECT_LT(poseError(g, kin().forward(r.s.q)).head<3>().norm(), 1e-4);
+  EXPECT_LE(worst, 1.0 + 1e-6);
+  EXPECT_GT(slow_cycles, k / 2);  // most of the way at the re-approach speed ...
+  // ... and the full speed only for the last bit: within 0.2 reapproach_threshold_rad
+  EXPECT_LE((q_end_of_slow - r.s.q).cwiseAbs().maxCoeff(), 0.2 * cfg.safety.reapproach_threshold_rad + 1e-3);
 }
 
 TEST(JointImpedance, TorqueIsTheImpedanceLawPlusGravity) {

@@ -1,0 +1,129 @@
+// The follower rig (chain::Follower, Algorithm 1, MuJoCo) after a robot reflex: the patient
+// (the phantom) moves 1 cm up into the pressing probe, the contact force jumps past the reflex
+// threshold and the robot stops the motion. The rig must recover (libfranka's automatic error
+// recovery, a fresh controller holding compliantly from the measured pose, goals dropped until
+// the force has been below the limit for reflex_quiet_s), take goals again and go on pressing
+// within the limit; one reflex more than safety.max_reflex_recoveries ends the run with the cause.
+// The summary's max_contact_force_n is |F| (what the limit and the reflex measure).
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cstdio>
+#include <string>
+#include <vector>
+
+#include "chain/follower.hpp"
+
+using namespace vhmmt;
+
+namespace {
+double forceBound(double limit_n) { return limit_n + std::max(0.1 * limit_n, 1.0); }
+
+chain::Scenario pressScenario(const std::string& safety) {
+  return chain::parseScenario("safety: {force_limit_n: 10" + safety + "}\n"
+                              "goal:\n"
+                              "  waypoints:\n"
+                              "    - {t: 0, xyz: [0, 0, 0.01]}\n",
+                              "follower_recovery_test.yaml");
+}
+
+struct PressRun {
+  bool stopped = false;
+  double stop_t_s = -1;
+  std::string reflex;
+  ctrl::SafetyCounters counters;
+  chain::FollowerFigures fig;
+  double max_force_n = 0;            ///< |F| of the world's contact, every cycle
+  double max_force_rearmed_n = 0;    ///< the same once re-armed after the last bump
+  int64_t tags_after_bump = 0;       ///< distinct goals the controller used after the last bump
+  double first_bump_force_n = 0;     ///< |F| right after the first bump
+};
+
+/// Presses the centre of the top towards 6 N (the scripted force loop, goals at 100 Hz) for t_s;
+/// at each time in `bumps_s` the phantom jumps 1 cm up (and stays there).
+PressRun press(const chain::Scenario& s, double t_s, const std::vector<double>& bumps_s) {
+  const chain::Models m = chain::Models::load(s);
+  chain::Follower f(s, m);
+  const Eigen::Isometry3d sTp = f.sTw() * m.phantom->wTp;
+  Eigen::Isometry3d wTp = m.phantom->wTp;
+  chain::ForceLoop loop{s.force_gain_m_per_ns, s.max_press_depth_m};
+  PressRun r;
+  size_t next_bump = 0;
+  int64_t last_tag = -1;
+  for (int k = 0; k < int(t_s * 1000); ++k) {
+    const double t = 1e-3 * k;
+    if (next_bump < bumps_s.size() && t >= bumps_s[next_bump]) {
+      wTp.translation().z() += 0.01;
+      f.world().setPhantomPose(wTp);
+      ++next_bump;
+      r.tags_after_bump = 0;
+      r.max_force_rearmed_n = 0;
+    }
+    if (k % 10 == 0) {
+      Eigen::Isometry3d pTu = Eigen::Isometry3d::Identity();
+      pTu.linear() = chain::probeOrientation(Eigen::Vector3d::Zero());
+      pTu.translation().z() = 0.01 - loop.update(6.0, f.world().contact().normal_force_n, 0.01);
+      f.submitGoal(f.now(), sTp * pTu * f.kinematics().fTu().inverse(), k);
+    }
+    if (!f.step()) {
+      r.stopped = true;
+      r.stop_t_s = t;
+      break;
+    }
+    const double fn = f.world().contact().force_w.norm();
+    chain::accumulateContact(f.world().contact(), r.fig);
+    r.max_force_n = std::max(r.max_force_n, fn);
+    if (next_bump == 1 && r.first_bump_force_n == 0) r.first_bump_force_n = fn;
+    if (next_bump > 0 && !f.recovering()) {
+      r.max_force_rearmed_n = std::max(r.max_force_rearmed_n, fn);
+      if (f.goalTag() >= 0 && f.goalTag() != last_tag) ++r.tags_after_bump;
+    }
+    last_tag = f.goalTag();
+  }
+  r.reflex = f.reflex();
+  r.counters = f.counters();
+  return r;
+}
+}  // namespace
+
+TEST(FollowerRecovery, AReflexIsRecoveredAndThePressGoesOnWithinTheLimit) {
+  const chain::Scenario s = pressScenario("");
+  ASSERT_GE(s.safety.max_reflex_recoveries, 1);
+  const PressRun r = press(s, 5.0, {2.0});
+  std::printf("bump: |F| %.1f N after it, max %.1f N, %.1f N once re-armed; %s\n", r.first_bump_force_n,
+              r.max_force_n, r.max_force_rearmed_n, r.counters.summary().c_str());
+  EXPECT_FALSE(r.stopped) << "stopped at " << r.stop_t_s << " s: " << r.reflex;
+  EXPECT_EQ(r.reflex, "");
+  EXPECT_EQ(r.counters.reflex_recoveries, 1u);  // the bump did trip the reflex ...
+  EXPECT_GT(r.counters.goals_dropped_recovering, 0u);  // ... goals were dropped while quiet ...
+  EXPECT_GT(r.tags_after_bump, 50);  // ... and the robot took goals again afterwards
+  EXPECT_LE(r.max_force_rearmed_n, forceBound(s.safety.force_limit_n));
+  EXPECT_GT(r.max_force_rearmed_n, 3.0);  // pressing again
+}
+
+TEST(FollowerRecovery, OneReflexTooManyEndsTheRunWithTheCause) {
+  const chain::Scenario s = pressScenario(", max_reflex_recoveries: 1");
+  const PressRun r = press(s, 6.0, {1.5, 4.0});
+  std::printf("two bumps, one recovery allowed: stopped at %.3f s: %s\n", r.stop_t_s, r.reflex.c_str());
+  ASSERT_TRUE(r.stopped);
+  EXPECT_GE(r.stop_t_s, 4.0);  // the first bump was recovered from, the second ends the run
+  EXPECT_NE(r.reflex.find("cartesian_reflex"), std::string::npos) << r.reflex;
+  EXPECT_NE(r.reflex.find("after 1 recoveries"), std::string::npos) << r.reflex;
+  EXPECT_EQ(r.counters.reflex_recoveries, 1u);
+}
+
+TEST(FollowerRecovery, WithoutRecoveriesTheFirstReflexEndsTheRun) {
+  const chain::Scenario s = pressScenario(", max_reflex_recoveries: 0");
+  const PressRun r = press(s, 3.0, {1.5});
+  ASSERT_TRUE(r.stopped);
+  EXPECT_NE(r.reflex.find("cartesian_reflex"), std::string::npos) << r.reflex;
+  EXPECT_EQ(r.counters.reflex_recoveries, 0u);
+}
+
+TEST(FollowerRecovery, TheSummaryPeakForceIsTheMagnitudeTheReflexMeasures) {
+  const chain::Scenario s = pressScenario("");
+  const PressRun r = press(s, 2.0, {});
+  EXPECT_DOUBLE_EQ(r.fig.max_contact_force_n, r.max_force_n);  // |F|, not its normal part
+  EXPECT_LE(r.fig.max_normal_force_n, r.fig.max_contact_force_n);
+  EXPECT_GT(r.fig.max_normal_force_n, 0.5 * r.fig.max_contact_force_n);
+}
