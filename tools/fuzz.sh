@@ -2,10 +2,11 @@
 # Builds the libFuzzer targets of tests/fuzz/ (clang-14, -fsanitize=fuzzer,address,undefined)
 # in their own build directory and runs each one from its committed corpus for a budget.
 # Usage: tools/fuzz.sh [--help] [SECONDS_PER_TARGET] [RUNS_PER_TARGET (default 1000000)]
-#   Each target stops at RUNS executions or its time budget, whichever comes first. Without
-#   SECONDS_PER_TARGET every target has its own CI budget (below): all five together take about
-#   6 minutes on 2 cores, the targets running in two lanes side by side. A crash, leak or
-#   sanitizer report fails the script (exit 1) and leaves the reproducer in build-fuzz/crashes/.
+#   Each target stops at RUNS executions or its time cap, whichever comes first. Without
+#   SECONDS_PER_TARGET every target has its own CI cap (below). FUZZ_LANES workers (2) take the
+#   targets from a queue, longest first: all five reach 10^6 in about 8 minutes on 2 free cores.
+#   Every target reports its executions; a crash, leak or sanitizer report (or a failing
+#   regression input) fails the script (exit 1) and leaves the reproducer in build-fuzz/crashes/.
 #   New corpus entries go to build-fuzz/corpus/ (merge the interesting ones into
 #   tests/fuzz/corpus/ by hand, small). Writes build-fuzz/fuzz_summary.csv
 #   (target,executions,seconds,exec_per_s,cpu_s,exec_per_cpu_s,crash_files).
@@ -16,11 +17,12 @@ if [ "${1:-}" = "--help" ] || [ "${1:-}" = "-h" ]; then sed -n '2,12p' "$0" | se
 SECONDS_PER_TARGET=${1:-}
 RUNS=${2:-1000000}
 B=${FUZZ_BUILD_DIR:-build-fuzz}
-TARGETS=${FUZZ_TARGETS:-"lcm follower config phantom scenario"}
+TARGETS=${FUZZ_TARGETS:-"scenario phantom config follower lcm"}  # longest first
 LANES=${FUZZ_LANES:-2}
-# CI budget (s) and longest input (bytes) per target. lcm, config and phantom reach 10^6
-# executions inside it; follower and scenario cannot (tests/fuzz/README.md: measured rates).
-declare -A BUDGET=([lcm]=60 [config]=185 [scenario]=165 [follower]=130 [phantom]=230)
+# time cap (s) and longest input (bytes) per target: each stops at RUNS executions, the cap only
+# bounds a loaded machine. On two free cores every target reaches 10^6 inside its cap and the
+# two workers finish together in about 8 minutes (tests/fuzz/README.md: measured rates).
+declare -A BUDGET=([lcm]=40 [config]=200 [scenario]=290 [follower]=180 [phantom]=230)
 declare -A MAXLEN=([lcm]=512 [config]=512 [phantom]=768 [follower]=258 [scenario]=1024)
 mkdir -p "$B"
 command -v clang++-14 > /dev/null || { echo "fuzz: clang++-14 missing (tools/setup.sh installs it)"; exit 2; }

@@ -34,11 +34,13 @@ add_dependencies(fuzz_core fuzz_lcmgen)
 # The numeric code (controllers, and the follower target that runs them) is built without the
 # comparison tracing of -fsanitize=fuzzer: Eigen's fixed-size loops made trace-cmp ~40 % of the
 # follower target's time, and comparisons of doubles are no guide to new inputs there. Edge
-# coverage and both sanitizers stay.
+# coverage and both sanitizers stay. -O3: Eigen's fixed-size products inlined, so ASan checks far
+# fewer temporaries and copies (Kinematics::forward was 63 % of the follower target at -O2; the
+# target runs ~2.5x as many executions per CPU second).
 set(NUMERIC_SRC ${SRC}/controllers/safety.cpp ${SRC}/controllers/joint_impedance.cpp
     ${SRC}/controllers/ik.cpp ${SRC}/controllers/kinematics.cpp ${SRC}/controllers/otg.cpp
     ${CMAKE_CURRENT_SOURCE_DIR}/fuzz_follower.cpp)
-set_source_files_properties(${NUMERIC_SRC} PROPERTIES COMPILE_OPTIONS -fno-sanitize-coverage=trace-cmp)
+set_source_files_properties(${NUMERIC_SRC} PROPERTIES COMPILE_OPTIONS "-fno-sanitize-coverage=trace-cmp;-O3")
 target_include_directories(fuzz_core PUBLIC ${SRC} ${LCM_OUT})
 target_compile_definitions(fuzz_core PUBLIC VHMMT_SOURCE_DIR="${SRC}")
 target_compile_options(fuzz_core PUBLIC ${SAN} -fsanitize=fuzzer-no-link)
