@@ -3,7 +3,7 @@
 // at the console) through a link with Gilbert-Elliott loss bursts, outages up to 5 s, delay
 // spikes, jitter and reordering. The operator scans for the whole run (random presses, slides
 // and lifts), the hand aiming 1 cm into the gel under a 15 N limit (VHMMT_SOAK_LIMIT_N sets
-// another). Asserts: the run completes, no force above limit + max(10 %, 1 N), no reflex, no
+// another). Asserts: the run completes, no force above limit + max(10 %, 1 N), no unrecovered reflex, no
 // probe motion faster than the guards allow (from every ROBOT_STATE the expert received; slowly
 // after every outage), and a complete summary.json with the safety counters.
 // Short form (180 s simulated) as the slow test; the long form (one simulated hour) by command:
@@ -136,12 +136,15 @@ void expectCompleteSummary(const fs::path& file, const chain::RunSummary& r) {
   for (const char* k : {"goals_received", "goals_accepted", "rejected_invalid", "rejected_stale", "rejected_jump",
                         "rejected_ik", "watchdog_holds", "velocity_clips", "joint_margin_clips", "torque_clips",
                         "torque_rate_clips", "force_limit_cycles", "nonfinite_commands", "rejected_guard",
-                        "force_cap_cycles", "approach_brake_cycles", "reapproaches", "link_goal_rejections"})
+                        "force_cap_cycles", "approach_brake_cycles", "reapproaches", "tracking_reapproaches",
+                        "reflex_recoveries", "goals_dropped_recovering", "link_goal_rejections"})
     EXPECT_TRUE(j["safety"].contains(k)) << "summary.json lacks safety." << k;
   EXPECT_EQ(j["safety"]["watchdog_holds"].get<uint64_t>(), r.follower.safety.watchdog_holds);
   EXPECT_EQ(j["interrupted"].get<bool>(), false);
   EXPECT_EQ(j["reflex"].get<std::string>(), "");
   EXPECT_DOUBLE_EQ(j["max_contact_force_n"].get<double>(), r.follower.max_contact_force_n);
+  EXPECT_DOUBLE_EQ(j["max_normal_force_n"].get<double>(), r.follower.max_normal_force_n);
+  EXPECT_EQ(j["safety"]["reflex_recoveries"].get<uint64_t>(), r.follower.safety.reflex_recoveries);
   for (const char* k : {"e2f_sent", "e2f_delivered", "f2e_sent", "f2e_delivered", "stale_inputs"})
     EXPECT_TRUE(j["link"].contains(k)) << "summary.json lacks link." << k;
 }
@@ -170,11 +173,13 @@ TEST(SoakTeleop, TheChainThroughAFaultyLink) {
               limit, forceBound(limit), mo.states, mo.max_speed_mps, mo.t_max_speed_s, 1e3 * mo.max_step_m, mo.max_force_n, mo.silences, mo.max_resume_speed_mps,
               (unsigned long long)r.tele.goals_sent, (unsigned long long)r.link.e2f_delivered,
               (unsigned long long)r.link.e2f_sent, r.follower.reflex.c_str(), c.summary().c_str());
-  // the whole soak ran, the limit held in every control cycle, the robot never had to stop
+  // the whole soak ran and the limit held in every control cycle; a reflex (low limits, e.g.
+  // VHMMT_SOAK_LIMIT_N=8) is recovered from automatically, within safety.max_reflex_recoveries
   EXPECT_GE(r.tele.teleop_duration_s, soak_s - 0.01);
   EXPECT_FALSE(r.interrupted);
   EXPECT_EQ(r.follower.reflex, "");
-  // every control cycle's normal force (summary), and |F| of every state the expert received
+  EXPECT_LE(c.reflex_recoveries, uint64_t(s.safety.max_reflex_recoveries));
+  // every control cycle's |F| (summary), and |F| of every state the expert received
   EXPECT_LE(r.follower.max_contact_force_n, forceBound(limit));
   EXPECT_GT(r.follower.max_contact_force_n, 0.8 * limit);  // it did press up to the limit
   EXPECT_GT(c.force_cap_cycles, 0u);
