@@ -17,12 +17,12 @@ if [ "${1:-}" = "--help" ] || [ "${1:-}" = "-h" ]; then sed -n '2,12p' "$0" | se
 SECONDS_PER_TARGET=${1:-}
 RUNS=${2:-1000000}
 B=${FUZZ_BUILD_DIR:-build-fuzz}
-TARGETS=${FUZZ_TARGETS:-"scenario phantom config follower lcm"}  # longest first
+TARGETS=${FUZZ_TARGETS:-"scenario follower phantom config lcm"}  # longest first
 LANES=${FUZZ_LANES:-2}
 # time cap (s) and longest input (bytes) per target: each stops at RUNS executions, the cap only
 # bounds a loaded machine. On two free cores every target reaches 10^6 inside its cap and the
 # two workers finish together in about 8 minutes (tests/fuzz/README.md: measured rates).
-declare -A BUDGET=([lcm]=40 [config]=200 [scenario]=290 [follower]=180 [phantom]=230)
+declare -A BUDGET=([lcm]=30 [config]=160 [scenario]=300 [follower]=240 [phantom]=190)
 declare -A MAXLEN=([lcm]=512 [config]=512 [phantom]=768 [follower]=258 [scenario]=1024)
 mkdir -p "$B"
 command -v clang++-14 > /dev/null || { echo "fuzz: clang++-14 missing (tools/setup.sh installs it)"; exit 2; }

@@ -41,6 +41,11 @@ set(NUMERIC_SRC ${SRC}/controllers/safety.cpp ${SRC}/controllers/joint_impedance
     ${SRC}/controllers/ik.cpp ${SRC}/controllers/kinematics.cpp ${SRC}/controllers/otg.cpp
     ${CMAKE_CURRENT_SOURCE_DIR}/fuzz_follower.cpp)
 set_source_files_properties(${NUMERIC_SRC} PROPERTIES COMPILE_OPTIONS "-fno-sanitize-coverage=trace-cmp;-O3")
+# Kinematics (fixed-size Eigen products over the URDF's joint list, read-only after loading) is
+# built without ASan (UBSan and coverage stay): forward kinematics was ~45 % of the follower
+# target even at -O3, almost all of it ASan's checks of Eigen temporaries.
+set_source_files_properties(${SRC}/controllers/kinematics.cpp PROPERTIES COMPILE_OPTIONS
+                            "-fno-sanitize-coverage=trace-cmp;-O3;-fno-sanitize=address")
 target_include_directories(fuzz_core PUBLIC ${SRC} ${LCM_OUT})
 target_compile_definitions(fuzz_core PUBLIC VHMMT_SOURCE_DIR="${SRC}")
 target_compile_options(fuzz_core PUBLIC ${SAN} -fsanitize=fuzzer-no-link)
