@@ -3,8 +3,8 @@
 // at the console) through a link with Gilbert-Elliott loss bursts, outages up to 5 s, delay
 // spikes, jitter and reordering. The operator scans for the whole run (random presses, slides
 // and lifts), the hand aiming 1 cm into the gel under a 15 N limit (VHMMT_SOAK_LIMIT_N sets
-// another). Asserts: the run completes, no force above limit + max(10 %, 1 N), no unrecovered reflex, no
-// probe motion faster than the guards allow (from every ROBOT_STATE the expert received; slowly
+// another; VHMMT_SOAK_MAX_RECOVERIES sets safety.max_reflex_recoveries). Asserts: the run
+// completes, no force above limit + max(10 %, 1 N), no unrecovered reflex, no probe motion faster than the guards allow (from every ROBOT_STATE the expert received; slowly
 // after every outage), and a complete summary.json with the safety counters.
 // Short form (180 s simulated) as the slow test; the long form (one simulated hour) by command:
 //   VHMMT_SOAK_S=3600 build/bin/test_chain_soak_teleop_slow
@@ -153,7 +153,8 @@ void expectCompleteSummary(const fs::path& file, const chain::RunSummary& r) {
 TEST(SoakTeleop, TheChainThroughAFaultyLink) {
   const double soak_s = std::getenv("VHMMT_SOAK_S") ? std::atof(std::getenv("VHMMT_SOAK_S")) : 180.0;
   const double limit_env = std::getenv("VHMMT_SOAK_LIMIT_N") ? std::atof(std::getenv("VHMMT_SOAK_LIMIT_N")) : 0.0;
-  const chain::Scenario s = soakScenario(soak_s, limit_env > 0 ? limit_env : 15.0);
+  chain::Scenario s = soakScenario(soak_s, limit_env > 0 ? limit_env : 15.0);
+  if (const char* m = std::getenv("VHMMT_SOAK_MAX_RECOVERIES")) s.safety.max_reflex_recoveries = std::atoi(m);
   const fs::path out = fs::temp_directory_path() / "vhmmt_soak_teleop";
   fs::remove_all(out);
   chain::TeleopOptions opt;
