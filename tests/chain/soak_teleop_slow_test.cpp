@@ -4,8 +4,9 @@
 // spikes, jitter and reordering. The operator scans for the whole run (random presses, slides
 // and lifts), the hand aiming 1 cm into the gel under a 15 N limit (VHMMT_SOAK_LIMIT_N sets
 // another; VHMMT_SOAK_MAX_RECOVERIES sets safety.max_reflex_recoveries). Asserts: the run
-// completes, no force above limit + max(10 %, 1 N), no unrecovered reflex, no probe motion faster than the guards allow (from every ROBOT_STATE the expert received; slowly
-// after every outage), and a complete summary.json with the safety counters.
+// completes, no force above limit + max(10 %, 1 N), no unrecovered reflex, no probe motion
+// faster than the guards allow (from every ROBOT_STATE the expert received; slowly after every
+// outage), and a complete summary.json with the safety counters.
 // Short form (180 s simulated) as the slow test; the long form (one simulated hour) by command:
 //   VHMMT_SOAK_S=3600 build/bin/test_chain_soak_teleop_slow
 #include <gtest/gtest.h>
