@@ -111,7 +111,8 @@ void Follower::makeController() {
   alg1_.reset();
   cart_.reset();
   if (cart_cfg_) {
-    cart_ = std::make_unique<ctrl::CartesianImpedanceController>(*kin_, robot_->model(), *cart_cfg_);
+    cart_ = std::make_unique<ctrl::CartesianImpedanceController>(*kin_, robot_->model(),
+                                                                 *cart_cfg_);
     callback_ = cart_->callback();
   } else {
     alg1_ = std::make_unique<ctrl::JointImpedanceController>(*kin_, robot_->model(), *alg1_cfg_);
@@ -172,7 +173,8 @@ bool Follower::recoverFrom(const std::string& why) {
   const ctrl::SafetyConfig& sc = safetyConfig();
   const uint64_t done = replaced_.reflex_recoveries;
   if (done >= static_cast<uint64_t>(std::max(0, sc.max_reflex_recoveries))) {
-    reflex_ = done == 0 ? why : why + " (after " + std::to_string(done) + " recoveries, the maximum)";
+    reflex_ = done == 0 ? why
+                        : why + " (after " + std::to_string(done) + " recoveries, the maximum)";
     return false;
   }
   replaced_ += alg1_ ? alg1_->counters() : cart_->counters();  // they stay in the totals

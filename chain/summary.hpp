@@ -16,7 +16,7 @@ namespace vhmmt::chain {
 
 /// Follower-side figures (every run).
 struct FollowerFigures {
-  double max_contact_force_n = 0.0;  ///< max |F| on the probe: what the force limit and the reflex act on
+  double max_contact_force_n = 0.0;  ///< max |F| on the probe (what the limit and reflex act on)
   double max_normal_force_n = 0.0;   ///< max of F's component along the phantom surface normal
   double mean_press_force_n = 0.0;  ///< mean normal force while a force target is active
   double max_indentation_m = 0.0;

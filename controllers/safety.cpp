@@ -25,19 +25,20 @@ std::string SafetyCounters::summary() const {
 }
 
 SafetyCounters& SafetyCounters::operator+=(const SafetyCounters& o) {
-  for (auto [a, b] : {std::pair{&goals_received, o.goals_received}, {&goals_accepted, o.goals_accepted},
-                      {&rejected_invalid, o.rejected_invalid}, {&rejected_stale, o.rejected_stale},
-                      {&rejected_no_state, o.rejected_no_state}, {&rejected_jump, o.rejected_jump},
-                      {&rejected_ik, o.rejected_ik}, {&watchdog_holds, o.watchdog_holds},
-                      {&velocity_clips, o.velocity_clips}, {&joint_margin_clips, o.joint_margin_clips},
-                      {&torque_clips, o.torque_clips}, {&torque_rate_clips, o.torque_rate_clips},
-                      {&force_limit_cycles, o.force_limit_cycles}, {&nonfinite_commands, o.nonfinite_commands},
-                      {&feedforward_stops, o.feedforward_stops}, {&rejected_guard, o.rejected_guard},
-                      {&force_cap_cycles, o.force_cap_cycles}, {&approach_brake_cycles, o.approach_brake_cycles},
-                      {&reapproaches, o.reapproaches}, {&tracking_reapproaches, o.tracking_reapproaches},
-                      {&reflex_recoveries, o.reflex_recoveries},
-                      {&goals_dropped_recovering, o.goals_dropped_recovering}})
-    *a += b;
+  const std::pair<uint64_t*, uint64_t> sums[] = {
+      {&goals_received, o.goals_received}, {&goals_accepted, o.goals_accepted},
+      {&rejected_invalid, o.rejected_invalid}, {&rejected_stale, o.rejected_stale},
+      {&rejected_no_state, o.rejected_no_state}, {&rejected_jump, o.rejected_jump},
+      {&rejected_ik, o.rejected_ik}, {&watchdog_holds, o.watchdog_holds},
+      {&velocity_clips, o.velocity_clips}, {&joint_margin_clips, o.joint_margin_clips},
+      {&torque_clips, o.torque_clips}, {&torque_rate_clips, o.torque_rate_clips},
+      {&force_limit_cycles, o.force_limit_cycles}, {&nonfinite_commands, o.nonfinite_commands},
+      {&feedforward_stops, o.feedforward_stops}, {&rejected_guard, o.rejected_guard},
+      {&force_cap_cycles, o.force_cap_cycles}, {&approach_brake_cycles, o.approach_brake_cycles},
+      {&reapproaches, o.reapproaches}, {&tracking_reapproaches, o.tracking_reapproaches},
+      {&reflex_recoveries, o.reflex_recoveries},
+      {&goals_dropped_recovering, o.goals_dropped_recovering}};
+  for (const auto& [a, b] : sums) *a += b;
   return *this;
 }
 

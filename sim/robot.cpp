@@ -166,12 +166,13 @@ bool Robot::controlOnce(const ctrl::ControlCallback& callback) {
   if (cfg_.force_reflex_n > 0) {
     const double f = state_.O_F_ext_hat_K.head<3>().norm();
     if (f <= cfg_.force_reflex_n) recovery_force_n_ = 0.0;  // relieved: the normal threshold again
-    const double thr = recovery_force_n_ > 0
-                           ? std::max(cfg_.force_reflex_n, recovery_force_n_ * (1.0 + cfg_.recovery_force_margin))
-                           : cfg_.force_reflex_n;
+    const double relieving = recovery_force_n_ * (1.0 + cfg_.recovery_force_margin);
+    const double thr = recovery_force_n_ > 0 ? std::max(cfg_.force_reflex_n, relieving)
+                                             : cfg_.force_reflex_n;
     if (!(f <= thr)) {
       std::ostringstream os;
-      os << "reflex: cartesian_reflex: contact force " << f << " N above the threshold " << thr << " N";
+      os << "reflex: cartesian_reflex: contact force " << f << " N above the threshold " << thr
+         << " N";
       stop(os.str());
     }
   }
