@@ -35,8 +35,8 @@ add_dependencies(fuzz_core fuzz_lcmgen)
 # comparison tracing of -fsanitize=fuzzer: Eigen's fixed-size loops made trace-cmp ~40 % of the
 # follower target's time, and comparisons of doubles are no guide to new inputs there. Edge
 # coverage and both sanitizers stay. -O3: Eigen's fixed-size products inlined, so ASan checks far
-# fewer temporaries and copies (Kinematics::forward was 63 % of the follower target at -O2; the
-# target runs ~2.5x as many executions per CPU second).
+# fewer temporaries and copies (Kinematics::forward was 63 % of the follower target at -O2; with
+# the line below the target runs about 2x as many executions per CPU second).
 set(NUMERIC_SRC ${SRC}/controllers/safety.cpp ${SRC}/controllers/joint_impedance.cpp
     ${SRC}/controllers/ik.cpp ${SRC}/controllers/kinematics.cpp ${SRC}/controllers/otg.cpp
     ${CMAKE_CURRENT_SOURCE_DIR}/fuzz_follower.cpp)
