@@ -50,6 +50,8 @@ SafetyCounters CartesianImpedanceController::counters() const { return c_; }
 
 void CartesianImpedanceController::consider(const Goal& g, const Eigen::Isometry3d& sTf,
                                             int64_t now) {
+  // a jump is a break in the goal stream: from the previous accepted goal (else the flange);
+  // a far goal that a continuous stream confirms is taken
   Safety::GoalVerdict v = safety_.checkGoal(g.utime, g.sTf, stream_.reference(sTf), now, nullptr);
   if (v == Safety::GoalVerdict::kJump && stream_.confirm(g.sTf)) v = Safety::GoalVerdict::kAccept;
   safety_.count(v, c_);
