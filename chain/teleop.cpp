@@ -37,9 +37,9 @@ namespace {
 
 /// Preview fidelity against the simulator's true image at the commanded pose (evaluation only).
 struct PreviewEval {
-  sim::World* world;
-  sim::UltrasoundSimulator* us;
-  RateTimer timer;  ///< output.preview_eval_hz (each evaluation renders one true image)
+  sim::World* world = nullptr;
+  sim::UltrasoundSimulator* us = nullptr;
+  RateTimer timer = RateTimer(0.0);  ///< output.preview_eval_hz (each evaluation renders one true image)
   double ncc = 0, ncc_raw = 0, cov = 0;
   uint64_t n = 0;
   void operator()(utime_t t, const Iso& sTu, const cv::Mat& preview, const cv::Mat& mask, double coverage, bool teleop) {

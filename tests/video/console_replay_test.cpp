@@ -63,7 +63,9 @@ class ConsoleReplay : public ::testing::Test {
     spec.png_at_s = {kAt};
     spec.png_dir = (dir_ / name).string();
     fs::create_directories(spec.png_dir);
-    const VideoStats st = renderVideo({Source{log.string()}}, spec, (dir_ / (name + ".mp4")).string());
+    Source src;
+    src.log_path = log.string();
+    const VideoStats st = renderVideo({src}, spec, (dir_ / (name + ".mp4")).string());
     return st.pngs.size() == 1 ? cv::imread(st.pngs[0]) : cv::Mat();
   }
 
