@@ -3,7 +3,8 @@
 # along the large vessel to the bifurcation.
 name: preview_ncc
 seed: 2
-output: {frames: false, video: false, lcm_log: false}
+# every console frame is evaluated against the true image (output.preview_eval_hz above the console rate)
+output: {frames: false, video: false, lcm_log: false, preview_eval_hz: 1000}
 teleop:
   mode: vhmmt
   delay_s: 1.0
