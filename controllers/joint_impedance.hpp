@@ -167,7 +167,7 @@ class JointImpedanceController {
   std::atomic<bool> running_{false};
   std::thread thread_;
 
-  // thread-1 state: previous IK solution, previous accepted goal (the jump reference)
+  // thread-1 state: previous IK solution (the jump reference is stream_)
   Vec7 prev_solution_ = Vec7::Zero();
   bool have_prev_solution_ = false;
 

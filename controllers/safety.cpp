@@ -42,6 +42,15 @@ SafetyCounters& SafetyCounters::operator+=(const SafetyCounters& o) {
   return *this;
 }
 
+bool isJump(const Eigen::Isometry3d& a, const Eigen::Isometry3d& b, double max_m, double max_rad, double* dp,
+            double* dr) {
+  const Vec6 e = poseError(a, b);
+  const double p = e.head<3>().norm(), r = e.tail<3>().norm();
+  if (dp) *dp = p;
+  if (dr) *dr = r;
+  return (max_m > 0 && p > max_m) || (max_rad > 0 && r > max_rad);
+}
+
 Safety::GoalVerdict Safety::checkGoal(int64_t goal_utime, const Eigen::Isometry3d& g,
                                       const Eigen::Isometry3d& sTf_ref, int64_t now_us,
                                       std::string* why) const {
@@ -69,10 +78,8 @@ Safety::GoalVerdict Safety::checkGoal(int64_t goal_utime, const Eigen::Isometry3
     }
   }
   if (cfg_.max_goal_jump_m > 0 || cfg_.max_goal_jump_rad > 0) {
-    const Vec6 e = poseError(g, sTf_ref);
-    const double dp = e.head<3>().norm(), dr = e.tail<3>().norm();
-    if ((cfg_.max_goal_jump_m > 0 && dp > cfg_.max_goal_jump_m) ||
-        (cfg_.max_goal_jump_rad > 0 && dr > cfg_.max_goal_jump_rad)) {
+    double dp = 0, dr = 0;
+    if (isJump(g, sTf_ref, cfg_.max_goal_jump_m, cfg_.max_goal_jump_rad, &dp, &dr)) {
       if (why) {
         std::ostringstream os;
         os << "goal at t=" << goal_utime << " us jumps " << dp << " m / " << dr
@@ -86,13 +93,9 @@ Safety::GoalVerdict Safety::checkGoal(int64_t goal_utime, const Eigen::Isometry3
   return GoalVerdict::kAccept;
 }
 
-bool GoalStream::near(const Eigen::Isometry3d& a, const Eigen::Isometry3d& b) const {
-  const Vec6 e = poseError(a, b);
-  return !(max_m_ > 0 && e.head<3>().norm() > max_m_) && !(max_rad_ > 0 && e.tail<3>().norm() > max_rad_);
-}
-
 bool GoalStream::confirm(const Eigen::Isometry3d& g) {
-  candidate_n_ = candidate_n_ > 0 && near(g, candidate_) ? candidate_n_ + 1 : 1;
+  const bool continuous = candidate_n_ > 0 && !isJump(g, candidate_, max_m_, max_rad_, nullptr, nullptr);
+  candidate_n_ = continuous ? candidate_n_ + 1 : 1;
   candidate_ = g;
   return confirm_n_ > 0 && candidate_n_ > confirm_n_;
 }

@@ -145,6 +145,11 @@ struct SafetyCounters {
   SafetyCounters& operator+=(const SafetyCounters& o);
 };
 
+/// True if pose a is farther than max_m (m) or max_rad (rad) from b (a bound <= 0 is off); the
+/// distances go to dp, dr when given.
+bool isJump(const Eigen::Isometry3d& a, const Eigen::Isometry3d& b, double max_m, double max_rad, double* dp,
+            double* dr);
+
 /// The continuity of a goal stream (one per controller): jumps are measured from the last
 /// accepted goal, and a jump starts a candidate stream that is accepted after
 /// SafetyConfig::stream_confirm_goals continuous goals. Not thread-safe.
@@ -163,7 +168,6 @@ class GoalStream {
   void accepted(const Eigen::Isometry3d& sTf_goal);
 
  private:
-  bool near(const Eigen::Isometry3d& a, const Eigen::Isometry3d& b) const;
   double max_m_, max_rad_;
   int confirm_n_;
   bool have_ref_ = false;
