@@ -41,6 +41,18 @@ std::vector<PosedImage> markerSweep(const Eigen::Isometry3d& sTu0, int mc, int m
   }
   return frames;
 }
+
+/// The brightest voxel's value and index (the first one in memory order on ties).
+int brightestVoxel(const SweepVolume& vol, int* bi, int* bj, int* bk) {
+  const VolumeGrid& g = vol.grid();
+  int best = -1;
+  for (int k = 0; k < g.nz; ++k)
+    for (int j = 0; j < g.ny; ++j)
+      for (int i = 0; i < g.nx; ++i)
+        if (vol.at(i, j, k) > best) best = vol.at(i, j, k), *bi = i, *bj = j, *bk = k;
+  return best;
+}
+
 }  // namespace
 
 TEST(SweepVolume, GridContainsAllPixelsOfTheSweep) {
@@ -79,11 +91,8 @@ TEST(SweepVolume, MarkerVoxelAppearsWhereThePoseSays) {
     for (const auto& f : frames) vol.integrate(f);
     vol.refresh();
     const VolumeGrid& g = vol.grid();
-    int bi = 0, bj = 0, bk = 0, best = -1;
-    for (int k = 0; k < g.nz; ++k)
-      for (int j = 0; j < g.ny; ++j)
-        for (int i = 0; i < g.nx; ++i)
-          if (vol.at(i, j, k) > best) best = vol.at(i, j, k), bi = i, bj = j, bk = k;
+    int bi = 0, bj = 0, bk = 0;
+    const int best = brightestVoxel(vol, &bi, &bj, &bk);
     const Eigen::Vector3d expected = sTu * frames[0].geometry().pixelToProbe(mc, mr);
     const Eigen::Vector3d found = g.indexToS(Eigen::Vector3d(bi, bj, bk));
     EXPECT_GT(best, 150);
@@ -118,11 +127,8 @@ TEST(SweepVolume, AxiallyFinerVoxelsKeepTheGeometry) {
   EXPECT_LT((g.indexToS(g.sToIndex(p)) - p).norm(), 1e-12);
   for (const auto& f : frames) vol.integrate(f);
   vol.refresh();
-  int bi = 0, bj = 0, bk = 0, best = -1;
-  for (int k = 0; k < g.nz; ++k)
-    for (int j = 0; j < g.ny; ++j)
-      for (int i = 0; i < g.nx; ++i)
-        if (vol.at(i, j, k) > best) best = vol.at(i, j, k), bi = i, bj = j, bk = k;
+  int bi = 0, bj = 0, bk = 0;
+  const int best = brightestVoxel(vol, &bi, &bj, &bk);
   const Eigen::Vector3d expected = sTu * frames[0].geometry().pixelToProbe(mc, mr);
   EXPECT_GT(best, 150);
   EXPECT_LT((g.indexToS(Eigen::Vector3d(bi, bj, bk)) - expected).norm(), 0.0006);
