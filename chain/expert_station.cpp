@@ -41,7 +41,7 @@ comm::InputValidator::Limits inputLimits(const LinkSpec& l) {
 
 ExpertStation::ExpertStation(const TeleopSpec& t, const ExpertModels& m, comm::Transport& bus, const Clock& clock,
                              expert::InputDevice& device, Operator& op, expert::ConsoleRecorder* recorder)
-    : t_(t), m_(m), bus_(bus), clock_(clock), dev_(device), op_(op), rec_(recorder),
+    : t_(t), visual_model_(t.mode != "mmt"), m_(m), bus_(bus), clock_(clock), dev_(device), op_(op), rec_(recorder),
       fsm_(expert::TeleopMapping(m.cal.sTr, m.cal.fTu)), fixture_(m.pcm, fixtureConfig(t.patient, m.cal.sTr)),
       loop_(dev_, fsm_, &fixture_), console_(consoleConfig(t.expert)), iv_(inputLimits(t.link)) {
   subscribe();
@@ -70,7 +70,7 @@ void ExpertStation::subscribe() {
     live_time_ = u.utime;
     ++fig_.live_frames;
     // integrate the live frame into the sweep (the paper keeps the model up to date)
-    if (u.contact_force > m_.volume->config().live_min_contact_force_n) {
+    if (visual_model_ && u.contact_force > m_.volume->config().live_min_contact_force_n) {
       expert::PosedImage pi;
       pi.image = live_.image;
       pi.sTu = getPose(u.sTi.position, u.sTi.orientation);
@@ -182,7 +182,7 @@ void ExpertStation::decide(utime_t now) {
 }
 
 void ExpertStation::console(utime_t now) {
-  updatePreview(now);
+  if (visual_model_) updatePreview(now);
   const Iso sTu_cmd = fsm_.mapping().commandedProbe(dev_.state().mTh);
   const bool teleop = fsm_.state() == expert::TeleopState::Teleoperation;
   if (hook_) hook_(now, sTu_cmd, preview_.image, preview_.mask, preview_cov_, teleop);

@@ -85,6 +85,10 @@ class ExpertStation {
   Percept percept(utime_t now);
 
   const TeleopSpec& t_;
+  /// VH-MMT: the station keeps its visual model (live frames compounded into the sweep volume,
+  /// the preview re-sliced). Conventional MMT covers the preview, as the paper covered its
+  /// laptop: nobody sees the model, so it is neither updated nor re-sliced.
+  const bool visual_model_;
   ExpertModels m_;
   comm::Transport& bus_;
   const Clock& clock_;

@@ -38,6 +38,7 @@ void putConfig(Bytes& b, const expert::SweepVolumeConfig& c) {
   b.put(static_cast<int32_t>(c.fill_radius_vox));
   b.put(c.fill_min_fraction);
   b.put(static_cast<int32_t>(c.live_fill_radius_vox));
+  b.put(static_cast<int32_t>(c.live_pixel_bin));
 }
 
 expert::SweepVolumeConfig getConfig(ByteReader& b) {
@@ -49,6 +50,7 @@ expert::SweepVolumeConfig getConfig(ByteReader& b) {
   c.fill_radius_vox = b.get<int32_t>();
   c.fill_min_fraction = b.get<double>();
   c.live_fill_radius_vox = b.get<int32_t>();
+  c.live_pixel_bin = b.get<int32_t>();
   return c;
 }
 

@@ -9,8 +9,15 @@ namespace vhmmt::chain {
 using Clock_ = std::chrono::steady_clock;
 using Iso = Eigen::Isometry3d;
 
+Scenario setupScenario(const Scenario& s) {
+  Scenario x = s;
+  x.seed = s.setupSeed();
+  return x;
+}
+
 PreparedChain prepareChain(const Scenario& s, const std::string& out_dir, const PhaseCache& cache, bool expert_side) {
   PreparedChain p;
+  const Scenario setup = setupScenario(s);
   p.models = Models::load(s);
   const TeleopSpec& T = s.teleop;
   auto lap = [&p, t = Clock_::now()](const char* what) mutable {
@@ -18,14 +25,14 @@ PreparedChain prepareChain(const Scenario& s, const std::string& out_dir, const 
     p.wall_s[what] = std::chrono::duration<double>(now - t).count();
     t = now;
   };
-  p.calib = calibrationPhase(s, p.models, out_dir, cache);
+  p.calib = calibrationPhase(setup, p.models, out_dir, cache);
   lap("calibration");
   // the expert side needs the compounded volume; a cached one spares reading the sweep's frames
   SweepVolumeResult vol;
   if (expert_side)
-    vol = sweepVolumePhase(s, p.models, out_dir, p.calib, cache, &p.sweep);
+    vol = sweepVolumePhase(setup, p.models, out_dir, p.calib, cache, &p.sweep);
   else
-    p.sweep = sweepPhase(s, p.models, out_dir, cache);
+    p.sweep = sweepPhase(setup, p.models, out_dir, cache);
   p.volume_cached = vol.cached;
   lap("sweep");
   RigOptions ro = markerRig(out_dir, "scene.xml");
@@ -48,7 +55,7 @@ PreparedChain prepareChain(const Scenario& s, const std::string& out_dir, const 
   if (!expert_side) return p;
   p.expert.volume = vol.volume;
   // the scan area's surface: the mean probe-face position over the sweep (expert-side data)
-  p.patient = patientModelPhase(s, *p.rig, p.expert.cal.sTr, vol.scan_centre_s, cache);
+  p.patient = patientModelPhase(setup, *p.rig, p.expert.cal.sTr, vol.scan_centre_s, cache);
   p.expert.pcm = std::make_shared<expert::PointCloudModel>();
   p.expert.pcm->build(p.patient.cloud_s);
   lap("patient_model");

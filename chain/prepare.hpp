@@ -27,6 +27,11 @@ struct PreparedChain {
   std::map<std::string, double> wall_s;  ///< wall time of each step
 };
 
+/// The scenario the setup phases (calibration, sweep, sweep volume, patient model) run with:
+/// `s` with its seed replaced by the setup seed, so that cases which differ only in `seed`
+/// share their setup through the phase cache when they share `setup_seed`.
+Scenario setupScenario(const Scenario& s);
+
 /// `expert_side` = false stops after the rig (the follower process needs no sweep volume or
 /// patient model). @throws on model, configuration or phase errors (messages name the phase).
 PreparedChain prepareChain(const Scenario& s, const std::string& out_dir, const PhaseCache& cache,

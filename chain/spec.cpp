@@ -279,6 +279,7 @@ Scenario read(const Config& c, const std::string& source) {
   s.name = c.getString("name", s.name);
   s.duration_s = c.getDouble("duration_s", s.duration_s, 0.001, 36000.0);
   s.seed = static_cast<uint64_t>(c.getInt("seed", static_cast<int64_t>(s.seed), 0, INT64_MAX));
+  s.setup_seed = c.getInt("setup_seed", s.setup_seed, -1, INT64_MAX);
   const Config models = c.child("models");
   s.urdf_path = models.getPath("urdf", s.urdf_path);
   s.phantom_path = models.getPath("phantom", s.phantom_path);

@@ -146,6 +146,11 @@ struct Scenario {
   std::string name = "run";
   double duration_s = 8.0;
   uint64_t seed = 1;
+  /// Seeds the phases that set the system up before the operator starts (hand-eye calibration,
+  /// the autonomous sweep, the patient model): -1 = `seed`. A study that gives every case one
+  /// setup seed shares one calibrated system and one pre-acquired sweep, as the paper did.
+  int64_t setup_seed = -1;
+  uint64_t setupSeed() const { return setup_seed < 0 ? seed : static_cast<uint64_t>(setup_seed); }
   std::string urdf_path = "models/panda/panda_probe.urdf";
   std::string phantom_path = "models/phantom/branched_vessel.yaml";
   Rates rates;

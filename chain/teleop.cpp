@@ -154,7 +154,7 @@ void TeleopRun::logExpertModels() {
   SweepResult read;
   const SweepResult* sweep = &p_.sweep;
   if (sweep->frames.empty()) {
-    read = sweepPhase(s_, p_.models, out_, opt_.cache);
+    read = sweepPhase(setupScenario(s_), p_.models, out_, opt_.cache);
     sweep = &read;
   }
   comm::LogWriter& w = log_->writer();

@@ -11,8 +11,14 @@
 #include <sstream>
 #include <stdexcept>
 
+#include <opencv2/imgproc.hpp>
+
 namespace vhmmt::expert {
 namespace {
+
+/// The touched-voxel list of a refresh stops growing past this fraction of the grid (a sweep's
+/// frames touch most of it; then the dirty box is walked instead).
+constexpr double kMaxTouchedFraction = 0.125;
 
 double nowS() {
   return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
@@ -181,10 +187,14 @@ SweepVolume::SweepVolume(const VolumeGrid& grid, const SweepVolumeConfig& config
   if (config.fill_radius_vox < 0 || config.fill_radius_vox > 8)
     throw std::invalid_argument("SweepVolume: fill_radius_vox must be in [0,8], got " +
                                 std::to_string(config.fill_radius_vox));
+  if (config.live_pixel_bin < 1 || config.live_pixel_bin > 8)
+    throw std::invalid_argument("SweepVolume: live_pixel_bin must be in [1,8], got " +
+                                std::to_string(config.live_pixel_bin));
   if (config.live_fill_radius_vox < 0 || config.live_fill_radius_vox > 8)
     throw std::invalid_argument("SweepVolume: live_fill_radius_vox must be in [0,8], got " +
                                 std::to_string(config.live_fill_radius_vox));
   const size_t n = grid.voxelCount();
+  touched_bits_.assign((n + 63) / 64, 0);
   const size_t nxb = size_t(grid.nx + 3) / 4, nyb = size_t(grid.ny + 3) / 4;
   quad_row_ = nxb * 16;
   quad_layer_ = nxb * nyb * 16;
@@ -231,6 +241,13 @@ SweepVolume SweepVolume::fromSweep(const std::vector<PosedImage>& frames, double
 }
 
 inline void SweepVolume::add(size_t v, float value, float w) {
+  uint64_t& word = touched_bits_[v >> 6];
+  const uint64_t bit = uint64_t(1) << (v & 63);
+  if (!(word & bit) && !touched_overflow_) {
+    word |= bit;
+    touched_.push_back(uint32_t(v));
+    touched_overflow_ = touched_.size() > kMaxTouchedFraction * touched_bits_.size() * 64;
+  }
   if (!stamp_.empty() && stamp_[v] != frame_id_) {
     const float keep = float(1.0 - config_.latest_weight);
     sum_[v] *= keep;
@@ -334,6 +351,27 @@ void SweepVolume::integrate(const PosedImage& frame, double slice_sigma_m) {
   stats_.integrate_s += nowS() - t0;
 }
 
+void SweepVolume::integrateLive(const PosedImage& frame) {
+  // the largest bin <= live_pixel_bin that divides the image and keeps pixels within the voxel
+  // pitch (coarser pixels would leave holes in the frame's plane)
+  const double pitch = grid_.spacing().minCoeff() * (1.0 + 1e-9);
+  const double px = std::max(frame.spacing_lateral_m, frame.spacing_axial_m);
+  int b = config_.live_pixel_bin;
+  while (b > 1 && (b * px > pitch || frame.image.cols % b != 0 || frame.image.rows % b != 0)) --b;
+  if (b > 1 && !frame.image.empty()) {
+    PosedImage binned;  // pixel (0,0) of the centred geometry stays centred: same u frame
+    cv::resize(frame.image, binned.image, cv::Size(frame.image.cols / b, frame.image.rows / b), 0, 0, cv::INTER_AREA);
+    binned.sTu = frame.sTu;
+    binned.spacing_lateral_m = frame.spacing_lateral_m * b;
+    binned.spacing_axial_m = frame.spacing_axial_m * b;
+    binned.utime = frame.utime;
+    integrate(binned, config_.live_slice_sigma_m);
+  } else {
+    integrate(frame, config_.live_slice_sigma_m);
+  }
+  refresh(config_.live_fill_radius_vox);
+}
+
 void SweepVolume::refresh(int fill_radius_vox) {
   if (!dirty_) return;
   if (fill_radius_vox < 0 || fill_radius_vox > 8)
@@ -350,7 +388,10 @@ void SweepVolume::refresh(int fill_radius_vox) {
     ahi[a] = std::min(n[a] - 1, dhi[a] + R);
     an[a] = ahi[a] - alo[a] + 1;
   }
-  if (R == 0) {
+  const double box = double(dhi[0] - dlo[0] + 1) * double(dhi[1] - dlo[1] + 1) * double(dhi[2] - dlo[2] + 1);
+  if (R == 0 && !touched_overflow_ && double(touched_.size()) * 4.0 < box) {
+    refreshTouched();
+  } else if (R == 0) {
     for (int k = dlo[2]; k <= dhi[2]; ++k)
       for (int j = dlo[1]; j <= dhi[1]; ++j)
         for (int i = dlo[0]; i <= dhi[0]; ++i) {
@@ -390,24 +431,43 @@ void SweepVolume::refresh(int fill_radius_vox) {
           display_[v] = (den[a] >= thr && den[a] > 0) ? toDisplay(num[a] / den[a]) : 0;
         }
   }
-  updateQuads(dlo, dhi);
+  if (R != 0 || touched_overflow_ || double(touched_.size()) * 4.0 >= box) updateQuads(dlo, dhi);
+  clearTouched();
   dirty_ = false;
   stats_.refresh_s += nowS() - t0;
 }
 
+uint32_t SweepVolume::quadOf(int i, int j, int k) const {
+  const size_t v = idx(i, j, k);
+  const bool xi = i + 1 < grid_.nx, yj = j + 1 < grid_.ny;
+  const uint32_t b0 = display_[v];
+  const uint32_t b1 = xi ? display_[v + 1] : 0;
+  const uint32_t b2 = yj ? display_[v + size_t(grid_.nx)] : 0;
+  const uint32_t b3 = (xi && yj) ? display_[v + size_t(grid_.nx) + 1] : 0;
+  return b0 | (b1 << 8) | (b2 << 16) | (b3 << 24);
+}
+
 void SweepVolume::updateQuads(const int lo[3], const int hi[3]) {
-  const int n[3] = {grid_.nx, grid_.ny, grid_.nz};
   for (int k = lo[2]; k <= hi[2]; ++k)
     for (int j = std::max(0, lo[1] - 1); j <= hi[1]; ++j)
-      for (int i = std::max(0, lo[0] - 1); i <= hi[0]; ++i) {
-        const size_t v = idx(i, j, k);
-        const bool xi = i + 1 < n[0], yj = j + 1 < n[1];
-        const uint32_t b0 = display_[v];
-        const uint32_t b1 = xi ? display_[v + 1] : 0;
-        const uint32_t b2 = yj ? display_[v + size_t(n[0])] : 0;
-        const uint32_t b3 = (xi && yj) ? display_[v + size_t(n[0]) + 1] : 0;
-        quad_[quadIndex(i, j, k)] = b0 | (b1 << 8) | (b2 << 16) | (b3 << 24);
-      }
+      for (int i = std::max(0, lo[0] - 1); i <= hi[0]; ++i) quad_[quadIndex(i, j, k)] = quadOf(i, j, k);
+}
+
+void SweepVolume::refreshTouched() {
+  for (uint32_t v : touched_)
+    if (weight_[v] > 0) display_[v] = toDisplay(sum_[v] / weight_[v]);
+  const size_t nx = size_t(grid_.nx), nxy = nx * size_t(grid_.ny);
+  for (uint32_t v : touched_) {  // the quads whose 2x2 footprint holds v: (i-1..i, j-1..j, k)
+    const int k = int(v / nxy), j = int(v % nxy / nx), i = int(v % nx);
+    for (int jj = std::max(0, j - 1); jj <= j; ++jj)
+      for (int ii = std::max(0, i - 1); ii <= i; ++ii) quad_[quadIndex(ii, jj, k)] = quadOf(ii, jj, k);
+  }
+}
+
+void SweepVolume::clearTouched() {
+  for (uint32_t v : touched_) touched_bits_[v >> 6] &= ~(uint64_t(1) << (v & 63));
+  touched_.clear();
+  touched_overflow_ = false;
 }
 
 size_t SweepVolume::nonEmptyVoxels() const {

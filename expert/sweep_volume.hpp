@@ -131,6 +131,12 @@ struct SweepVolumeConfig {
   /// they measured (a live frame's pixels are denser than the voxels, so its own plane has no
   /// holes) and leave hole-filled voxels as they are: ~10x cheaper per live frame.
   int live_fill_radius_vox = 0;
+  /// integrateLive() bins each live frame N x N (box mean) before compounding, N in [1, 8]; 1 =
+  /// every pixel. The default 2 brings the probe's 0.148 x 0.130 mm pixels to about the voxel
+  /// pitch (0.3 mm): trilinear splatting averages over a voxel anyway, and 4x fewer pixels are
+  /// splatted (docs/visual_model.md). A frame is binned by the largest factor <= N that divides
+  /// its size and keeps its pixels within the voxel pitch (coarser pixels would leave holes).
+  int live_pixel_bin = 2;
   /// The expert station integrates a live frame only if it was acquired in contact: at least this
   /// probe force (N). The console replay (video/) applies the same rule to the logged frames.
   double live_min_contact_force_n = 0.5;
@@ -185,12 +191,9 @@ class SweepVolume {
   void integrate(const PosedImage& frame) { integrate(frame, config_.slice_sigma_m); }
   /// Same with an explicit slice sigma (m; 0 = thin plane).
   void integrate(const PosedImage& frame, double slice_sigma_m);
-  /// Integrate (live_slice_sigma_m) + refresh of the touched region with live_fill_radius_vox:
-  /// the call for each incoming live frame.
-  void integrateLive(const PosedImage& frame) {
-    integrate(frame, config_.live_slice_sigma_m);
-    refresh(config_.live_fill_radius_vox);
-  }
+  /// Integrate (binned live_pixel_bin, live_slice_sigma_m) + refresh of the touched voxels with
+  /// live_fill_radius_vox: the call for each incoming live frame.
+  void integrateLive(const PosedImage& frame);
   /// Recomputes display voxels (mean, then hole filling with fill_radius_vox) in the region
   /// touched since the last refresh, grown by the fill radius.
   void refresh() { refresh(config_.fill_radius_vox); }
@@ -241,6 +244,12 @@ class SweepVolume {
   void add(size_t v, float value, float w);
   /// Recomputes the quads of voxels whose 2x2 (x, y) footprint touches box [lo, hi].
   void updateQuads(const int lo[3], const int hi[3]);
+  /// The quad of voxel (i,j,k) from the display volume (see quads()).
+  uint32_t quadOf(int i, int j, int k) const;
+  /// refresh(0) of the voxels touched since the last refresh only (the list, not the box): a
+  /// live frame's dirty box is mostly voxels it never touched when the plane is oblique.
+  void refreshTouched();
+  void clearTouched();
   /// Adds one pixel at continuous voxel position q; false if it lies outside the grid.
   bool splat(const Eigen::Vector3d& q, float value, float w);
 
@@ -254,6 +263,11 @@ class SweepVolume {
   uint32_t frame_id_ = 0;
   int dirty_lo_[3], dirty_hi_[3];  // inclusive voxel box touched since the last refresh
   bool dirty_ = false;
+  // the voxels touched since the last refresh, as a list and one bit per voxel; the list stops
+  // growing past kMaxTouchedFraction of the grid (then refresh walks the box)
+  std::vector<uint64_t> touched_bits_;
+  std::vector<uint32_t> touched_;
+  bool touched_overflow_ = false;
   SweepVolumeStats stats_;
 };
 

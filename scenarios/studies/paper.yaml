@@ -10,6 +10,9 @@ repetitions: 1
 order: latin_square
 set:
   operator.type: sonographer
+  # one system for every subject, as in the paper: one hand-eye calibration, one pre-acquired
+  # sweep and one patient model (per link condition), computed once and shared by the phase cache
+  setup_seed: 2026
   # light cases: the metrics and operator_trace.tsv only; render one case again with
   # `vhmmt run OUT/cases/ID.yaml` (or `vhmmt video`) for its console video
   output.frames: false

@@ -8,6 +8,7 @@ base: ../teleop_demo.yaml
 seed: 2026
 order: latin_square
 set:
+  setup_seed: 2026  # one calibrated system and sweep for every subject (scenarios/README.md)
   output.frames: false
   output.video: false
   output.lcm_log: false

@@ -10,6 +10,7 @@ seed: 2029
 order: latin_square
 set:
   operator.type: sonographer
+  setup_seed: 2026  # one calibrated system and sweep for every subject (scenarios/README.md)
 subjects:
   count: 8
   seed_key: operator.subject_seed

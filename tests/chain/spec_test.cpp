@@ -35,7 +35,7 @@ std::map<std::string, std::string> structDefaults() {
   const chain::TeleopSpec& t = d.teleop;
   const auto& a = d.algorithm1;
   return {
-      {"name", "`" + d.name + "`"}, {"duration_s", num(d.duration_s)}, {"seed", num(d.seed)},
+      {"name", "`" + d.name + "`"}, {"duration_s", num(d.duration_s)}, {"seed", num(d.seed)}, {"setup_seed", num(d.setup_seed)},
       {"rates.physics_hz", num(d.rates.physics_hz)}, {"rates.control_hz", num(d.rates.control_hz)},
       {"rates.goal_hz", num(d.rates.goal_hz)}, {"rates.state_log_hz", num(d.rates.state_log_hz)},
       {"rates.ultrasound_hz", num(d.rates.ultrasound_hz)}, {"rates.rgbd_hz", num(d.rates.rgbd_hz)},

@@ -6,6 +6,8 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -257,6 +259,94 @@ TEST(SweepVolume, LiveFramesUpdateTheVolume) {
     EXPECT_EQ(cv::norm(far_before.image, far_after.image, cv::NORM_INF), 0.0);
     EXPECT_EQ(vol.stats().frames, frames.size() + 1);
   }
+}
+
+/// Oblique live frames (yawed and tilted) of the analytic field, pixels finer than the voxels.
+std::vector<PosedImage> obliqueLiveFrames(const ImageGeometry& g) {
+  std::vector<PosedImage> out;
+  for (int i = 0; i < 5; ++i) {
+    PosedImage f;
+    f.sTu = downwardProbe({0.0004 * i, 0.001 * (i - 2), 0.0}, (15 + 20 * i) * kDeg, (i - 2) * 8 * kDeg);
+    f.spacing_lateral_m = g.spacing_lateral_m;
+    f.spacing_axial_m = g.spacing_axial_m;
+    f.image = renderSlice(analyticField, f.sTu, g);
+    out.push_back(f);
+  }
+  return out;
+}
+
+TEST(SweepVolume, LiveRefreshOfTheTouchedVoxelsEqualsARebuildOfTheWholeVolume) {
+  // integrateLive refreshes only the voxels a frame touched (not its bounding box): every
+  // measured voxel's display value and every reslicing quad must still be what a rebuild of the
+  // whole volume from its sums and weights gives
+  const ImageGeometry sweep_g = ImageGeometry::centred(64, 96, 0.0004, 0.0004);
+  const ImageGeometry live_g = ImageGeometry::centred(128, 192, 0.0002, 0.0002);
+  const auto frames = linearSweep(analyticField, -0.006, 0.006, 0.0009, sweep_g);
+  for (int bin : {1, 2}) {
+    SweepVolumeConfig cfg;
+    cfg.live_pixel_bin = bin;
+    SweepVolume vol = SweepVolume::fromSweep(frames, 0.0003, 0.001, cfg);
+    const std::vector<uint8_t> before = vol.display();
+    for (const PosedImage& f : obliqueLiveFrames(live_g)) vol.integrateLive(f);
+    SweepVolumeState st;
+    st.grid = vol.grid();
+    st.config = vol.config();
+    st.sum = vol.sums();
+    st.weight = vol.weights();
+    st.display = vol.display();
+    st.stamp = vol.stamps();
+    const SweepVolume rebuilt = SweepVolume::fromState(std::move(st));
+    const size_t nq = vol.quadLayerStride() * size_t(vol.grid().nz);
+    size_t mismatched = 0;
+    for (size_t q = 0; q < nq; ++q) mismatched += vol.quads()[q] != rebuilt.quads()[q];
+    EXPECT_EQ(mismatched, 0u) << "bin " << bin;
+    size_t changed = 0, wrong = 0;
+    for (size_t v = 0; v < before.size(); ++v) {
+      changed += vol.display()[v] != before[v];
+      if (vol.weights()[v] > 0) {
+        const double mean = std::clamp(std::round(double(vol.sums()[v] / vol.weights()[v])), 1.0, 255.0);
+        wrong += vol.display()[v] != uint8_t(mean);
+      }
+    }
+    EXPECT_EQ(wrong, 0u) << "bin " << bin;
+    EXPECT_GT(changed, 1000u) << "bin " << bin;  // the live frames did reach the volume
+  }
+}
+
+TEST(SweepVolume, BinnedLiveFramesLandWhereTheirPixelsAre) {
+  // a bright 4 x 4 pixel marker in a live frame: binned 2 x 2 or not, the brightest voxel is the
+  // same one (the binned image keeps the centred geometry: same u frame, double spacing)
+  const ImageGeometry g = ImageGeometry::centred(128, 192, 0.00015, 0.00015);
+  const auto frames = linearSweep([](const Eigen::Vector3d&) { return 30.0; }, -0.004, 0.004, 0.0009,
+                                  ImageGeometry::centred(64, 96, 0.0003, 0.0003));
+  PosedImage live;
+  live.sTu = downwardProbe({0.0003, 0.0, 0.0}, 30 * kDeg, 10 * kDeg);
+  live.spacing_lateral_m = live.spacing_axial_m = 0.00015;
+  live.image = cv::Mat1b(g.height, g.width, uchar(30));
+  live.image(cv::Rect(62, 100, 4, 4)).setTo(250);
+  int ijk[2][3];
+  for (int bin : {1, 2}) {
+    SweepVolumeConfig cfg;
+    cfg.live_pixel_bin = bin;
+    cfg.latest_weight = 1.0;
+    SweepVolume vol = SweepVolume::fromSweep(frames, 0.0003, 0.001, cfg);
+    const size_t px0 = vol.stats().pixels_in + vol.stats().pixels_out;
+    vol.integrateLive(live);
+    EXPECT_EQ(vol.stats().pixels_in + vol.stats().pixels_out - px0, size_t(g.width * g.height / (bin * bin)));
+    int* b = ijk[bin - 1];
+    EXPECT_GT(brightestVoxel(vol, &b[0], &b[1], &b[2]), 100) << "bin " << bin;
+  }
+  for (int a = 0; a < 3; ++a) EXPECT_LE(std::abs(ijk[0][a] - ijk[1][a]), 1) << "axis " << a;
+  // pixels that binning would make coarser than the voxels are not binned
+  SweepVolumeConfig cfg;
+  cfg.live_pixel_bin = 2;
+  SweepVolume coarse = SweepVolume::fromSweep(frames, 0.0002, 0.001, cfg);
+  coarse.integrateLive(live);
+  EXPECT_EQ(coarse.stats().pixels_in + coarse.stats().pixels_out,
+            frames.size() * 64 * 96 + size_t(g.width * g.height));
+  SweepVolumeConfig bad;
+  bad.live_pixel_bin = 0;
+  EXPECT_THROW(SweepVolume(VolumeGrid::fromSweep(frames, 0.0003, 0.001), bad), std::invalid_argument);
 }
 
 TEST(SweepVolume, FramesOutsideTheGridAreDroppedAndCounted) {
