@@ -142,11 +142,11 @@ Percept ExpertStation::percept(utime_t now) {
   p.mode = t_.mode == "mmt" ? expert::ConsoleMode::kMMT : expert::ConsoleMode::kVHMMT;
   p.delay_s_shown = t_.link.delay_s;
   if (p.mode == expert::ConsoleMode::kVHMMT) {
-    if (op_.looksAtPreview()) {
-      updatePreview(now);
+    notePreviewPose(now);  // a console frame of this tick re-slices at the pose as perceived
+    if (op_.looksAtPreview() && !preview_.image.empty()) {
+      // the preview as the console last drew it (console_hz), like the screen a person watches
       p.preview = preview_;
-    } else {
-      notePreviewPose(now);  // resliced only if the console shows it in this tick
+      p.preview.age_s = toSeconds(now - preview_time_);
     }
   }
   p.live_us = live_;

@@ -40,7 +40,8 @@ struct Percept {
   utime_t utime = 0;                         ///< expert-station time
   expert::ConsoleMode mode = expert::ConsoleMode::kVHMMT;
   double delay_s_shown = 0.0;                ///< the one-way delay printed in the status bar
-  ShownImage preview;                        ///< re-sliced at the commanded pose (VH-MMT only)
+  /// Re-sliced at the commanded pose (VH-MMT only), as the console last drew it (console_hz).
+  ShownImage preview;
   ShownImage live_us;                        ///< the delayed live image
   cv::Mat rgb;                               ///< the delayed RGB stream (BGR), may be empty
   /// Proprioception and touch: the stylus pose and the force the device renders on the hand.
@@ -81,8 +82,7 @@ class Operator {
   virtual ~Operator() = default;
   virtual Action act(const Percept& p) = 0;
   /// Whether this operator looks at the re-sliced preview (Percept::preview). One that does not
-  /// (a script) gets an empty preview and spares the station a reslice per decision; the
-  /// console shows the preview either way.
+  /// (a script) gets an empty preview; the console shows the preview either way.
   virtual bool looksAtPreview() const { return true; }
   /// Per-run results for summary.json (task steps, times, workload proxies, ...).
   virtual nlohmann::json summary() const { return nlohmann::json::object(); }

@@ -454,10 +454,19 @@ void SweepVolume::updateQuads(const int lo[3], const int hi[3]) {
 }
 
 void SweepVolume::refreshTouched() {
-  for (uint32_t v : touched_)
-    if (weight_[v] > 0) display_[v] = toDisplay(sum_[v] / weight_[v]);
+  // a voxel whose display value did not change leaves its quads as they are (the list is
+  // compacted to the changed voxels, so the touched bits are cleared here, from the full list)
+  for (uint32_t v : touched_) touched_bits_[v >> 6] &= ~(uint64_t(1) << (v & 63));
+  size_t changed = 0;
+  for (uint32_t v : touched_) {
+    if (!(weight_[v] > 0)) continue;
+    const uint8_t d = toDisplay(sum_[v] / weight_[v]);
+    if (d != display_[v]) touched_[changed++] = v;
+    display_[v] = d;
+  }
   const size_t nx = size_t(grid_.nx), nxy = nx * size_t(grid_.ny);
-  for (uint32_t v : touched_) {  // the quads whose 2x2 footprint holds v: (i-1..i, j-1..j, k)
+  for (size_t t = 0; t < changed; ++t) {  // the quads whose 2x2 footprint holds v: (i-1..i, j-1..j, k)
+    const uint32_t v = touched_[t];
     const int k = int(v / nxy), j = int(v % nxy / nx), i = int(v % nx);
     for (int jj = std::max(0, j - 1); jj <= j; ++jj)
       for (int ii = std::max(0, i - 1); ii <= i; ++ii) quad_[quadIndex(ii, jj, k)] = quadOf(ii, jj, k);
