@@ -18,6 +18,7 @@ namespace {
 constexpr int kGaussTableBits = 12;  // 4096 complex Gaussian scatterer amplitudes
 constexpr int kLutShift = 17;        // power LUT: float bits >> 17 (1/64 octave of power)
 constexpr int kNoisePad = 8192;
+constexpr int kBandImageRows = 32;  // image rows per depth band of the fine grid (renderBands)
 
 void check(bool ok, const std::string& field, double value, const std::string& what) {
   if (!ok) {
@@ -45,8 +46,11 @@ constexpr int kHashBits = 11;  // tabulation hash period: 2048 cells (0.6 m at 0
 constexpr uint32_t kHashMask = (1u << kHashBits) - 1;
 
 struct SplatGrid {
-  float* c;  // fine complex grid, (re, im) interleaved, `stride` complex samples per row
+  float* c;  // window of the fine complex grid from fine row org, (re, im) interleaved, `stride`
+             // complex samples per row
   int stride, ncol, nrow, nz;
+  int org;          // fine row of the window's first row
+  float r_lo, r_hi;  // this band: cells whose block starts in fine rows [r_lo, r_hi)
   float fx0, inv_dx, pad, z0, zinv;
   const float* zlut;   // undeformed depth -> fine row
   const float* gauss;  // complex Gaussian amplitudes
@@ -173,7 +177,8 @@ __attribute__((target_clones("avx512f", "avx2", "default"))) void runWeights(
   const int stride = g.stride;
   const float nz = float(g.nz) - 1e-3f, ncol = float(g.ncol) - 1e-3f, nrow = float(g.nrow) - 1e-3f;
   const float s2f = e.s2_focus, s2s = e.s2_slope, dz = e.dz, zf = e.z_focus, qmax = e.q_max, amp_k = e.amp_k;
-  const float gk = e.gauss_k;
+  const float gk = e.gauss_k, r_lo = g.r_lo, r_hi = g.r_hi;
+  const int org = g.org;
   for (int t = 0; t < n; ++t) {
     const float dzr = (row[t] + 0.5f) * dz - zf;
     const float inv_s2 = 1.0f / (s2f + s2s * dzr * dzr);
@@ -182,10 +187,10 @@ __attribute__((target_clones("avx512f", "avx2", "default"))) void runWeights(
     const float qc = gk * (q < qmax ? q : qmax);
     const float amp = amp_k * __builtin_sqrtf(__builtin_sqrtf(inv_s2)) * expNeg(qc);
     const bool ok = (zi[t] >= 0.0f) & (zi[t] <= nz) & (fc[t] >= 0.0f) & (fc[t] <= ncol) & (fr[t] >= 0.0f) &
-                    (fr[t] <= nrow) & in_slab;
+                    (fr[t] <= nrow) & (fr[t] >= r_lo) & (fr[t] < r_hi) & in_slab;
     const float okf = ok ? 1.0f : 0.0f;
-    const int c0 = ok ? int(fc[t]) : 0, r0 = ok ? int(fr[t]) : 0;
-    off[t] = 2 * (r0 * stride + c0);
+    const int c0 = ok ? int(fc[t]) : 0, r0 = ok ? int(fr[t]) : org;
+    off[t] = 2 * ((r0 - org) * stride + c0);
     fc[t] = okf * (fc[t] - float(c0));  // bilinear weights inside the cell
     fr[t] = okf * (fr[t] - float(r0));
     w[t] = okf * amp;
@@ -248,6 +253,23 @@ bool runRange(double p, double s, double r, int* lo, int* hi) {
   if (t0 > t1) std::swap(t0, t1);
   *lo = std::max(*lo, int(std::ceil(t0)));
   *hi = std::min(*hi, int(std::floor(t1)));
+  return *lo <= *hi;
+}
+
+// [lo, hi] of integer t with z_lo <= p + t s < z_hi (all integers if s ~ 0 and p is inside):
+// adjacent bands [z0, z1), [z1, z2) share their bound's expression, so they split a run exactly
+bool runRangeHalfOpen(double p, double s, double z_lo, double z_hi, int* lo, int* hi) {
+  if (std::abs(s) < 1e-12) return p >= z_lo && p < z_hi;
+  double t0, t1;
+  if (s > 0) {
+    t0 = std::ceil((z_lo - p) / s);
+    t1 = std::ceil((z_hi - p) / s) - 1.0;
+  } else {
+    t0 = std::floor((z_hi - p) / s) + 1.0;
+    t1 = std::floor((z_lo - p) / s);
+  }
+  *lo = int(std::max(double(*lo), t0));
+  *hi = int(std::min(double(*hi), t1));
   return *lo <= *hi;
 }
 
@@ -493,9 +515,10 @@ UltrasoundSimulator::UltrasoundSimulator(const PhantomSpec& phantom, const Ultra
 
   stride_ = W_ + 2 * KL_ + 1;
   PADF_ = KA_ + 2;
-  const size_t fine = static_cast<size_t>(HF_ + 2 * PADF_) * stride_;
-  fine_n_ = fine;
-  fgrid_.assign(2 * fine, 0.0f);  // complex, (re, im) interleaved
+  // the window of the fine grid: one band of fine rows, the jitter and the axial filter's reach
+  // (renderBands grows it if a pose needs more)
+  const int window_rows = std::min(kBandImageRows * OS_ + 2 * KA_ + 16, HF_ + 2 * PADF_);
+  fgrid_.assign(2 * static_cast<size_t>(window_rows) * stride_, 0.0f);  // complex, (re, im) interleaved
   rowc_.assign(2 * static_cast<size_t>(stride_), 0.0f);
   reflx_.assign(2 * static_cast<size_t>(stride_), 0.0f);
   cosang_.assign(static_cast<size_t>(W_) * H_, 0.0f);
@@ -832,8 +855,7 @@ void UltrasoundSimulator::buildDepthLut() {
   }
 }
 
-void UltrasoundSimulator::splatScatterers(const Eigen::Isometry3d& pTu) {
-  std::fill(fgrid_.begin(), fgrid_.end(), 0.0f);
+void UltrasoundSimulator::splatScatterers(const Eigen::Isometry3d& pTu, const Band& band) {
   const Eigen::Matrix3d R = pTu.linear();
   const Eigen::Vector3d o = pTu.translation(), ex = R.col(0), ey = R.col(1), ez = R.col(2);
   // walk the lattice cells of the slab |y_u| <= reach(z): every cell once, whatever the plane
@@ -846,9 +868,12 @@ void UltrasoundSimulator::splatScatterers(const Eigen::Isometry3d& pTu) {
   const double reach_max = *std::max_element(elev_reach_.begin(), elev_reach_.end());
   const double xr = 0.5 * cfg_.width_m + (KL_ + 1) * dx_;
   const double zlo = row_z0_[0] - (PADF_ - 1) * dzf_, zhi = row_z0_[H_ - 1] + (PADF_ - 1) * dzf_;
+  const double jz = jitterReachZ(pTu);
+  const double zb_lo = std::max(zlo - jz, band.z_lo), zb_hi = std::min(zhi + jz, band.z_hi);  // centres
+  if (zb_lo > zb_hi) return;
   Eigen::Vector3d lo = Eigen::Vector3d::Constant(1e9), hi = Eigen::Vector3d::Constant(-1e9);
   for (double x : {-xr, xr})
-    for (double z : {zlo, zhi})
+    for (double z : {zb_lo, zb_hi})
       for (double y : {-reach_max, reach_max}) {
         const Eigen::Vector3d p = o + x * ex + y * ey + z * ez;
         lo = lo.cwiseMin(p);
@@ -867,6 +892,9 @@ void UltrasoundSimulator::splatScatterers(const Eigen::Isometry3d& pTu) {
   sp.inv_dx = float(1.0 / dx_);
   sp.ncol = stride_ - 1;
   sp.nrow = HF_ + 2 * PADF_ - 1;
+  sp.org = band.org;
+  sp.r_lo = float(band.r_lo);
+  sp.r_hi = float(band.r_hi);
   sp.pad = float(PADF_);
   sp.zlut = zlut_.data();
   sp.nz = int(zlut_.size()) - 1;
@@ -899,7 +927,8 @@ void UltrasoundSimulator::splatScatterers(const Eigen::Isometry3d& pTu) {
     for (int ik = int(std::floor(lo[k] / h)) - 1; ik <= int(std::floor(hi[k] / h)) + 1; ++ik) {
       const Eigen::Vector3d P = U0 + double(ia) * Ua + double(ik) * Uk;
       int i0 = ib_lo, i1 = ib_hi;
-      if (!runRange(P.x(), Ub.x(), xr + jm.x(), &i0, &i1) || !runRange(P.z() - zmid, Ub.z(), zhalf + jm.z(), &i0, &i1))
+      if (!runRange(P.x(), Ub.x(), xr + jm.x(), &i0, &i1) || !runRange(P.z() - zmid, Ub.z(), zhalf + jm.z(), &i0, &i1) ||
+          !runRangeHalfOpen(P.z(), Ub.z(), band.z_lo, band.z_hi, &i0, &i1))
         continue;
       // the slice half-thickness is convex in depth: its maximum over the run is at an end
       const double reach_run = std::max(reachAt(P.z() + i0 * Ub.z()), reachAt(P.z() + i1 * Ub.z()));
@@ -914,18 +943,19 @@ void UltrasoundSimulator::splatScatterers(const Eigen::Isometry3d& pTu) {
   }
 }
 
-void UltrasoundSimulator::applyReflectivity() {
+void UltrasoundSimulator::applyReflectivity(int r_begin, int r_end, int org) {
   // scatterer strength x the local reflectivity of the image pixel the fine sample lies in
-  // (padding columns take the edge pixel's); reflx_ = one image row, spread over (re, im)
+  // (padding columns take the edge pixel's); reflx_ = one image row, spread over (re, im);
+  // fine rows [r_begin, r_end) of the window that starts at fine row org
   const size_t n = 2 * static_cast<size_t>(stride_);
   int built = -1;
-  for (int r = 0; r < HF_ + 2 * PADF_; ++r) {
+  for (int r = r_begin; r < r_end; ++r) {
     const int i = std::clamp((r - PADF_) / OS_ - (r < PADF_ ? 1 : 0), 0, H_ - 1);
     if (i != built) {
       expandRow(W_, KL_, stride_, &refl_[static_cast<size_t>(i) * W_], reflx_.data());
       built = i;
     }
-    scaleRow(n, reflx_.data(), &fgrid_[static_cast<size_t>(r) * n]);
+    scaleRow(n, reflx_.data(), &fgrid_[static_cast<size_t>(r - org) * n]);
   }
 }
 
@@ -951,18 +981,30 @@ void UltrasoundSimulator::columnCoupling(const ContactState& contact) {
   }
 }
 
-void UltrasoundSimulator::formImage(uint64_t noise_seed, UltrasoundFrame* out) {
-  const int W = W_, H = H_;
-  out->image.create(H, W, CV_8UC1);
-  const bool keep = cfg_.keep_envelope;
-  if (keep) out->envelope.create(H, W, CV_32F);
+void UltrasoundSimulator::beginImage(uint64_t noise_seed, UltrasoundFrame* out) {
+  out->image.create(H_, W_, CV_8UC1);
+  if (cfg_.keep_envelope) out->envelope.create(H_, W_, CV_32F);
   else out->envelope.release();
-  const size_t noff = static_cast<size_t>((noise_seed * 0x9E3779B97F4A7C15ull) >> 40) % kNoisePad;
+  noise_off_ = static_cast<size_t>((noise_seed * 0x9E3779B97F4A7C15ull) >> 40) % kNoisePad;
+}
+
+// image row i from the fine rows top[0 .. 2 KA_] (complete, reflectivity applied): axial and
+// lateral filters, then attenuation, TGC, coupling, reverberation, noise and log compression
+void UltrasoundSimulator::imageRow(int i, const float* top, UltrasoundFrame* out) {
+  const int W = W_;
   const double fmhz = cfg_.center_frequency_hz * 1e-6;
   const double a_gel_db = 2.0 * phantom_.tissue.attenuation_db_per_cm_mhz * fmhz * dz_ * 100.0;
-  const double tgc_db_per_row = cfg_.tgc_compensation * a_gel_db;
   const auto& sl = cfg_.tgc_slider_db;
   const int KW = 2 * KL_ + 1;
+  axialRow(2 * stride_, 2 * KA_ + 1, 2 * size_t(stride_), ax_kernel_.data(), top, rowc_.data());
+  lateralRow(W, lat_half_[i], &lat_kernel_[static_cast<size_t>(i) * KW], &rowc_[2 * KL_], iq_.data());
+  double tgc_db = cfg_.tgc_compensation * a_gel_db * i;
+  if (sl.size() == 1) tgc_db += sl[0];
+  if (sl.size() >= 2) {
+    const double s = std::clamp((i + 0.5) / H_, 0.0, 1.0) * (sl.size() - 1);
+    const size_t k0 = std::min(sl.size() - 2, static_cast<size_t>(s));
+    tgc_db += sl[k0] + (s - k0) * (sl[k0 + 1] - sl[k0]);
+  }
   OutputRowArgs oa;
   oa.W = W;
   oa.iq = iq_.data();
@@ -970,28 +1012,75 @@ void UltrasoundSimulator::formImage(uint64_t noise_seed, UltrasoundFrame* out) {
   oa.col_cpl = col_cpl_.data();
   oa.col_att = col_att_.data();
   oa.lut = lut_.data();
-  for (int i = 0; i < H; ++i) {
-    const size_t top = static_cast<size_t>(i * OS_ + (OS_ - 1) / 2 + PADF_ - KA_) * stride_;
-    axialRow(2 * stride_, 2 * KA_ + 1, 2 * size_t(stride_), ax_kernel_.data(), &fgrid_[2 * top], rowc_.data());
-    lateralRow(W, lat_half_[i], &lat_kernel_[static_cast<size_t>(i) * KW], &rowc_[2 * KL_], iq_.data());
-    double tgc_db = tgc_db_per_row * i;
-    if (sl.size() == 1) tgc_db += sl[0];
-    if (sl.size() >= 2) {
-      const double s = std::clamp((i + 0.5) / H, 0.0, 1.0) * (sl.size() - 1);
-      const size_t k0 = std::min(sl.size() - 2, static_cast<size_t>(s));
-      tgc_db += sl[k0] + (s - k0) * (sl[k0 + 1] - sl[k0]);
-    }
-    oa.tgc = float(std::pow(10.0, tgc_db / 20.0));
-    oa.gain = oa.tgc * focal_amp_[i];
-    oa.nr = &noise_re_[noff + static_cast<size_t>(i) * W];
-    oa.ni = &noise_im_[noff + static_cast<size_t>(i) * W];
-    oa.rev_c = rev_c_[i];
-    oa.rev_u = rev_u_[i];
-    oa.step = &step_[static_cast<size_t>(i) * W];
-    oa.pw = pw_.data();
-    oa.img = out->image.ptr<uint8_t>(i);
-    oa.env = keep ? out->envelope.ptr<float>(i) : nullptr;
-    outputRow(oa);
+  oa.tgc = float(std::pow(10.0, tgc_db / 20.0));
+  oa.gain = oa.tgc * focal_amp_[i];
+  oa.nr = &noise_re_[noise_off_ + static_cast<size_t>(i) * W];
+  oa.ni = &noise_im_[noise_off_ + static_cast<size_t>(i) * W];
+  oa.rev_c = rev_c_[i];
+  oa.rev_u = rev_u_[i];
+  oa.step = &step_[static_cast<size_t>(i) * W];
+  oa.pw = pw_.data();
+  oa.img = out->image.ptr<uint8_t>(i);
+  oa.env = cfg_.keep_envelope ? out->envelope.ptr<float>(i) : nullptr;
+  outputRow(oa);
+}
+
+// undeformed depth (u z) at which the depth table reaches fine row r (padded): the table inverted
+double UltrasoundSimulator::depthOfFineRow(int r) const {
+  const long m = std::lower_bound(zlut_.begin(), zlut_.end(), float(r - PADF_)) - zlut_.begin();
+  return zlut_z0_ + double(m) / zlut_inv_;
+}
+
+// fine row (padded) of undeformed depth z (u z), clamped to the table: the map of runDepths
+double UltrasoundSimulator::fineRowOfDepth(double z) const {
+  const double zi = std::clamp((z - zlut_z0_) * zlut_inv_, 0.0, double(zlut_.size()) - 1.001);
+  const size_t m = size_t(zi);
+  return zlut_[m] + (zi - double(m)) * (zlut_[m + 1] - zlut_[m]) + PADF_;
+}
+
+// how far (u z) a scatterer's jitter moves it from its cell centre
+double UltrasoundSimulator::jitterReachZ(const Eigen::Isometry3d& pTu) const {
+  const Eigen::Vector3d ez_p = pTu.linear().row(2).transpose();  // u z of the p axes
+  return 0.5 * cfg_.scatterer_jitter * cfg_.lattice_spacing_m * ez_p.cwiseAbs().sum();
+}
+
+// The fine grid in depth bands, so that its window (a band, the jitter and the axial filter's
+// reach) stays in the L2 cache. A band takes the cells whose centre lies in the undeformed depths
+// of kBandImageRows image rows (every cell once): splat them, apply the reflectivity to the fine
+// rows no later band reaches, form the image rows whose axial taps are all final, then slide the
+// window down to the rows the next image rows still need.
+void UltrasoundSimulator::renderBands(const Eigen::Isometry3d& pTu, UltrasoundFrame* out) {
+  const int n_rows = HF_ + 2 * PADF_, F = kBandImageRows * OS_;
+  const size_t rowf = 2 * size_t(stride_);
+  const double jz = jitterReachZ(pTu);
+  auto top = [&](int i) { return i * OS_ + (OS_ - 1) / 2 + PADF_ - KA_; };  // first axial tap
+  std::fill(fgrid_.begin(), fgrid_.end(), 0.0f);
+  Band band;
+  band.z_hi = -1e9;
+  int next = 0, final_rows = 0;  // first image row not formed yet; fine rows < final_rows are final
+  for (int r = F; next < H_; r += F) {
+    band.z_lo = band.z_hi;
+    band.z_hi = r < n_rows ? depthOfFineRow(r) : 1e9;
+    // rows the band's cells reach (their blocks: 2 rows), and the first row a later band reaches
+    const int reach = std::min(n_rows - 1, int(std::ceil(fineRowOfDepth(band.z_hi + jz))) + 2);
+    const int later = r < n_rows ? std::max(0, int(std::floor(fineRowOfDepth(band.z_hi - jz))) - 1) : n_rows;
+    const size_t need = size_t(reach - band.org + 1) * rowf;
+    if (need > fgrid_.size()) fgrid_.resize(need, 0.0f);
+    band.r_lo = band.org;
+    band.r_hi = band.org + int(fgrid_.size() / rowf) - 1;
+    splatScatterers(pTu, band);
+    const int from = std::max(final_rows, band.org);  // rows below org: above the first axial tap
+    final_rows = std::max(from, later);
+    applyReflectivity(from, final_rows, band.org);
+    for (; next < H_ && top(next) + 2 * KA_ < final_rows; ++next)
+      imageRow(next, &fgrid_[size_t(top(next) - band.org) * rowf], out);
+    if (next == H_) break;
+    // keep rows [top(next), reach], zero the rest
+    const int org = top(next);
+    const size_t keep = size_t(std::max(0, reach - org + 1)) * rowf;
+    std::memmove(fgrid_.data(), &fgrid_[size_t(org - band.org) * rowf], keep * sizeof(float));
+    std::fill(fgrid_.begin() + keep, fgrid_.end(), 0.0f);
+    band.org = org;
   }
 }
 
@@ -1008,10 +1097,9 @@ void UltrasoundSimulator::simulate(const UltrasoundInput& in, UltrasoundFrame* o
   classifyVessels(pTu, delta_c, force);
   reflectivityRows(pTu);
   buildDepthLut();
-  splatScatterers(pTu);
-  applyReflectivity();
   columnCoupling(in.contact);
-  formImage(in.noise_seed, out);
+  beginImage(in.noise_seed, out);
+  renderBands(pTu, out);
 
   out->wTu = in.wTu;
   out->wTp = in.wTp;

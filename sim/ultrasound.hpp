@@ -190,10 +190,22 @@ class UltrasoundSimulator {
   void classifyVessels(const Eigen::Isometry3d& pTu, double delta_c, double force);
   void reflectivityRows(const Eigen::Isometry3d& pTu);
   void buildDepthLut();
-  void splatScatterers(const Eigen::Isometry3d& pTu);
-  void applyReflectivity();
+  /// A depth band of the fine grid: the cells whose centre lies at undeformed depths (u z)
+  /// [z_lo, z_hi), splatted into the window that starts at fine row org (padded); blocks outside
+  /// the window's fine rows [r_lo, r_hi) are dropped.
+  struct Band {
+    int r_lo = 0, r_hi = 0, org = 0;
+    double z_lo = 0.0, z_hi = 0.0;
+  };
+  double depthOfFineRow(int r) const;
+  double fineRowOfDepth(double z) const;
+  double jitterReachZ(const Eigen::Isometry3d& pTu) const;
+  void splatScatterers(const Eigen::Isometry3d& pTu, const Band& band);
+  void applyReflectivity(int r_begin, int r_end, int org);
   void columnCoupling(const ContactState& contact);
-  void formImage(uint64_t noise_seed, UltrasoundFrame* out);
+  void beginImage(uint64_t noise_seed, UltrasoundFrame* out);
+  void imageRow(int i, const float* top, UltrasoundFrame* out);
+  void renderBands(const Eigen::Isometry3d& pTu, UltrasoundFrame* out);
 
   PhantomSpec phantom_;
   UltrasoundConfig cfg_;
@@ -217,8 +229,9 @@ class UltrasoundSimulator {
   std::vector<uint8_t> lut_;                // power (float bits >> 17) -> grey
   std::vector<Segment> segments_;
   // scratch
-  std::vector<float> fgrid_;                // fine complex scatterer grid (padded), (re, im) interleaved
-  size_t fine_n_ = 0;                       // complex samples in fgrid_
+  std::vector<float> fgrid_;                // window of the fine complex scatterer grid (padded rows),
+                                            // (re, im) interleaved (renderBands)
+  size_t noise_off_ = 0;                    // this frame's offset into the noise field
   std::vector<float> rowc_;                 // one axially filtered row (padded, complex interleaved)
   std::vector<float> reflx_;                // one row of reflectivity per fine-grid float
   std::vector<float> cosang_;               // wall incidence |cos| per pixel
