@@ -167,13 +167,13 @@ void batchDepths(const SplatRun& c, const SplatGrid& g, int n, const float* zi, 
   runDepthsQuad(g, n, c.rows, c.os, lo, f0, c1, c2, zi, fr, row);
 }
 
-// pass 3 (auto-vectorised): elevational weight at the scatterer's image row (0 for a cell outside
-// the slab or the grid), the grid offset (floats) of its 2 x 2 block and the bilinear weights
-// inside it (fc, fr become the fractional column and row)
+// pass 3 (auto-vectorised): elevational weight w at the scatterer's image row (0 for a cell outside
+// the slab or the band), the grid offset (floats) of its 2 x 2 block, the weights of its left and
+// right columns (wl, wr) and the fractional row inside the block (fr)
 __attribute__((target_clones("avx512f", "avx2", "default"))) void runWeights(
     const ElevBeam& e, const SplatGrid& g, int n, const float* __restrict zi, const float* __restrict y,
-    const float* __restrict row, float* __restrict fc, float* __restrict fr, float* __restrict w,
-    int* __restrict off) {
+    const float* __restrict row, const float* __restrict fc, float* __restrict fr, float* __restrict w,
+    float* __restrict wl, float* __restrict wr, int* __restrict off) {
   const int stride = g.stride;
   const float nz = float(g.nz) - 1e-3f, ncol = float(g.ncol) - 1e-3f, nrow = float(g.nrow) - 1e-3f;
   const float s2f = e.s2_focus, s2s = e.s2_slope, dz = e.dz, zf = e.z_focus, qmax = e.q_max, amp_k = e.amp_k;
@@ -191,9 +191,11 @@ __attribute__((target_clones("avx512f", "avx2", "default"))) void runWeights(
     const float okf = ok ? 1.0f : 0.0f;
     const int c0 = ok ? int(fc[t]) : 0, r0 = ok ? int(fr[t]) : org;
     off[t] = 2 * ((r0 - org) * stride + c0);
-    fc[t] = okf * (fc[t] - float(c0));  // bilinear weights inside the cell
+    const float u = okf * (fc[t] - float(c0)), wt = okf * amp;  // bilinear weights inside the cell
     fr[t] = okf * (fr[t] - float(r0));
-    w[t] = okf * amp;
+    w[t] = wt;
+    wl[t] = wt - u * wt;
+    wr[t] = u * wt;
   }
 }
 
@@ -210,11 +212,27 @@ inline void addBlock(float* p, size_t row_floats, v4f top, v4f bot) {
   std::memcpy(p + row_floats, &x, sizeof x);
 }
 
+typedef int v4i __attribute__((vector_size(16)));
+typedef double v2d __attribute__((vector_size(16)));
+
+// {p[0], p[1], p[0], p[1]} (one 8-byte load into a register)
+inline v4f pairTwice(const float* p) {
+  double d;
+  std::memcpy(&d, p, sizeof d);
+  return (v4f)(v2d{d, d});
+}
+
+// {a, a, b, b} (two broadcasts, one blend)
+inline v4f spread(float a, float b) {
+  return __builtin_shuffle(v4f{a, a, a, a}, v4f{b, b, b, b}, v4i{0, 1, 4, 5});
+}
+
 // a run of lattice cells along p axis b (the one closest to the image's lateral axis, so that
 // consecutive cells land on different pixels): weights (vectorised), then a bilinear splat of
 // each complex amplitude onto the fine grid
-void splatRun(const SplatRun& c, const SplatGrid& g) {
+__attribute__((target_clones("avx512f", "avx2", "default"))) void splatRun(const SplatRun& c, const SplatGrid& g) {
   alignas(64) float fc[kRunMax], zi[kRunMax], y[kRunMax], fr[kRunMax], row[kRunMax], w[kRunMax];
+  alignas(64) float wl[kRunMax], wr[kRunMax];
   alignas(64) int gi[kRunMax], off[kRunMax];
   SplatRun part = c;
   const size_t row_floats = 2 * size_t(g.stride);
@@ -228,18 +246,16 @@ void splatRun(const SplatRun& c, const SplatGrid& g) {
     for (int q = 0; q < 3; ++q) part.base[q] = c.base[q] + float(done) * c.step[q];
     runPositions(part, g, n, fc, zi, y, gi);
     batchDepths(part, g, n, zi, fr, row);
-    runWeights(c.beam, g, n, zi, y, row, fc, fr, w, off);
+    runWeights(c.beam, g, n, zi, y, row, fc, fr, w, wl, wr, off);
     // cells 4 apart along the run land >= 4 columns apart: a read-modify-write never waits for
     // the overlapping store of the cell just before it (store-to-load forwarding)
     float* const grid = g.c;
     const float* const gauss = g.gauss;
     for (int t0 = 0; t0 < 4; ++t0)
       for (int t = t0; t < n; t += 4) {
-        const float wt = w[t];
-        if (wt == 0.0f) continue;  // outside the slab or the grid
-        const float u = fc[t], v = fr[t];
-        const float* amp = gauss + gi[t];
-        const v4f a = v4f{wt - u * wt, wt - u * wt, u * wt, u * wt} * v4f{amp[0], amp[1], amp[0], amp[1]};
+        if (w[t] == 0.0f) continue;  // outside the slab or the band
+        const float v = fr[t];
+        const v4f a = spread(wl[t], wr[t]) * pairTwice(gauss + gi[t]);
         addBlock(grid + off[t], row_floats, a * (1 - v), a * v);
       }
     done += n;
