@@ -881,24 +881,32 @@ void UltrasoundSimulator::splatScatterers(const Eigen::Isometry3d& pTu, const Ba
     if (std::abs(ex[q]) > std::abs(ex[b])) b = q;
   const int a = (b + 1) % 3, k = (b + 2) % 3;
   const double h = cfg_.lattice_spacing_m, jit = cfg_.scatterer_jitter;
-  const double reach_max = *std::max_element(elev_reach_.begin(), elev_reach_.end());
   const double xr = 0.5 * cfg_.width_m + (KL_ + 1) * dx_;
   const double zlo = row_z0_[0] - (PADF_ - 1) * dzf_, zhi = row_z0_[H_ - 1] + (PADF_ - 1) * dzf_;
   const double jz = jitterReachZ(pTu);
   const double zb_lo = std::max(zlo - jz, band.z_lo), zb_hi = std::min(zhi + jz, band.z_hi);  // centres
   if (zb_lo > zb_hi) return;
-  Eigen::Vector3d lo = Eigen::Vector3d::Constant(1e9), hi = Eigen::Vector3d::Constant(-1e9);
-  for (double x : {-xr, xr})
-    for (double z : {zb_lo, zb_hi})
-      for (double y : {-reach_max, reach_max}) {
-        const Eigen::Vector3d p = o + x * ex + y * ey + z * ez;
-        lo = lo.cwiseMin(p);
-        hi = hi.cwiseMax(p);
-      }
   // u coordinates of cell centres: U0 + ia Ua + ib Ub + ik Uk
   const Eigen::Vector3d U0 = R.transpose() * (Eigen::Vector3d::Constant(0.5 * h) - o);
   const Eigen::Vector3d Ua = h * R.row(a).transpose(), Ub = h * R.row(b).transpose(), Uk = h * R.row(k).transpose();
   const Eigen::Vector3d jm = 0.5 * jit * (Ua.cwiseAbs() + Ub.cwiseAbs() + Uk.cwiseAbs());  // jitter reach
+  auto reachAt = [&](double z0) {
+    const int r = std::clamp(int(std::floor(z0 / dz_ + 0.5)), 0, H_ - 1);
+    return double(elev_reach_[std::clamp(r - 1, 0, H_ - 1)]) > double(elev_reach_[std::min(r + 1, H_ - 1)])
+               ? double(elev_reach_[std::clamp(r - 1, 0, H_ - 1)])
+               : double(elev_reach_[std::min(r + 1, H_ - 1)]);
+  };
+  // the band's cells: a box of the image's width, the band's depths and the slab's half-thickness
+  // there (convex in depth: largest at an end)
+  const double reach_band = std::max(reachAt(zb_lo), reachAt(zb_hi)) + jm.y();
+  Eigen::Vector3d lo = Eigen::Vector3d::Constant(1e9), hi = Eigen::Vector3d::Constant(-1e9);
+  for (double x : {-xr, xr})
+    for (double z : {zb_lo, zb_hi})
+      for (double y : {-reach_band, reach_band}) {
+        const Eigen::Vector3d p = o + x * ex + y * ey + z * ez;
+        lo = lo.cwiseMin(p);
+        hi = hi.cwiseMax(p);
+      }
   const double zmid = 0.5 * (zlo + zhi), zhalf = 0.5 * (zhi - zlo);
   const int sh[3] = {0, 10, 20};  // jitter bits per p axis
   SplatGrid sp;
@@ -931,12 +939,6 @@ void UltrasoundSimulator::splatScatterers(const Eigen::Isometry3d& pTu, const Ba
     run.jb[q] = float(jit * Ub[q]);
     run.jk[q] = float(jit * Uk[q]);
   }
-  auto reachAt = [&](double z0) {
-    const int r = std::clamp(int(std::floor(z0 / dz_ + 0.5)), 0, H_ - 1);
-    return double(elev_reach_[std::clamp(r - 1, 0, H_ - 1)]) > double(elev_reach_[std::min(r + 1, H_ - 1)])
-               ? double(elev_reach_[std::clamp(r - 1, 0, H_ - 1)])
-               : double(elev_reach_[std::min(r + 1, H_ - 1)]);
-  };
   const int ib_lo = int(std::floor(lo[b] / h)) - 1, ib_hi = int(std::floor(hi[b] / h)) + 1;
   for (int ia = int(std::floor(lo[a] / h)) - 1; ia <= int(std::floor(hi[a] / h)) + 1; ++ia) {
     const uint32_t ha = hash_[a][uint32_t(ia) & kHashMask];
