@@ -212,7 +212,6 @@ inline void addBlock(float* p, size_t row_floats, v4f top, v4f bot) {
   std::memcpy(p + row_floats, &x, sizeof x);
 }
 
-typedef int v4i __attribute__((vector_size(16)));
 typedef double v2d __attribute__((vector_size(16)));
 
 // {p[0], p[1], p[0], p[1]} (one 8-byte load into a register)
@@ -222,10 +221,8 @@ inline v4f pairTwice(const float* p) {
   return (v4f)(v2d{d, d});
 }
 
-// {a, a, b, b} (two broadcasts, one blend)
-inline v4f spread(float a, float b) {
-  return __builtin_shuffle(v4f{a, a, a, a}, v4f{b, b, b, b}, v4i{0, 1, 4, 5});
-}
+// {a, a, b, b}
+inline v4f spread(float a, float b) { return v4f{a, a, b, b}; }
 
 // a run of lattice cells along p axis b (the one closest to the image's lateral axis, so that
 // consecutive cells land on different pixels): weights (vectorised), then a bilinear splat of
