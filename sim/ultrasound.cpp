@@ -50,7 +50,7 @@ struct SplatGrid {
              // complex samples per row
   int stride, ncol, nrow, nz;
   int org;          // fine row of the window's first row
-  float r_lo, r_hi;  // this band: cells whose block starts in fine rows [r_lo, r_hi)
+  float r_lo, r_hi;  // the window's fine rows: a cell's block must start in [r_lo, r_hi)
   float fx0, inv_dx, pad, z0, zinv;
   const float* zlut;   // undeformed depth -> fine row
   const float* gauss;  // complex Gaussian amplitudes
@@ -1055,7 +1055,7 @@ double UltrasoundSimulator::fineRowOfDepth(double z) const {
 
 // how far (u z) a scatterer's jitter moves it from its cell centre
 double UltrasoundSimulator::jitterReachZ(const Eigen::Isometry3d& pTu) const {
-  const Eigen::Vector3d ez_p = pTu.linear().row(2).transpose();  // u z of the p axes
+  const Eigen::Vector3d ez_p = pTu.linear().col(2);  // u z of the p axes (the beam axis in p)
   return 0.5 * cfg_.scatterer_jitter * cfg_.lattice_spacing_m * ez_p.cwiseAbs().sum();
 }
 
