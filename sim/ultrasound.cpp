@@ -497,6 +497,7 @@ UltrasoundSimulator::UltrasoundSimulator(const PhantomSpec& phantom, const Ultra
   buildKernels();
   buildElevation();
   buildReverb();
+  buildTgc();
 
   // tissue-fixed scatterer amplitudes: circular complex Gaussian, E|a|^2 = 1
   std::mt19937 rng(cfg.speckle_seed);
@@ -611,6 +612,26 @@ void UltrasoundSimulator::buildElevation() {
   }
   for (int i = 0; i < H_; ++i)
     focal_amp_[i] = cfg_.focal_gain ? float(std::sqrt(s_min / elev_sigma_m_[i])) : 1.0f;
+}
+
+void UltrasoundSimulator::buildTgc() {
+  // per row amplitude: tgc_compensation of the gel's round-trip attenuation, plus the sliders
+  // (interpolated over depth)
+  const double fmhz = cfg_.center_frequency_hz * 1e-6;
+  const double a_gel_db = 2.0 * phantom_.tissue.attenuation_db_per_cm_mhz * fmhz * dz_ * 100.0;
+  const double tgc_db_per_row = cfg_.tgc_compensation * a_gel_db;
+  const auto& sl = cfg_.tgc_slider_db;
+  tgc_.resize(H_);
+  for (int i = 0; i < H_; ++i) {
+    double tgc_db = tgc_db_per_row * i;
+    if (sl.size() == 1) tgc_db += sl[0];
+    if (sl.size() >= 2) {
+      const double s = std::clamp((i + 0.5) / H_, 0.0, 1.0) * (sl.size() - 1);
+      const size_t k0 = std::min(sl.size() - 2, static_cast<size_t>(s));
+      tgc_db += sl[k0] + (s - k0) * (sl[k0 + 1] - sl[k0]);
+    }
+    tgc_[i] = float(std::pow(10.0, tgc_db / 20.0));
+  }
 }
 
 void UltrasoundSimulator::buildReverb() {
@@ -1007,19 +1028,9 @@ void UltrasoundSimulator::beginImage(uint64_t noise_seed, UltrasoundFrame* out) 
 // lateral filters, then attenuation, TGC, coupling, reverberation, noise and log compression
 void UltrasoundSimulator::imageRow(int i, const float* top, UltrasoundFrame* out) {
   const int W = W_;
-  const double fmhz = cfg_.center_frequency_hz * 1e-6;
-  const double a_gel_db = 2.0 * phantom_.tissue.attenuation_db_per_cm_mhz * fmhz * dz_ * 100.0;
-  const auto& sl = cfg_.tgc_slider_db;
   const int KW = 2 * KL_ + 1;
   axialRow(2 * stride_, 2 * KA_ + 1, 2 * size_t(stride_), ax_kernel_.data(), top, rowc_.data());
   lateralRow(W, lat_half_[i], &lat_kernel_[static_cast<size_t>(i) * KW], &rowc_[2 * KL_], iq_.data());
-  double tgc_db = cfg_.tgc_compensation * a_gel_db * i;
-  if (sl.size() == 1) tgc_db += sl[0];
-  if (sl.size() >= 2) {
-    const double s = std::clamp((i + 0.5) / H_, 0.0, 1.0) * (sl.size() - 1);
-    const size_t k0 = std::min(sl.size() - 2, static_cast<size_t>(s));
-    tgc_db += sl[k0] + (s - k0) * (sl[k0 + 1] - sl[k0]);
-  }
   OutputRowArgs oa;
   oa.W = W;
   oa.iq = iq_.data();
@@ -1027,7 +1038,7 @@ void UltrasoundSimulator::imageRow(int i, const float* top, UltrasoundFrame* out
   oa.col_cpl = col_cpl_.data();
   oa.col_att = col_att_.data();
   oa.lut = lut_.data();
-  oa.tgc = float(std::pow(10.0, tgc_db / 20.0));
+  oa.tgc = tgc_[i];
   oa.gain = oa.tgc * focal_amp_[i];
   oa.nr = &noise_re_[noise_off_ + static_cast<size_t>(i) * W];
   oa.ni = &noise_im_[noise_off_ + static_cast<size_t>(i) * W];

@@ -185,6 +185,7 @@ class UltrasoundSimulator {
   void buildKernels();
   void buildElevation();
   void buildReverb();
+  void buildTgc();
   double displacement(double d, double delta) const;  // axial displacement at depth d
   void mapRows(double delta_c);
   void classifyVessels(const Eigen::Isometry3d& pTu, double delta_c, double force);
@@ -222,6 +223,7 @@ class UltrasoundSimulator {
   std::vector<float> ax_kernel_;   // 2 KA_ + 1 (fine rows), unit L2 norm
   std::vector<float> elev_reach_;  // per image row: elevational half-thickness of the slab (m)
   std::vector<float> focal_amp_;   // per row amplitude factor (focal gain)
+  std::vector<float> tgc_;         // per row TGC amplitude (attenuation compensation and sliders)
   std::vector<float> rev_c_, rev_u_, rev_tex_;  // reverberation: row profiles, column texture
   std::vector<float> gauss_;                // complex Gaussian table (re, im interleaved)
   std::vector<uint32_t> hash_[3];           // tabulation hash of lattice cell indices, per p axis
