@@ -79,6 +79,22 @@ BENCHMARK_CAPTURE(BM_Compound, nearest, Splatting::kNearest, false)->Unit(benchm
 BENCHMARK_CAPTURE(BM_Compound, trilinear, Splatting::kTrilinear, false)->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(BM_Compound, trilinear_live_refresh, Splatting::kTrilinear, true)->Unit(benchmark::kMillisecond);
 
+/// integrateLive() of 256 x 384 frames posed obliquely to the grid (yaw 25-45 deg, tilt 12 deg),
+/// as a live stream reaches the expert's volume: the refresh walks the voxels each frame touched.
+void BM_CompoundLiveOblique(benchmark::State& state) {
+  SweepVolume vol = SweepVolume::fromSweep(sweep(), 0.0003, 0.002);
+  std::vector<PosedImage> live;
+  for (int k = 0; k < 8; ++k) {
+    PosedImage f = sweep()[size_t(k) * 9 % sweep().size()];
+    f.sTu = downwardProbe({0.0005 * k, 0.001 * (k - 4), -0.001}, (25 + 3 * k) * kDeg, 12 * kDeg);
+    live.push_back(f);
+  }
+  size_t k = 0;
+  for (auto _ : state) vol.integrateLive(live[k++ % live.size()]);
+  state.counters["frames/s"] = benchmark::Counter(double(state.iterations()), benchmark::Counter::kIsRate);
+}
+BENCHMARK(BM_CompoundLiveOblique)->Unit(benchmark::kMillisecond);
+
 /// Whole sweep: grid + integrate all frames + refresh (hole filling over the full volume).
 void BM_CompoundWholeSweep(benchmark::State& state) {
   for (auto _ : state) {
