@@ -307,4 +307,8 @@ Scenario parseScenario(const std::string& text, const std::string& name) {
   return read(Config::parse(text, name), name);
 }
 
+Scenario parseScenario(const YAML::Node& root, const std::string& name) {
+  return read(Config::fromYaml(root, name), name);
+}
+
 }  // namespace vhmmt::chain

@@ -177,5 +177,7 @@ struct Scenario {
 Scenario loadScenario(const std::string& path);
 /// The same from text (for tests); `name` stands in for the file name in errors.
 Scenario parseScenario(const std::string& text, const std::string& name);
+/// The same for an already parsed tree (e.g. one a fuzzer edited).
+Scenario parseScenario(const YAML::Node& root, const std::string& name);
 
 }  // namespace vhmmt::chain

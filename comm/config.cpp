@@ -49,17 +49,19 @@ void rejectDuplicateKeys(const YAML::Node& n, const std::string& file, const std
   }
 }
 
-YAML::Node parseRoot(const std::string& text, const std::string& name) {
-  YAML::Node n;
-  try {
-    n = YAML::Load(text);
-  } catch (const YAML::Exception& e) {
-    throw ConfigError(name + ": not valid YAML: " + e.what());
-  }
+YAML::Node checkRoot(YAML::Node n, const std::string& name) {
   if (n.IsNull()) n = YAML::Node(YAML::NodeType::Map);
   if (!n.IsMap()) throw ConfigError(name + ": top level must be a map of keys");
   rejectDuplicateKeys(n, name, "");
   return n;
+}
+
+YAML::Node loadYaml(const std::string& text, const std::string& name) {
+  try {
+    return YAML::Load(text);
+  } catch (const YAML::Exception& e) {
+    throw ConfigError(name + ": not valid YAML: " + e.what());
+  }
 }
 }  // namespace
 
@@ -74,7 +76,7 @@ Config Config::load(const std::string& path) {
   std::ostringstream text;
   text << in.rdbuf();
   if (in.bad()) throw ConfigError(path + ": read error");
-  YAML::Node n = parseRoot(text.str(), path);
+  YAML::Node n = checkRoot(loadYaml(text.str(), path), path);
   auto st = std::make_shared<State>();
   st->file = path;
   st->dir = fs::path(path).parent_path().string();
@@ -82,7 +84,11 @@ Config Config::load(const std::string& path) {
 }
 
 Config Config::parse(const std::string& text, const std::string& name) {
-  YAML::Node n = parseRoot(text, name);
+  return fromYaml(loadYaml(text, name), name);
+}
+
+Config Config::fromYaml(YAML::Node root, const std::string& name) {
+  YAML::Node n = checkRoot(root, name);
   auto st = std::make_shared<State>();
   st->file = name;
   st->dir = ".";
@@ -112,16 +118,26 @@ void Config::expectMap() const {
                     kindName(node_) + " " + show(node_));
 }
 
-YAML::Node Config::at(const std::string& key) const {
+const YAML::Node* Config::find(const std::string& key) const {
   expectMap();  // a list (or scalar) where a map is expected is an error, never "no keys"
-  used_->keys.insert(key);
-  return node_[key];
+  if (!used_->indexed) {
+    for (const auto& kv : node_)  // keys are unique plain scalars (checked at parse)
+      used_->index.emplace(kv.first.Scalar(), kv.second);
+    used_->indexed = true;
+  }
+  const auto it = used_->index.find(key);
+  return it == used_->index.end() ? nullptr : &it->second;
 }
 
-bool Config::has(const std::string& key) const {
-  expectMap();
-  return node_[key].IsDefined();
+YAML::Node Config::at(const std::string& key) const {
+  const YAML::Node* n = find(key);
+  used_->keys.insert(key);
+  if (n) return *n;
+  static const YAML::Node none(YAML::NodeType::Map);
+  return none[key];  // the undefined node yaml-cpp gives for an absent key
 }
+
+bool Config::has(const std::string& key) const { return find(key) != nullptr; }
 
 Config Config::child(const std::string& key, bool required) const {
   YAML::Node n = at(key);

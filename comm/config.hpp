@@ -7,6 +7,7 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include <map>
 #include <memory>
 #include <set>
 #include <stdexcept>
@@ -28,6 +29,9 @@ class Config {
   static Config load(const std::string& path);
   /// Parses text (for tests); `name` stands in for the file name in errors.
   static Config parse(const std::string& text, const std::string& name);
+  /// An already parsed tree (e.g. one a fuzzer edited); the same checks as parse() (a map at
+  /// the top, no duplicate keys).
+  static Config fromYaml(YAML::Node root, const std::string& name);
 
   bool has(const std::string& key) const;
   /// Child map or sequence; a missing optional child is an empty map.
@@ -92,7 +96,12 @@ class Config {
   struct Used {
     std::set<std::string> keys;
     std::vector<Config> children;
+    /// this map's entries by key, built at the first lookup: yaml-cpp's node[key] walks the map
+    /// and decodes every key into a string (most lookups are of absent keys, read as defaults)
+    std::map<std::string, YAML::Node> index;
+    bool indexed = false;
   };
+  const YAML::Node* find(const std::string& key) const;  // nullptr: absent
   std::shared_ptr<Used> used_ = std::make_shared<Used>();
 };
 

@@ -1,11 +1,11 @@
 // libFuzzer target: the scenario loader proper (chain::parseScenario: the strict reader with every
 // section, cross-field check and the URDF joint-limit check of robot.initial_q). The input is the
 // scenario text and stays in memory. Model paths are the only keys that reach the disk: a
-// `models:` section in the input is replaced by one that names committed files only (the panda
-// URDF, the phantom, a YAML file standing in as a garbage URDF, a directory), chosen by the
-// input's own values, so every branch of the path handling is reached without opening arbitrary
-// files. Any input may be rejected with vhmmt::ConfigError; nothing else may escape, crash or
-// trip a sanitizer.
+// `models:` section in the input is pointed at committed files only (the panda URDF, the phantom,
+// a YAML file standing in as a garbage URDF, a directory), chosen by the input's own values, so
+// every branch of the path handling is reached without opening arbitrary files. The paths are
+// replaced in the parsed tree, which the loader then reads (one YAML parse per input). Any input
+// may be rejected with vhmmt::ConfigError; nothing else may escape, crash or trip a sanitizer.
 #include <yaml-cpp/yaml.h>
 
 #include <cstdint>
@@ -32,50 +32,34 @@ std::string committedPath(const YAML::Node& v) {
   return paths[std::hash<std::string>{}(s) % 4];
 }
 
-/// The input with its top-level `models:` section (if any) pointed at committed files. Returns
-/// false if the text has no top-level models key (then it is parsed as it is).
-bool pinModels(const std::string& text, std::string* out) {
+/// The input parsed once, its top-level `models:` section (if any) pointed at committed files in
+/// place. Returns false if the text is left to the loader as it is: it cannot spell a models key,
+/// or it is not YAML, or not a map (the loader's own error paths).
+bool pinModels(const std::string& text, YAML::Node* root) {
   // a key can only read "models" if the text spells it, or escapes it in a double-quoted scalar
   if (text.find("models") == std::string::npos && text.find('\\') == std::string::npos) return false;
-  YAML::Node root;
   try {
-    root = YAML::Load(text);
+    *root = YAML::Load(text);
   } catch (const std::exception&) {
-    return false;  // not YAML: the loader's own error path
+    return false;
   }
-  if (!root.IsMap()) return false;
-  bool found = false;
-  YAML::Node pinned(YAML::NodeType::Map);
-  for (auto it = root.begin(); it != root.end(); ++it) {
-    if (!it->first.IsScalar() || it->first.Scalar() != "models") {
-      pinned[it->first] = it->second;
-      continue;
-    }
-    found = true;
-    YAML::Node m = it->second;
-    YAML::Node safe(YAML::NodeType::Map);
-    if (m.IsMap())
-      for (auto e = m.begin(); e != m.end(); ++e) safe[e->first] = committedPath(e->second);
-    pinned["models"] = m.IsMap() ? safe : m;  // a non-map stays (the loader must reject it)
+  if (!root->IsMap()) return false;
+  for (auto it = root->begin(); it != root->end(); ++it) {
+    if (!it->first.IsScalar() || it->first.Scalar() != "models" || !it->second.IsMap()) continue;
+    YAML::Node m = it->second;  // a non-map stays (the loader must reject it)
+    for (auto e = m.begin(); e != m.end(); ++e) e->second = committedPath(e->second);
   }
-  if (!found) return false;
-  YAML::Emitter em;
-  em << pinned;
-  *out = em.c_str();
   return true;
 }
 }  // namespace
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
-  std::string text(reinterpret_cast<const char*>(data), size);
-  std::string pinned;
+  const std::string text(reinterpret_cast<const char*>(data), size);
   try {
-    if (pinModels(text, &pinned)) text.swap(pinned);
-  } catch (const std::exception&) {
-    return 0;  // yaml-cpp could not re-emit it (e.g. an unemittable key): nothing to test
-  }
-  try {
-    const chain::Scenario s = chain::parseScenario(text, "fuzz_scenario.yaml");
+    // one parse: a text with a models section is checked as the tree with its paths pinned
+    YAML::Node root;
+    const chain::Scenario s = pinModels(text, &root) ? chain::parseScenario(root, "fuzz_scenario.yaml")
+                                                     : chain::parseScenario(text, "fuzz_scenario.yaml");
     // what the loader accepted must be usable: the derived configurations are built from it
     (void)s.algorithm1Config();
     (void)s.cartesianConfig();
