@@ -108,6 +108,7 @@ Follower::Follower(const Scenario& s, const Models& m, const RigOptions& opt) : 
 }
 
 void Follower::makeController() {
+  branch_seen_ = 0;
   alg1_.reset();
   cart_.reset();
   if (cart_cfg_) {
@@ -162,7 +163,17 @@ bool Follower::step() {
     }
   }
   if (recovering_) updateRecovery();
+  if (alg1_ && alg1_->branchSwitches() != branch_seen_) logBranchSwitch();
   return reflex_.empty();
+}
+
+void Follower::logBranchSwitch() {
+  branch_seen_ = alg1_->branchSwitches();
+  std::ostringstream os;
+  os << "follower: t=" << 1e-6 * double(now()) << " s: IK solution switched arm branches (more than "
+     << alg1_cfg_->safety.max_ik_step_rad << " rad from the previous solution and the measured q): goal "
+     << "not used, holding compliantly (" << counters().rejected_ik_branch << " so far)";
+  log_.log("ik_branch", os.str(), now());
 }
 
 const ctrl::SafetyConfig& Follower::safetyConfig() const {

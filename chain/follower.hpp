@@ -12,6 +12,7 @@
 
 #include "chain/spec.hpp"
 #include "chain/summary.hpp"
+#include "comm/validate.hpp"
 #include "controllers/cartesian_impedance.hpp"
 #include "controllers/joint_impedance.hpp"
 #include "sim/robot.hpp"
@@ -79,6 +80,7 @@ class Follower {
   void makeController();                     // a fresh controller from the configs below
   bool recoverFrom(const std::string& why);   // false: the recovery policy gives up
   void updateRecovery();                      // quiet time while recovering
+  void logBranchSwitch();                     // a log line for goals held by the IK branch guard
 
   std::optional<ctrl::JointImpedanceConfig> alg1_cfg_;
   std::optional<ctrl::CartesianImpedanceConfig> cart_cfg_;
@@ -89,6 +91,8 @@ class Follower {
   ctrl::SafetyCounters replaced_;  // counters of the controllers replaced by a recovery
   bool recovering_ = false;
   double recovering_s_ = 0.0, quiet_s_ = 0.0;
+  uint64_t branch_seen_ = 0;  // branch switches of the current controller already logged
+  comm::RateLimitedLog log_;
 };
 
 /// The contact figures of one control cycle: peak |F| (max_contact_force_n, as the force limit

@@ -148,6 +148,7 @@ void readSafety(const Config& sf, ctrl::SafetyConfig& sc) {
   sc.max_goal_jump_rad = sf.getDouble("max_goal_jump_rad", sc.max_goal_jump_rad, 0.0, 3.2);
   sc.stream_confirm_goals = static_cast<int>(sf.getInt("stream_confirm_goals", sc.stream_confirm_goals, 0, 100000));
   sc.joint_margin_rad = sf.getDouble("joint_margin_rad", sc.joint_margin_rad, 0.0, 0.5);
+  sc.max_ik_step_rad = sf.getDouble("max_ik_step_rad", sc.max_ik_step_rad, 0.0, 6.3);
   sc.max_reflex_recoveries =
       static_cast<int>(sf.getInt("max_reflex_recoveries", sc.max_reflex_recoveries, 0, 1000));
   sc.reflex_quiet_s = sf.getDouble("reflex_quiet_s", sc.reflex_quiet_s, 0.0, 60.0);

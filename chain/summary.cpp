@@ -19,7 +19,8 @@ nlohmann::json safetyJson(const ctrl::SafetyCounters& sc) {
           {"force_cap_cycles", sc.force_cap_cycles}, {"approach_brake_cycles", sc.approach_brake_cycles},
           {"reapproaches", sc.reapproaches}, {"tracking_reapproaches", sc.tracking_reapproaches},
           {"reflex_recoveries", sc.reflex_recoveries},
-          {"goals_dropped_recovering", sc.goals_dropped_recovering}};
+          {"goals_dropped_recovering", sc.goals_dropped_recovering},
+          {"rejected_ik_branch", sc.rejected_ik_branch}};
 }
 
 void putFollower(nlohmann::json& j, const FollowerFigures& f) {

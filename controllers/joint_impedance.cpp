@@ -19,6 +19,12 @@ IkConfig withMargin(IkConfig ik, double margin) {
   ik.joint_margin_rad = std::max(ik.joint_margin_rad, margin);
   return ik;
 }
+/// The seeded runs of `ik` only (Newton, SLSQP when Newton fails): stays on the seed's branch.
+IkConfig localOnly(IkConfig ik) {
+  ik.max_attempts = 1;
+  ik.use_sqp = true;
+  return ik;
+}
 }  // namespace
 
 JointImpedanceController::JointImpedanceController(Kinematics kin, const ModelInterface& model,
@@ -27,6 +33,7 @@ JointImpedanceController::JointImpedanceController(Kinematics kin, const ModelIn
       model_(model),
       cfg_(std::move(cfg)),
       ik_(kin_, withMargin(cfg_.ik, cfg_.safety.joint_margin_rad)),
+      ik_local_(kin_, localOnly(withMargin(cfg_.ik, cfg_.safety.joint_margin_rad))),
       safety_(cfg_.safety),
       otg_(cfg_.period_s),
       queues_(std::make_unique<Queues>()) {
@@ -99,18 +106,17 @@ void JointImpedanceController::processGoal(const GoalIn& g) {
     ++c_guard_;
     return;
   }
-  const auto t0 = std::chrono::steady_clock::now();
   Vec7 seed = q_m;
   if (cfg_.seed_with_previous_solution && have_prev_solution_ &&
       (prev_solution_ - q_m).cwiseAbs().maxCoeff() <= cfg_.seed_previous_max_rad)
     seed = prev_solution_;
-  const IkResult r = ik_.solve(g.sTf, seed, static_cast<uint64_t>(g.utime));
-  last_ik_ns_ = std::chrono::duration_cast<std::chrono::nanoseconds>(
-                    std::chrono::steady_clock::now() - t0)
-                    .count();
-  if (!cfg_.threaded) tel_.last_ik = r;
-  if (!r.success) {
-    ++c_ik_;  // the caller keeps the last goal
+  IkResult r;
+  if (!solveGuarded(g, seed, q_m, r)) {
+    if (r.success) {  // an arm-branch switch: hold instead of swinging the arm over
+      JointGoal hold;
+      hold.hold = true;
+      emit(hold, now);
+    }
     return;
   }
   ++c_accepted_;
@@ -123,6 +129,48 @@ void JointImpedanceController::processGoal(const GoalIn& g) {
   last_accepted_tag_ = g.tag;
   jg.goal_utime = g.utime;
   jg.q = r.q;
+  emit(jg, now);
+}
+
+bool JointImpedanceController::solveGuarded(const GoalIn& g, const Vec7& seed, const Vec7& q_m,
+                                            IkResult& r) {
+  const auto t0 = std::chrono::steady_clock::now();
+  r = ik_.solve(g.sTf, seed, static_cast<uint64_t>(g.utime));
+  // a solution on another arm branch: retry on the branch of the previous solution, then of q_m
+  if (r.success && branchSwitch(r.q, q_m)) {
+    for (const Vec7* s : {have_prev_solution_ ? static_cast<const Vec7*>(&prev_solution_) : nullptr, &q_m}) {
+      if (!s) continue;
+      const IkResult local = ik_local_.solve(g.sTf, *s, static_cast<uint64_t>(g.utime));
+      if (local.success && !branchSwitch(local.q, q_m)) {
+        r = local;
+        break;
+      }
+    }
+  }
+  last_ik_ns_ = std::chrono::duration_cast<std::chrono::nanoseconds>(
+                    std::chrono::steady_clock::now() - t0)
+                    .count();
+  if (!cfg_.threaded) tel_.last_ik = r;
+  if (!r.success) {
+    ++c_ik_;  // the caller keeps the last goal
+    return false;
+  }
+  if (branchSwitch(r.q, q_m)) {
+    ++c_branch_;
+    return false;
+  }
+  return true;
+}
+
+bool JointImpedanceController::branchSwitch(const Vec7& q, const Vec7& q_m) const {
+  const double lim = cfg_.safety.max_ik_step_rad;
+  if (!(lim > 0)) return false;
+  const double from_m = (q - q_m).cwiseAbs().maxCoeff();
+  const double from_prev = have_prev_solution_ ? (q - prev_solution_).cwiseAbs().maxCoeff() : from_m;
+  return std::min(from_m, from_prev) > lim;
+}
+
+void JointImpedanceController::emit(JointGoal jg, int64_t now) {
   if (cfg_.threaded) {
     jg.ready_us = now;
     queues_->out.push(jg);
@@ -130,6 +178,13 @@ void JointImpedanceController::processGoal(const GoalIn& g) {
     jg.ready_us = now + cfg_.ik_latency_us;
     delay_.push_back(jg);
   }
+}
+
+void JointImpedanceController::hold() {
+  if (tel_.holding) return;
+  tel_.holding = true;
+  q_goal_ = otg_in_.current_position;
+  v_goal_.setZero();
 }
 
 void JointImpedanceController::startReapproach(const Vec7& q_new) {
@@ -182,6 +237,7 @@ SafetyCounters JointImpedanceController::counters() const {
   c.rejected_ik = c_ik_;
   c.rejected_no_state = c_no_state_;
   c.rejected_guard = c_guard_;
+  c.rejected_ik_branch = c_branch_;
   return c;
 }
 
@@ -219,7 +275,11 @@ Torques JointImpedanceController::update(const RobotState& s, double period_s) {
   }
   // ---- the newest goal from the queue ----
   JointGoal newest;
-  if (queues_->out.popNewest(newest)) {
+  const bool have_newest = queues_->out.popNewest(newest);
+  if (have_newest && newest.hold) {
+    hold();  // the IK switched arm branches: no goal to go to
+    last_goal_us_ = now;
+  } else if (have_newest) {
     // goal history -> velocity estimate over >= feedforward_window_s
     hist_[hist_head_] = Past{newest.goal_utime, newest.q};
     hist_head_ = (hist_head_ + 1) % int(hist_.size());
@@ -264,10 +324,8 @@ Torques JointImpedanceController::update(const RobotState& s, double period_s) {
   // ---- watchdog: no goal for too long -> hold compliantly where the trajectory stops ----
   const SafetyConfig& sc = cfg_.safety;
   if (sc.goal_timeout_s > 0 && !tel_.holding && 1e-6 * double(now - last_goal_us_) > sc.goal_timeout_s) {
-    tel_.holding = true;
     ++c2_.watchdog_holds;
-    q_goal_ = otg_in_.current_position;
-    v_goal_.setZero();
+    hold();
   }
   if (1e-6 * double(now - last_goal_us_) > cfg_.feedforward_timeout_s) v_goal_.setZero();
   restartAtMeasured(s);  // held back or slowed down: never wind the spring up into a jump

@@ -77,6 +77,7 @@ struct JointGoal {
   int64_t goal_utime = 0;   ///< timestamp of the goal pose (us)
   int64_t ready_us = 0;     ///< robot time at which thread 2 may use it (lockstep)
   Vec7 q = Vec7::Zero();    ///< q_g (rad)
+  bool hold = false;        ///< no goal: the IK switched arm branches, hold compliantly (q unused)
 };
 
 class JointImpedanceController {
@@ -108,6 +109,8 @@ class JointImpedanceController {
 
   /// All counters (thread-1 and thread-2), a consistent-enough snapshot.
   SafetyCounters counters() const;
+  /// Goals held because their IK solution switched arm branches (counters().rejected_ik_branch).
+  uint64_t branchSwitches() const { return c_branch_; }
 
   struct Telemetry {
     Vec7 q_goal = Vec7::Zero();  ///< current OTG target q_g (+ back-off, extrapolation), rad
@@ -138,6 +141,11 @@ class JointImpedanceController {
   };
   struct Queues;  // moodycamel queues (kept out of the header)
   void processGoal(const GoalIn& g);  // thread 1 body for one goal
+  // thread 1: the IK solution for g seeded at seed; false (counted) if none or a branch switch
+  bool solveGuarded(const GoalIn& g, const Vec7& seed, const Vec7& q_m, IkResult& r);
+  bool branchSwitch(const Vec7& q, const Vec7& q_m) const;  // too far from prev solution and q_m
+  void emit(JointGoal jg, int64_t now);  // thread 1: a joint goal (or hold) towards thread 2
+  void hold();  // thread 2: hold compliantly where the trajectory stops
   void ikThread();
   void startReapproach(const Vec7& q_new);  // thread 2: limited-velocity approach of a far goal
   bool slowDown();  // thread 2: OTG limits scaled by reapproach_scale (false: moving too fast)
@@ -147,6 +155,7 @@ class JointImpedanceController {
   const ModelInterface& model_;
   JointImpedanceConfig cfg_;
   InverseKinematics ik_;
+  InverseKinematics ik_local_;  // seeded runs only (no random restarts): the arm-branch retry
   Safety safety_;
   GoalStream stream_{safety_.config()};
   Otg otg_;
@@ -160,7 +169,7 @@ class JointImpedanceController {
 
   // thread-1 counters
   std::atomic<uint64_t> c_received_{0}, c_accepted_{0}, c_invalid_{0}, c_stale_{0}, c_jump_{0},
-      c_ik_{0}, c_no_state_{0}, c_guard_{0};
+      c_ik_{0}, c_no_state_{0}, c_guard_{0}, c_branch_{0};
   std::atomic<int64_t> last_accepted_tag_{-1};
   std::atomic<uint64_t> seq_{0};
   std::atomic<int64_t> last_ik_ns_{0};

@@ -20,7 +20,7 @@ std::string SafetyCounters::summary() const {
      << "; force-cap cycles " << force_cap_cycles << ", approach brakes " << approach_brake_cycles
      << ", re-approaches " << reapproaches << " (" << tracking_reapproaches
      << " held back); reflex recoveries " << reflex_recoveries << " (" << goals_dropped_recovering
-     << " goals dropped meanwhile)";
+     << " goals dropped meanwhile); IK branch switches held " << rejected_ik_branch;
   return os.str();
 }
 
@@ -37,7 +37,8 @@ SafetyCounters& SafetyCounters::operator+=(const SafetyCounters& o) {
       {&force_cap_cycles, o.force_cap_cycles}, {&approach_brake_cycles, o.approach_brake_cycles},
       {&reapproaches, o.reapproaches}, {&tracking_reapproaches, o.tracking_reapproaches},
       {&reflex_recoveries, o.reflex_recoveries},
-      {&goals_dropped_recovering, o.goals_dropped_recovering}};
+      {&goals_dropped_recovering, o.goals_dropped_recovering},
+      {&rejected_ik_branch, o.rejected_ik_branch}};
   for (const auto& [a, b] : sums) *a += b;
   return *this;
 }

@@ -106,6 +106,15 @@ struct SafetyConfig {
   /// spring never winds up into a jump.
   double reapproach_tracking_rad = 0.1;
 
+  // ---- IK arm-branch guard (Algorithm 1) ----
+  /// An IK solution farther than max_ik_step_rad (joint inf-norm) from the previous solution and
+  /// from the measured q is an arm-branch switch (e.g. q2 1.6 -> -1.7 rad for a goal a few mm
+  /// from the last one): it is not used. The IK retries locally (no random restarts) seeded at
+  /// the previous solution, then at the measured q; a retry within the bound is used. Otherwise
+  /// the goal is counted (SafetyCounters::rejected_ik_branch) and the robot holds compliantly
+  /// until a goal with a solution within the bound arrives. <= 0 disables.
+  double max_ik_step_rad = 1.0;
+
   // ---- reflex recovery (chain::Follower; libfranka's automaticErrorRecovery) ----
   /// After a robot reflex the follower recovers automatically, at most max_reflex_recoveries
   /// times per run (0: the first reflex ends the run): a fresh controller holds compliantly
@@ -140,6 +149,7 @@ struct SafetyCounters {
   uint64_t tracking_reapproaches = 0; ///< trajectory restarted at the measured (held-back) state
   uint64_t reflex_recoveries = 0;     ///< reflexes recovered from (chain::Follower)
   uint64_t goals_dropped_recovering = 0;  ///< goals ignored while recovering from a reflex
+  uint64_t rejected_ik_branch = 0;    ///< IK solution switched arm branches (robot held)
   std::string summary() const;
   /// Adds every counter of `o` (the counters of a controller that was replaced).
   SafetyCounters& operator+=(const SafetyCounters& o);

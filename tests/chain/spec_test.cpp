@@ -50,6 +50,7 @@ std::map<std::string, std::string> structDefaults() {
       {"safety.max_goal_jump_rad", num(d.safety.max_goal_jump_rad)},
       {"safety.stream_confirm_goals", num(d.safety.stream_confirm_goals)},
       {"safety.joint_margin_rad", num(d.safety.joint_margin_rad)},
+      {"safety.max_ik_step_rad", num(d.safety.max_ik_step_rad)},
       {"safety.max_reflex_recoveries", num(d.safety.max_reflex_recoveries)},
       {"safety.reflex_quiet_s", num(d.safety.reflex_quiet_s)},
       {"safety.reflex_recovery_timeout_s", num(d.safety.reflex_recovery_timeout_s)},

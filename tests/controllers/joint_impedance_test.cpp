@@ -263,3 +263,82 @@ TEST(JointImpedance, ThreadedHandOverDeliversTheNewestGoal) {
   EXPECT_GE(sc.goals_accepted, 1u);
   c.stop();
 }
+
+namespace {
+struct StreamRun {
+  double max_goal_step = 0;   ///< largest change of the joint goal in use between two cycles (rad)
+  Vec7 q_end = Vec7::Zero();
+  int64_t last_tag_sent = -1;
+  SafetyCounters counters;
+  bool holding = false;
+};
+
+/// Goals g(t) at 100 Hz for t_s (tag = goal index), then 1 s without goals but the watchdog off.
+template <class Goal>
+StreamRun stream(JointImpedanceConfig cfg, double t_s, Goal goal) {
+  FakeModel model;
+  cfg.safety.goal_timeout_s = 0;  // only the branch guard may hold the arm
+  JointImpedanceController c(kin(), model, cfg);
+  PerfectRobot r(start());
+  r.step(c);
+  StreamRun out;
+  Vec7 q_goal = c.telemetry().q_goal;
+  for (int k = 0; k < int(1000 * (t_s + 1.0)); ++k) {
+    if (k % 10 == 0 && k < int(1000 * t_s)) c.submitGoal(r.s.time_us, goal(1e-3 * k), out.last_tag_sent = k / 10);
+    r.step(c);
+    out.max_goal_step = std::max(out.max_goal_step, (c.telemetry().q_goal - q_goal).cwiseAbs().maxCoeff());
+    q_goal = c.telemetry().q_goal;
+  }
+  out.q_end = r.s.q;
+  out.counters = c.counters();
+  out.holding = c.telemetry().holding;
+  return out;
+}
+}  // namespace
+
+// The paper study's arm-branch switch: a goal stream rolling the probe about its axis drives the
+// last joint into its limit; the goals stay continuous (5 mrad apart), but past the limit the IK
+// finds them only on another arm branch (the random restarts): the joint goal jumps by more than
+// a radian. With the guard (safety.max_ik_step_rad) that solution is not used: the goals are
+// counted and the arm holds at the wrist limit. Without it the arm swings over.
+TEST(JointImpedance, AnArmBranchSwitchOfTheIkIsNotFollowed) {
+  const Eigen::Isometry3d g0 = kin().forward(start());
+  const double roll_rate = 0.5;  // rad/s about the flange z axis (joint 7's axis)
+  auto roll = [&](double t) { return Eigen::Isometry3d(g0 * Eigen::AngleAxisd(roll_rate * t, Eigen::Vector3d::UnitZ())); };
+  JointImpedanceConfig off = lockstepConfig();
+  off.safety.max_ik_step_rad = 0;
+  const StreamRun swing = stream(off, 8.0, roll);
+  const StreamRun held = stream(lockstepConfig(), 8.0, roll);
+  std::printf("roll into the wrist limit: unguarded largest joint-goal step %.2f rad (q7 at the end %.2f); "
+              "guarded %.3f rad (q7 %.2f), %llu goals held; %s\n", swing.max_goal_step, swing.q_end[6],
+              held.max_goal_step, held.q_end[6], (unsigned long long)held.counters.rejected_ik_branch,
+              held.counters.summary().c_str());
+  ASSERT_GT(swing.max_goal_step, 1.0) << "the goal sequence did not produce a branch switch";
+  EXPECT_EQ(swing.counters.rejected_ik_branch, 0u);
+  EXPECT_LE(held.max_goal_step, lockstepConfig().safety.max_ik_step_rad);  // the joint goal never jumps
+  EXPECT_GT(held.counters.rejected_ik_branch, 0u);
+  EXPECT_TRUE(held.holding);
+  const double q7_max = kin().qMax()[6] - lockstepConfig().safety.joint_margin_rad;
+  EXPECT_NEAR(held.q_end[6], q7_max, 0.02);  // it rolled up to the wrist limit and held there
+  const SafetyCounters& c = held.counters;
+  EXPECT_EQ(c.rejected_ik_branch + c.goals_accepted + c.rejected_ik + c.rejected_jump, c.goals_received);
+}
+
+// The guard bounds the step between consecutive solutions, not the motion: a continuous stream
+// that turns the arm 2.5 rad about the base (more than max_ik_step_rad in the joints) is followed.
+TEST(JointImpedance, AFarButContinuousMotionIsFollowedByTheBranchGuard) {
+  const Eigen::Isometry3d g0 = kin().forward(start());
+  const double yaw_rate = 0.5;  // rad/s about the base's vertical axis
+  auto turn = [&](double t) { return Eigen::Isometry3d(Eigen::AngleAxisd(yaw_rate * t, Eigen::Vector3d::UnitZ()) * g0); };
+  const JointImpedanceConfig cfg = lockstepConfig();
+  const StreamRun r = stream(cfg, 5.0, turn);
+  const double err = poseError(turn(5.0 - 0.01), kin().forward(r.q_end)).head<3>().norm();
+  const double moved = (r.q_end - start()).cwiseAbs().maxCoeff();
+  std::printf("2.5 rad turn about the base: joints moved up to %.2f rad, largest joint-goal step %.3f rad, "
+              "final error %.2g m; %s\n", moved, r.max_goal_step, err, r.counters.summary().c_str());
+  EXPECT_GT(moved, 1.2 * cfg.safety.max_ik_step_rad);
+  EXPECT_EQ(r.counters.rejected_ik_branch, 0u);
+  EXPECT_EQ(r.counters.goals_accepted, r.counters.goals_received);
+  EXPECT_FALSE(r.holding);
+  EXPECT_LT(err, 1e-4);
+}
