@@ -149,6 +149,8 @@ void readSafety(const Config& sf, ctrl::SafetyConfig& sc) {
   sc.stream_confirm_goals = static_cast<int>(sf.getInt("stream_confirm_goals", sc.stream_confirm_goals, 0, 100000));
   sc.joint_margin_rad = sf.getDouble("joint_margin_rad", sc.joint_margin_rad, 0.0, 0.5);
   sc.max_ik_step_rad = sf.getDouble("max_ik_step_rad", sc.max_ik_step_rad, 0.0, 6.3);
+  sc.reapproach_speed_mps = sf.getDouble("reapproach_speed_mps", sc.reapproach_speed_mps, 0.001, 1.0);
+  sc.reapproach_rate_radps = sf.getDouble("reapproach_rate_radps", sc.reapproach_rate_radps, 0.001, 3.0);
   sc.max_reflex_recoveries =
       static_cast<int>(sf.getInt("max_reflex_recoveries", sc.max_reflex_recoveries, 0, 1000));
   sc.reflex_quiet_s = sf.getDouble("reflex_quiet_s", sc.reflex_quiet_s, 0.0, 60.0);

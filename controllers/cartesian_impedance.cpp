@@ -1,6 +1,7 @@
 #include "controllers/cartesian_impedance.hpp"
 
 #include <Eigen/Cholesky>
+#include <algorithm>
 #include <Eigen/LU>
 #include <cmath>
 #include <stdexcept>
@@ -62,10 +63,52 @@ void CartesianImpedanceController::consider(const Goal& g, const Eigen::Isometry
   }
   ++c_.goals_accepted;
   stream_.accepted(g.sTf);
+  const SafetyConfig& sc = cfg_.safety;
+  if (!tel_.reapproach &&
+      (tel_.holding || isJump(g.sTf, ref_, sc.reapproach_distance_m, sc.reapproach_angle_rad, nullptr, nullptr)))
+    startReapproach(sTf);
   goal_ = g.sTf;
   goal_tag_ = g.tag;
   last_goal_us_ = now;
   tel_.holding = false;
+}
+
+void CartesianImpedanceController::startReapproach(const Eigen::Isometry3d& sTf) {
+  const SafetyConfig& sc = cfg_.safety;
+  if (!(sc.reapproach_speed_mps > 0) || !(sc.reapproach_rate_radps > 0)) return;  // off
+  ref_ = filtered_ = sTf;
+  ramp_ = 0.0;
+  tel_.reapproach = true;
+  ++c_.reapproaches;
+}
+
+void CartesianImpedanceController::stepReapproach(double dt) {
+  const SafetyConfig& sc = cfg_.safety;
+  // the probe face u moves on a straight line (and turns about its centre): its speed is limited
+  const Eigen::Isometry3d& fTu = kin_.fTu();
+  Eigen::Isometry3d sTu = ref_ * fTu;
+  const Eigen::Isometry3d sTu_goal = goal_ * fTu;
+  const Vec6 e = poseError(sTu_goal, sTu);
+  // time to the goal at the full re-approach speed (the slower of translation and rotation)
+  const double share = std::clamp(sc.reapproach_speed_share, 1e-3, 1.0);
+  const double t_full = std::max(e.head<3>().norm() / (share * sc.reapproach_speed_mps),
+                                 e.tail<3>().norm() / (share * sc.reapproach_rate_radps));
+  const double ramp_s = std::max(sc.reapproach_ramp_s, dt);
+  // the speed follows a smoothstep of the phase ramp_ in [0, 1] (no step in acceleration for the
+  // underdamped impedance to overshoot); slowing down from phase u covers at most u^3 ramp_s of
+  // full-speed time, so u <= cbrt(t_full / ramp_s) stops at the goal
+  ramp_ = std::min({1.0, ramp_ + dt / ramp_s, std::cbrt(t_full / ramp_s)});
+  const double speed = ramp_ * ramp_ * (3.0 - 2.0 * ramp_);
+  const double f = t_full > 0 ? std::min(1.0, speed * dt / t_full) : 1.0;
+  if (f >= 1.0 || t_full < 1e-3) {
+    ref_ = goal_;  // reached: the goal itself from here
+    tel_.reapproach = false;
+    return;
+  }
+  sTu.translation() += f * (sTu_goal.translation() - sTu.translation());
+  const Eigen::Quaterniond qr(sTu.linear()), qg(sTu_goal.linear());
+  sTu.linear() = qr.slerp(f, qg).normalized().toRotationMatrix();
+  ref_ = sTu * fTu.inverse();
 }
 
 Torques CartesianImpedanceController::update(const RobotState& s, double period_s) {
@@ -74,7 +117,7 @@ Torques CartesianImpedanceController::update(const RobotState& s, double period_
   const Eigen::Isometry3d sTf = model_.pose(s);
   if (!initialized_) {
     initialized_ = true;
-    goal_ = filtered_ = sTf;
+    goal_ = filtered_ = ref_ = sTf;
     last_goal_us_ = now;
     safety_.resetTorque(s.tau_J_d.allFinite() && s.tau_J_d.squaredNorm() > 0 ? s.tau_J_d
                                                                             : model_.gravity(s));
@@ -92,11 +135,14 @@ Torques CartesianImpedanceController::update(const RobotState& s, double period_
     tel_.holding = true;
     ++c_.watchdog_holds;
     goal_ = sTf;  // hold where the probe is
+    tel_.reapproach = false;
   }
+  if (tel_.reapproach) stepReapproach(dt);
+  else ref_ = goal_;
   // goal filter (position: first order; orientation: slerp with the same factor)
   const double a = cfg_.goal_filter_s > 0 ? std::min(1.0, dt / cfg_.goal_filter_s) : 1.0;
-  filtered_.translation() += a * (goal_.translation() - filtered_.translation());
-  const Eigen::Quaterniond qf(filtered_.linear()), qg(goal_.linear());
+  filtered_.translation() += a * (ref_.translation() - filtered_.translation());
+  const Eigen::Quaterniond qf(filtered_.linear()), qg(ref_.linear());
   filtered_.linear() = qf.slerp(a, qg).normalized().toRotationMatrix();
 
   Eigen::Isometry3d target = filtered_;

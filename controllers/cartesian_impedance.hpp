@@ -68,6 +68,7 @@ class CartesianImpedanceController {
     Vec7 tau = Vec7::Zero();
     Vec7 tau_null = Vec7::Zero();
     bool holding = false;
+    bool reapproach = false;  ///< the tracked pose is on its way to the goal (limited speed)
   };
   const Telemetry& telemetry() const { return tel_; }
   const CartesianImpedanceConfig& config() const { return cfg_; }
@@ -79,6 +80,8 @@ class CartesianImpedanceController {
     int64_t tag = -1;
   };
   void consider(const Goal& g, const Eigen::Isometry3d& sTf, int64_t now);
+  void startReapproach(const Eigen::Isometry3d& sTf);  // from the measured flange pose sTf
+  void stepReapproach(double dt);  // the tracked pose ref_ towards goal_ at the limited speed
 
   Kinematics kin_;
   const ModelInterface& model_;
@@ -88,6 +91,8 @@ class CartesianImpedanceController {
   NewestQueue<Goal> queue_;
   bool initialized_ = false;
   Eigen::Isometry3d goal_ = Eigen::Isometry3d::Identity();      // accepted goal
+  Eigen::Isometry3d ref_ = Eigen::Isometry3d::Identity();       // tracked: goal_, or on its way
+  double ramp_ = 0.0;  // re-approach speed as a fraction of the limit (0..1)
   Eigen::Isometry3d filtered_ = Eigen::Isometry3d::Identity();  // filtered goal
   int64_t last_goal_us_ = 0;
   int64_t goal_tag_ = -1;

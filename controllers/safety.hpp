@@ -105,6 +105,22 @@ struct SafetyConfig {
   /// at the measured state and re-approaches the goal with limited velocity: the impedance
   /// spring never winds up into a jump.
   double reapproach_tracking_rad = 0.1;
+  /// Cartesian impedance: the first goal after a watchdog hold (link silence) and any accepted
+  /// goal farther than reapproach_distance_m / reapproach_angle_rad from the pose the impedance
+  /// tracks (e.g. the first goal of the fresh controller after a reflex recovery, which starts
+  /// at the measured pose) are re-approached: that pose
+  /// restarts at the measured flange pose and moves to the goal along a straight line (slerp in
+  /// rotation), the probe face at most at reapproach_speed_mps and reapproach_rate_radps, reaching it
+  /// smoothly (smoothstep) over reapproach_ramp_s and slowing down the same way to the goal.
+  double reapproach_distance_m = 0.03;
+  double reapproach_angle_rad = 0.1;
+  double reapproach_speed_mps = 0.05;
+  double reapproach_rate_radps = 0.3;
+  double reapproach_ramp_s = 0.5;
+  /// The tracked pose moves at this share of those limits: the probe follows it through the
+  /// compliant (underdamped, unit-mass damping law) impedance against friction, and overshoots
+  /// the tracked pose's speed (by 16 % in CartesianGuard.AGoalAfterSilenceIsReapproachedAtTheLimitedSpeed).
+  double reapproach_speed_share = 0.8;
 
   // ---- IK arm-branch guard (Algorithm 1) ----
   /// An IK solution farther than max_ik_step_rad (joint inf-norm) from the previous solution and

@@ -51,6 +51,8 @@ std::map<std::string, std::string> structDefaults() {
       {"safety.stream_confirm_goals", num(d.safety.stream_confirm_goals)},
       {"safety.joint_margin_rad", num(d.safety.joint_margin_rad)},
       {"safety.max_ik_step_rad", num(d.safety.max_ik_step_rad)},
+      {"safety.reapproach_speed_mps", num(d.safety.reapproach_speed_mps)},
+      {"safety.reapproach_rate_radps", num(d.safety.reapproach_rate_radps)},
       {"safety.max_reflex_recoveries", num(d.safety.max_reflex_recoveries)},
       {"safety.reflex_quiet_s", num(d.safety.reflex_quiet_s)},
       {"safety.reflex_recovery_timeout_s", num(d.safety.reflex_recovery_timeout_s)},

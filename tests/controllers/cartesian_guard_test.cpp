@@ -104,3 +104,74 @@ TEST(CartesianGuard, GoalsBelowThePenetrationLimitAreRejected) {
   EXPECT_GT(r.deepest_accepted_m, max_pen - 0.002);  // goals down to the limit were used
   EXPECT_LE(r.max_force_n, forceBound(10.0));
 }
+
+namespace {
+struct ResumeRun {
+  double max_probe_speed_mps = 0;  ///< probe face, from the resume on
+  double max_force_n = 0;
+  double final_error_m = 1;        ///< probe face to the resumed goal at the end
+  ctrl::SafetyCounters counters;
+  std::string reflex;
+};
+
+/// Hovers 3 cm above the top for 1 s (goals at 100 Hz), 3 s of link silence, then goals 12 cm
+/// away (into the surface: the spring alone would press past the limit) for 5 s.
+ResumeRun resumeAfterSilence(const chain::Scenario& s) {
+  const chain::Models m = chain::Models::load(s);
+  const Eigen::Vector3d p0(-0.05, -0.02, 0.03);
+  const Eigen::Vector3d p1 = p0 + 0.12 * Eigen::Vector3d(0.1, 0.04, -0.04).normalized();
+  chain::Scenario s0 = s;
+  s0.waypoints = {chain::Waypoint{}};
+  s0.waypoints[0].xyz_p = p0;
+  chain::Follower f(s0, m);
+  const Eigen::Isometry3d sTp = f.sTw() * m.phantom->wTp;
+  auto goal = [&](const Eigen::Vector3d& p) {
+    Eigen::Isometry3d pTu = Eigen::Isometry3d::Identity();
+    pTu.linear() = chain::probeOrientation(Eigen::Vector3d::Zero());
+    pTu.translation() = p;
+    return Eigen::Isometry3d(sTp * pTu * f.kinematics().fTu().inverse());
+  };
+  ResumeRun r;
+  Eigen::Vector3d last = f.world().probePose().translation();
+  for (int k = 0; k < 9000; ++k) {
+    const bool resumed = k >= 4000;
+    if (k % 10 == 0 && (k < 1000 || resumed)) f.submitGoal(f.now(), goal(resumed ? p1 : p0), k);
+    if (!f.step()) break;
+    const Eigen::Vector3d p = f.world().probePose().translation();
+    if (resumed) r.max_probe_speed_mps = std::max(r.max_probe_speed_mps, (p - last).norm() / 1e-3);
+    last = p;
+    r.max_force_n = std::max(r.max_force_n, f.world().contact().force_w.norm());
+  }
+  r.final_error_m = (f.world().probePose().translation() - (m.phantom->wTp * p1)).norm();
+  r.counters = f.counters();
+  r.reflex = f.reflex();
+  return r;
+}
+}  // namespace
+
+// After link silence the Cartesian controller holds; the first goal after it (12 cm away, within
+// the jump bound, so accepted at once) is re-approached from the measured pose at the limited
+// speed (safety.reapproach_speed_mps) instead of springing there, and the force limit holds when
+// it arrives pressing into the surface. With the limit raised the same resume is much faster.
+TEST(CartesianGuard, AGoalAfterSilenceIsReapproachedAtTheLimitedSpeed) {
+  chain::Scenario s = cartesianScenario(10.0);
+  const ResumeRun r = resumeAfterSilence(s);
+  std::printf("cartesian, 12 cm goal after 3 s silence: peak probe speed %.4f m/s (limit %.3f), max "
+              "%.2f N (bound %.2f), final error %.1f mm; %s\n", r.max_probe_speed_mps,
+              s.safety.reapproach_speed_mps, r.max_force_n, forceBound(10.0), 1e3 * r.final_error_m,
+              r.counters.summary().c_str());
+  EXPECT_EQ(r.reflex, "");
+  EXPECT_GE(r.counters.watchdog_holds, 1u);
+  EXPECT_GE(r.counters.reapproaches, 1u);
+  EXPECT_LE(r.max_probe_speed_mps, s.safety.reapproach_speed_mps);
+  EXPECT_GT(r.max_probe_speed_mps, 0.5 * s.safety.reapproach_speed_mps);  // it did move
+  EXPECT_LE(r.max_force_n, forceBound(10.0));
+  EXPECT_GT(r.max_force_n, 5.0);      // and arrived pressing (the cap holds it)
+  EXPECT_LT(r.final_error_m, 0.03);   // at the goal but for the pressing offset
+  s.safety.reapproach_speed_mps = 1.0;  // (nearly) no re-approach: the spring pulls it over
+  s.safety.reapproach_rate_radps = 3.0;
+  const ResumeRun fast = resumeAfterSilence(s);
+  std::printf("  with reapproach_speed_mps 1: peak probe speed %.3f m/s, max %.2f N\n",
+              fast.max_probe_speed_mps, fast.max_force_n);
+  EXPECT_GT(fast.max_probe_speed_mps, 2.0 * r.max_probe_speed_mps);
+}
