@@ -191,6 +191,9 @@ bool Follower::recoverFrom(const std::string& why) {
   replaced_ += alg1_ ? alg1_->counters() : cart_->counters();  // they stay in the totals
   ++replaced_.reflex_recoveries;
   last_reflex_ = why;
+  // the stopped robot's state: the force it stopped at (the reflex sampled it)
+  recovered_.push_back({1e-6 * double(now()), why, robot_->lastState().O_F_ext_hat_K.head<3>().norm(),
+                        sc.force_limit_n});
   robot_->recover();
   makeController();  // starts from the measured state and holds there
   recovering_ = true;

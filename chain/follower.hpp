@@ -66,6 +66,8 @@ class Follower {
   const std::string& reflex() const { return reflex_; }
   /// The last reflex the rig recovered from ("" if none).
   const std::string& lastRecoveredReflex() const { return last_reflex_; }
+  /// Every reflex the rig recovered from, in order (time, cause, force, limit).
+  const std::vector<RecoveredReflex>& recoveredReflexes() const { return recovered_; }
   utime_t now() const { return world_->timeUs(); }
   Eigen::Isometry3d sTw() const { return world_->wTs().inverse(); }
   /// Probe pose the given flange goal corresponds to (world frame): wTs sTf fTu.
@@ -88,6 +90,7 @@ class Follower {
   std::unique_ptr<ctrl::CartesianImpedanceController> cart_;
   ctrl::ControlCallback callback_;
   std::string reflex_, last_reflex_;
+  std::vector<RecoveredReflex> recovered_;
   ctrl::SafetyCounters replaced_;  // counters of the controllers replaced by a recovery
   bool recovering_ = false;
   double recovering_s_ = 0.0, quiet_s_ = 0.0;

@@ -135,6 +135,7 @@ void FollowerStation::publishRgb(utime_t tn) {
 FollowerFigures FollowerStation::figures() const {
   FollowerFigures f = fig_;
   f.safety = rig_.counters();
+  f.recovered_reflexes = rig_.recoveredReflexes();
   f.torque_clipped_cycles = rig_.robot().clippedCycles();
   for (int r = 1; r < static_cast<int>(comm::Reject::kCount); ++r)
     if (const uint64_t n = gv_.counter().rejected(static_cast<comm::Reject>(r)))

@@ -114,6 +114,7 @@ class ScriptedRun {
     sinks_.close();
     track_.finish(fig_);
     fig_.safety = f_.counters();
+    fig_.recovered_reflexes = f_.recoveredReflexes();
     fig_.torque_clipped_cycles = f_.robot().clippedCycles();
     fig_.ultrasound_frames = sinks_.ultrasoundFrames();
     fig_.rgbd_frames = sinks_.rgbdFrames();

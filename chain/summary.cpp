@@ -42,6 +42,10 @@ void putFollower(nlohmann::json& j, const FollowerFigures& f) {
   j["safety"] = safetyJson(f.safety);
   j["safety"]["link_goal_rejections"] = f.goal_rejections;
   j["reflex"] = f.reflex;
+  j["recovered_reflexes"] = nlohmann::json::array();
+  for (const RecoveredReflex& r : f.recovered_reflexes)
+    j["recovered_reflexes"].push_back(
+        {{"t_s", r.t_s}, {"cause", r.cause}, {"force_n", r.force_n}, {"force_limit_n", r.force_limit_n}});
 }
 
 void putTeleop(nlohmann::json& j, const TeleopFigures& t, const LinkFigures& l) {

@@ -9,12 +9,21 @@
 #include <cstdint>
 #include <map>
 #include <string>
+#include <vector>
 
 #include "controllers/safety.hpp"
 
 namespace vhmmt::chain {
 
 /// Follower-side figures (every run).
+/// A robot reflex the follower recovered from (chain::Follower): when, why, and the force.
+struct RecoveredReflex {
+  double t_s = 0.0;            ///< robot time of the reflex (s)
+  std::string cause;           ///< the robot's message, e.g. "reflex: cartesian_reflex: ..."
+  double force_n = 0.0;        ///< measured |F| on the probe when it stopped (N)
+  double force_limit_n = 0.0;  ///< safety.force_limit_n (N)
+};
+
 struct FollowerFigures {
   double max_contact_force_n = 0.0;  ///< max |F| on the probe (what the limit and reflex act on)
   double max_normal_force_n = 0.0;   ///< max of F's component along the phantom surface normal
@@ -34,6 +43,7 @@ struct FollowerFigures {
   ctrl::SafetyCounters safety;
   std::map<std::string, uint64_t> goal_rejections;  ///< link goal validator, by reason
   std::string reflex;  ///< non-empty if the robot stopped the motion
+  std::vector<RecoveredReflex> recovered_reflexes;  ///< each reflex recovered from, in order
 };
 
 /// Age of received messages (receiver clock - message time stamp), seconds.

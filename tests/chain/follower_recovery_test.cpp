@@ -31,6 +31,7 @@ struct PressRun {
   bool stopped = false;
   double stop_t_s = -1;
   std::string reflex;
+  std::vector<chain::RecoveredReflex> recovered;
   ctrl::SafetyCounters counters;
   chain::FollowerFigures fig;
   double max_force_n = 0;            ///< |F| of the world's contact, every cycle
@@ -81,6 +82,7 @@ PressRun press(const chain::Scenario& s, double t_s, const std::vector<double>& 
     last_tag = f.goalTag();
   }
   r.reflex = f.reflex();
+  r.recovered = f.recoveredReflexes();
   r.counters = f.counters();
   return r;
 }
@@ -99,6 +101,35 @@ TEST(FollowerRecovery, AReflexIsRecoveredAndThePressGoesOnWithinTheLimit) {
   EXPECT_GT(r.tags_after_bump, 50);  // ... and the robot took goals again afterwards
   EXPECT_LE(r.max_force_rearmed_n, forceBound(s.safety.force_limit_n));
   EXPECT_GT(r.max_force_rearmed_n, 3.0);  // pressing again
+}
+
+// Each recovered reflex is recorded (time, the robot's message, the force it stopped at, the
+// limit) and written to summary.json, not only counted.
+TEST(FollowerRecovery, EachRecoveredReflexIsRecordedInTheSummary) {
+  const chain::Scenario s = pressScenario(", max_reflex_recoveries: 3");
+  const PressRun r = press(s, 6.0, {1.5, 4.0});
+  ASSERT_EQ(r.recovered.size(), 2u) << r.counters.summary();
+  EXPECT_EQ(r.counters.reflex_recoveries, 2u);
+  const double bumps[] = {1.5, 4.0};
+  const double threshold = chain::forceReflexThreshold(s.safety.force_limit_n);
+  for (size_t i = 0; i < 2; ++i) {
+    const chain::RecoveredReflex& x = r.recovered[i];
+    std::printf("recovered reflex %zu: t %.3f s, |F| %.2f N (limit %.1f N): %s\n", i, x.t_s, x.force_n,
+                x.force_limit_n, x.cause.c_str());
+    EXPECT_GE(x.t_s, bumps[i]);
+    EXPECT_LT(x.t_s, bumps[i] + 0.05);  // the bump trips it within a few cycles
+    EXPECT_NE(x.cause.find("cartesian_reflex"), std::string::npos) << x.cause;
+    EXPECT_GT(x.force_n, threshold);  // the force the robot stopped at is what tripped it
+    EXPECT_EQ(x.force_limit_n, s.safety.force_limit_n);
+  }
+  chain::RunSummary sum;
+  sum.follower.recovered_reflexes = r.recovered;
+  const nlohmann::json j = chain::toJson(sum)["recovered_reflexes"];
+  ASSERT_EQ(j.size(), 2u) << chain::toJson(sum).dump();
+  EXPECT_EQ(j[1]["cause"].get<std::string>(), r.recovered[1].cause);
+  EXPECT_DOUBLE_EQ(j[1]["t_s"].get<double>(), r.recovered[1].t_s);
+  EXPECT_DOUBLE_EQ(j[1]["force_n"].get<double>(), r.recovered[1].force_n);
+  EXPECT_DOUBLE_EQ(j[1]["force_limit_n"].get<double>(), s.safety.force_limit_n);
 }
 
 TEST(FollowerRecovery, OneReflexTooManyEndsTheRunWithTheCause) {
