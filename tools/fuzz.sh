@@ -4,7 +4,8 @@
 # Usage: tools/fuzz.sh [--help] [SECONDS_PER_TARGET] [RUNS_PER_TARGET (default 1000000)]
 #   Each target stops at RUNS executions or its time cap, whichever comes first. Without
 #   SECONDS_PER_TARGET every target has its own CI cap (below). FUZZ_LANES workers (2) take the
-#   targets from a queue, longest first: all five reach 10^6 in about 8 minutes on 2 free cores.
+#   targets from a queue, longest first: at most 8 minutes; at the measured rates all five reach
+#   10^6 on 2 free cores (tests/fuzz/README.md).
 #   Every target reports its executions; a crash, leak or sanitizer report (or a failing
 #   regression input) fails the script (exit 1) and leaves the reproducer in build-fuzz/crashes/.
 #   New corpus entries go to build-fuzz/corpus/ (merge the interesting ones into
@@ -13,7 +14,7 @@
 #   Env: FUZZ_BUILD_DIR, FUZZ_TARGETS (default all five), FUZZ_LANES (2), FUZZ_JOBS (build, 2).
 set -euo pipefail
 cd "$(dirname "$0")/.."
-if [ "${1:-}" = "--help" ] || [ "${1:-}" = "-h" ]; then sed -n '2,12p' "$0" | sed 's/^# \{0,1\}//'; exit 0; fi
+if [ "${1:-}" = "--help" ] || [ "${1:-}" = "-h" ]; then sed -n '2,13p' "$0" | sed 's/^# \{0,1\}//'; exit 0; fi
 SECONDS_PER_TARGET=${1:-}
 RUNS=${2:-1000000}
 B=${FUZZ_BUILD_DIR:-build-fuzz}
