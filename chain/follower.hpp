@@ -12,6 +12,7 @@
 
 #include "chain/spec.hpp"
 #include "chain/summary.hpp"
+#include "comm/validate.hpp"
 #include "controllers/cartesian_impedance.hpp"
 #include "controllers/joint_impedance.hpp"
 #include "sim/robot.hpp"
@@ -65,6 +66,8 @@ class Follower {
   const std::string& reflex() const { return reflex_; }
   /// The last reflex the rig recovered from ("" if none).
   const std::string& lastRecoveredReflex() const { return last_reflex_; }
+  /// Every reflex the rig recovered from, in order (time, cause, force, limit).
+  const std::vector<RecoveredReflex>& recoveredReflexes() const { return recovered_; }
   utime_t now() const { return world_->timeUs(); }
   Eigen::Isometry3d sTw() const { return world_->wTs().inverse(); }
   /// Probe pose the given flange goal corresponds to (world frame): wTs sTf fTu.
@@ -79,6 +82,7 @@ class Follower {
   void makeController();                     // a fresh controller from the configs below
   bool recoverFrom(const std::string& why);   // false: the recovery policy gives up
   void updateRecovery();                      // quiet time while recovering
+  void logBranchSwitch();                     // a log line for goals held by the IK branch guard
 
   std::optional<ctrl::JointImpedanceConfig> alg1_cfg_;
   std::optional<ctrl::CartesianImpedanceConfig> cart_cfg_;
@@ -86,9 +90,12 @@ class Follower {
   std::unique_ptr<ctrl::CartesianImpedanceController> cart_;
   ctrl::ControlCallback callback_;
   std::string reflex_, last_reflex_;
+  std::vector<RecoveredReflex> recovered_;
   ctrl::SafetyCounters replaced_;  // counters of the controllers replaced by a recovery
   bool recovering_ = false;
   double recovering_s_ = 0.0, quiet_s_ = 0.0;
+  uint64_t branch_seen_ = 0;  // branch switches of the current controller already logged
+  comm::RateLimitedLog log_;
 };
 
 /// The contact figures of one control cycle: peak |F| (max_contact_force_n, as the force limit

@@ -148,6 +148,9 @@ void readSafety(const Config& sf, ctrl::SafetyConfig& sc) {
   sc.max_goal_jump_rad = sf.getDouble("max_goal_jump_rad", sc.max_goal_jump_rad, 0.0, 3.2);
   sc.stream_confirm_goals = static_cast<int>(sf.getInt("stream_confirm_goals", sc.stream_confirm_goals, 0, 100000));
   sc.joint_margin_rad = sf.getDouble("joint_margin_rad", sc.joint_margin_rad, 0.0, 0.5);
+  sc.max_ik_step_rad = sf.getDouble("max_ik_step_rad", sc.max_ik_step_rad, 0.0, 6.3);
+  sc.reapproach_speed_mps = sf.getDouble("reapproach_speed_mps", sc.reapproach_speed_mps, 0.001, 1.0);
+  sc.reapproach_rate_radps = sf.getDouble("reapproach_rate_radps", sc.reapproach_rate_radps, 0.001, 3.0);
   sc.max_reflex_recoveries =
       static_cast<int>(sf.getInt("max_reflex_recoveries", sc.max_reflex_recoveries, 0, 1000));
   sc.reflex_quiet_s = sf.getDouble("reflex_quiet_s", sc.reflex_quiet_s, 0.0, 60.0);
@@ -306,6 +309,10 @@ Scenario loadScenario(const std::string& path) { return read(Config::load(path),
 
 Scenario parseScenario(const std::string& text, const std::string& name) {
   return read(Config::parse(text, name), name);
+}
+
+Scenario parseScenario(const YAML::Node& root, const std::string& name) {
+  return read(Config::fromYaml(root, name), name);
 }
 
 }  // namespace vhmmt::chain

@@ -19,7 +19,8 @@ nlohmann::json safetyJson(const ctrl::SafetyCounters& sc) {
           {"force_cap_cycles", sc.force_cap_cycles}, {"approach_brake_cycles", sc.approach_brake_cycles},
           {"reapproaches", sc.reapproaches}, {"tracking_reapproaches", sc.tracking_reapproaches},
           {"reflex_recoveries", sc.reflex_recoveries},
-          {"goals_dropped_recovering", sc.goals_dropped_recovering}};
+          {"goals_dropped_recovering", sc.goals_dropped_recovering},
+          {"rejected_ik_branch", sc.rejected_ik_branch}};
 }
 
 void putFollower(nlohmann::json& j, const FollowerFigures& f) {
@@ -41,6 +42,10 @@ void putFollower(nlohmann::json& j, const FollowerFigures& f) {
   j["safety"] = safetyJson(f.safety);
   j["safety"]["link_goal_rejections"] = f.goal_rejections;
   j["reflex"] = f.reflex;
+  j["recovered_reflexes"] = nlohmann::json::array();
+  for (const RecoveredReflex& r : f.recovered_reflexes)
+    j["recovered_reflexes"].push_back(
+        {{"t_s", r.t_s}, {"cause", r.cause}, {"force_n", r.force_n}, {"force_limit_n", r.force_limit_n}});
 }
 
 void putTeleop(nlohmann::json& j, const TeleopFigures& t, const LinkFigures& l) {

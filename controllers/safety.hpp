@@ -105,6 +105,31 @@ struct SafetyConfig {
   /// at the measured state and re-approaches the goal with limited velocity: the impedance
   /// spring never winds up into a jump.
   double reapproach_tracking_rad = 0.1;
+  /// Cartesian impedance: the first goal after a watchdog hold (link silence) and any accepted
+  /// goal farther than reapproach_distance_m / reapproach_angle_rad from the pose the impedance
+  /// tracks (e.g. the first goal of the fresh controller after a reflex recovery, which starts
+  /// at the measured pose) are re-approached: that pose
+  /// restarts at the measured flange pose and moves to the goal along a straight line (slerp in
+  /// rotation), the probe face at most at reapproach_speed_mps and reapproach_rate_radps, reaching it
+  /// smoothly (smoothstep) over reapproach_ramp_s and slowing down the same way to the goal.
+  double reapproach_distance_m = 0.03;
+  double reapproach_angle_rad = 0.1;
+  double reapproach_speed_mps = 0.05;
+  double reapproach_rate_radps = 0.3;
+  double reapproach_ramp_s = 0.5;
+  /// The tracked pose moves at this share of those limits: the probe follows it through the
+  /// compliant (underdamped, unit-mass damping law) impedance against friction, and overshoots
+  /// the tracked pose's speed (by 16 % in CartesianGuard.AGoalAfterSilenceIsReapproachedAtTheLimitedSpeed).
+  double reapproach_speed_share = 0.8;
+
+  // ---- IK arm-branch guard (Algorithm 1) ----
+  /// An IK solution farther than max_ik_step_rad (joint inf-norm) from the previous solution and
+  /// from the measured q is an arm-branch switch (e.g. q2 1.6 -> -1.7 rad for a goal a few mm
+  /// from the last one): it is not used. The IK retries locally (no random restarts) seeded at
+  /// the previous solution, then at the measured q; a retry within the bound is used. Otherwise
+  /// the goal is counted (SafetyCounters::rejected_ik_branch) and the robot holds compliantly
+  /// until a goal with a solution within the bound arrives. <= 0 disables.
+  double max_ik_step_rad = 1.0;
 
   // ---- reflex recovery (chain::Follower; libfranka's automaticErrorRecovery) ----
   /// After a robot reflex the follower recovers automatically, at most max_reflex_recoveries
@@ -140,6 +165,7 @@ struct SafetyCounters {
   uint64_t tracking_reapproaches = 0; ///< trajectory restarted at the measured (held-back) state
   uint64_t reflex_recoveries = 0;     ///< reflexes recovered from (chain::Follower)
   uint64_t goals_dropped_recovering = 0;  ///< goals ignored while recovering from a reflex
+  uint64_t rejected_ik_branch = 0;    ///< IK solution switched arm branches (robot held)
   std::string summary() const;
   /// Adds every counter of `o` (the counters of a controller that was replaced).
   SafetyCounters& operator+=(const SafetyCounters& o);

@@ -4,7 +4,8 @@
 # Usage: tools/fuzz.sh [--help] [SECONDS_PER_TARGET] [RUNS_PER_TARGET (default 1000000)]
 #   Each target stops at RUNS executions or its time cap, whichever comes first. Without
 #   SECONDS_PER_TARGET every target has its own CI cap (below). FUZZ_LANES workers (2) take the
-#   targets from a queue, longest first: all five reach 10^6 in about 8 minutes on 2 free cores.
+#   targets from a queue, longest first: at most 8 minutes; at the measured rates all five reach
+#   10^6 on 2 free cores (tests/fuzz/README.md).
 #   Every target reports its executions; a crash, leak or sanitizer report (or a failing
 #   regression input) fails the script (exit 1) and leaves the reproducer in build-fuzz/crashes/.
 #   New corpus entries go to build-fuzz/corpus/ (merge the interesting ones into
@@ -13,16 +14,18 @@
 #   Env: FUZZ_BUILD_DIR, FUZZ_TARGETS (default all five), FUZZ_LANES (2), FUZZ_JOBS (build, 2).
 set -euo pipefail
 cd "$(dirname "$0")/.."
-if [ "${1:-}" = "--help" ] || [ "${1:-}" = "-h" ]; then sed -n '2,12p' "$0" | sed 's/^# \{0,1\}//'; exit 0; fi
+if [ "${1:-}" = "--help" ] || [ "${1:-}" = "-h" ]; then sed -n '2,13p' "$0" | sed 's/^# \{0,1\}//'; exit 0; fi
 SECONDS_PER_TARGET=${1:-}
 RUNS=${2:-1000000}
 B=${FUZZ_BUILD_DIR:-build-fuzz}
 TARGETS=${FUZZ_TARGETS:-"scenario follower phantom config lcm"}  # longest first
 LANES=${FUZZ_LANES:-2}
 # time cap (s) and longest input (bytes) per target: each stops at RUNS executions, the cap only
-# bounds a loaded machine. On two free cores every target reaches 10^6 inside its cap and the
-# two workers finish together in about 8 minutes (tests/fuzz/README.md: measured rates).
-declare -A BUDGET=([lcm]=30 [config]=160 [scenario]=300 [follower]=240 [phantom]=190)
+# bounds a loaded machine. The two slowest targets run first, one per worker, with the largest
+# caps; each worker then takes one of phantom / config (lcm takes seconds): the caps add up to
+# 465-490 s per worker, so the step stays within 8 minutes however loaded the machine is
+# (tests/fuzz/README.md: measured rates, and what a loaded machine buys).
+declare -A BUDGET=([lcm]=30 [config]=150 [scenario]=310 [follower]=290 [phantom]=180)
 declare -A MAXLEN=([lcm]=512 [config]=512 [phantom]=768 [follower]=258 [scenario]=1024)
 mkdir -p "$B"
 command -v clang++-14 > /dev/null || { echo "fuzz: clang++-14 missing (tools/setup.sh installs it)"; exit 2; }
