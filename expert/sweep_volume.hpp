@@ -172,6 +172,11 @@ class SweepVolume {
   /// to integrate frames into it gives the same voxels as into the volume it was saved from.
   /// Throws std::invalid_argument if an array's size does not match the grid.
   static SweepVolume fromState(SweepVolumeState&& st);
+  /// A copy of everything fromState() needs (for tests and tools; the phase cache writes the
+  /// arrays below without copying them).
+  SweepVolumeState state() const {
+    return SweepVolumeState{grid_, config_, sum_, weight_, display_, stamp_, frame_id_, stats_};
+  }
   /// Read-only views of the accumulators, for saving (see SweepVolumeState).
   const std::vector<float>& sums() const { return sum_; }
   const std::vector<float>& weights() const { return weight_; }

@@ -160,16 +160,7 @@ TEST(SweepVolumeState, ARestoredVolumeContinuesBitForBit) {
   std::vector<expert::PosedImage> sweep;
   for (int i = 0; i < 12; ++i) sweep.push_back(frame(0.001 * i, 0.02 * i, 10 + i));
   const expert::SweepVolume a = expert::SweepVolume::fromSweep(sweep, 0.0005, 0.002);
-  expert::SweepVolumeState st;
-  st.grid = a.grid();
-  st.config = a.config();
-  st.sum = a.sums();
-  st.weight = a.weights();
-  st.display = a.display();
-  st.stamp = a.stamps();
-  st.frame_id = a.frameId();
-  st.stats = a.stats();
-  expert::SweepVolume b = expert::SweepVolume::fromState(std::move(st));
+  expert::SweepVolume b = expert::SweepVolume::fromState(a.state());
   expert::SweepVolume a2 = a;
   const size_t nq = b.quadLayerStride() * size_t(b.grid().nz);
   ASSERT_EQ(0, std::memcmp(a.quads(), b.quads(), nq * 4));  // quads rebuilt from the display volume

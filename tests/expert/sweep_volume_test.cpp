@@ -288,14 +288,7 @@ TEST(SweepVolume, LiveRefreshOfTheTouchedVoxelsEqualsARebuildOfTheWholeVolume) {
     SweepVolume vol = SweepVolume::fromSweep(frames, 0.0003, 0.001, cfg);
     const std::vector<uint8_t> before = vol.display();
     for (const PosedImage& f : obliqueLiveFrames(live_g)) vol.integrateLive(f);
-    SweepVolumeState st;
-    st.grid = vol.grid();
-    st.config = vol.config();
-    st.sum = vol.sums();
-    st.weight = vol.weights();
-    st.display = vol.display();
-    st.stamp = vol.stamps();
-    const SweepVolume rebuilt = SweepVolume::fromState(std::move(st));
+    const SweepVolume rebuilt = SweepVolume::fromState(vol.state());
     const size_t nq = vol.quadLayerStride() * size_t(vol.grid().nz);
     size_t mismatched = 0;
     for (size_t q = 0; q < nq; ++q) mismatched += vol.quads()[q] != rebuilt.quads()[q];
