@@ -389,7 +389,9 @@ void SweepVolume::refresh(int fill_radius_vox) {
     an[a] = ahi[a] - alo[a] + 1;
   }
   const double box = double(dhi[0] - dlo[0] + 1) * double(dhi[1] - dlo[1] + 1) * double(dhi[2] - dlo[2] + 1);
-  if (R == 0 && !touched_overflow_ && double(touched_.size()) * 4.0 < box) {
+  // radius 0 and a touched list much smaller than the box: walk the list (it refreshes the quads)
+  const bool by_list = R == 0 && !touched_overflow_ && double(touched_.size()) * 4.0 < box;
+  if (by_list) {
     refreshTouched();
   } else if (R == 0) {
     for (int k = dlo[2]; k <= dhi[2]; ++k)
@@ -431,7 +433,7 @@ void SweepVolume::refresh(int fill_radius_vox) {
           display_[v] = (den[a] >= thr && den[a] > 0) ? toDisplay(num[a] / den[a]) : 0;
         }
   }
-  if (R != 0 || touched_overflow_ || double(touched_.size()) * 4.0 >= box) updateQuads(dlo, dhi);
+  if (!by_list) updateQuads(dlo, dhi);
   clearTouched();
   dirty_ = false;
   stats_.refresh_s += nowS() - t0;
@@ -454,11 +456,11 @@ void SweepVolume::updateQuads(const int lo[3], const int hi[3]) {
 }
 
 void SweepVolume::refreshTouched() {
-  // a voxel whose display value did not change leaves its quads as they are (the list is
-  // compacted to the changed voxels, so the touched bits are cleared here, from the full list)
-  for (uint32_t v : touched_) touched_bits_[v >> 6] &= ~(uint64_t(1) << (v & 63));
+  // a voxel whose display value did not change leaves its quads as they are: the list is
+  // compacted to the changed voxels (so their touched bits are cleared here, on the way)
   size_t changed = 0;
   for (uint32_t v : touched_) {
+    touched_bits_[v >> 6] &= ~(uint64_t(1) << (v & 63));
     if (!(weight_[v] > 0)) continue;
     const uint8_t d = toDisplay(sum_[v] / weight_[v]);
     if (d != display_[v]) touched_[changed++] = v;
@@ -471,6 +473,7 @@ void SweepVolume::refreshTouched() {
     for (int jj = std::max(0, j - 1); jj <= j; ++jj)
       for (int ii = std::max(0, i - 1); ii <= i; ++ii) quad_[quadIndex(ii, jj, k)] = quadOf(ii, jj, k);
   }
+  touched_.clear();  // bits already cleared: clearTouched() has nothing left to do
 }
 
 void SweepVolume::clearTouched() {

@@ -252,7 +252,8 @@ class SweepVolume {
   /// The quad of voxel (i,j,k) from the display volume (see quads()).
   uint32_t quadOf(int i, int j, int k) const;
   /// refresh(0) of the voxels touched since the last refresh only (the list, not the box): a
-  /// live frame's dirty box is mostly voxels it never touched when the plane is oblique.
+  /// live frame's dirty box is mostly voxels it never touched when the plane is oblique. Leaves
+  /// the touched list empty and its bits clear.
   void refreshTouched();
   void clearTouched();
   /// Adds one pixel at continuous voxel position q; false if it lies outside the grid.
