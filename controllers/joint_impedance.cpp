@@ -36,6 +36,7 @@ JointImpedanceController::JointImpedanceController(Kinematics kin, const ModelIn
       ik_local_(kin_, localOnly(withMargin(cfg_.ik, cfg_.safety.joint_margin_rad))),
       safety_(cfg_.safety),
       otg_(cfg_.period_s),
+      otg_stop_(cfg_.period_s),
       queues_(std::make_unique<Queues>()) {
   otg_in_.limits = cfg_.otg_limits;
   otg_in_.synchronize = cfg_.otg_synchronize;
@@ -185,6 +186,26 @@ void JointImpedanceController::hold() {
   tel_.holding = true;
   q_goal_ = otg_in_.current_position;
   v_goal_.setZero();
+}
+
+OtgResult JointImpedanceController::stepOtg(const Vec7& target, const Vec7& target_v) {
+  otg_in_.target_position = target;
+  otg_in_.target_velocity = target_v;
+  if (!(target_v.squaredNorm() > 0)) return otg_.update(otg_in_, otg_out_);
+  // Arriving at a moving goal WITH its velocity needs a loop when the trajectory is already
+  // (slightly) ahead of it; then stopping at the goal (target velocity 0) is faster and
+  // smoother. Plan both (each planner keeps the warm start of its own problem), step the shorter.
+  OtgInput stop_in = otg_in_;
+  stop_in.target_velocity.setZero();
+  const OtgResult res = otg_.plan(otg_in_, otg_out_);
+  if (otg_stop_.plan(stop_in, otg_stop_out_) == OtgResult::kWorking &&
+      (res != OtgResult::kWorking || otg_stop_out_.trajectory.duration < otg_out_.trajectory.duration)) {
+    otg_in_.target_velocity.setZero();
+    ++c2_.feedforward_stops;
+    std::swap(otg_out_, otg_stop_out_);
+    return otg_.step(otg_out_);
+  }
+  return res == OtgResult::kWorking ? otg_.step(otg_out_) : res;
 }
 
 void JointImpedanceController::startReapproach(const Vec7& q_new) {
@@ -353,24 +374,7 @@ Torques JointImpedanceController::update(const RobotState& s, double period_s) {
     target_v.setZero();
   }
   // ---- OTG step ----
-  otg_in_.target_position = target;
-  otg_in_.target_velocity = target_v;
-  OtgResult res;
-  if (target_v.squaredNorm() > 0) {
-    // Arriving at a moving goal WITH its velocity needs a loop when the trajectory is already
-    // (slightly) ahead of it; then stopping at the goal (target velocity 0) is faster and
-    // smoother. Take whichever plan is shorter.
-    OtgOutput stop_plan;
-    OtgInput stop_in = otg_in_;
-    stop_in.target_velocity.setZero();
-    res = otg_.plan(otg_in_, otg_out_);
-    if (otg_.plan(stop_in, stop_plan) == OtgResult::kWorking &&
-        (res != OtgResult::kWorking || stop_plan.trajectory.duration < otg_out_.trajectory.duration)) {
-      otg_in_.target_velocity.setZero();
-      ++c2_.feedforward_stops;
-    }
-  }
-  res = otg_.update(otg_in_, otg_out_);
+  const OtgResult res = stepOtg(target, target_v);
   if (res == OtgResult::kErrorInvalidInput) {
     // cannot happen with finite targets; stay where the trajectory is
     otg_out_.new_position = otg_in_.current_position;

@@ -149,7 +149,9 @@ class JointImpedanceController {
   void ikThread();
   void startReapproach(const Vec7& q_new);  // thread 2: limited-velocity approach of a far goal
   bool slowDown();  // thread 2: OTG limits scaled by reapproach_scale (false: moving too fast)
-  void restartAtMeasured(const RobotState& s);  // thread 2: robot far from the trajectory
+  void restartAtMeasured(const RobotState& s);
+  /// thread 2: one OTG cycle towards (target, target_v) from otg_in_ into otg_out_.
+  OtgResult stepOtg(const Vec7& target, const Vec7& target_v);  // thread 2: robot far from the trajectory
 
   Kinematics kin_;
   const ModelInterface& model_;
@@ -159,6 +161,7 @@ class JointImpedanceController {
   Safety safety_;
   GoalStream stream_{safety_.config()};
   Otg otg_;
+  Otg otg_stop_;  // thread 2: the stop-at-the-goal candidate while the goal moves (stepOtg)
   std::unique_ptr<Queues> queues_;
 
   // shared measured state (q_m on both threads)
@@ -186,7 +189,7 @@ class JointImpedanceController {
   // thread-2 state
   bool initialized_ = false;
   OtgInput otg_in_;
-  OtgOutput otg_out_;
+  OtgOutput otg_out_, otg_stop_out_;
   Vec7 q_goal_ = Vec7::Zero(), q_last_ = Vec7::Zero();
   Vec7 v_goal_ = Vec7::Zero();  // feed-forward goal velocity (rad/s)
   int64_t goal_utime_ = 0, prev_goal_utime_ = 0;

@@ -381,7 +381,10 @@ OtgResult Otg::plan(const OtgInput& in, OtgOutput& out) {
 
 OtgResult Otg::update(const OtgInput& in, OtgOutput& out) {
   const OtgResult r = plan(in, out);
-  if (r != OtgResult::kWorking) return r;
+  return r == OtgResult::kWorking ? step(out) : r;
+}
+
+OtgResult Otg::step(OtgOutput& out) const {
   out.trajectory.at(dt_, out.new_position, out.new_velocity, out.new_acceleration);
   return out.trajectory.duration <= dt_ ? OtgResult::kFinished : OtgResult::kWorking;
 }

@@ -104,6 +104,10 @@ class Otg {
   OtgResult update(const OtgInput& in, OtgOutput& out);
   /// Plan only (no stepping); returns kErrorInvalidInput or kWorking.
   OtgResult plan(const OtgInput& in, OtgOutput& out);
+  /// Step a planned output one cycle along its trajectory (update() = plan() + step()): for a
+  /// caller that planned several candidates and keeps one. kFinished if the plan ends within
+  /// the cycle, else kWorking.
+  OtgResult step(OtgOutput& out) const;
   /// Forget the warm-start hints.
   void reset() {
     hint_opt_.fill(std::numeric_limits<double>::quiet_NaN());

@@ -1,6 +1,10 @@
 // vhmmt run SCENARIO --out DIR: one lockstep run of a scenario (scripted follower run, or the
 // whole teleoperation chain when the scenario has a `teleop:` section).
+#include <cstdlib>
 #include <iostream>
+#include <string>
+
+#include <opencv2/core/utility.hpp>
 
 #include "chain/lockstep.hpp"
 #include "chain/spec.hpp"
@@ -17,7 +21,18 @@ struct RunOptions {
   std::string cache = ".vhmmt-cache";
   bool no_cache = false;
   bool quiet = false;
+  int threads = 1;
 };
+
+/// Helper threads of OpenCV's image processing and of the software renderer (llvmpipe). A lockstep
+/// run is one thread by design; with 1 (the default) everything runs on it, so that `vhmmt study
+/// --jobs N` is N busy cores and no helper spins (OpenCV's TBB workers cost ~9 % of a case's CPU
+/// time in yields). Outputs do not depend on it. LP_NUM_THREADS set by the user is kept.
+void limitThreads(int threads) {
+  cv::setNumThreads(threads <= 1 ? 0 : threads);  // 0: OpenCV runs its functions sequentially
+  const std::string lp = std::to_string(threads <= 1 ? 0 : threads);
+  ::setenv("LP_NUM_THREADS", lp.c_str(), 0);  // 0: llvmpipe rasterises on the calling thread
+}
 
 void report(const vhmmt::chain::RunSummary& r) {
   std::cerr << "done: " << r.sim_duration_s << " s simulated in " << r.wall_time_s << " s (" << r.realtime_factor
@@ -39,6 +54,11 @@ std::function<int()> setupRun(CLI::App& app) {
       ->capture_default_str();
   app.add_flag("--no-cache", o->no_cache, "run every phase again, store nothing");
   app.add_flag("--quiet,-q", o->quiet, "no progress output");
+  app.add_option("--threads", o->threads,
+                 "threads for image processing and software rendering (1 = all on the simulation's thread; "
+                 "outputs do not depend on it)")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 64));
   app.footer(
       "Writes DIR/summary.json (schema: scenarios/README.md, 'Summary'), DIR/state.csv, DIR/scene.xml and, "
       "as the scenario's output section asks, frames/, videos and run.lcm. Same scenario and seed => identical "
@@ -46,6 +66,7 @@ std::function<int()> setupRun(CLI::App& app) {
       "Exit codes: 0 done, 2 bad input, 3 the robot stopped (reflex), 130 interrupted.");
   return [o]() {
     vhmmt::tools::installStopHandlers();
+    limitThreads(o->threads);
     const auto s = vhmmt::chain::loadScenario(o->scenario);
     if (!o->quiet)
       std::cerr << "vhmmt run: " << s.source << " (" << (s.teleop.enabled ? s.teleop.duration_s : s.duration_s)

@@ -228,3 +228,32 @@ TEST(Otg, NonZeroTargetVelocityIsReached) {
   }
   EXPECT_TRUE(out.synchronized);
 }
+
+// step() of a stored plan is update() of the same input (the controller plans two candidates
+// and steps the one it keeps), and reports the end of the plan.
+TEST(Otg, SteppingAStoredPlanEqualsUpdate) {
+  Rng rng(7);
+  const JointMotionLimits L;
+  for (int c = 0; c < 200; ++c) {
+    OtgInput in;
+    in.limits = L;
+    randomFeasibleState(rng, L, in);
+    Otg a, b;
+    OtgOutput planned, updated;
+    ASSERT_EQ(a.plan(in, planned), OtgResult::kWorking) << "case " << c;
+    const OtgResult r_step = a.step(planned);
+    const OtgResult r_update = b.update(in, updated);
+    EXPECT_EQ(r_step, r_update) << "case " << c;
+    for (int i = 0; i < kDof; ++i) {
+      EXPECT_EQ(planned.new_position[i], updated.new_position[i]) << "case " << c << " joint " << i;
+      EXPECT_EQ(planned.new_velocity[i], updated.new_velocity[i]) << "case " << c << " joint " << i;
+      EXPECT_EQ(planned.new_acceleration[i], updated.new_acceleration[i]) << "case " << c << " joint " << i;
+    }
+  }
+  // a plan shorter than one cycle is finished after its step
+  OtgInput still;
+  OtgOutput out;
+  Otg otg;
+  ASSERT_EQ(otg.plan(still, out), OtgResult::kWorking);
+  EXPECT_EQ(otg.step(out), OtgResult::kFinished);
+}
