@@ -67,8 +67,7 @@ std::string encode(const SweepResult& sw, const SweepVolumeResult& r) {
   for (size_t x : {st.frames, st.pixels_in, st.pixels_out}) b.put(static_cast<uint64_t>(x));
   b.put(st.integrate_s);
   b.put(st.refresh_s);
-  b.putArray(v.sums());
-  b.putArray(v.weights());
+  b.putArray(v.accumulators());
   b.putArray(v.display());
   b.putArray(v.stamps());
   return std::move(b.b);
@@ -91,8 +90,7 @@ SweepVolumeResult decode(std::string_view bytes, SweepResult* sw) {
   st.stats.pixels_out = b.get<uint64_t>();
   st.stats.integrate_s = b.get<double>();
   st.stats.refresh_s = b.get<double>();
-  st.sum = b.getArray<float>();
-  st.weight = b.getArray<float>();
+  st.acc = b.getArray<expert::VoxelAccum>();
   st.display = b.getArray<uint8_t>();
   st.stamp = b.getArray<uint32_t>();
   if (!b.done()) throw std::runtime_error("trailing bytes after the volume");

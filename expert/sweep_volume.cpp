@@ -7,6 +7,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <fstream>
 #include <sstream>
 #include <stdexcept>
@@ -15,10 +16,6 @@
 
 namespace vhmmt::expert {
 namespace {
-
-/// The touched-voxel list of a refresh stops growing past this fraction of the grid (a sweep's
-/// frames touch most of it; then the dirty box is walked instead).
-constexpr double kMaxTouchedFraction = 0.125;
 
 double nowS() {
   return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
@@ -166,8 +163,7 @@ VolumeGrid VolumeGrid::fromSweep(const std::vector<PosedImage>& frames, double s
 SweepVolume::SweepVolume(const VolumeGrid& grid, const SweepVolumeConfig& config)
     : SweepVolume(grid, config, NoAlloc{}) {
   const size_t n = grid.voxelCount();
-  sum_.assign(n, 0.0f);
-  weight_.assign(n, 0.0f);
+  acc_.assign(n, VoxelAccum{});
   display_.assign(n, 0);
   quad_.assign(quad_layer_ * size_t(grid.nz), 0);
   if (config.latest_weight > 0) stamp_.assign(n, 0);
@@ -213,12 +209,10 @@ SweepVolume SweepVolume::fromState(SweepVolumeState&& st) {
       throw std::invalid_argument(std::string("SweepVolume::fromState: ") + what + " has " + std::to_string(got) +
                                   " entries, the grid needs " + std::to_string(want));
   };
-  check("sum", st.sum.size(), n);
-  check("weight", st.weight.size(), n);
+  check("acc", st.acc.size(), n);
   check("display", st.display.size(), n);
   check("stamp", st.stamp.size(), n_stamp);
-  v.sum_ = std::move(st.sum);
-  v.weight_ = std::move(st.weight);
+  v.acc_ = std::move(st.acc);
   v.display_ = std::move(st.display);
   v.stamp_ = std::move(st.stamp);
   v.frame_id_ = st.frame_id;
@@ -240,22 +234,34 @@ SweepVolume SweepVolume::fromSweep(const std::vector<PosedImage>& frames, double
   return vol;
 }
 
+inline void SweepVolume::fade(size_t v) {
+  if (stamp_[v] == frame_id_) return;
+  const float keep = float(1.0 - config_.latest_weight);
+  acc_[v].sum *= keep;
+  acc_[v].weight *= keep;
+  stamp_[v] = frame_id_;
+}
+
 inline void SweepVolume::add(size_t v, float value, float w) {
-  uint64_t& word = touched_bits_[v >> 6];
-  const uint64_t bit = uint64_t(1) << (v & 63);
-  if (!(word & bit) && !touched_overflow_) {
-    word |= bit;
-    touched_.push_back(uint32_t(v));
-    touched_overflow_ = touched_.size() > kMaxTouchedFraction * touched_bits_.size() * 64;
+  mark(v);
+  if (!stamp_.empty()) fade(v);
+  acc_[v].sum += w * value;
+  acc_[v].weight += w;
+}
+
+inline void SweepVolume::addPair(size_t v, float value, float w0, float w1) {
+  mark(v);
+  mark(v + 1);
+  if (!stamp_.empty()) {
+    fade(v);
+    fade(v + 1);
   }
-  if (!stamp_.empty() && stamp_[v] != frame_id_) {
-    const float keep = float(1.0 - config_.latest_weight);
-    sum_[v] *= keep;
-    weight_[v] *= keep;
-    stamp_[v] = frame_id_;
-  }
-  sum_[v] += w * value;
-  weight_[v] += w;
+  typedef float v4f __attribute__((vector_size(16)));
+  static_assert(sizeof(VoxelAccum) == 2 * sizeof(float));
+  v4f a;
+  std::memcpy(&a, &acc_[v], sizeof(a));  // sum(v), weight(v), sum(v+1), weight(v+1)
+  a += v4f{w0 * value, w0, w1 * value, w1};
+  std::memcpy(static_cast<void*>(&acc_[v]), &a, sizeof(a));
 }
 
 bool SweepVolume::splat(const Eigen::Vector3d& q, float val, float w) {
@@ -276,9 +282,7 @@ bool SweepVolume::splat(const Eigen::Vector3d& q, float val, float w) {
   for (int dz = 0; dz < 2; ++dz)
     for (int dy = 0; dy < 2; ++dy) {
       const float wyz = wy[dy] * wz[dz];
-      const size_t vb = v + dy * sy + dz * sz;
-      add(vb, val, wx[0] * wyz);
-      add(vb + 1, val, wx[1] * wyz);
+      addPair(v + dy * sy + dz * sz, val, wx[0] * wyz, wx[1] * wyz);
     }
   return true;
 }
@@ -389,8 +393,8 @@ void SweepVolume::refresh(int fill_radius_vox) {
     an[a] = ahi[a] - alo[a] + 1;
   }
   const double box = double(dhi[0] - dlo[0] + 1) * double(dhi[1] - dlo[1] + 1) * double(dhi[2] - dlo[2] + 1);
-  // radius 0 and a touched list much smaller than the box: walk the list (it refreshes the quads)
-  const bool by_list = R == 0 && !touched_overflow_ && double(touched_.size()) * 4.0 < box;
+  // radius 0 and touched voxels much fewer than the box: walk their words (it refreshes the quads)
+  const bool by_list = R == 0 && double(touched_count_) * 4.0 < box;
   if (by_list) {
     refreshTouched();
   } else if (R == 0) {
@@ -398,7 +402,7 @@ void SweepVolume::refresh(int fill_radius_vox) {
       for (int j = dlo[1]; j <= dhi[1]; ++j)
         for (int i = dlo[0]; i <= dhi[0]; ++i) {
           const size_t v = idx(i, j, k);
-          if (weight_[v] > 0) display_[v] = toDisplay(sum_[v] / weight_[v]);
+          if (acc_[v].weight > 0) display_[v] = toDisplay(acc_[v].sum / acc_[v].weight);
         }
   } else {
     // normalised convolution: num = K * (mean * measured), den = K * measured
@@ -409,8 +413,8 @@ void SweepVolume::refresh(int fill_radius_vox) {
         for (int i = 0; i < an[0]; ++i) {
           const size_t v = idx(alo[0] + i, alo[1] + j, alo[2] + k);
           const size_t a = size_t(i) + size_t(an[0]) * (size_t(j) + size_t(an[1]) * size_t(k));
-          const bool m = weight_[v] > 0;
-          num[a] = m ? sum_[v] / weight_[v] : 0.0f;
+          const bool m = acc_[v].weight > 0;
+          num[a] = m ? acc_[v].sum / acc_[v].weight : 0.0f;
           den[a] = m ? 1.0f : 0.0f;
         }
     const std::vector<float> w = tent(R);
@@ -424,8 +428,8 @@ void SweepVolume::refresh(int fill_radius_vox) {
       for (int j = dlo[1]; j <= dhi[1]; ++j)
         for (int i = dlo[0]; i <= dhi[0]; ++i) {
           const size_t v = idx(i, j, k);
-          if (weight_[v] > 0) {
-            display_[v] = toDisplay(sum_[v] / weight_[v]);
+          if (acc_[v].weight > 0) {
+            display_[v] = toDisplay(acc_[v].sum / acc_[v].weight);
             continue;
           }
           const size_t a = size_t(i - alo[0]) +
@@ -456,30 +460,34 @@ void SweepVolume::updateQuads(const int lo[3], const int hi[3]) {
 }
 
 void SweepVolume::refreshTouched() {
-  // a voxel whose display value did not change leaves its quads as they are: the list is
-  // compacted to the changed voxels (so their touched bits are cleared here, on the way)
-  size_t changed = 0;
-  for (uint32_t v : touched_) {
-    touched_bits_[v >> 6] &= ~(uint64_t(1) << (v & 63));
-    if (!(weight_[v] > 0)) continue;
-    const uint8_t d = toDisplay(sum_[v] / weight_[v]);
-    if (d != display_[v]) touched_[changed++] = v;
-    display_[v] = d;
+  // a voxel whose display value did not change leaves its quads as they are; the touched bits
+  // are cleared on the way
+  changed_.clear();
+  for (uint32_t w : touched_words_) {
+    uint64_t bits = touched_bits_[w];
+    touched_bits_[w] = 0;
+    for (; bits != 0; bits &= bits - 1) {
+      const uint32_t v = (w << 6) | uint32_t(__builtin_ctzll(bits));
+      if (!(acc_[v].weight > 0)) continue;
+      const uint8_t d = toDisplay(acc_[v].sum / acc_[v].weight);
+      if (d != display_[v]) changed_.push_back(v);
+      display_[v] = d;
+    }
   }
   const size_t nx = size_t(grid_.nx), nxy = nx * size_t(grid_.ny);
-  for (size_t t = 0; t < changed; ++t) {  // the quads whose 2x2 footprint holds v: (i-1..i, j-1..j, k)
-    const uint32_t v = touched_[t];
+  for (uint32_t v : changed_) {  // the quads whose 2x2 footprint holds v: (i-1..i, j-1..j, k)
     const int k = int(v / nxy), j = int(v % nxy / nx), i = int(v % nx);
     for (int jj = std::max(0, j - 1); jj <= j; ++jj)
       for (int ii = std::max(0, i - 1); ii <= i; ++ii) quad_[quadIndex(ii, jj, k)] = quadOf(ii, jj, k);
   }
-  touched_.clear();  // bits already cleared: clearTouched() has nothing left to do
+  touched_words_.clear();  // bits already cleared: clearTouched() has nothing left to do
+  touched_count_ = 0;
 }
 
 void SweepVolume::clearTouched() {
-  for (uint32_t v : touched_) touched_bits_[v >> 6] &= ~(uint64_t(1) << (v & 63));
-  touched_.clear();
-  touched_overflow_ = false;
+  for (uint32_t w : touched_words_) touched_bits_[w] = 0;
+  touched_words_.clear();
+  touched_count_ = 0;
 }
 
 size_t SweepVolume::nonEmptyVoxels() const {

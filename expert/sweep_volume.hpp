@@ -15,7 +15,7 @@
 //   z0 = spacing_axial / 2 (the first row is half a pixel below the probe face).
 // Units: metres everywhere; the NRRD writer converts to millimetres at the file boundary.
 //
-// Memory: 13 bytes per voxel (float sum and weight, uint8 display, uint32 reslice quads), plus
+// Memory: 13 bytes per voxel (float sum and weight interleaved, uint8 display, uint32 reslice quads), plus
 // 4 more with latest-wins weighting.
 // Voxel storage for display/reslicing is uint8 with 0 reserved for "empty" (not swept and not
 // hole-filled); measured intensities are stored as max(1, round(mean)), i.e. grey level 0 is
@@ -151,13 +151,20 @@ struct SweepVolumeStats {
   double refresh_s = 0.0;     ///< wall time spent in refresh()
 };
 
+/// One voxel's compounding accumulators: weighted intensity sum and weight (one 8-byte pair, so
+/// that a splat touches one cache line per voxel, not two).
+struct VoxelAccum {
+  float sum = 0.0f;
+  float weight = 0.0f;
+};
+
 /// Everything a SweepVolume accumulates, for saving it and restoring it bit for bit (the phase
-/// cache): per-voxel sums and weights, the display volume (hole filling included), latest-wins
+/// cache): per-voxel sums and weights (acc), the display volume (hole filling included), latest-wins
 /// stamps (empty unless latest_weight > 0), the frame counter and the statistics.
 struct SweepVolumeState {
   VolumeGrid grid;
   SweepVolumeConfig config;
-  std::vector<float> sum, weight;
+  std::vector<VoxelAccum> acc;
   std::vector<uint8_t> display;
   std::vector<uint32_t> stamp;
   uint32_t frame_id = 0;
@@ -175,11 +182,10 @@ class SweepVolume {
   /// A copy of everything fromState() needs (for tests and tools; the phase cache writes the
   /// arrays below without copying them).
   SweepVolumeState state() const {
-    return SweepVolumeState{grid_, config_, sum_, weight_, display_, stamp_, frame_id_, stats_};
+    return SweepVolumeState{grid_, config_, acc_, display_, stamp_, frame_id_, stats_};
   }
   /// Read-only views of the accumulators, for saving (see SweepVolumeState).
-  const std::vector<float>& sums() const { return sum_; }
-  const std::vector<float>& weights() const { return weight_; }
+  const std::vector<VoxelAccum>& accumulators() const { return acc_; }
   const std::vector<uint8_t>& display() const { return display_; }
   const std::vector<uint32_t>& stamps() const { return stamp_; }
   uint32_t frameId() const { return frame_id_; }
@@ -227,7 +233,7 @@ class SweepVolume {
   size_t quadRowStride() const { return quad_row_; }  ///< per 4 rows (j >> 2)
   /// Accumulated weight of a voxel (0 = never measured).
   float weightAt(int i, int j, int k) const {
-    return weight_[size_t(i) + size_t(grid_.nx) * (size_t(j) + size_t(grid_.ny) * size_t(k))];
+    return acc_[size_t(i) + size_t(grid_.nx) * (size_t(j) + size_t(grid_.ny) * size_t(k))].weight;
   }
   size_t nonEmptyVoxels() const;
   const SweepVolumeStats& stats() const { return stats_; }
@@ -245,13 +251,24 @@ class SweepVolume {
   }
   struct NoAlloc {};
   SweepVolume(const VolumeGrid& grid, const SweepVolumeConfig& config, NoAlloc);
-  void touch(int i, int j, int k);
+  /// Marks voxel v touched since the last refresh (its bit, and its 64-voxel word in the list).
+  void mark(size_t v) {
+    uint64_t& word = touched_bits_[v >> 6];
+    if (word == 0) touched_words_.push_back(uint32_t(v >> 6));
+    const uint64_t bit = uint64_t(1) << (v & 63);
+    touched_count_ += (word & bit) == 0;
+    word |= bit;
+  }
+  /// Latest-wins weighting: the first touch of a voxel by a new frame fades what it held.
+  void fade(size_t v);
   void add(size_t v, float value, float w);
+  /// Adds to the x neighbours v and v + 1 (one 16-byte update of their accumulators).
+  void addPair(size_t v, float value, float w0, float w1);
   /// Recomputes the quads of voxels whose 2x2 (x, y) footprint touches box [lo, hi].
   void updateQuads(const int lo[3], const int hi[3]);
   /// The quad of voxel (i,j,k) from the display volume (see quads()).
   uint32_t quadOf(int i, int j, int k) const;
-  /// refresh(0) of the voxels touched since the last refresh only (the list, not the box): a
+  /// refresh(0) of the voxels touched since the last refresh only (their words, not the box): a
   /// live frame's dirty box is mostly voxels it never touched when the plane is oblique. Leaves
   /// the touched list empty and its bits clear.
   void refreshTouched();
@@ -261,7 +278,7 @@ class SweepVolume {
 
   VolumeGrid grid_;
   SweepVolumeConfig config_;
-  std::vector<float> sum_, weight_;
+  std::vector<VoxelAccum> acc_;
   std::vector<uint32_t> stamp_;  // last frame id that touched the voxel (latest-wins only)
   std::vector<uint8_t> display_;
   std::vector<uint32_t> quad_;
@@ -269,11 +286,12 @@ class SweepVolume {
   uint32_t frame_id_ = 0;
   int dirty_lo_[3], dirty_hi_[3];  // inclusive voxel box touched since the last refresh
   bool dirty_ = false;
-  // the voxels touched since the last refresh, as a list and one bit per voxel; the list stops
-  // growing past kMaxTouchedFraction of the grid (then refresh walks the box)
+  // the voxels touched since the last refresh: one bit per voxel, the list of nonzero 64-bit
+  // words (at most voxels / 64 entries) and the number of set bits
   std::vector<uint64_t> touched_bits_;
-  std::vector<uint32_t> touched_;
-  bool touched_overflow_ = false;
+  std::vector<uint32_t> touched_words_;
+  size_t touched_count_ = 0;
+  std::vector<uint32_t> changed_;  // refreshTouched scratch: voxels whose display value changed
   SweepVolumeStats stats_;
 };
 

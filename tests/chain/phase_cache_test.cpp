@@ -169,14 +169,17 @@ TEST(SweepVolumeState, ARestoredVolumeContinuesBitForBit) {
     a2.integrateLive(live);
     b.integrateLive(live);
   }
-  EXPECT_EQ(a2.sums(), b.sums());
-  EXPECT_EQ(a2.weights(), b.weights());
+  ASSERT_EQ(a2.accumulators().size(), b.accumulators().size());
+  for (size_t v = 0; v < b.accumulators().size(); ++v) {
+    ASSERT_EQ(a2.accumulators()[v].sum, b.accumulators()[v].sum) << "voxel " << v;
+    ASSERT_EQ(a2.accumulators()[v].weight, b.accumulators()[v].weight) << "voxel " << v;
+  }
   EXPECT_EQ(a2.display(), b.display());
   EXPECT_EQ(0, std::memcmp(a2.quads(), b.quads(), nq * 4));
   EXPECT_NE(a2.display(), a.display());  // the live frames did change something
   // arrays that do not fit the grid are refused
   expert::SweepVolumeState bad;
   bad.grid = a.grid();
-  bad.sum.resize(3);
+  bad.acc.resize(3);
   EXPECT_THROW(expert::SweepVolume::fromState(std::move(bad)), std::invalid_argument);
 }

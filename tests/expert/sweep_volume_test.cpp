@@ -296,8 +296,9 @@ TEST(SweepVolume, LiveRefreshOfTheTouchedVoxelsEqualsARebuildOfTheWholeVolume) {
     size_t changed = 0, wrong = 0;
     for (size_t v = 0; v < before.size(); ++v) {
       changed += vol.display()[v] != before[v];
-      if (vol.weights()[v] > 0) {
-        const double mean = std::clamp(std::round(double(vol.sums()[v] / vol.weights()[v])), 1.0, 255.0);
+      const VoxelAccum& a = vol.accumulators()[v];
+      if (a.weight > 0) {
+        const double mean = std::clamp(std::round(double(a.sum / a.weight)), 1.0, 255.0);
         wrong += vol.display()[v] != uint8_t(mean);
       }
     }
