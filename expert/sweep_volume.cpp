@@ -21,9 +21,10 @@ double nowS() {
   return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
 }
 
+/// max(1, round(v)) clamped to 255, for v >= 0 (a mean intensity). v is a float quotient, so
+/// v + 0.5 is exact in double and truncation rounds half away from zero, as std::round does.
 uint8_t toDisplay(double v) {
-  const double r = std::round(v);
-  return static_cast<uint8_t>(std::clamp(r, 1.0, 255.0));
+  return static_cast<uint8_t>(std::clamp(int(std::min(v, 255.0) + 0.5), 1, 255));
 }
 
 /// Reserves n elements mapped in at once (transparent huge pages, populated by one call): a
@@ -462,26 +463,34 @@ void SweepVolume::updateQuads(const int lo[3], const int hi[3]) {
 void SweepVolume::refreshTouched() {
   // a voxel whose display value did not change leaves its quads as they are; the touched bits
   // are cleared on the way
-  changed_.clear();
   for (uint32_t w : touched_words_) {
     uint64_t bits = touched_bits_[w];
     touched_bits_[w] = 0;
     for (; bits != 0; bits &= bits - 1) {
       const uint32_t v = (w << 6) | uint32_t(__builtin_ctzll(bits));
-      if (!(acc_[v].weight > 0)) continue;
-      const uint8_t d = toDisplay(acc_[v].sum / acc_[v].weight);
-      if (d != display_[v]) changed_.push_back(v);
+      const VoxelAccum a = acc_[v];
+      if (!(a.weight > 0)) continue;
+      const uint8_t d = toDisplay(a.sum / a.weight);
+      if (d == display_[v]) continue;
       display_[v] = d;
+      setQuadBytes(v, d);
     }
-  }
-  const size_t nx = size_t(grid_.nx), nxy = nx * size_t(grid_.ny);
-  for (uint32_t v : changed_) {  // the quads whose 2x2 footprint holds v: (i-1..i, j-1..j, k)
-    const int k = int(v / nxy), j = int(v % nxy / nx), i = int(v % nx);
-    for (int jj = std::max(0, j - 1); jj <= j; ++jj)
-      for (int ii = std::max(0, i - 1); ii <= i; ++ii) quad_[quadIndex(ii, jj, k)] = quadOf(ii, jj, k);
   }
   touched_words_.clear();  // bits already cleared: clearTouched() has nothing left to do
   touched_count_ = 0;
+}
+
+void SweepVolume::setQuadBytes(uint32_t v, uint8_t d) {
+  static_assert(__BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__, "quads() are little-endian bytes");
+  const uint32_t nx = uint32_t(grid_.nx), nxy = nx * uint32_t(grid_.ny);
+  const uint32_t k = v / nxy, r = v - k * nxy, j = r / nx, i = r - j * nx;
+  uint8_t* q = reinterpret_cast<uint8_t*>(quad_.data());
+  // v is byte 0 of its own quad, byte 1 of the quad on its -x side, 2 on -y, 3 on -x-y
+  q[4 * quadIndex(int(i), int(j), int(k))] = d;
+  if (i > 0) q[4 * quadIndex(int(i) - 1, int(j), int(k)) + 1] = d;
+  if (j == 0) return;
+  q[4 * quadIndex(int(i), int(j) - 1, int(k)) + 2] = d;
+  if (i > 0) q[4 * quadIndex(int(i) - 1, int(j) - 1, int(k)) + 3] = d;
 }
 
 void SweepVolume::clearTouched() {

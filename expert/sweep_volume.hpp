@@ -272,6 +272,8 @@ class SweepVolume {
   /// live frame's dirty box is mostly voxels it never touched when the plane is oblique. Leaves
   /// the touched list empty and its bits clear.
   void refreshTouched();
+  /// Writes display value d of voxel v into the four quads that hold it (see quads()).
+  void setQuadBytes(uint32_t v, uint8_t d);
   void clearTouched();
   /// Adds one pixel at continuous voxel position q; false if it lies outside the grid.
   bool splat(const Eigen::Vector3d& q, float value, float w);
@@ -291,7 +293,6 @@ class SweepVolume {
   std::vector<uint64_t> touched_bits_;
   std::vector<uint32_t> touched_words_;
   size_t touched_count_ = 0;
-  std::vector<uint32_t> changed_;  // refreshTouched scratch: voxels whose display value changed
   SweepVolumeStats stats_;
 };
 
