@@ -229,6 +229,11 @@ void Sonographer::sweep(const ImageObservation& o, bool from_preview, const chai
     if (!sweep_stopped_) stopped_at_s_ = t;
     sweep_stopped_ = true;
     confirm_live_ = true;
+    // the live view since the stop shows tissue but not the branch (the probe drifted onto the
+    // large vessel on the way): search across the image for it where the sweep ended
+    if (s == TaskStep::kSweepBranch && !from_preview && o.coupled && o.capture_time_s >= stopped_at_s_ &&
+        !targetLumen(o))
+      search(t);
     return;
   }
   if (sweep_stopped_ && !from_preview && o.capture_time_s < stopped_at_s_) return;

@@ -5,6 +5,10 @@
 # every step in order within the task timeout, presses within the force limit, couples the probe
 # (the live image is the only proof of contact the operator has), and writes operator_trace.tsv
 # whose step column walks through the five steps. Same cache for both runs (one calibration/sweep).
+# A third run is the paper study's subject 12 under MMT 0 ms (its case seeds), who drifts onto the
+# large vessel during the branch sweep: stopped at the sweep's end without the branch in view, the
+# subject searches across the image for it (a stop with a search in the trace) and completes;
+# before that retry existed this case held still until the step timed out.
 set -euo pipefail
 BIN=$(cd "${1:?build/bin directory}" && pwd)
 W=$(mktemp -d)
@@ -43,8 +47,23 @@ if fail:
     print("FAIL: " + "; ".join(fail)); sys.exit(1)
 PY
 }
+drift_search() {  # NAME: a row of sweep_branch stopped at the end (conf=1) with a search (srch>0)
+  python3 - "$W/$1/operator_trace.tsv" <<'PY'
+import csv, re, sys
+rows = [r for r in csv.DictReader(open(sys.argv[1]), delimiter="\t") if r["step"] == "sweep_branch"]
+hit = [r["time_s"] for r in rows if re.search(r"conf=1 srch=[1-9]", r["state"])]
+print("sweep_branch: %d rows, stopped with a search at %s" % (len(rows), hit[:3]))
+sys.exit(0 if hit else 1)
+PY
+}
 run mmt0 mmt 0.0
 check mmt0 mmt
+sed -e 's/^seed: .*/seed: 1072415213\nsetup_seed: 2026/' -e 's/^  subject_seed: .*/  subject_seed: 817855141/' \
+    "$W/mmt0.yaml" > "$W/drift.yaml"
+grep -q "subject_seed: 817855141" "$W/drift.yaml" && grep -q "^setup_seed: 2026" "$W/drift.yaml" || { echo "FAIL: could not set the seeds"; exit 1; }
+"$BIN/vhmmt" run "$W/drift.yaml" --out "$W/drift" --cache "$W/cache" -q
+check drift mmt
+drift_search drift || { echo "FAIL: no search at the end of the branch sweep"; exit 1; }
 run vh1000 vhmmt 1.0
 check vh1000 vhmmt
 echo PASS
