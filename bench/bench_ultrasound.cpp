@@ -1,6 +1,8 @@
 // Ultrasound B-mode frame cost (budget: <= 1 ms per 256 x 384 frame on one core, docs/design.md).
 #include <benchmark/benchmark.h>
 
+#include <cmath>
+
 #include "sim/phantom.hpp"
 #include "sim/ultrasound.hpp"
 
@@ -8,9 +10,10 @@ namespace {
 
 using namespace vhmmt::sim;
 
-Eigen::Isometry3d probeOnTop(double x, double y, double indentation_m, bool transverse) {
+/// Probe pointing down at (x, y); its lateral axis at `yaw_rad` from the phantom's x axis.
+Eigen::Isometry3d probeAt(double x, double y, double indentation_m, double yaw_rad) {
   const Eigen::Vector3d ez(0, 0, -1);
-  const Eigen::Vector3d ex = transverse ? Eigen::Vector3d(0, 1, 0) : Eigen::Vector3d(1, 0, 0);
+  const Eigen::Vector3d ex(std::cos(yaw_rad), std::sin(yaw_rad), 0);
   Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
   T.linear().col(0) = ex;
   T.linear().col(1) = ez.cross(ex);
@@ -22,7 +25,7 @@ Eigen::Isometry3d probeOnTop(double x, double y, double indentation_m, bool tran
 /// Model parts, switched off one at a time (state.range(2)) to give the cost of each.
 enum Off { kNone, kElevation, kFocalGain, kNoise, kReverb, kShadow, kOversample, kAllEffects };
 
-void run(benchmark::State& state, bool transverse, bool keep_envelope) {
+void run(benchmark::State& state, double yaw_rad, bool keep_envelope) {
   const PhantomSpec ph = PhantomSpec::load(std::string(VHMMT_SOURCE_DIR) + "/models/phantom/branched_vessel.yaml");
   UltrasoundConfig cfg;
   const int off = state.range(2);
@@ -44,9 +47,11 @@ void run(benchmark::State& state, bool transverse, bool keep_envelope) {
   UltrasoundFrame f;
   uint64_t k = 0;
   for (auto _ : state) {
-    // sweep along the large vessel (transverse) or over the bifurcation (longitudinal)
+    // sweep along the large vessel (transverse), over the bifurcation (longitudinal) or across
+    // both at an angle to the scatterer lattice (oblique)
     const double x = -0.05 + 1e-4 * static_cast<double>(k % 500);
-    in.wTu = ph.wTp * probeOnTop(x, transverse ? 0.01 : 0.006, 8.0 / 6000.0, transverse);
+    const bool transverse = std::abs(std::sin(yaw_rad)) > 0.99;
+    in.wTu = ph.wTp * probeAt(x, transverse ? 0.01 : 0.006, 8.0 / 6000.0, yaw_rad);
     in.noise_seed = k++;
     us.simulate(in, &f);
     benchmark::DoNotOptimize(f.image.data);
@@ -55,9 +60,12 @@ void run(benchmark::State& state, bool transverse, bool keep_envelope) {
                                                       benchmark::Counter::kIsRate);
 }
 
-void BM_UltrasoundTransverse(benchmark::State& s) { run(s, true, false); }
-void BM_UltrasoundLongitudinal(benchmark::State& s) { run(s, false, false); }
-void BM_UltrasoundWithEnvelope(benchmark::State& s) { run(s, true, true); }
+void BM_UltrasoundTransverse(benchmark::State& s) { run(s, M_PI / 2, false); }
+void BM_UltrasoundLongitudinal(benchmark::State& s) { run(s, 0.0, false); }
+/// The probe turned about its beam, as the paper's task holds it along the branch (~69 deg in the
+/// study's traces) or halfway between the lattice axes (45 deg).
+void BM_UltrasoundOblique(benchmark::State& s) { run(s, double(s.range(2)) * M_PI / 180.0, false); }
+void BM_UltrasoundWithEnvelope(benchmark::State& s) { run(s, M_PI / 2, true); }
 
 }  // namespace
 
@@ -75,6 +83,8 @@ BENCHMARK(BM_UltrasoundTransverse)
     ->Args({512, 768, kNone})
     ->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_UltrasoundLongitudinal)->Args({256, 384, kNone})->Unit(benchmark::kMicrosecond);
+// third argument: yaw of the lateral axis from the lattice's x axis (deg)
+BENCHMARK(BM_UltrasoundOblique)->Args({256, 384, 45})->Args({256, 384, 69})->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_UltrasoundWithEnvelope)->Args({256, 384, kNone})->Unit(benchmark::kMicrosecond);
 
 BENCHMARK_MAIN();

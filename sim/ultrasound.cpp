@@ -65,18 +65,25 @@ struct ElevBeam {
   float amp_k = 0, q_max = 0, gauss_k = 1;
 };
 
+/// What the lattice cells of one frame share: hash bit shifts per p axis, the jitter offsets and
+/// the beam.
 struct SplatRun {
-  int n, ib0;
-  uint32_t hak;        // hash of the cell's a and k indices
-  const uint32_t* tb;  // hash table of p axis b, contiguous over the run (no wrap)
   int sha, shb, shk;
-  float base[3], step[3];     // u (x, y, z0) of the cell centre at ib = ib0, step per ib
   float ja[3], jb[3], jk[3];  // u offset of a full-cell jitter along p axes a, b, k
   ElevBeam beam;
   int rows, os;
 };
 
 constexpr int kRunMax = 256;  // cells per splat batch
+
+/// Lattice cells gathered from one or more runs, splatted together (an oblique plane's runs are
+/// only ~10 cells long: batching them keeps the vectorised passes full).
+struct SplatBatch {
+  int n = 0;
+  float zmin = 0, zmax = 0;  // u z range of the cell centres
+  alignas(64) uint32_t hs[kRunMax];  // the cell's hash
+  alignas(64) float bx[kRunMax], by[kRunMax], bz[kRunMax];  // u position of the cell centre
+};
 
 // exp(-q) for q in [0, 8]: Taylor polynomial of exp(-q/16), squared four times (rel. error < 1e-4)
 inline float expNeg(float q) {
@@ -91,25 +98,25 @@ inline float expNeg(float q) {
 // pass 1 of a run (auto-vectorised): jittered scatterer position -> fine-grid column fc, depth
 // table coordinate zi, elevation y, and the index of its complex amplitude
 __attribute__((target_clones("avx512f", "avx2", "default"))) void runPositions(
-    const SplatRun& c, const SplatGrid& g, int n, float* __restrict fc_out, float* __restrict zi_out,
+    const SplatRun& c, const SplatGrid& g, const SplatBatch& b, float* __restrict fc_out, float* __restrict zi_out,
     float* __restrict y_out, int* __restrict gi_out) {
   constexpr float kj = 1.0f / 1024.0f, kj0 = 0.5f - 0.5f / 1024.0f;
-  const uint32_t* __restrict tb = c.tb + c.ib0;
-  const int sha = c.sha, shb = c.shb, shk = c.shk;
-  const uint32_t hak = c.hak;
-  const float b0 = c.base[0], b1 = c.base[1], b2 = c.base[2], s0 = c.step[0], s1 = c.step[1], s2 = c.step[2];
+  const int sha = c.sha, shb = c.shb, shk = c.shk, n = b.n;
   const float a0 = c.ja[0], a1 = c.ja[1], a2 = c.ja[2], j0 = c.jb[0], j1 = c.jb[1], j2 = c.jb[2];
   const float k0 = c.jk[0], k1 = c.jk[1], k2 = c.jk[2];
   const float inv_dx = g.inv_dx, fx0 = g.fx0, z0 = g.z0, zinv = g.zinv;
+  const uint32_t* __restrict hsv = b.hs;
+  const float* __restrict bx = b.bx;
+  const float* __restrict by = b.by;
+  const float* __restrict bz = b.bz;
   for (int t = 0; t < n; ++t) {
-    const uint32_t hs = hak ^ tb[t];
+    const uint32_t hs = hsv[t];
     const float ja = float(int((hs >> sha) & 1023u)) * kj - kj0;
     const float jb = float(int((hs >> shb) & 1023u)) * kj - kj0;
     const float jk = float(int((hs >> shk) & 1023u)) * kj - kj0;
-    const float ft = float(t);
-    fc_out[t] = (b0 + ft * s0 + ja * a0 + jb * j0 + jk * k0) * inv_dx + fx0;
-    y_out[t] = b1 + ft * s1 + ja * a1 + jb * j1 + jk * k1;
-    zi_out[t] = (b2 + ft * s2 + ja * a2 + jb * j2 + jk * k2 - z0) * zinv;
+    fc_out[t] = (bx[t] + ja * a0 + jb * j0 + jk * k0) * inv_dx + fx0;
+    y_out[t] = by[t] + ja * a1 + jb * j1 + jk * k1;
+    zi_out[t] = (bz[t] + ja * a2 + jb * j2 + jk * k2 - z0) * zinv;
     gi_out[t] = int(((hs * 0x9E3779B1u) >> (32 - kGaussTableBits)) * 2u);
   }
 }
@@ -152,13 +159,13 @@ constexpr float kQuadSpan = 64.0f;  // table entries (16 image rows, ~2 mm)
 
 // pass 2: the parabola when the batch's depth span is short (every batch of a plane near
 // the lattice axes), else the table
-void batchDepths(const SplatRun& c, const SplatGrid& g, int n, const float* zi, float* fr, float* row) {
-  // depth coordinates of the batch: base + t step +- the jitter reach, t in [0, n - 1]
+void batchDepths(const SplatRun& c, const SplatGrid& g, const SplatBatch& b, const float* zi, float* fr, float* row) {
+  // depth coordinates of the batch: its cell centres +- the jitter reach
+  const int n = b.n;
   const float jr = 0.5f * (std::abs(c.ja[2]) + std::abs(c.jb[2]) + std::abs(c.jk[2]));
-  const float e0 = c.base[2], e1 = c.base[2] + float(n - 1) * c.step[2];
   const float nz = float(g.nz) - 1e-3f;
-  const float lo = std::clamp((std::min(e0, e1) - jr - g.z0) * g.zinv, 0.0f, nz);
-  const float hi = std::clamp((std::max(e0, e1) + jr - g.z0) * g.zinv, 0.0f, nz);
+  const float lo = std::clamp((b.zmin - jr - g.z0) * g.zinv, 0.0f, nz);
+  const float hi = std::clamp((b.zmax + jr - g.z0) * g.zinv, 0.0f, nz);
   if (!(hi - lo <= kQuadSpan)) return runDepths(g, n, c.rows, c.os, zi, fr, row);
   const float h = 0.5f * (hi - lo);
   const float f0 = depthTable(g, lo), f1 = depthTable(g, lo + h), f2 = depthTable(g, hi);
@@ -224,38 +231,67 @@ inline v4f pairTwice(const float* p) {
 // {a, a, b, b}
 inline v4f spread(float a, float b) { return v4f{a, a, b, b}; }
 
-// a run of lattice cells along p axis b (the one closest to the image's lateral axis, so that
-// consecutive cells land on different pixels): weights (vectorised), then a bilinear splat of
-// each complex amplitude onto the fine grid
-__attribute__((target_clones("avx512f", "avx2", "default"))) void splatRun(const SplatRun& c, const SplatGrid& g) {
+// a batch of lattice cells: weights (vectorised), then a bilinear splat of each complex
+// amplitude onto the fine grid
+__attribute__((target_clones("avx512f", "avx2", "default"))) void splatBatch(const SplatRun& c, const SplatGrid& g,
+                                                                            const SplatBatch& b) {
   alignas(64) float fc[kRunMax], zi[kRunMax], y[kRunMax], fr[kRunMax], row[kRunMax], w[kRunMax];
   alignas(64) float wl[kRunMax], wr[kRunMax];
   alignas(64) int gi[kRunMax], off[kRunMax];
-  SplatRun part = c;
+  const int n = b.n;
   const size_t row_floats = 2 * size_t(g.stride);
-  for (int done = 0; done < c.n;) {
-    // a batch ends at kRunMax cells or where the hash table of axis b wraps
-    const int ib0 = c.ib0 + done;
-    const int to_wrap = int(kHashMask + 1 - (uint32_t(ib0) & kHashMask));
-    const int n = std::min({kRunMax, c.n - done, to_wrap});
-    part.ib0 = int(uint32_t(ib0) & kHashMask);
-    part.tb = c.tb;
-    for (int q = 0; q < 3; ++q) part.base[q] = c.base[q] + float(done) * c.step[q];
-    runPositions(part, g, n, fc, zi, y, gi);
-    batchDepths(part, g, n, zi, fr, row);
-    runWeights(c.beam, g, n, zi, y, row, fc, fr, w, wl, wr, off);
-    // cells 4 apart along the run land >= 4 columns apart: a read-modify-write never waits for
-    // the overlapping store of the cell just before it (store-to-load forwarding)
-    float* const grid = g.c;
-    const float* const gauss = g.gauss;
-    for (int t0 = 0; t0 < 4; ++t0)
-      for (int t = t0; t < n; t += 4) {
-        if (w[t] == 0.0f) continue;  // outside the slab or the band
-        const float v = fr[t];
-        const v4f a = spread(wl[t], wr[t]) * pairTwice(gauss + gi[t]);
-        addBlock(grid + off[t], row_floats, a * (1 - v), a * v);
-      }
-    done += n;
+  runPositions(c, g, b, fc, zi, y, gi);
+  batchDepths(c, g, b, zi, fr, row);
+  runWeights(c.beam, g, n, zi, y, row, fc, fr, w, wl, wr, off);
+  // cells 4 apart along a run land >= 4 columns apart: a read-modify-write seldom waits for the
+  // overlapping store of the cell just before it (store-to-load forwarding)
+  float* const grid = g.c;
+  const float* const gauss = g.gauss;
+  for (int t0 = 0; t0 < 4; ++t0)
+    for (int t = t0; t < n; t += 4) {
+      if (w[t] == 0.0f) continue;  // outside the slab or the band
+      const float v = fr[t];
+      const v4f a = spread(wl[t], wr[t]) * pairTwice(gauss + gi[t]);
+      addBlock(grid + off[t], row_floats, a * (1 - v), a * v);
+    }
+}
+
+// cnt cells of a run: hash hak ^ tb[t], centre b + t st (auto-vectorised)
+__attribute__((target_clones("avx512f", "avx2", "default"))) void gatherCells(
+    int cnt, uint32_t hak, const uint32_t* __restrict tb, const float* b, const float* st, uint32_t* __restrict hs,
+    float* __restrict bx, float* __restrict by, float* __restrict bz) {
+  const float b0 = b[0], b1 = b[1], b2 = b[2], s0 = st[0], s1 = st[1], s2 = st[2];
+  for (int t = 0; t < cnt; ++t) {
+    hs[t] = hak ^ tb[t];
+    const float ft = float(t);
+    bx[t] = b0 + ft * s0;
+    by[t] = b1 + ft * s1;
+    bz[t] = b2 + ft * s2;
+  }
+}
+
+// appends cells i0..i1 of a run (cell centre P + i Ub, hash hak ^ tb[i]; z range [z_lo, z_hi])
+// to the batch, splatting it whenever it fills
+void gatherRun(const Eigen::Vector3d& P, const Eigen::Vector3d& Ub, int i0, int i1, uint32_t hak,
+               const uint32_t* tb, float z_lo, float z_hi, const SplatRun& run, const SplatGrid& sp,
+               SplatBatch& batch) {
+  const float s0 = float(Ub.x()), s1 = float(Ub.y()), s2 = float(Ub.z());
+  for (int i = i0; i <= i1;) {
+    if (batch.n == kRunMax) {
+      splatBatch(run, sp, batch);
+      batch.n = 0;
+    }
+    // up to the batch's room and to where the hash table of axis b wraps
+    const int to_wrap = int(kHashMask + 1 - (uint32_t(i) & kHashMask));
+    const int cnt = std::min({i1 - i + 1, kRunMax - batch.n, to_wrap}), m = batch.n;
+    const Eigen::Vector3d B = P + double(i) * Ub;
+    const float b[3] = {float(B.x()), float(B.y()), float(B.z())}, st[3] = {s0, s1, s2};
+    gatherCells(cnt, hak, tb + (uint32_t(i) & kHashMask), b, st, batch.hs + m, batch.bx + m, batch.by + m,
+                batch.bz + m);
+    batch.zmin = m == 0 ? z_lo : std::min(batch.zmin, z_lo);
+    batch.zmax = m == 0 ? z_hi : std::max(batch.zmax, z_hi);
+    batch.n += cnt;
+    i += cnt;
   }
 }
 
@@ -944,7 +980,6 @@ void UltrasoundSimulator::splatScatterers(const Eigen::Isometry3d& pTu, const Ba
   sp.zinv = zlut_inv_;
   sp.gauss = gauss_.data();
   SplatRun run;
-  run.tb = hash_[b].data();
   run.sha = sh[a];
   run.shb = sh[b];
   run.shk = sh[k];
@@ -952,11 +987,15 @@ void UltrasoundSimulator::splatScatterers(const Eigen::Isometry3d& pTu, const Ba
   run.rows = H_;
   run.os = OS_;
   for (int q = 0; q < 3; ++q) {
-    run.step[q] = float(Ub[q]);
     run.ja[q] = float(jit * Ua[q]);
     run.jb[q] = float(jit * Ub[q]);
     run.jk[q] = float(jit * Uk[q]);
   }
+  SplatBatch batch;
+  // a batch closes when full or when a run would widen its depth span past the quadratic depth
+  // map's (then the table is read per cell)
+  const double span_max = double(kQuadSpan) / double(sp.zinv) - 2.0 * jm.z();
+  const uint32_t* tb = hash_[b].data();
   const int ib_lo = int(std::floor(lo[b] / h)) - 1, ib_hi = int(std::floor(hi[b] / h)) + 1;
   for (int ia = int(std::floor(lo[a] / h)) - 1; ia <= int(std::floor(hi[a] / h)) + 1; ++ia) {
     const uint32_t ha = hash_[a][uint32_t(ia) & kHashMask];
@@ -969,14 +1008,17 @@ void UltrasoundSimulator::splatScatterers(const Eigen::Isometry3d& pTu, const Ba
       // the slice half-thickness is convex in depth: its maximum over the run is at an end
       const double reach_run = std::max(reachAt(P.z() + i0 * Ub.z()), reachAt(P.z() + i1 * Ub.z()));
       if (!runRange(P.y(), Ub.y(), reach_run + jm.y(), &i0, &i1)) continue;
-      run.n = i1 - i0 + 1;
-      run.ib0 = i0;
-      run.hak = ha ^ hash_[k][uint32_t(ik) & kHashMask];
-      const Eigen::Vector3d B = P + double(i0) * Ub;
-      for (int q = 0; q < 3; ++q) run.base[q] = float(B[q]);
-      splatRun(run, sp);
+      const double z0r = P.z() + i0 * Ub.z(), z1r = P.z() + i1 * Ub.z();
+      if (batch.n > 0 && std::max<double>(batch.zmax, std::max(z0r, z1r)) -
+                                 std::min<double>(batch.zmin, std::min(z0r, z1r)) > span_max) {
+        splatBatch(run, sp, batch);
+        batch.n = 0;
+      }
+      gatherRun(P, Ub, i0, i1, ha ^ hash_[k][uint32_t(ik) & kHashMask], tb, float(std::min(z0r, z1r)),
+                float(std::max(z0r, z1r)), run, sp, batch);
     }
   }
+  if (batch.n > 0) splatBatch(run, sp, batch);
 }
 
 void UltrasoundSimulator::applyReflectivity(int r_begin, int r_end, int org) {

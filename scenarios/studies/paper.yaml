@@ -14,10 +14,15 @@ set:
   # sweep and one patient model (per link condition), computed once and shared by the phase cache
   setup_seed: 2026
   # light cases: the metrics and operator_trace.tsv only; render one case again with
-  # `vhmmt run OUT/cases/ID.yaml` (or `vhmmt video`) for its console video
+  # `vhmmt run OUT/cases/ID.yaml` (or `vhmmt video`) for its console video, after setting
+  # output.video: true and teleop.rates.rgb_hz: 2 in it
   output.frames: false
   output.video: false
   output.lcm_log: false
+  # no RGB stream: the simulated sonographer reads the preview, the live image and the 3D panel's
+  # cloud (from the patient-model phase), never the camera panel, and with no console frames
+  # written nobody else sees it; rendering it cost ~10 % of a case (same task results without it)
+  teleop.rates.rgb_hz: 0
 subjects:
   count: 15
   seed_key: operator.subject_seed
