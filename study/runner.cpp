@@ -11,6 +11,7 @@
 #include <chrono>
 #include <cmath>
 #include <csignal>
+#include <cstdio>
 #include <deque>
 #include <filesystem>
 #include <fstream>
@@ -93,10 +94,13 @@ std::string tail(const std::string& path, size_t max_chars) {
   return s.size() > max_chars ? "..." + s.substr(s.size() - max_chars) : s;
 }
 
-pid_t spawnCase(const std::string& exe, const std::string& yaml, const std::string& tmp) {
+pid_t spawnCase(const RunOptions& o, const std::string& yaml, const std::string& tmp) {
   fs::create_directories(tmp);
   const std::string log = tmp + "/study_case.log";
   const pid_t parent = ::getpid();
+  std::cout.flush();  // nothing buffered here may be written again by the child
+  std::cerr.flush();
+  std::fflush(nullptr);
   const pid_t pid = ::fork();
   if (pid < 0) throw std::runtime_error("fork failed");
   if (pid == 0) {
@@ -108,7 +112,24 @@ pid_t spawnCase(const std::string& exe, const std::string& yaml, const std::stri
       ::dup2(fd, 2);
       ::close(fd);
     }
-    ::execl(exe.c_str(), exe.c_str(), "run", yaml.c_str(), "--out", tmp.c_str(), "--quiet", static_cast<char*>(nullptr));
+    if (o.run_in_process) {
+      ::prctl(PR_SET_NAME, "vhmmt-case");  // what ps and top show for it
+      // the study's signal handlers are not the case's (exec would have reset them)
+      std::signal(SIGINT, SIG_DFL);
+      std::signal(SIGTERM, SIG_DFL);
+      int rc = 1;
+      try {
+        rc = o.run_in_process(yaml, tmp);
+      } catch (const std::exception& e) {
+        std::cerr << "vhmmt: error: " << e.what() << "\n";
+      }
+      std::cout.flush();
+      std::cerr.flush();
+      std::fflush(nullptr);
+      ::_exit(rc);
+    }
+    ::execl(o.vhmmt_exe.c_str(), o.vhmmt_exe.c_str(), "run", yaml.c_str(), "--out", tmp.c_str(), "--quiet",
+            static_cast<char*>(nullptr));
     std::perror("exec");
     ::_exit(127);
   }
@@ -230,6 +251,7 @@ void stopAll(std::deque<Running>& running, const RunOptions& o) {
 
 RunStats runStudy(const Study& st, const RunOptions& opt) {
   RunOptions o = opt;
+  if (!o.vhmmt_exe.empty()) o.run_in_process = nullptr;  // another program: exec it
   if (o.vhmmt_exe.empty()) o.vhmmt_exe = selfExe();
   if (o.shards < 1 || o.shard < 1 || o.shard > o.shards) throw std::runtime_error("shard must be i/N with 1 <= i <= N");
   RunStats r;
@@ -267,7 +289,7 @@ RunStats runStudy(const Study& st, const RunOptions& opt) {
       const Case* c = todo[next++];
       if (running.empty()) busy_since = Clock::now();
       const std::string tmp = o.out_dir + "/runs/" + c->id + ".tmp";
-      running.push_back({spawnCase(o.vhmmt_exe, o.out_dir + "/cases/" + c->id + ".yaml", tmp), c, Clock::now()});
+      running.push_back({spawnCase(o, o.out_dir + "/cases/" + c->id + ".yaml", tmp), c, Clock::now()});
     }
     const bool tick = Clock::now() - last_print > std::chrono::seconds(tty ? 1 : 30);
     if (!o.quiet && (changed || tick)) {

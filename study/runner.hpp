@@ -1,4 +1,5 @@
-// Runs a study's cases as `vhmmt run CASE.yaml --out DIR` subprocesses: `jobs` at a time, one
+// Runs a study's cases as `vhmmt run CASE.yaml --out DIR` in child processes (forked without exec,
+// or exec'ing another program): `jobs` at a time, one
 // shard of N, resuming (a case whose result file exists is not run again), every result written
 // atomically. Output folder layout (scenarios/studies/README.md):
 //   DIR/study.json           manifest: the study, its cases (id, label, subject, condition, ...)
@@ -8,6 +9,7 @@
 #pragma once
 
 #include <nlohmann/json.hpp>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -20,6 +22,10 @@ struct RunOptions {
   int jobs = 1;
   int shard = 1, shards = 1;  ///< run cases with index % shards == shard - 1
   std::string vhmmt_exe;      ///< the program run as `EXE run CASE --out DIR --quiet` (default: this one)
+  /// With vhmmt_exe empty: runs `vhmmt run CASE --out DIR --quiet` in a forked child of this
+  /// process, without exec (its libraries stay loaded: ~0.3 s of CPU per case saved); returns the
+  /// exit code. Empty: the child execs vhmmt_exe (or this program).
+  std::function<int(const std::string& case_yaml, const std::string& out_dir)> run_in_process;
   bool retry_failed = false;  ///< run again cases recorded as failed
   bool quiet = false;
   bool keep_runs = true;  ///< keep DIR/runs/ID (frames, state.csv); false: only results/

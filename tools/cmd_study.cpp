@@ -80,6 +80,7 @@ int runCommand(const StudyOptions& o) {
   if (!o.no_validate) validateCases(st, o.out);
   RunOptions ro;
   ro.out_dir = o.out, ro.jobs = o.jobs, ro.vhmmt_exe = o.runner, ro.retry_failed = o.retry_failed, ro.quiet = o.quiet;
+  ro.run_in_process = vhmmt::tools::runCaseInProcess;  // used when no --runner is given
   ro.keep_runs = !o.no_runs;
   parseShard(o.shard, ro);
   if (!o.quiet)

@@ -59,6 +59,7 @@ int runTuneCommand(const TuneOptions& o) {
   }
   RunOptions ro;
   ro.out_dir = o.out, ro.jobs = o.jobs, ro.vhmmt_exe = o.runner, ro.retry_failed = o.retry_failed, ro.quiet = o.quiet;
+  ro.run_in_process = vhmmt::tools::runCaseInProcess;  // used when no --runner is given
   if (!o.quiet)
     std::cerr << "vhmmt tune: " << t.points.size() << " points x " << std::max<size_t>(1, t.spec.seeds.size()) << " seeds = "
               << t.study.cases.size() << " cases from " << o.sweep << " -> " << o.out << ", " << o.jobs << " jobs\n";

@@ -21,6 +21,16 @@ struct CommandEntry {
 
 std::vector<CommandEntry>& commandRegistry();
 
+/// The whole command line (vhmmt_main.cpp): parses argv, runs the command, maps errors to exit
+/// codes (2 configuration error, 1 other error).
+int runCli(int argc, const char* const* argv);
+
+/// `vhmmt run CASE --out DIR --quiet` in this process (for the study runner's forked children).
+inline int runCaseInProcess(const std::string& case_yaml, const std::string& out_dir) {
+  const char* argv[] = {"vhmmt", "run", case_yaml.c_str(), "--out", out_dir.c_str(), "--quiet"};
+  return runCli(6, argv);
+}
+
 /// This program's path, for commands that run other commands as subprocesses (vhmmt check,
 /// vhmmt video). If the binary was rebuilt while running, the kernel marks the link
 /// " (deleted)": the rebuilt file at the same path is used.

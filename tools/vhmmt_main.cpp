@@ -15,8 +15,7 @@ std::vector<CommandEntry>& commandRegistry() {
 }
 }  // namespace vhmmt::tools
 
-int main(int argc, char** argv) {
-  using namespace vhmmt::tools;
+int vhmmt::tools::runCli(int argc, const char* const* argv) {
   CLI::App app{"vhmmt: simulation testbed for visual-haptic model-mediated teleoperation of "
                "robotic ultrasound"};
   app.require_subcommand(1);
@@ -29,7 +28,7 @@ int main(int argc, char** argv) {
     sub->callback([run, &action] { action = *run; });
   }
   try {
-    app.parse(argc, argv);
+    app.parse(argc, const_cast<char**>(argv));
   } catch (const CLI::ParseError& e) {
     return app.exit(e);
   }
@@ -43,3 +42,5 @@ int main(int argc, char** argv) {
     return 1;
   }
 }
+
+int main(int argc, char** argv) { return vhmmt::tools::runCli(argc, argv); }

@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
 # vhmmt study end to end on a real small study (tests/study/data/mini.yaml: 3 subjects x 2
 # conditions of a 1 s lockstep demo, each case a `vhmmt run` process): every case ok, results,
-# tables and one HTML page with the plots embedded; running the same command again resumes.
+# tables and one HTML page with the plots embedded; running the same command again resumes. The
+# cases run in forked children of the study (no exec) give the same results as when each is a
+# `vhmmt run` process (--runner).
 set -euo pipefail
 BIN=${1:-build/bin}
 V="$BIN/vhmmt"
@@ -19,4 +21,7 @@ out=$("$V" study "$S" --out "$T/real" --jobs 2 --no-plot 2>&1)
 echo "$out" | grep -q "0 run, 6 resumed" || fail "rerun did not resume: $out"
 
 grep -q "\"mini_s01_r1_slow\"" "$T/real/runs/$(sed -n 2p "$T/real/results.csv" | cut -d, -f2)/summary.json" || fail "run folder"
+
+"$V" study "$S" --out "$T/exec" --jobs 2 --runner "$(cd "$BIN" && pwd)/vhmmt" --no-plot -q
+cmp "$T/real/results.csv" "$T/exec/results.csv" || fail "cases run in process and as vhmmt run processes differ"
 echo "study_real_test: ok"
