@@ -149,9 +149,9 @@ class JointImpedanceController {
   void ikThread();
   void startReapproach(const Vec7& q_new);  // thread 2: limited-velocity approach of a far goal
   bool slowDown();  // thread 2: OTG limits scaled by reapproach_scale (false: moving too fast)
-  void restartAtMeasured(const RobotState& s);
+  void restartAtMeasured(const RobotState& s);  // thread 2: robot far from the trajectory
   /// thread 2: one OTG cycle towards (target, target_v) from otg_in_ into otg_out_.
-  OtgResult stepOtg(const Vec7& target, const Vec7& target_v);  // thread 2: robot far from the trajectory
+  OtgResult stepOtg(const Vec7& target, const Vec7& target_v);
 
   Kinematics kin_;
   const ModelInterface& model_;

@@ -23,8 +23,8 @@ struct RunOptions {
   int shard = 1, shards = 1;  ///< run cases with index % shards == shard - 1
   std::string vhmmt_exe;      ///< the program run as `EXE run CASE --out DIR --quiet` (default: this one)
   /// With vhmmt_exe empty: runs `vhmmt run CASE --out DIR --quiet` in a forked child of this
-  /// process, without exec (its libraries stay loaded: ~0.3 s of CPU per case saved); returns the
-  /// exit code. Empty: the child execs vhmmt_exe (or this program).
+  /// process, without exec (its shared libraries stay loaded and are not relocated again);
+  /// returns the exit code. Empty: the child execs vhmmt_exe (or this program).
   std::function<int(const std::string& case_yaml, const std::string& out_dir)> run_in_process;
   bool retry_failed = false;  ///< run again cases recorded as failed
   bool quiet = false;
