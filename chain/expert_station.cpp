@@ -139,7 +139,7 @@ void ExpertStation::updatePreview(utime_t now) {
 Percept ExpertStation::percept(utime_t now) {
   Percept p;
   p.utime = now;
-  p.mode = visual_model_ ? expert::ConsoleMode::kVHMMT : expert::ConsoleMode::kMMT;
+  p.mode = consoleMode();
   p.delay_s_shown = t_.link.delay_s;
   if (p.mode == expert::ConsoleMode::kVHMMT) {
     notePreviewPose(now);  // a console frame of this tick re-slices at the pose as perceived
@@ -189,7 +189,7 @@ void ExpertStation::console(utime_t now) {
   fig_.fsm_state = expert::toString(fsm_.state());
   if (!rec_) return;
   expert::ConsoleInput ci;
-  ci.mode = visual_model_ ? expert::ConsoleMode::kVHMMT : expert::ConsoleMode::kMMT;
+  ci.mode = consoleMode();
   ci.time_s = toSeconds(now);
   ci.delay_s = t_.link.delay_s;
   ci.force_n = tick_.force_m.norm();

@@ -89,6 +89,9 @@ class ExpertStation {
   /// the preview re-sliced). Conventional MMT covers the preview, as the paper covered its
   /// laptop: nobody sees the model, so it is neither updated nor re-sliced.
   const bool visual_model_;
+  expert::ConsoleMode consoleMode() const {
+    return visual_model_ ? expert::ConsoleMode::kVHMMT : expert::ConsoleMode::kMMT;
+  }
   ExpertModels m_;
   comm::Transport& bus_;
   const Clock& clock_;

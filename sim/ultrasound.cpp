@@ -95,7 +95,7 @@ inline float expNeg(float q) {
   return p * p;
 }
 
-// pass 1 of a run (auto-vectorised): jittered scatterer position -> fine-grid column fc, depth
+// pass 1 of a batch (auto-vectorised): jittered scatterer position -> fine-grid column fc, depth
 // table coordinate zi, elevation y, and the index of its complex amplitude
 __attribute__((target_clones("avx512f", "avx2", "default"))) void runPositions(
     const SplatRun& c, const SplatGrid& g, const SplatBatch& b, float* __restrict fc_out, float* __restrict zi_out,
@@ -256,6 +256,12 @@ __attribute__((target_clones("avx512f", "avx2", "default"))) void splatBatch(con
     }
 }
 
+// splats a non-empty batch and empties it
+void flushBatch(const SplatRun& run, const SplatGrid& sp, SplatBatch& batch) {
+  if (batch.n > 0) splatBatch(run, sp, batch);
+  batch.n = 0;
+}
+
 // cnt cells of a run: hash hak ^ tb[t], centre b + t st (auto-vectorised)
 __attribute__((target_clones("avx512f", "avx2", "default"))) void gatherCells(
     int cnt, uint32_t hak, const uint32_t* __restrict tb, const float* b, const float* st, uint32_t* __restrict hs,
@@ -277,10 +283,7 @@ void gatherRun(const Eigen::Vector3d& P, const Eigen::Vector3d& Ub, int i0, int 
                SplatBatch& batch) {
   const float s0 = float(Ub.x()), s1 = float(Ub.y()), s2 = float(Ub.z());
   for (int i = i0; i <= i1;) {
-    if (batch.n == kRunMax) {
-      splatBatch(run, sp, batch);
-      batch.n = 0;
-    }
+    if (batch.n == kRunMax) flushBatch(run, sp, batch);
     // up to the batch's room and to where the hash table of axis b wraps
     const int to_wrap = int(kHashMask + 1 - (uint32_t(i) & kHashMask));
     const int cnt = std::min({i1 - i + 1, kRunMax - batch.n, to_wrap}), m = batch.n;
@@ -1010,15 +1013,13 @@ void UltrasoundSimulator::splatScatterers(const Eigen::Isometry3d& pTu, const Ba
       if (!runRange(P.y(), Ub.y(), reach_run + jm.y(), &i0, &i1)) continue;
       const double z0r = P.z() + i0 * Ub.z(), z1r = P.z() + i1 * Ub.z();
       if (batch.n > 0 && std::max<double>(batch.zmax, std::max(z0r, z1r)) -
-                                 std::min<double>(batch.zmin, std::min(z0r, z1r)) > span_max) {
-        splatBatch(run, sp, batch);
-        batch.n = 0;
-      }
+                                 std::min<double>(batch.zmin, std::min(z0r, z1r)) > span_max)
+        flushBatch(run, sp, batch);
       gatherRun(P, Ub, i0, i1, ha ^ hash_[k][uint32_t(ik) & kHashMask], tb, float(std::min(z0r, z1r)),
                 float(std::max(z0r, z1r)), run, sp, batch);
     }
   }
-  if (batch.n > 0) splatBatch(run, sp, batch);
+  flushBatch(run, sp, batch);
 }
 
 void UltrasoundSimulator::applyReflectivity(int r_begin, int r_end, int org) {
