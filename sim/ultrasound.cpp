@@ -298,31 +298,122 @@ void gatherRun(const Eigen::Vector3d& P, const Eigen::Vector3d& Ub, int i0, int 
   }
 }
 
-// [lo, hi] of integer t with |p + t s| <= r (all integers if s ~ 0 and |p| <= r)
-bool runRange(double p, double s, double r, int* lo, int* hi) {
-  if (std::abs(s) < 1e-12) return std::abs(p) <= r;
-  double t0 = (-r - p) / s, t1 = (r - p) / s;
-  if (t0 > t1) std::swap(t0, t1);
-  *lo = std::max(*lo, int(std::ceil(t0)));
-  *hi = std::min(*hi, int(std::floor(t1)));
-  return *lo <= *hi;
+// floor of a run parameter, clamped to +-1e9 (no libm call, no integer overflow)
+inline int floorRun(double x) {
+  x = std::clamp(x, -1e9, 1e9);
+  const int i = int(x);
+  return i - int(x < double(i));
 }
 
-// [lo, hi] of integer t with z_lo <= p + t s < z_hi (all integers if s ~ 0 and p is inside):
-// adjacent bands [z0, z1), [z1, z2) share their bound's expression, so they split a run exactly
-bool runRangeHalfOpen(double p, double s, double z_lo, double z_hi, int* lo, int* hi) {
-  if (std::abs(s) < 1e-12) return p >= z_lo && p < z_hi;
-  double t0, t1;
-  if (s > 0) {
-    t0 = std::ceil((z_lo - p) / s);
-    t1 = std::ceil((z_hi - p) / s) - 1.0;
-  } else {
-    t0 = std::floor((z_hi - p) / s) + 1.0;
-    t1 = std::floor((z_lo - p) / s);
+/// One u coordinate along a line of lattice cells: p + t s at cell t; inv = 1 / s (0 when s ~ 0).
+struct RunAxis {
+  double s = 0, inv = 0;
+  explicit RunAxis(double step) : s(step), inv(std::abs(step) < 1e-12 ? 0.0 : 1.0 / step) {}
+};
+
+constexpr int kLineChunk = 64;  // lattice lines whose cell ranges are found together
+
+/// The lattice lines of one band: line (ia, ik) has cell centres P + t Ub (u), P = U0 + ia Ua +
+/// ik Uk. A cell is walked if its centre lies within the lateral reach, the padded grid's depths,
+/// the band (half-open, so adjacent bands split a line exactly) and the slab at its depth.
+struct LatticeLines {
+  Eigen::Vector3d U0, Ua, Ub, Uk;
+  RunAxis ax{0}, ay{0}, az{0};
+  double x_reach = 0, z_mid = 0, z_half = 0, y_jitter = 0;  // y_jitter: added to the slab's reach
+  double band_lo = 0, band_hi = 0;
+  double inv_dz = 0;           // 1 / image row height
+  const float* reach = nullptr;  // per image row r: the slab's half-thickness over rows r +- 1 (m)
+  int rows = 0, t_lo = 0, t_hi = 0;
+
+  // the slab's half-thickness over image rows r +- 1 at depth z
+  double reachAt(double z) const { return double(reach[std::clamp(floorRun(z * inv_dz + 0.5), 0, rows - 1)]); }
+};
+
+// max / min by value (std::max returns a reference: a select of addresses defeats vectorising)
+inline double maxv(double a, double b) { return a > b ? a : b; }
+inline double minv(double a, double b) { return a < b ? a : b; }
+
+// t range [lo, hi] (doubles holding integers) narrowed to |p + t s| <= r; flat axis (inv = 0):
+// unchanged if |p| <= r, else emptied
+inline void clipLine(double p, double inv, double r, double& lo, double& hi) {
+  const double t0 = (-r - p) * inv, t1 = (r - p) * inv;
+  const bool flat = inv == 0.0, out = std::abs(p) > r;
+  lo = maxv(lo, flat ? (out ? 1e18 : -1e18) : std::ceil(minv(t0, t1)));
+  hi = minv(hi, flat ? 1e18 : std::floor(maxv(t0, t1)));
+}
+
+// cells [i0, i1] of lines (ia, k0 + m), m < n, with Pa = U0 + ia Ua (empty: i0 > i1): the
+// constraints of LatticeLines, vectorised across lines (one line at a time, each constraint's
+// early exit made the walk latency-bound: ~50 ns a line on an oblique plane)
+__attribute__((target_clones("avx512f", "avx2", "default"))) void lineRanges(
+    const LatticeLines& L, const Eigen::Vector3d& Pa, int k0, int n, int* __restrict i0, int* __restrict i1) {
+  const double pax = Pa.x(), pay = Pa.y(), paz = Pa.z(), ukx = L.Uk.x(), uky = L.Uk.y(), ukz = L.Uk.z();
+  const double ubz = L.Ub.z(), ix = L.ax.inv, iy = L.ay.inv, iz = L.az.inv;
+  const bool up = L.az.s > 0, z_flat = iz == 0.0;
+  const double xr = L.x_reach, zm = L.z_mid, zh = L.z_half, yj = L.y_jitter, b0 = L.band_lo, b1 = L.band_hi;
+  const double t_lo = L.t_lo, t_hi = L.t_hi, inv_dz = L.inv_dz, rmax = L.rows - 1;
+  const float* __restrict reach = L.reach;
+  for (int m = 0; m < n; ++m) {
+    const double km = double(k0 + m);
+    const double px = pax + km * ukx, py = pay + km * uky, pz = paz + km * ukz;
+    double lo = t_lo, hi = t_hi;
+    clipLine(px, ix, xr, lo, hi);
+    clipLine(pz - zm, iz, zh, lo, hi);
+    // the band, half-open
+    const double u0 = (b0 - pz) * iz, u1 = (b1 - pz) * iz;
+    const bool in_band = pz >= b0 && pz < b1;
+    const double b_lo = up ? std::ceil(u0) : std::floor(u1) + 1.0, b_hi = up ? std::ceil(u1) - 1.0 : std::floor(u0);
+    lo = maxv(lo, z_flat ? (in_band ? -1e18 : 1e18) : b_lo);
+    hi = minv(hi, z_flat ? 1e18 : b_hi);
+    // the slab at the line's ends (its half-thickness is convex in depth)
+    const double r0 = minv(maxv(std::floor((pz + lo * ubz) * inv_dz + 0.5), 0.0), rmax);
+    const double r1 = minv(maxv(std::floor((pz + hi * ubz) * inv_dz + 0.5), 0.0), rmax);
+    const float e0 = reach[int(r0)], e1 = reach[int(r1)];
+    clipLine(py, iy, double(e0 > e1 ? e0 : e1) + yj, lo, hi);
+    i0[m] = int(minv(maxv(lo, -1e9), 1e9));
+    i1[m] = int(minv(maxv(hi, -1e9), 1e9));
   }
-  *lo = int(std::max(double(*lo), t0));
-  *hi = int(std::min(double(*hi), t1));
-  return *lo <= *hi;
+}
+
+/// Tabulation hashes of the lattice index along p axes a, b, k.
+struct LineHashes {
+  const uint32_t *a, *b, *k;
+};
+
+/// The lines walked: ia in [a_lo, a_hi], ik in [k_lo, k_hi].
+struct LineBox {
+  int a_lo, a_hi, k_lo, k_hi;
+};
+
+// splats the cells of the box's lines in batches; a batch closes when full or when a line would
+// widen its depth span past span_max, the quadratic depth map's (beyond it the table is read per
+// cell)
+void walkLines(const LatticeLines& lines, const LineHashes& hash, const LineBox& box, double span_max,
+               const SplatRun& run, const SplatGrid& sp) {
+  const Eigen::Vector3d& Ub = lines.Ub;
+  const int a_lo = box.a_lo, a_hi = box.a_hi, k_lo = box.k_lo, k_hi = box.k_hi;
+  SplatBatch batch;
+  int i0[kLineChunk], i1[kLineChunk];
+  for (int ia = a_lo; ia <= a_hi; ++ia) {
+    const uint32_t ha = hash.a[uint32_t(ia) & kHashMask];
+    const Eigen::Vector3d Pa = lines.U0 + double(ia) * lines.Ua;
+    for (int k0 = k_lo; k0 <= k_hi; k0 += kLineChunk) {
+      const int n = std::min(kLineChunk, k_hi - k0 + 1);
+      lineRanges(lines, Pa, k0, n, i0, i1);
+      for (int m = 0; m < n; ++m) {
+        if (i0[m] > i1[m]) continue;
+        const int ik = k0 + m;
+        const Eigen::Vector3d P = Pa + double(ik) * lines.Uk;
+        const double z0r = P.z() + i0[m] * Ub.z(), z1r = P.z() + i1[m] * Ub.z();
+        if (batch.n > 0 && std::max<double>(batch.zmax, std::max(z0r, z1r)) -
+                                   std::min<double>(batch.zmin, std::min(z0r, z1r)) > span_max)
+          flushBatch(run, sp, batch);
+        gatherRun(P, Ub, i0[m], i1[m], ha ^ hash.k[uint32_t(ik) & kHashMask], hash.b, float(std::min(z0r, z1r)),
+                  float(std::max(z0r, z1r)), run, sp, batch);
+      }
+    }
+  }
+  flushBatch(run, sp, batch);
 }
 
 // one image row: reflectivity (0 outside the block) and amplitude transmission per pixel
@@ -649,6 +740,9 @@ void UltrasoundSimulator::buildElevation() {
     s_min = std::min(s_min, s);
     elev_reach_[i] = float(cfg_.elevation_profile ? cfg_.elevation_extent_sigmas * s : 0.5 * cfg_.lattice_spacing_m);
   }
+  // what the cell walk uses: the largest half-thickness over rows i +- 1
+  slab_reach_.resize(H_);
+  for (int i = 0; i < H_; ++i) slab_reach_[i] = std::max(elev_reach_[std::max(i - 1, 0)], elev_reach_[std::min(i + 1, H_ - 1)]);
   for (int i = 0; i < H_; ++i)
     focal_amp_[i] = cfg_.focal_gain ? float(std::sqrt(s_min / elev_sigma_m_[i])) : 1.0f;
 }
@@ -932,7 +1026,7 @@ void UltrasoundSimulator::splatScatterers(const Eigen::Isometry3d& pTu, const Ba
   const Eigen::Matrix3d R = pTu.linear();
   const Eigen::Vector3d o = pTu.translation(), ex = R.col(0), ey = R.col(1), ez = R.col(2);
   // walk the lattice cells of the slab |y_u| <= reach(z): every cell once, whatever the plane
-  // orientation. Runs go along the p axis b closest to the image's lateral axis.
+  // orientation. Lines of cells go along the p axis b closest to the image's lateral axis.
   int b = 0;
   for (int q = 1; q < 3; ++q)
     if (std::abs(ex[q]) > std::abs(ex[b])) b = q;
@@ -947,15 +1041,15 @@ void UltrasoundSimulator::splatScatterers(const Eigen::Isometry3d& pTu, const Ba
   const Eigen::Vector3d U0 = R.transpose() * (Eigen::Vector3d::Constant(0.5 * h) - o);
   const Eigen::Vector3d Ua = h * R.row(a).transpose(), Ub = h * R.row(b).transpose(), Uk = h * R.row(k).transpose();
   const Eigen::Vector3d jm = 0.5 * jit * (Ua.cwiseAbs() + Ub.cwiseAbs() + Uk.cwiseAbs());  // jitter reach
-  auto reachAt = [&](double z0) {
-    const int r = std::clamp(int(std::floor(z0 / dz_ + 0.5)), 0, H_ - 1);
-    return double(elev_reach_[std::clamp(r - 1, 0, H_ - 1)]) > double(elev_reach_[std::min(r + 1, H_ - 1)])
-               ? double(elev_reach_[std::clamp(r - 1, 0, H_ - 1)])
-               : double(elev_reach_[std::min(r + 1, H_ - 1)]);
-  };
+  LatticeLines lines;
+  lines.U0 = U0, lines.Ua = Ua, lines.Ub = Ub, lines.Uk = Uk;
+  lines.ax = RunAxis(Ub.x()), lines.ay = RunAxis(Ub.y()), lines.az = RunAxis(Ub.z());
+  lines.inv_dz = 1.0 / dz_;
+  lines.reach = slab_reach_.data();
+  lines.rows = H_;
   // the band's cells: a box of the image's width, the band's depths and the slab's half-thickness
   // there (convex in depth: largest at an end)
-  const double reach_band = std::max(reachAt(zb_lo), reachAt(zb_hi)) + jm.y();
+  const double reach_band = std::max(lines.reachAt(zb_lo), lines.reachAt(zb_hi)) + jm.y();
   Eigen::Vector3d lo = Eigen::Vector3d::Constant(1e9), hi = Eigen::Vector3d::Constant(-1e9);
   for (double x : {-xr, xr})
     for (double z : {zb_lo, zb_hi})
@@ -994,32 +1088,13 @@ void UltrasoundSimulator::splatScatterers(const Eigen::Isometry3d& pTu, const Ba
     run.jb[q] = float(jit * Ub[q]);
     run.jk[q] = float(jit * Uk[q]);
   }
-  SplatBatch batch;
-  // a batch closes when full or when a run would widen its depth span past the quadratic depth
-  // map's (then the table is read per cell)
-  const double span_max = double(kQuadSpan) / double(sp.zinv) - 2.0 * jm.z();
-  const uint32_t* tb = hash_[b].data();
-  const int ib_lo = int(std::floor(lo[b] / h)) - 1, ib_hi = int(std::floor(hi[b] / h)) + 1;
-  for (int ia = int(std::floor(lo[a] / h)) - 1; ia <= int(std::floor(hi[a] / h)) + 1; ++ia) {
-    const uint32_t ha = hash_[a][uint32_t(ia) & kHashMask];
-    for (int ik = int(std::floor(lo[k] / h)) - 1; ik <= int(std::floor(hi[k] / h)) + 1; ++ik) {
-      const Eigen::Vector3d P = U0 + double(ia) * Ua + double(ik) * Uk;
-      int i0 = ib_lo, i1 = ib_hi;
-      if (!runRange(P.x(), Ub.x(), xr + jm.x(), &i0, &i1) || !runRange(P.z() - zmid, Ub.z(), zhalf + jm.z(), &i0, &i1) ||
-          !runRangeHalfOpen(P.z(), Ub.z(), band.z_lo, band.z_hi, &i0, &i1))
-        continue;
-      // the slice half-thickness is convex in depth: its maximum over the run is at an end
-      const double reach_run = std::max(reachAt(P.z() + i0 * Ub.z()), reachAt(P.z() + i1 * Ub.z()));
-      if (!runRange(P.y(), Ub.y(), reach_run + jm.y(), &i0, &i1)) continue;
-      const double z0r = P.z() + i0 * Ub.z(), z1r = P.z() + i1 * Ub.z();
-      if (batch.n > 0 && std::max<double>(batch.zmax, std::max(z0r, z1r)) -
-                                 std::min<double>(batch.zmin, std::min(z0r, z1r)) > span_max)
-        flushBatch(run, sp, batch);
-      gatherRun(P, Ub, i0, i1, ha ^ hash_[k][uint32_t(ik) & kHashMask], tb, float(std::min(z0r, z1r)),
-                float(std::max(z0r, z1r)), run, sp, batch);
-    }
-  }
-  flushBatch(run, sp, batch);
+  lines.x_reach = xr + jm.x(), lines.z_mid = zmid, lines.z_half = zhalf + jm.z(), lines.y_jitter = jm.y();
+  lines.band_lo = band.z_lo, lines.band_hi = band.z_hi;
+  lines.t_lo = int(std::floor(lo[b] / h)) - 1, lines.t_hi = int(std::floor(hi[b] / h)) + 1;
+  const LineBox box{int(std::floor(lo[a] / h)) - 1, int(std::floor(hi[a] / h)) + 1,
+                    int(std::floor(lo[k] / h)) - 1, int(std::floor(hi[k] / h)) + 1};
+  const LineHashes hashes{hash_[a].data(), hash_[b].data(), hash_[k].data()};
+  walkLines(lines, hashes, box, double(kQuadSpan) / double(sp.zinv) - 2.0 * jm.z(), run, sp);
 }
 
 void UltrasoundSimulator::applyReflectivity(int r_begin, int r_end, int org) {

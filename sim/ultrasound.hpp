@@ -222,6 +222,7 @@ class UltrasoundSimulator {
   std::vector<int> lat_half_;      // per-row half width
   std::vector<float> ax_kernel_;   // 2 KA_ + 1 (fine rows), unit L2 norm
   std::vector<float> elev_reach_;  // per image row: elevational half-thickness of the slab (m)
+  std::vector<float> slab_reach_;  // per image row i: the largest elev_reach_ over rows i +- 1
   std::vector<float> focal_amp_;   // per row amplitude factor (focal gain)
   std::vector<float> tgc_;         // per row TGC amplitude (attenuation compensation and sliders)
   std::vector<float> rev_c_, rev_u_, rev_tex_;  // reverberation: row profiles, column texture
