@@ -8,6 +8,8 @@ target_link_libraries(vhmmt_sim PUBLIC vhmmt::comm vhmmt::controllers mujoco::mu
 add_library(vhmmt::sim ALIAS vhmmt_sim)
 # The ultrasound simulator's per-scatterer loops (sim/ultrasound.cpp) must auto-vectorise: square
 # roots without errno and if-converted selects (nothing in the file reads errno or FP traps).
+# No contraction of a * b + c into FMA: its loops are compiled for several instruction sets
+# (target_clones), and only the AVX-512 clone could fuse, so images would depend on the CPU.
 if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
-  set_source_files_properties(ultrasound.cpp PROPERTIES COMPILE_OPTIONS "-fno-math-errno;-fno-trapping-math")
+  set_source_files_properties(ultrasound.cpp PROPERTIES COMPILE_OPTIONS "-fno-math-errno;-fno-trapping-math;-ffp-contract=off")
 endif()

@@ -305,12 +305,6 @@ inline int floorRun(double x) {
   return i - int(x < double(i));
 }
 
-/// One u coordinate along a line of lattice cells: p + t s at cell t; inv = 1 / s (0 when s ~ 0).
-struct RunAxis {
-  double s = 0, inv = 0;
-  explicit RunAxis(double step) : s(step), inv(std::abs(step) < 1e-12 ? 0.0 : 1.0 / step) {}
-};
-
 constexpr int kLineChunk = 64;  // lattice lines whose cell ranges are found together
 
 /// The lattice lines of one band: line (ia, ik) has cell centres P + t Ub (u), P = U0 + ia Ua +
@@ -318,26 +312,26 @@ constexpr int kLineChunk = 64;  // lattice lines whose cell ranges are found tog
 /// the band (half-open, so adjacent bands split a line exactly) and the slab at its depth.
 struct LatticeLines {
   Eigen::Vector3d U0, Ua, Ub, Uk;
-  RunAxis ax{0}, ay{0}, az{0};
   double x_reach = 0, z_mid = 0, z_half = 0, y_jitter = 0;  // y_jitter: added to the slab's reach
   double band_lo = 0, band_hi = 0;
-  double inv_dz = 0;           // 1 / image row height
+  double dz = 0;                 // image row height
   const float* reach = nullptr;  // per image row r: the slab's half-thickness over rows r +- 1 (m)
   int rows = 0, t_lo = 0, t_hi = 0;
 
   // the slab's half-thickness over image rows r +- 1 at depth z
-  double reachAt(double z) const { return double(reach[std::clamp(floorRun(z * inv_dz + 0.5), 0, rows - 1)]); }
+  double reachAt(double z) const { return double(reach[std::clamp(floorRun(z / dz + 0.5), 0, rows - 1)]); }
 };
 
 // max / min by value (std::max returns a reference: a select of addresses defeats vectorising)
 inline double maxv(double a, double b) { return a > b ? a : b; }
 inline double minv(double a, double b) { return a < b ? a : b; }
 
-// t range [lo, hi] (doubles holding integers) narrowed to |p + t s| <= r; flat axis (inv = 0):
-// unchanged if |p| <= r, else emptied
-inline void clipLine(double p, double inv, double r, double& lo, double& hi) {
-  const double t0 = (-r - p) * inv, t1 = (r - p) * inv;
-  const bool flat = inv == 0.0, out = std::abs(p) > r;
+// t range [lo, hi] (doubles holding integers) narrowed to |p + t s| <= r; flat axis (|s| < 1e-12):
+// unchanged if |p| <= r, else emptied. Divides (a reciprocal moves bounds by an ulp, and the
+// slab bound is not strictly conservative: a moved bound could change an image).
+inline void clipLine(double p, double s, bool flat, double r, double& lo, double& hi) {
+  const double t0 = (-r - p) / s, t1 = (r - p) / s;
+  const bool out = std::abs(p) > r;
   lo = maxv(lo, flat ? (out ? 1e18 : -1e18) : std::ceil(minv(t0, t1)));
   hi = minv(hi, flat ? 1e18 : std::floor(maxv(t0, t1)));
 }
@@ -348,28 +342,28 @@ inline void clipLine(double p, double inv, double r, double& lo, double& hi) {
 __attribute__((target_clones("avx512f", "avx2", "default"))) void lineRanges(
     const LatticeLines& L, const Eigen::Vector3d& Pa, int k0, int n, int* __restrict i0, int* __restrict i1) {
   const double pax = Pa.x(), pay = Pa.y(), paz = Pa.z(), ukx = L.Uk.x(), uky = L.Uk.y(), ukz = L.Uk.z();
-  const double ubz = L.Ub.z(), ix = L.ax.inv, iy = L.ay.inv, iz = L.az.inv;
-  const bool up = L.az.s > 0, z_flat = iz == 0.0;
+  const double sx = L.Ub.x(), sy = L.Ub.y(), sz = L.Ub.z();
+  const bool up = sz > 0, x_flat = std::abs(sx) < 1e-12, y_flat = std::abs(sy) < 1e-12, z_flat = std::abs(sz) < 1e-12;
   const double xr = L.x_reach, zm = L.z_mid, zh = L.z_half, yj = L.y_jitter, b0 = L.band_lo, b1 = L.band_hi;
-  const double t_lo = L.t_lo, t_hi = L.t_hi, inv_dz = L.inv_dz, rmax = L.rows - 1;
+  const double t_lo = L.t_lo, t_hi = L.t_hi, dz = L.dz, rmax = L.rows - 1;
   const float* __restrict reach = L.reach;
   for (int m = 0; m < n; ++m) {
     const double km = double(k0 + m);
     const double px = pax + km * ukx, py = pay + km * uky, pz = paz + km * ukz;
     double lo = t_lo, hi = t_hi;
-    clipLine(px, ix, xr, lo, hi);
-    clipLine(pz - zm, iz, zh, lo, hi);
+    clipLine(px, sx, x_flat, xr, lo, hi);
+    clipLine(pz - zm, sz, z_flat, zh, lo, hi);
     // the band, half-open
-    const double u0 = (b0 - pz) * iz, u1 = (b1 - pz) * iz;
+    const double u0 = (b0 - pz) / sz, u1 = (b1 - pz) / sz;
     const bool in_band = pz >= b0 && pz < b1;
     const double b_lo = up ? std::ceil(u0) : std::floor(u1) + 1.0, b_hi = up ? std::ceil(u1) - 1.0 : std::floor(u0);
     lo = maxv(lo, z_flat ? (in_band ? -1e18 : 1e18) : b_lo);
     hi = minv(hi, z_flat ? 1e18 : b_hi);
     // the slab at the line's ends (its half-thickness is convex in depth)
-    const double r0 = minv(maxv(std::floor((pz + lo * ubz) * inv_dz + 0.5), 0.0), rmax);
-    const double r1 = minv(maxv(std::floor((pz + hi * ubz) * inv_dz + 0.5), 0.0), rmax);
+    const double r0 = minv(maxv(std::floor((pz + lo * sz) / dz + 0.5), 0.0), rmax);
+    const double r1 = minv(maxv(std::floor((pz + hi * sz) / dz + 0.5), 0.0), rmax);
     const float e0 = reach[int(r0)], e1 = reach[int(r1)];
-    clipLine(py, iy, double(e0 > e1 ? e0 : e1) + yj, lo, hi);
+    clipLine(py, sy, y_flat, double(e0 > e1 ? e0 : e1) + yj, lo, hi);
     i0[m] = int(minv(maxv(lo, -1e9), 1e9));
     i1[m] = int(minv(maxv(hi, -1e9), 1e9));
   }
@@ -1043,8 +1037,7 @@ void UltrasoundSimulator::splatScatterers(const Eigen::Isometry3d& pTu, const Ba
   const Eigen::Vector3d jm = 0.5 * jit * (Ua.cwiseAbs() + Ub.cwiseAbs() + Uk.cwiseAbs());  // jitter reach
   LatticeLines lines;
   lines.U0 = U0, lines.Ua = Ua, lines.Ub = Ub, lines.Uk = Uk;
-  lines.ax = RunAxis(Ub.x()), lines.ay = RunAxis(Ub.y()), lines.az = RunAxis(Ub.z());
-  lines.inv_dz = 1.0 / dz_;
+  lines.dz = dz_;
   lines.reach = slab_reach_.data();
   lines.rows = H_;
   // the band's cells: a box of the image's width, the band's depths and the slab's half-thickness

@@ -27,10 +27,13 @@ def plot_curves(csv_path, out_png):
     fig, axes = plt.subplots(1, 2, figsize=(10, 4), sharey=True)
     for ax, key, name, fwhm_key in ((axes[0], "ncc_lateral", "lateral", "fwhm_lateral_mm"),
                                     (axes[1], "ncc_elevational", "elevational", "fwhm_elevational_mm")):
-        for yaw in sorted({r["yaw_rad"] for r in rows}, key=float):
-            sel = [r for r in rows if r["yaw_rad"] == yaw]
+        def orient(r):  # (yaw, tilt) of the plane; files before the tilted cases have no tilt column
+            return (float(r["yaw_rad"]), float(r.get("tilt_rad", 0.0)))
+        for yaw, tilt in sorted({orient(r) for r in rows}):
+            sel = [r for r in rows if orient(r) == (yaw, tilt)]
+            label = f"yaw {yaw:.2f} rad" + (f", beam tilt {tilt:.2f} rad" if tilt else "")
             ax.plot([float(r["displacement_mm"]) for r in sel], [float(r[key]) for r in sel], "o-", ms=3,
-                    label=f"plane yaw {float(yaw):.2f} rad")
+                    label=label)
         fwhm = float(rows[0][fwhm_key])
         ax.axvline(2 * fwhm, color="grey", ls=":", label=f"2 x FWHM = {2 * fwhm:.2f} mm")
         ax.axhline(0.2, color="grey", lw=0.5)

@@ -18,11 +18,14 @@ namespace {
 using test::fullContact;
 using test::probeOnTop;
 
-/// pTu: probe on top at (x, y), beam down, lateral axis at `yaw` (rad) from +x_p about z_p,
-/// shifted by (dx, dy) along its own lateral / elevational axes.
-Eigen::Isometry3d probe(double x, double y, double yaw, double dx, double dy) {
+/// pTu: probe on top at (x, y), beam down, lateral axis at `yaw` (rad) from +x_p about z_p, the
+/// beam tilted by `tilt` (rad) about the probe's own lateral axis (the plane leans elevationally;
+/// the face's centre line stays on the surface), shifted by (dx, dy) along its own lateral /
+/// elevational axes.
+Eigen::Isometry3d probe(double x, double y, double yaw, double dx, double dy, double tilt = 0.0) {
   Eigen::Isometry3d T = probeOnTop(x, y, 0.0, false);
-  T.linear() = Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()).toRotationMatrix() * T.linear();
+  T.linear() = Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()).toRotationMatrix() * T.linear() *
+               Eigen::AngleAxisd(tilt, Eigen::Vector3d::UnitX()).toRotationMatrix();
   T.translation() += dx * T.linear().col(0) + dy * T.linear().col(1);
   return T;
 }
@@ -61,24 +64,37 @@ struct Curve {
 };
 
 TEST_F(SpeckleTest, DecorrelationFollowsThePsfInAnyOrientation) {
-  UltrasoundSimulator us(ph_);
+  // Rigid tissue (the shortest strain decay allowed): a tilted probe moved along its own
+  // elevational axis goes into or out of the gel, and the compression that adds would decorrelate
+  // the speckle by itself (default decay, tilt 0.35 rad: elevational NCC(0.3 mm) 0.47 against
+  // 0.51-0.52 untilted). The probe flat on the gel moves parallel to it: no change either way.
+  UltrasoundConfig rigid;
+  rigid.strain_decay_m = 1.5e-4;
+  UltrasoundSimulator us(ph_, rigid);
   const ContactState c = fullContact(0.0, ph_.contact.stiffness_n_per_m);
   const std::vector<double> d_mm = {0, 0.025, 0.05, 0.075, 0.1, 0.15, 0.2, 0.3, 0.4, 0.5, 0.6, 0.8, 1.0, 1.2, 1.5};
-  const std::vector<double> yaws = {0.0, 0.3, M_PI / 4};
-  // gel only: an 8 x 8 mm patch around (-0.045, -0.030) has no vessel within the slab
+  // plane orientations to the tissue lattice: turned about the beam (yaw), and with the beam itself
+  // off the lattice axes (tilt)
+  struct Orientation {
+    double yaw, tilt;
+  };
+  const std::vector<Orientation> orients = {{0.0, 0.0}, {0.3, 0.0}, {M_PI / 4, 0.0}, {0.0, 0.35}, {0.6, 0.25}};
+  // gel only: a 10 x 8 mm patch around (-0.045, -0.030) has no vessel within the slab (tilted:
+  // the 15-25 mm band leans <= 9 mm in y, still > 25 mm from the large vessel)
   std::vector<Curve> curves;
-  for (double yaw : yaws) {
+  for (const Orientation& ori : orients) {
+    const double yaw = ori.yaw, tilt = ori.tilt;
     Curve cv_;
     cv_.d_mm = d_mm;
-    // averaged over two patches of gel (estimator noise)
+    // averaged over six patches of gel (estimator noise: ~0.01 left at NCC 0.5-0.7)
     cv_.lat.assign(d_mm.size(), 0.0);
     cv_.elev.assign(d_mm.size(), 0.0);
-    for (double x0 : {-0.047, -0.043}) {
-      const cv::Mat ref = band(frame(us, probe(x0, -0.03, yaw, 0, 0), c), 15, 25).clone();
+    for (double x0 : {-0.050, -0.048, -0.046, -0.044, -0.042, -0.040}) {
+      const cv::Mat ref = band(frame(us, probe(x0, -0.03, yaw, 0, 0, tilt), c), 15, 25).clone();
       for (size_t i = 0; i < d_mm.size(); ++i) {
         const double d = 1e-3 * d_mm[i];
-        cv_.lat[i] += 0.5 * ncc(ref, band(frame(us, probe(x0, -0.03, yaw, d, 0), c), 15, 25));
-        cv_.elev[i] += 0.5 * ncc(ref, band(frame(us, probe(x0, -0.03, yaw, 0, d), c), 15, 25));
+        cv_.lat[i] += (1.0 / 6) * ncc(ref, band(frame(us, probe(x0, -0.03, yaw, d, 0, tilt), c), 15, 25));
+        cv_.elev[i] += (1.0 / 6) * ncc(ref, band(frame(us, probe(x0, -0.03, yaw, 0, d, tilt), c), 15, 25));
       }
     }
     curves.push_back(cv_);
@@ -94,22 +110,23 @@ TEST_F(SpeckleTest, DecorrelationFollowsThePsfInAnyOrientation) {
       if (d_mm_q <= d_mm[i + 1]) return v[i] + (v[i + 1] - v[i]) * (d_mm_q - d_mm[i]) / (d_mm[i + 1] - d_mm[i]);
     return v.back();
   };
-  for (size_t o = 0; o < yaws.size(); ++o) {
+  for (size_t o = 0; o < orients.size(); ++o) {
     const Curve& k = curves[o];
-    std::printf("yaw %.2f rad:\n  d (mm)  lateral  elevational\n", yaws[o]);
+    const std::string where = "yaw " + std::to_string(orients[o].yaw) + " tilt " + std::to_string(orients[o].tilt);
+    std::printf("%s rad:\n  d (mm)  lateral  elevational\n", where.c_str());
     for (size_t i = 0; i < d_mm.size(); ++i) std::printf("  %5.3f   %6.3f   %6.3f\n", d_mm[i], k.lat[i], k.elev[i]);
-    EXPECT_GE(at(k.lat, 0.1), 0.7) << "yaw " << yaws[o];
-    EXPECT_GE(at(k.elev, 0.3), 0.5) << "yaw " << yaws[o];
-    EXPECT_LE(at(k.lat, 2e3 * fwhm_lat), 0.2) << "yaw " << yaws[o];
-    EXPECT_LE(at(k.elev, 2e3 * fwhm_elev), 0.2) << "yaw " << yaws[o];
+    EXPECT_GE(at(k.lat, 0.1), 0.7) << where;
+    EXPECT_GE(at(k.elev, 0.3), 0.5) << where;
+    EXPECT_LE(at(k.lat, 2e3 * fwhm_lat), 0.2) << where;
+    EXPECT_LE(at(k.elev, 2e3 * fwhm_elev), 0.2) << where;
     // smooth: no rise beyond the estimator noise (+-0.1 in the decorrelated tail), and no jump
     // between neighbouring displacements
     for (size_t i = 1; i < d_mm.size(); ++i) {
       if (k.lat[i - 1] > 0.15) {
-        EXPECT_LT(k.lat[i] - k.lat[i - 1], 0.05) << "yaw " << yaws[o] << " d " << d_mm[i];
+        EXPECT_LT(k.lat[i] - k.lat[i - 1], 0.05) << where << " d " << d_mm[i];
       }
       if (k.elev[i - 1] > 0.15) {
-        EXPECT_LT(k.elev[i] - k.elev[i - 1], 0.05) << "yaw " << yaws[o] << " d " << d_mm[i];
+        EXPECT_LT(k.elev[i] - k.elev[i - 1], 0.05) << where << " d " << d_mm[i];
       }
       if (d_mm[i] <= 0.1) {
         EXPECT_LT(k.lat[i - 1] - k.lat[i], 0.25) << "lateral jump at " << d_mm[i];
@@ -118,16 +135,17 @@ TEST_F(SpeckleTest, DecorrelationFollowsThePsfInAnyOrientation) {
     }
     // independent of the plane's orientation to the tissue lattice
     for (size_t i = 0; i < d_mm.size(); ++i) {
-      EXPECT_NEAR(k.lat[i], curves[0].lat[i], 0.1) << "yaw " << yaws[o] << " d " << d_mm[i];
-      EXPECT_NEAR(k.elev[i], curves[0].elev[i], 0.1) << "yaw " << yaws[o] << " d " << d_mm[i];
+      EXPECT_NEAR(k.lat[i], curves[0].lat[i], 0.1) << where << " d " << d_mm[i];
+      EXPECT_NEAR(k.elev[i], curves[0].elev[i], 0.1) << where << " d " << d_mm[i];
     }
   }
   if (const char* path = std::getenv("VHMMT_US_NCC_CSV")) {
     std::ofstream o(path);
-    o << "yaw_rad,displacement_mm,ncc_lateral,ncc_elevational,fwhm_lateral_mm,fwhm_elevational_mm\n";
-    for (size_t y = 0; y < yaws.size(); ++y)
+    o << "yaw_rad,tilt_rad,displacement_mm,ncc_lateral,ncc_elevational,fwhm_lateral_mm,fwhm_elevational_mm\n";
+    for (size_t y = 0; y < orients.size(); ++y)
       for (size_t i = 0; i < d_mm.size(); ++i)
-        o << yaws[y] << "," << d_mm[i] << "," << curves[y].lat[i] << "," << curves[y].elev[i] << ","
+        o << orients[y].yaw << "," << orients[y].tilt << "," << d_mm[i] << "," << curves[y].lat[i] << ","
+          << curves[y].elev[i] << ","
           << 1e3 * fwhm_lat << "," << 1e3 * fwhm_elev << "\n";
   }
 }
