@@ -288,7 +288,9 @@ bool SweepVolume::splat(const Eigen::Vector3d& q, float val, float w) {
   return true;
 }
 
-void SweepVolume::integrate(const PosedImage& frame, double slice_sigma_m) {
+void SweepVolume::integrate(const PosedImage& frame, double slice_sigma_m) { integrateRows(frame, slice_sigma_m, 0); }
+
+void SweepVolume::integrateRows(const PosedImage& frame, double slice_sigma_m, int refresh_rows) {
   if (frame.image.empty()) throw std::invalid_argument("SweepVolume::integrate: empty image");
   const ImageGeometry g = frame.geometry();
   g.validate();
@@ -339,6 +341,7 @@ void SweepVolume::integrate(const PosedImage& frame, double slice_sigma_m) {
         for (int m = -M; m <= M; ++m) inside |= splat(q + double(m) * de, float(px[c]), we[m + M]);
         ++(inside ? in : out);
       }
+      if (refresh_rows > 0 && (r + 1) % refresh_rows == 0) refreshTouched();  // while they are in cache
     }
     if (in > 0) {
       for (int a = 0; a < 3; ++a) {
@@ -357,6 +360,10 @@ void SweepVolume::integrate(const PosedImage& frame, double slice_sigma_m) {
 }
 
 void SweepVolume::integrateLive(const PosedImage& frame) {
+  // without hole filling, the voxels a frame touched are refreshed every kLiveRefreshRows rows of
+  // it, while they are still in cache (the same display values and quads as one refresh at the
+  // end: each voxel's last refresh follows its last update)
+  const int refresh_rows = config_.live_fill_radius_vox == 0 ? kLiveRefreshRows : 0;
   // the largest bin <= live_pixel_bin that divides the image and keeps pixels within the voxel
   // pitch (coarser pixels would leave holes in the frame's plane)
   const double pitch = grid_.spacing().minCoeff() * (1.0 + 1e-9);
@@ -370,9 +377,9 @@ void SweepVolume::integrateLive(const PosedImage& frame) {
     binned.spacing_lateral_m = frame.spacing_lateral_m * b;
     binned.spacing_axial_m = frame.spacing_axial_m * b;
     binned.utime = frame.utime;
-    integrate(binned, config_.live_slice_sigma_m);
+    integrateRows(binned, config_.live_slice_sigma_m, refresh_rows);
   } else {
-    integrate(frame, config_.live_slice_sigma_m);
+    integrateRows(frame, config_.live_slice_sigma_m, refresh_rows);
   }
   refresh(config_.live_fill_radius_vox);
 }
@@ -463,34 +470,38 @@ void SweepVolume::updateQuads(const int lo[3], const int hi[3]) {
 void SweepVolume::refreshTouched() {
   // a voxel whose display value did not change leaves its quads as they are; the touched bits
   // are cleared on the way
+  const uint32_t nx = uint32_t(grid_.nx), ny = uint32_t(grid_.ny), nxy = nx * ny;
   for (uint32_t w : touched_words_) {
     uint64_t bits = touched_bits_[w];
     touched_bits_[w] = 0;
+    // the word's first voxel (i0, j0, k0); the others follow along x, wrapping into the next rows
+    const uint32_t v0 = w << 6, k0 = v0 / nxy, j0 = (v0 - k0 * nxy) / nx, i0 = v0 - k0 * nxy - j0 * nx;
     for (; bits != 0; bits &= bits - 1) {
-      const uint32_t v = (w << 6) | uint32_t(__builtin_ctzll(bits));
+      const uint32_t b = uint32_t(__builtin_ctzll(bits)), v = v0 | b;
       const VoxelAccum a = acc_[v];
       if (!(a.weight > 0)) continue;
       const uint8_t d = toDisplay(a.sum / a.weight);
       if (d == display_[v]) continue;
       display_[v] = d;
-      setQuadBytes(v, d);
+      uint32_t i = i0 + b, j = j0, k = k0;
+      for (; i >= nx; i -= nx)
+        if (++j == ny) j = 0, ++k;
+      setQuadBytes(int(i), int(j), int(k), d);
     }
   }
   touched_words_.clear();  // bits already cleared: clearTouched() has nothing left to do
   touched_count_ = 0;
 }
 
-void SweepVolume::setQuadBytes(uint32_t v, uint8_t d) {
+void SweepVolume::setQuadBytes(int i, int j, int k, uint8_t d) {
   static_assert(__BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__, "quads() are little-endian bytes");
-  const uint32_t nx = uint32_t(grid_.nx), nxy = nx * uint32_t(grid_.ny);
-  const uint32_t k = v / nxy, r = v - k * nxy, j = r / nx, i = r - j * nx;
   uint8_t* q = reinterpret_cast<uint8_t*>(quad_.data());
   // v is byte 0 of its own quad, byte 1 of the quad on its -x side, 2 on -y, 3 on -x-y
-  q[4 * quadIndex(int(i), int(j), int(k))] = d;
-  if (i > 0) q[4 * quadIndex(int(i) - 1, int(j), int(k)) + 1] = d;
+  q[4 * quadIndex(i, j, k)] = d;
+  if (i > 0) q[4 * quadIndex(i - 1, j, k) + 1] = d;
   if (j == 0) return;
-  q[4 * quadIndex(int(i), int(j) - 1, int(k)) + 2] = d;
-  if (i > 0) q[4 * quadIndex(int(i) - 1, int(j) - 1, int(k)) + 3] = d;
+  q[4 * quadIndex(i, j - 1, k) + 2] = d;
+  if (i > 0) q[4 * quadIndex(i - 1, j - 1, k) + 3] = d;
 }
 
 void SweepVolume::clearTouched() {

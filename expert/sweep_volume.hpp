@@ -272,8 +272,11 @@ class SweepVolume {
   /// live frame's dirty box is mostly voxels it never touched when the plane is oblique. Leaves
   /// the touched list empty and its bits clear.
   void refreshTouched();
-  /// Writes display value d of voxel v into the four quads that hold it (see quads()).
-  void setQuadBytes(uint32_t v, uint8_t d);
+  /// Writes display value d of voxel (i, j, k) into the four quads that hold it (see quads()).
+  void setQuadBytes(int i, int j, int k, uint8_t d);
+  /// integrate(), with refreshTouched() after every refresh_rows image rows (0: never).
+  void integrateRows(const PosedImage& frame, double slice_sigma_m, int refresh_rows);
+  static constexpr int kLiveRefreshRows = 16;  // a live frame's rows between two refreshes
   void clearTouched();
   /// Adds one pixel at continuous voxel position q; false if it lies outside the grid.
   bool splat(const Eigen::Vector3d& q, float value, float w);
