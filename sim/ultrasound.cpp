@@ -11,6 +11,15 @@
 #include <stdexcept>
 #include <opencv2/imgcodecs.hpp>
 
+// The per-scatterer loops are cloned per instruction set; the machine picks the clone at load
+// time. VHMMT_NO_TARGET_CLONES builds baseline x86-64 code only (tests/sensors/
+// ultrasound_isa_test.sh: the clones and the baseline must render the same bytes).
+#ifdef VHMMT_NO_TARGET_CLONES
+#define VHMMT_CLONES
+#else
+#define VHMMT_CLONES __attribute__((target_clones("avx512f", "avx2", "default")))
+#endif
+
 namespace vhmmt::sim {
 
 namespace {
@@ -97,7 +106,7 @@ inline float expNeg(float q) {
 
 // pass 1 of a batch (auto-vectorised): jittered scatterer position -> fine-grid column fc, depth
 // table coordinate zi, elevation y, and the index of its complex amplitude
-__attribute__((target_clones("avx512f", "avx2", "default"))) void runPositions(
+VHMMT_CLONES void runPositions(
     const SplatRun& c, const SplatGrid& g, const SplatBatch& b, float* __restrict fc_out, float* __restrict zi_out,
     float* __restrict y_out, int* __restrict gi_out) {
   constexpr float kj = 1.0f / 1024.0f, kj0 = 0.5f - 0.5f / 1024.0f;
@@ -143,7 +152,7 @@ void runDepths(const SplatGrid& g, int n, int rows, int os, const float* __restr
 // depth table as the parabola through its values at the ends and the middle of the span (the
 // table samples a smooth map 4 times per image row; over <= 2 mm the parabola is within ~1e-3
 // fine rows of it)
-__attribute__((target_clones("avx512f", "avx2", "default"))) void runDepthsQuad(
+VHMMT_CLONES void runDepthsQuad(
     const SplatGrid& g, int n, int rows, int os, float z_lo, float c0, float c1, float c2,
     const float* __restrict zi_in, float* __restrict fr_out, float* __restrict row_out) {
   const float nz = float(g.nz) - 1e-3f, inv_os = 1.0f / float(os), pad = g.pad;
@@ -177,7 +186,7 @@ void batchDepths(const SplatRun& c, const SplatGrid& g, const SplatBatch& b, con
 // pass 3 (auto-vectorised): elevational weight w at the scatterer's image row (0 for a cell outside
 // the slab or the band), the grid offset (floats) of its 2 x 2 block, the weights of its left and
 // right columns (wl, wr) and the fractional row inside the block (fr)
-__attribute__((target_clones("avx512f", "avx2", "default"))) void runWeights(
+VHMMT_CLONES void runWeights(
     const ElevBeam& e, const SplatGrid& g, int n, const float* __restrict zi, const float* __restrict y,
     const float* __restrict row, const float* __restrict fc, float* __restrict fr, float* __restrict w,
     float* __restrict wl, float* __restrict wr, int* __restrict off) {
@@ -233,7 +242,7 @@ inline v4f spread(float a, float b) { return v4f{a, a, b, b}; }
 
 // a batch of lattice cells: weights (vectorised), then a bilinear splat of each complex
 // amplitude onto the fine grid
-__attribute__((target_clones("avx512f", "avx2", "default"))) void splatBatch(const SplatRun& c, const SplatGrid& g,
+VHMMT_CLONES void splatBatch(const SplatRun& c, const SplatGrid& g,
                                                                             const SplatBatch& b) {
   alignas(64) float fc[kRunMax], zi[kRunMax], y[kRunMax], fr[kRunMax], row[kRunMax], w[kRunMax];
   alignas(64) float wl[kRunMax], wr[kRunMax];
@@ -263,7 +272,7 @@ void flushBatch(const SplatRun& run, const SplatGrid& sp, SplatBatch& batch) {
 }
 
 // cnt cells of a run: hash hak ^ tb[t], centre b + t st (auto-vectorised)
-__attribute__((target_clones("avx512f", "avx2", "default"))) void gatherCells(
+VHMMT_CLONES void gatherCells(
     int cnt, uint32_t hak, const uint32_t* __restrict tb, const float* b, const float* st, uint32_t* __restrict hs,
     float* __restrict bx, float* __restrict by, float* __restrict bz) {
   const float b0 = b[0], b1 = b[1], b2 = b[2], s0 = st[0], s1 = st[1], s2 = st[2];
@@ -339,7 +348,7 @@ inline void clipLine(double p, double s, bool flat, double r, double& lo, double
 // cells [i0, i1] of lines (ia, k0 + m), m < n, with Pa = U0 + ia Ua (empty: i0 > i1): the
 // constraints of LatticeLines, vectorised across lines (one line at a time, each constraint's
 // early exit made the walk latency-bound: ~50 ns a line on an oblique plane)
-__attribute__((target_clones("avx512f", "avx2", "default"))) void lineRanges(
+VHMMT_CLONES void lineRanges(
     const LatticeLines& L, const Eigen::Vector3d& Pa, int k0, int n, int* __restrict i0, int* __restrict i1) {
   const double pax = Pa.x(), pay = Pa.y(), paz = Pa.z(), ukx = L.Uk.x(), uky = L.Uk.y(), ukz = L.Uk.z();
   const double sx = L.Ub.x(), sy = L.Ub.y(), sz = L.Ub.z();
@@ -412,7 +421,7 @@ void walkLines(const LatticeLines& lines, const LineHashes& hash, const LineBox&
 
 // one image row: reflectivity (0 outside the block) and amplitude transmission per pixel
 // (gel / blood attenuation, refraction loss on walls at grazing incidence, 0 in air)
-__attribute__((target_clones("avx512f", "avx2", "default"))) void tissueRow(
+VHMMT_CLONES void tissueRow(
     int W, float x0, float dx, float P0, float P1, float P2, float e0, float e1, float e2, float hx, float hy,
     float ztop, float zbot, float bg, float dl, float wall, float smin, float s_gel, float s_blood, float k_shadow,
     const uint8_t* __restrict vcls, const float* __restrict cosang, float* __restrict rf, float* __restrict st) {
@@ -433,7 +442,7 @@ __attribute__((target_clones("avx512f", "avx2", "default"))) void tissueRow(
 
 // out = one image row of reflectivity spread over the fine grid's padded row, (re, im) alike:
 // out[2 m] = out[2 m + 1] = rf[clamp(m - kl, 0, W - 1)], m < stride
-__attribute__((target_clones("avx512f", "avx2", "default"))) void expandRow(
+VHMMT_CLONES void expandRow(
     int W, int kl, int stride, const float* __restrict rf, float* __restrict out) {
   for (int m = 0; m < kl; ++m) out[2 * m] = out[2 * m + 1] = rf[0];
   for (int j = 0; j < W; ++j) out[2 * (j + kl)] = out[2 * (j + kl) + 1] = rf[j];
@@ -441,7 +450,7 @@ __attribute__((target_clones("avx512f", "avx2", "default"))) void expandRow(
 }
 
 // g[m] *= w[m]
-__attribute__((target_clones("avx512f", "avx2", "default"))) void scaleRow(size_t n, const float* __restrict w,
+VHMMT_CLONES void scaleRow(size_t n, const float* __restrict w,
                                                                float* __restrict g) {
   for (size_t m = 0; m < n; ++m) g[m] *= w[m];
 }
@@ -471,13 +480,13 @@ inline void firRow(int n, int taps, size_t step, const float* __restrict k, cons
 
 // out[j] = sum_t k[t] in[j + t - hw] over W complex samples ((re, im) interleaved), in padded
 // by >= hw samples on both sides
-__attribute__((target_clones("avx512f", "avx2", "default"))) void lateralRow(
+VHMMT_CLONES void lateralRow(
     int W, int hw, const float* __restrict k, const float* __restrict in, float* __restrict out) {
   firRow(2 * W, 2 * hw + 1, 2, k, in - 2 * hw, out);
 }
 
 // out[m] = sum_t k[t] in[t * stride + m] over n floats: the axial filter of one row
-__attribute__((target_clones("avx512f", "avx2", "default"))) void axialRow(
+VHMMT_CLONES void axialRow(
     int n, int taps, size_t stride, const float* __restrict k, const float* __restrict in, float* __restrict out) {
   firRow(n, taps, stride, k, in, out);
 }
@@ -502,7 +511,7 @@ struct OutputRowArgs {
 
 // power of one row after attenuation, TGC, coupling, reverberation and noise; col_att advances
 // by this row's transmission (restrict parameters: the loop vectorises)
-__attribute__((target_clones("avx512f", "avx2", "default"))) void powerRow(
+VHMMT_CLONES void powerRow(
     int W, const float* __restrict iq, float gain, float tgc, const float* __restrict nr, const float* __restrict ni,
     float rev_c, float rev_u, const float* __restrict tex, const float* __restrict cpl, const float* __restrict st,
     float* __restrict col_att, float* __restrict pw) {

@@ -41,3 +41,19 @@ foreach(sh ${TEST_SH})
   endif()
   set_tests_properties(sh_${area}_${name} PROPERTIES LABELS "${labels}" TIMEOUT 600 SKIP_RETURN_CODE 77)
 endforeach()
+# The same B-mode frames rendered by the library (per-ISA clones) and by sim/ultrasound.cpp built
+# without clones (tests/sensors/ultrasound_isa_test.sh compares them). The copy takes the
+# library's compile options for that file (sim/CMakeLists.txt): source file properties are per
+# directory.
+add_executable(us_image_hashes ${CMAKE_CURRENT_SOURCE_DIR}/sensors/us_image_hashes.cpp)
+add_executable(us_image_hashes_baseline ${CMAKE_CURRENT_SOURCE_DIR}/sensors/us_image_hashes.cpp
+               ${CMAKE_SOURCE_DIR}/sim/ultrasound.cpp)
+get_source_file_property(us_opts ${CMAKE_SOURCE_DIR}/sim/ultrasound.cpp DIRECTORY ${CMAKE_SOURCE_DIR}/sim COMPILE_OPTIONS)
+if(us_opts)
+  set_source_files_properties(${CMAKE_SOURCE_DIR}/sim/ultrasound.cpp PROPERTIES COMPILE_OPTIONS "${us_opts}")
+endif()
+foreach(t us_image_hashes us_image_hashes_baseline)
+  target_link_libraries(${t} PRIVATE vhmmt::sim)
+  target_compile_definitions(${t} PRIVATE VHMMT_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+endforeach()
+target_compile_definitions(us_image_hashes_baseline PRIVATE VHMMT_NO_TARGET_CLONES)
