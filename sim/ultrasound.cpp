@@ -242,8 +242,7 @@ inline v4f spread(float a, float b) { return v4f{a, a, b, b}; }
 
 // a batch of lattice cells: weights (vectorised), then a bilinear splat of each complex
 // amplitude onto the fine grid
-VHMMT_CLONES void splatBatch(const SplatRun& c, const SplatGrid& g,
-                                                                            const SplatBatch& b) {
+VHMMT_CLONES void splatBatch(const SplatRun& c, const SplatGrid& g, const SplatBatch& b) {
   alignas(64) float fc[kRunMax], zi[kRunMax], y[kRunMax], fr[kRunMax], row[kRunMax], w[kRunMax];
   alignas(64) float wl[kRunMax], wr[kRunMax];
   alignas(64) int gi[kRunMax], off[kRunMax];
@@ -450,8 +449,7 @@ VHMMT_CLONES void expandRow(
 }
 
 // g[m] *= w[m]
-VHMMT_CLONES void scaleRow(size_t n, const float* __restrict w,
-                                                               float* __restrict g) {
+VHMMT_CLONES void scaleRow(size_t n, const float* __restrict w, float* __restrict g) {
   for (size_t m = 0; m < n; ++m) g[m] *= w[m];
 }
 
