@@ -306,13 +306,6 @@ void gatherRun(const Eigen::Vector3d& P, const Eigen::Vector3d& Ub, int i0, int 
   }
 }
 
-// floor of a run parameter, clamped to +-1e9 (no libm call, no integer overflow)
-inline int floorRun(double x) {
-  x = std::clamp(x, -1e9, 1e9);
-  const int i = int(x);
-  return i - int(x < double(i));
-}
-
 constexpr int kLineChunk = 64;  // lattice lines whose cell ranges are found together
 
 /// The lattice lines of one band: line (ia, ik) has cell centres P + t Ub (u), P = U0 + ia Ua +
@@ -327,12 +320,17 @@ struct LatticeLines {
   int rows = 0, t_lo = 0, t_hi = 0;
 
   // the slab's half-thickness over image rows r +- 1 at depth z
-  double reachAt(double z) const { return double(reach[std::clamp(floorRun(z / dz + 0.5), 0, rows - 1)]); }
+  double reachAt(double z) const;
 };
 
 // max / min by value (std::max returns a reference: a select of addresses defeats vectorising)
 inline double maxv(double a, double b) { return a > b ? a : b; }
 inline double minv(double a, double b) { return a < b ? a : b; }
+
+// the image row (as a double) of depth z, rows dz apart, clamped to [0, rmax]
+inline double rowOfDepth(double z, double dz, double rmax) { return minv(maxv(std::floor(z / dz + 0.5), 0.0), rmax); }
+
+double LatticeLines::reachAt(double z) const { return double(reach[int(rowOfDepth(z, dz, rows - 1))]); }
 
 // t range [lo, hi] (doubles holding integers) narrowed to |p + t s| <= r; flat axis (|s| < 1e-12):
 // unchanged if |p| <= r, else emptied. Divides (a reciprocal moves bounds by an ulp, and the
@@ -368,9 +366,7 @@ VHMMT_CLONES void lineRanges(
     lo = maxv(lo, z_flat ? (in_band ? -1e18 : 1e18) : b_lo);
     hi = minv(hi, z_flat ? 1e18 : b_hi);
     // the slab at the line's ends (its half-thickness is convex in depth)
-    const double r0 = minv(maxv(std::floor((pz + lo * sz) / dz + 0.5), 0.0), rmax);
-    const double r1 = minv(maxv(std::floor((pz + hi * sz) / dz + 0.5), 0.0), rmax);
-    const float e0 = reach[int(r0)], e1 = reach[int(r1)];
+    const float e0 = reach[int(rowOfDepth(pz + lo * sz, dz, rmax))], e1 = reach[int(rowOfDepth(pz + hi * sz, dz, rmax))];
     clipLine(py, sy, y_flat, double(e0 > e1 ? e0 : e1) + yj, lo, hi);
     i0[m] = int(minv(maxv(lo, -1e9), 1e9));
     i1[m] = int(minv(maxv(hi, -1e9), 1e9));

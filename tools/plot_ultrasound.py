@@ -24,11 +24,11 @@ def plot_curves(csv_path, out_png):
     rows = list(csv.DictReader(open(csv_path)))
     if not rows:
         sys.exit(f"{csv_path}: no rows")
+    def orient(r):  # (yaw, tilt) of the plane; files before the tilted cases have no tilt column
+        return (float(r["yaw_rad"]), float(r.get("tilt_rad", 0.0)))
     fig, axes = plt.subplots(1, 2, figsize=(10, 4), sharey=True)
     for ax, key, name, fwhm_key in ((axes[0], "ncc_lateral", "lateral", "fwhm_lateral_mm"),
                                     (axes[1], "ncc_elevational", "elevational", "fwhm_elevational_mm")):
-        def orient(r):  # (yaw, tilt) of the plane; files before the tilted cases have no tilt column
-            return (float(r["yaw_rad"]), float(r.get("tilt_rad", 0.0)))
         for yaw, tilt in sorted({orient(r) for r in rows}):
             sel = [r for r in rows if orient(r) == (yaw, tilt)]
             label = f"yaw {yaw:.2f} rad" + (f", beam tilt {tilt:.2f} rad" if tilt else "")

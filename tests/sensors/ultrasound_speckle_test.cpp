@@ -19,13 +19,10 @@ using test::fullContact;
 using test::probeOnTop;
 
 /// pTu: probe on top at (x, y), beam down, lateral axis at `yaw` (rad) from +x_p about z_p, the
-/// beam tilted by `tilt` (rad) about the probe's own lateral axis (the plane leans elevationally;
-/// the face's centre line stays on the surface), shifted by (dx, dy) along its own lateral /
-/// elevational axes.
+/// beam tilted by `tilt` (rad) about the probe's own lateral axis (test::probeTurned), shifted by
+/// (dx, dy) along its own lateral / elevational axes.
 Eigen::Isometry3d probe(double x, double y, double yaw, double dx, double dy, double tilt = 0.0) {
-  Eigen::Isometry3d T = probeOnTop(x, y, 0.0, false);
-  T.linear() = Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()).toRotationMatrix() * T.linear() *
-               Eigen::AngleAxisd(tilt, Eigen::Vector3d::UnitX()).toRotationMatrix();
+  Eigen::Isometry3d T = test::probeTurned(x, y, yaw, tilt);
   T.translation() += dx * T.linear().col(0) + dy * T.linear().col(1);
   return T;
 }

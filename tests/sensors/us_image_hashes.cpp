@@ -9,6 +9,7 @@
 
 #include "sim/phantom.hpp"
 #include "sim/ultrasound.hpp"
+#include "tests/sensors/us_test_util.hpp"
 
 namespace {
 
@@ -21,23 +22,10 @@ uint64_t fnv1a(const cv::Mat& m, uint64_t h) {
   return h;
 }
 
-/// Probe at (x, y) on the gel, beam down, lateral axis at `yaw` from +x_p, the beam tilted by
-/// `tilt` about the lateral axis, pressed `indentation` into the gel.
-Eigen::Isometry3d probe(double x, double y, double yaw, double tilt, double indentation) {
-  Eigen::Matrix3d R;
-  R.col(0) = Eigen::Vector3d(std::cos(yaw), std::sin(yaw), 0);
-  R.col(2) = Eigen::Vector3d(0, 0, -1);
-  R.col(1) = R.col(2).cross(R.col(0));
-  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-  T.linear() = R * Eigen::AngleAxisd(tilt, Eigen::Vector3d::UnitX()).toRotationMatrix();
-  T.translation() = Eigen::Vector3d(x, y, -indentation);
-  return T;
-}
-
 }  // namespace
 
 int main() {
-  const PhantomSpec ph = PhantomSpec::load(std::string(VHMMT_SOURCE_DIR) + "/models/phantom/branched_vessel.yaml");
+  const PhantomSpec ph = PhantomSpec::load(test::phantomPath());
   UltrasoundConfig cfg;
   cfg.keep_envelope = true;
   UltrasoundSimulator us(ph, cfg);
@@ -47,13 +35,10 @@ int main() {
       for (double force : {0.0, 8.0}) {
         UltrasoundInput in;
         in.wTp = ph.wTp;
-        in.contact.in_contact = true;
-        in.contact.normal_force_n = force;
-        in.contact.indentation_m = force / ph.contact.stiffness_n_per_m;
-        in.contact.coupled_fraction = 1.0;
-        in.contact.lateral_coupling.assign(9, 1.0);
+        in.contact = test::fullContact(force, ph.contact.stiffness_n_per_m);
         in.noise_seed = uint64_t(n);
-        in.wTu = ph.wTp * probe(-0.02 + 0.004 * n, 0.004, yaw_deg * M_PI / 180.0, tilt, in.contact.indentation_m);
+        in.wTu = ph.wTp * test::probeTurned(-0.02 + 0.004 * n, 0.004, yaw_deg * M_PI / 180.0, tilt,
+                                            in.contact.indentation_m);
         const UltrasoundFrame f = us.simulate(in);
         const uint64_t h = fnv1a(f.envelope, fnv1a(f.image, 1469598103934665603ull));
         std::printf("yaw %5.1f deg tilt %.1f rad force %4.1f N: %016llx\n", yaw_deg, tilt, force,

@@ -29,6 +29,15 @@ inline Eigen::Isometry3d probeOnTop(double x, double y, double indentation_m, bo
   return T;
 }
 
+/// A longitudinal probeOnTop turned by `yaw` (rad) about z_p, its beam tilted by `tilt` (rad)
+/// about its own lateral axis (the plane leans elevationally; the face's centre line stays put).
+inline Eigen::Isometry3d probeTurned(double x, double y, double yaw, double tilt, double indentation_m = 0.0) {
+  Eigen::Isometry3d T = probeOnTop(x, y, indentation_m, false);
+  T.linear() = Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()).toRotationMatrix() * T.linear() *
+               Eigen::AngleAxisd(tilt, Eigen::Vector3d::UnitX()).toRotationMatrix();
+  return T;
+}
+
 /// A full-face contact with force F and indentation F / stiffness.
 inline ContactState fullContact(double force_n, double stiffness_n_per_m, int n_lateral = 9) {
   ContactState c;
