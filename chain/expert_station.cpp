@@ -77,6 +77,7 @@ void ExpertStation::subscribe() {
       pi.spacing_lateral_m = u.spacing[0];
       pi.spacing_axial_m = u.spacing[1];
       pi.utime = u.utime;
+      pi.indentation_m = indentation(pi.sTu);
       CpuScope scope(prof_, "live_integration");
       m_.volume->integrateLive(pi);
     }
@@ -121,12 +122,17 @@ void ExpertStation::notePreviewPose(utime_t now) {
   preview_pose_time_ = now;
 }
 
+double ExpertStation::indentation(const Eigen::Isometry3d& sTu) const {
+  if (!m_.volume->config().compression.enabled) return 0.0;
+  return expert::indentationAlongBeam(*m_.pcm, sTu).value_or(0.0);
+}
+
 void ExpertStation::updatePreview(utime_t now) {
   notePreviewPose(now);
   if (preview_time_ == now) return;
   static const expert::ImageGeometry geom = expert::ImageGeometry::defaultProbe();
   cv::Mat1b img, mask;
-  preview_cov_ = expert::reslice(*m_.volume, preview_sTu_, geom, img, mask);
+  preview_cov_ = expert::reslice(*m_.volume, preview_sTu_, geom, img, mask, indentation(preview_sTu_));
   preview_.image = img;
   preview_.mask = mask;
   preview_.spacing_lateral_m = geom.spacing_lateral_m;

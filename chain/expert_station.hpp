@@ -82,6 +82,9 @@ class ExpertStation {
   /// in that tick (the operator perceives before the haptic step; the console shows the same).
   void notePreviewPose(utime_t now);
   void updatePreview(utime_t now);
+  /// The probe face's depth below the patient model along the beam, for the volume's compression
+  /// model (0 when it is off or the model has no surface there).
+  double indentation(const Eigen::Isometry3d& sTu) const;
   Percept percept(utime_t now);
 
   const TeleopSpec& t_;

@@ -41,14 +41,21 @@ std::vector<Eigen::Vector3d> compound(const Scenario& s, Follower& rig, const Ei
 
 }  // namespace
 
-PatientModelResult patientModelPhase(const Scenario& s, Follower& rig, const Eigen::Isometry3d& sTr,
-                                     const Eigen::Vector3d& scan_centre_s, const PhaseCache& cache) {
+std::string patientModelInputs(const Scenario& s, const Eigen::Isometry3d& sTr) {
   const PatientModelSpec& ps = s.teleop.patient;
   std::ostringstream in;
   in.precision(17);
   in << ps.cloud_frames << " " << ps.voxel_size_m << " " << ps.crop_below_m.transpose() << " "
      << ps.crop_above_m.transpose() << " " << s.output.camera_width << "x" << s.output.camera_height << " "
-     << sTr.matrix() << " " << scan_centre_s.transpose();
+     << sTr.matrix();
+  return in.str();
+}
+
+PatientModelResult patientModelPhase(const Scenario& s, Follower& rig, const Eigen::Isometry3d& sTr,
+                                     const Eigen::Vector3d& scan_centre_s, const PhaseCache& cache) {
+  std::ostringstream in;
+  in.precision(17);
+  in << patientModelInputs(s, sTr) << " " << scan_centre_s.transpose();
   double q[7];
   rig.world().q(q);
   for (double v : q) in << " " << v;

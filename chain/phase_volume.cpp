@@ -7,6 +7,7 @@
 
 #include "chain/phase_bytes.hpp"
 #include "chain/phases.hpp"
+#include "expert/point_cloud_model.hpp"
 
 namespace vhmmt::chain {
 
@@ -15,6 +16,7 @@ namespace {
 void putGrid(Bytes& b, const expert::VolumeGrid& g) {
   b.putIso(g.sTv);
   b.put(g.spacing_m);
+  b.put(g.spacing_z_m);
   b.put(static_cast<int32_t>(g.nx));
   b.put(static_cast<int32_t>(g.ny));
   b.put(static_cast<int32_t>(g.nz));
@@ -24,6 +26,7 @@ expert::VolumeGrid getGrid(ByteReader& b) {
   expert::VolumeGrid g;
   g.sTv = b.getIso();
   g.spacing_m = b.get<double>();
+  g.spacing_z_m = b.get<double>();
   g.nx = b.get<int32_t>();
   g.ny = b.get<int32_t>();
   g.nz = b.get<int32_t>();
@@ -39,6 +42,10 @@ void putConfig(Bytes& b, const expert::SweepVolumeConfig& c) {
   b.put(c.fill_min_fraction);
   b.put(static_cast<int32_t>(c.live_fill_radius_vox));
   b.put(static_cast<int32_t>(c.live_pixel_bin));
+  b.put(static_cast<int32_t>(c.compression.enabled));
+  b.put(c.compression.decay_length_m);
+  b.put(c.compression.thickness_m);
+  b.put(c.compression.max_indentation_m);
 }
 
 expert::SweepVolumeConfig getConfig(ByteReader& b) {
@@ -51,6 +58,10 @@ expert::SweepVolumeConfig getConfig(ByteReader& b) {
   c.fill_min_fraction = b.get<double>();
   c.live_fill_radius_vox = b.get<int32_t>();
   c.live_pixel_bin = b.get<int32_t>();
+  c.compression.enabled = b.get<int32_t>() != 0;
+  c.compression.decay_length_m = b.get<double>();
+  c.compression.thickness_m = b.get<double>();
+  c.compression.max_indentation_m = b.get<double>();
   return c;
 }
 
@@ -104,29 +115,35 @@ SweepVolumeResult decode(std::string_view bytes, SweepResult* sw) {
   return r;
 }
 
-SweepVolumeResult compound(const Scenario& s, const SweepResult& sw) {
-  const SweepSpec& spec = s.teleop.sweep;
-  SweepVolumeResult r;
-  r.volume = std::make_shared<expert::SweepVolume>(
-      expert::SweepVolume::fromSweep(sw.frames, spec.volume_spacing_m, spec.volume_margin_m));
-  for (const auto& f : sw.frames) r.scan_centre_s += f.sTu.translation() / static_cast<double>(sw.frames.size());
-  return r;
-}
-
 }  // namespace
 
-std::string sweepVolumeKey(const Scenario& s, const CalibrationResult& calib) {
+expert::SweepVolumeConfig sweepVolumeConfig(const SweepSpec& spec) {
+  expert::SweepVolumeConfig cfg;
+  cfg.slice_sigma_m = spec.slice_sigma_m;
+  cfg.compression = spec.compression;
+  return cfg;
+}
+
+Eigen::Vector3d scanCentre(const std::vector<expert::PosedImage>& frames) {
+  Eigen::Vector3d c = Eigen::Vector3d::Zero();
+  for (const auto& f : frames) c += f.sTu.translation() / static_cast<double>(frames.size());
+  return c;
+}
+
+std::string sweepVolumeKey(const Scenario& s, const CalibrationResult& calib, const Eigen::Isometry3d& expert_sTr) {
   std::ostringstream in;
   in.precision(17);
   const SweepSpec& spec = s.teleop.sweep;
-  in << sweepKey(s) << "|" << spec.volume_spacing_m << " " << spec.volume_margin_m << "|"
-     << calib.sTr_estimate.matrix() << " " << calib.markers_used;
+  in << sweepKey(s) << "|" << spec.volume_spacing_m << " " << spec.volume_spacing_z_m << " " << spec.slice_sigma_m
+     << " " << spec.volume_margin_m << "|" << calib.sTr_estimate.matrix() << " " << calib.markers_used;
+  const expert::TissueCompression& c = spec.compression;
+  if (c.enabled)
+    in << "|compression " << c.decay_length_m << " " << c.thickness_m << " " << c.max_indentation_m << "|"
+       << patientModelInputs(s, expert_sTr);
   return phaseKey("sweep_volume", s, in.str());
 }
 
-SweepVolumeResult sweepVolumePhase(const Scenario& s, const Models& m, const std::string& out_dir,
-                                   const CalibrationResult& calib, const PhaseCache& cache, SweepResult* sweep) {
-  const std::string key = sweepVolumeKey(s, calib);
+SweepVolumeResult cachedSweepVolume(const std::string& key, const PhaseCache& cache, SweepResult* sweep) {
   if (auto hit = cache.get(key)) {
     try {
       return decode(hit->bytes(), sweep);
@@ -134,9 +151,23 @@ SweepVolumeResult sweepVolumePhase(const Scenario& s, const Models& m, const std
       std::fprintf(stderr, "phase cache: %s: %s; running the phase again\n", cache.path(key).c_str(), e.what());
     }
   }
-  *sweep = sweepPhase(s, m, out_dir, cache);
-  SweepVolumeResult r = compound(s, *sweep);
-  if (cache.enabled()) cache.put(key, encode(*sweep, r));
+  return {};
+}
+
+SweepVolumeResult compoundSweepVolume(const Scenario& s, const SweepResult& sw, const expert::PointCloudModel* surface,
+                                      const std::string& key, const PhaseCache& cache) {
+  const SweepSpec& spec = s.teleop.sweep;
+  const expert::SweepVolumeConfig cfg = sweepVolumeConfig(spec);
+  std::vector<expert::PosedImage> frames = sw.frames;
+  if (cfg.compression.enabled) {
+    if (!surface) throw std::runtime_error("sweep volume: the compression model needs the patient model's surface");
+    for (auto& f : frames) f.indentation_m = expert::indentationAlongBeam(*surface, f.sTu).value_or(0.0);
+  }
+  SweepVolumeResult r;
+  r.volume = std::make_shared<expert::SweepVolume>(
+      expert::SweepVolume::fromSweep(frames, spec.volume_spacing_m, spec.volume_margin_m, cfg, spec.volume_spacing_z_m));
+  r.scan_centre_s = scanCentre(sw.frames);
+  if (cache.enabled()) cache.put(key, encode(sw, r));
   return r;
 }
 

@@ -19,6 +19,10 @@
 #include "expert/sweep_volume.hpp"
 #include "vhmmt_msgs/sweep_frame_t.hpp"
 
+namespace vhmmt::expert {
+class PointCloudModel;
+}
+
 namespace vhmmt::chain {
 
 /// A folder of phase results, each under "<phase>-<hash>.bin", written atomically (tmp +
@@ -100,19 +104,31 @@ struct SweepVolumeResult {
   Eigen::Vector3d scan_centre_s = Eigen::Vector3d::Zero();
   bool cached = false;
 };
-/// Key of the compounded volume: the sweep's key plus the volume spacing and margin and the
-/// station's calibration (the US model, phantom and code are in every key already).
-std::string sweepVolumeKey(const Scenario& s, const CalibrationResult& calib);
-/// The sweep and its compounded volume. On a cache hit of the volume the sweep is not even read:
-/// `sweep` then holds q_end and frame_count only (no frames, cached = true). Otherwise the sweep
-/// phase runs (itself cached), the frames are compounded and the volume is stored.
-SweepVolumeResult sweepVolumePhase(const Scenario& s, const Models& m, const std::string& out_dir,
-                                   const CalibrationResult& calib, const PhaseCache& cache, SweepResult* sweep);
+/// Key of the compounded volume: the sweep's key plus the volume's settings and the station's
+/// calibration (the US model, phantom and code are in every key already); with the compression
+/// model on, also what the patient model (the surface) depends on, through `expert_sTr`.
+std::string sweepVolumeKey(const Scenario& s, const CalibrationResult& calib, const Eigen::Isometry3d& expert_sTr);
+/// The compounded volume from the cache: on a hit the sweep is not even read (`sweep` then holds
+/// q_end and frame_count only, no frames, cached = true); on a miss the volume is null and `sweep`
+/// is untouched.
+SweepVolumeResult cachedSweepVolume(const std::string& key, const PhaseCache& cache, SweepResult* sweep);
+/// The scan area's surface point the patient model is cropped around: the mean probe-face position.
+Eigen::Vector3d scanCentre(const std::vector<expert::PosedImage>& frames);
+/// Compounds the sweep's frames (SweepSpec's grid and slice; with the compression model on, each
+/// frame by its indentation below `surface`, which must then be given) and stores the volume.
+/// @throws std::runtime_error if the compression model is on and `surface` is null.
+SweepVolumeResult compoundSweepVolume(const Scenario& s, const SweepResult& sweep, const expert::PointCloudModel* surface,
+                                      const std::string& key, const PhaseCache& cache);
+/// The volume's settings from the scenario (the station and the console replay build alike).
+expert::SweepVolumeConfig sweepVolumeConfig(const SweepSpec& spec);
 
 struct PatientModelResult {
   std::vector<Eigen::Vector3d> cloud_s;
   bool cached = false;
 };
+/// What the patient model depends on besides the sweep (which sets the crop centre and the
+/// robot's pose): its spec, the camera resolution and the station's sTr. Part of its cache key.
+std::string patientModelInputs(const Scenario& s, const Eigen::Isometry3d& sTr);
 /// Renders the depth camera in `rig`'s world (robot at its start pose) and compounds the cloud
 /// through the station's sTr, cropped around `scan_centre_s`.
 PatientModelResult patientModelPhase(const Scenario& s, Follower& rig, const Eigen::Isometry3d& sTr,

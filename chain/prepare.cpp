@@ -27,12 +27,22 @@ PreparedChain prepareChain(const Scenario& s, const std::string& out_dir, const 
   };
   p.calib = calibrationPhase(setup, p.models, out_dir, cache);
   lap("calibration");
+  expert::CalibrationErrorConfig ce;
+  ce.sTr_translation_mm = T.calibration.sTr_error_mm;
+  ce.sTr_rotation_deg = T.calibration.sTr_error_deg;
+  ce.fTu_translation_mm = T.calibration.fTu_error_mm;
+  ce.fTu_rotation_deg = T.calibration.fTu_error_deg;
+  ce.seed = s.seed;
+  p.expert.cal = expert::injectCalibrationError({p.calib.sTr_estimate, p.models.kin->fTu()}, ce);
+  p.expert.kin = p.models.kin;
   // the expert side needs the compounded volume; a cached one spares reading the sweep's frames
+  const std::string vol_key = sweepVolumeKey(setup, p.calib, p.expert.cal.sTr);
   SweepVolumeResult vol;
-  if (expert_side)
-    vol = sweepVolumePhase(setup, p.models, out_dir, p.calib, cache, &p.sweep);
-  else
+  if (expert_side) vol = cachedSweepVolume(vol_key, cache, &p.sweep);
+  if (!vol.volume) {
     p.sweep = sweepPhase(setup, p.models, out_dir, cache);
+    vol.scan_centre_s = scanCentre(p.sweep.frames);
+  }
   p.volume_cached = vol.cached;
   lap("sweep");
   RigOptions ro = markerRig(out_dir, "scene.xml");
@@ -43,22 +53,17 @@ PreparedChain prepareChain(const Scenario& s, const std::string& out_dir, const 
   const int cam = mj_name2id(w.model(), mjOBJ_CAMERA, sim::RgbdCameraConfig{}.camera_name.c_str());
   if (cam < 0) throw std::runtime_error("the teleoperation rig's model has no camera 'rgbd'");
   p.sTr_true = p.rig->sTw() * sim::cameraWTr(w.data(), cam);  // the pose only: no renderer
-  expert::CalibrationErrorConfig ce;
-  ce.sTr_translation_mm = T.calibration.sTr_error_mm;
-  ce.sTr_rotation_deg = T.calibration.sTr_error_deg;
-  ce.fTu_translation_mm = T.calibration.fTu_error_mm;
-  ce.fTu_rotation_deg = T.calibration.fTu_error_deg;
-  ce.seed = s.seed;
-  p.expert.cal = expert::injectCalibrationError({p.calib.sTr_estimate, p.models.kin->fTu()}, ce);
-  p.expert.kin = p.models.kin;
   lap("teleop_rig");
   if (!expert_side) return p;
-  p.expert.volume = vol.volume;
   // the scan area's surface: the mean probe-face position over the sweep (expert-side data)
   p.patient = patientModelPhase(setup, *p.rig, p.expert.cal.sTr, vol.scan_centre_s, cache);
   p.expert.pcm = std::make_shared<expert::PointCloudModel>();
   p.expert.pcm->build(p.patient.cloud_s);
   lap("patient_model");
+  // compounded after the patient model: its surface sets each frame's indentation
+  if (!vol.volume) vol = compoundSweepVolume(setup, p.sweep, p.expert.pcm.get(), vol_key, cache);
+  p.expert.volume = vol.volume;
+  lap("sweep_volume");
   return p;
 }
 

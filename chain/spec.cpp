@@ -172,6 +172,16 @@ void readSweep(const Config& sw, SweepSpec& x) {
   x.frame_hz = sw.getDouble("frame_hz", x.frame_hz, 1.0, 100.0);
   x.approach_height_m = sw.getDouble("approach_height_m", x.approach_height_m, 0.002, 0.1);
   x.volume_spacing_m = sw.getDouble("volume_spacing_m", x.volume_spacing_m, 5e-5, 0.005);
+  x.volume_spacing_z_m = sw.getDouble("volume_spacing_z_m", x.volume_spacing_z_m, 0.0, 0.005);
+  if (x.volume_spacing_z_m > 0 && x.volume_spacing_z_m < 5e-5) sw.fail("volume_spacing_z_m", "0 (cubic) or >= 5e-5");
+  x.slice_sigma_m = sw.getDouble("slice_sigma_m", x.slice_sigma_m, 0.0, 0.005);
+  const Config c = sw.child("compression");
+  expert::TissueCompression& tc = x.compression;
+  tc.enabled = c.getBool("enabled", tc.enabled);
+  tc.decay_length_m = c.getDouble("decay_length_m", tc.decay_length_m, 1e-3, 1.0);
+  tc.thickness_m = c.getDouble("thickness_m", tc.thickness_m, 5e-3, 1.0);
+  tc.max_indentation_m = c.getDouble("max_indentation_m", tc.max_indentation_m, 1e-4, 0.05);
+  if (tc.max_indentation_m >= tc.thickness_m) c.fail("max_indentation_m", "must be below thickness_m");
   x.volume_margin_m = sw.getDouble("volume_margin_m", x.volume_margin_m, 0.0, 0.05);
 }
 

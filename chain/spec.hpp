@@ -16,6 +16,7 @@
 #include "comm/validate.hpp"
 #include "controllers/cartesian_impedance.hpp"
 #include "controllers/joint_impedance.hpp"
+#include "expert/compression.hpp"
 
 namespace vhmmt::chain {
 
@@ -68,7 +69,11 @@ struct SweepSpec {
   double force_n = 6.0;
   double frame_hz = 30.0;
   double approach_height_m = 0.02;  ///< lift above the surface between passes
-  double volume_spacing_m = 0.0003; ///< voxel edge of the expert's sweep volume
+  double volume_spacing_m = 0.0003; ///< voxel edge of the expert's sweep volume (lateral: s x, s y)
+  double volume_spacing_z_m = 0.0;  ///< voxel edge along s z (the sweep's beam); 0 = volume_spacing_m
+  double slice_sigma_m = 0.0005;    ///< compounding slice thickness (expert::SweepVolumeConfig)
+  /// The expert's model of the tissue's compression (off: the paper's plain re-slicing).
+  expert::TissueCompression compression;
   double volume_margin_m = 0.002;
 };
 

@@ -73,7 +73,16 @@ void putTeleop(nlohmann::json& j, const TeleopFigures& t, const LinkFigures& l) 
   j["wall_to_teleop_s"] = t.wall_to_teleop_s;
   j["phases_cached"] = t.phases_cached;
   j["phase_wall_s"] = t.phase_wall_s;
-  j["sweep_volume"] = {{"spacing_m", t.sweep_volume_spacing_m}, {"margin_m", t.sweep_volume_margin_m}};
+  const expert::TissueCompression& c = t.sweep_compression;
+  j["sweep_volume"] = {{"spacing_m", t.sweep_volume_spacing_m},
+                       {"spacing_z_m", t.sweep_volume_spacing_z_m},
+                       {"margin_m", t.sweep_volume_margin_m},
+                       {"slice_sigma_m", t.sweep_volume_slice_sigma_m},
+                       {"compression",
+                        {{"enabled", c.enabled},
+                         {"decay_length_m", c.decay_length_m},
+                         {"thickness_m", c.thickness_m},
+                         {"max_indentation_m", c.max_indentation_m}}}};
   j["link"] = {{"delay_e2f_mean_s", l.delay_e2f_mean_s}, {"delay_f2e_mean_s", l.delay_f2e_mean_s},
                {"delay_e2f_max_s", l.delay_e2f_max_s}, {"delay_f2e_max_s", l.delay_f2e_max_s},
                {"e2f_sent", l.e2f_sent}, {"e2f_delivered", l.e2f_delivered},

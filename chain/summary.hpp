@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "controllers/safety.hpp"
+#include "expert/compression.hpp"
 
 namespace vhmmt::chain {
 
@@ -84,8 +85,11 @@ struct TeleopFigures {
   double wall_to_teleop_s = 0.0;        ///< wall time until teleoperation started (phases, cache)
   std::map<std::string, bool> phases_cached;  ///< calibration / sweep / patient_model from the cache
   std::map<std::string, double> phase_wall_s;  ///< wall time of each preparation step (s)
-  /// The sweep volume's voxel edge and margin (m): a replay compounds the logged sweep the same way.
-  double sweep_volume_spacing_m = 0.0, sweep_volume_margin_m = 0.0;
+  /// The sweep volume's voxel edges, margin and slice (m) and its compression model: a replay
+  /// compounds the logged sweep the same way.
+  double sweep_volume_spacing_m = 0.0, sweep_volume_spacing_z_m = 0.0, sweep_volume_margin_m = 0.0;
+  double sweep_volume_slice_sigma_m = 0.0;
+  expert::TissueCompression sweep_compression;
 };
 
 struct RunSummary {

@@ -1,14 +1,18 @@
 #include "chain/teleop.hpp"
 
 #include <chrono>
+#include <cmath>
+#include <cstdio>
 #include <deque>
 #include <filesystem>
+#include <sstream>
 
 #include <opencv2/imgproc.hpp>
 
 #include "chain/expert_station.hpp"
 #include "chain/follower_station.hpp"
 #include "chain/operator_trace.hpp"
+#include "chain/output.hpp"
 #include "chain/prepare.hpp"
 #include "chain/scripted_operator.hpp"
 #include "comm/config.hpp"
@@ -36,12 +40,14 @@ OperatorPtr makeScriptedOperator(const Scenario& s, const OperatorContext& ctx) 
 namespace {
 
 /// Preview fidelity against the simulator's true image at the commanded pose (evaluation only).
+/// Each sample is also a row of preview_eval.csv: where the preview was good and where not.
 struct PreviewEval {
   sim::World* world = nullptr;
   sim::UltrasoundSimulator* us = nullptr;
   RateTimer timer = RateTimer(0.0);  ///< output.preview_eval_hz (each evaluation renders one true image)
   double ncc = 0, ncc_raw = 0, cov = 0;
   uint64_t n = 0;
+  std::ostringstream csv;
   void operator()(utime_t t, const Iso& sTu, const cv::Mat& preview, const cv::Mat& mask, double coverage, bool teleop) {
     if (!teleop || coverage <= 0.5 || !world->contact().in_contact || !timer.due(t)) return;
     sim::UltrasoundInput in = sim::ultrasoundInputFromWorld(*world, 0);
@@ -50,10 +56,26 @@ struct PreviewEval {
     cv::Mat fa, fb;
     cv::GaussianBlur(preview, fa, cv::Size(), 4.0);
     cv::GaussianBlur(truth, fb, cv::Size(), 4.0);
-    ncc += expert::normalizedCrossCorrelation(fa, fb, mask);
-    ncc_raw += expert::normalizedCrossCorrelation(preview, truth, mask);
+    const double r = expert::normalizedCrossCorrelation(preview, truth, mask);
+    const double b = expert::normalizedCrossCorrelation(fa, fb, mask);
+    ncc += b;
+    ncc_raw += r;
     cov += coverage;
     ++n;
+    row(t, in, coverage, b, r);
+  }
+  /// t, the commanded probe in the phantom frame p (position, and the angle of its elevational
+  /// axis u y to p x, the sweep passes' direction: 0 = a transverse plane like the sweep frames'),
+  /// the live contact force, coverage, NCC blurred and raw.
+  void row(utime_t t, const sim::UltrasoundInput& in, double coverage, double b, double r) {
+    if (n == 1) csv << "t_s,x_p_m,y_p_m,z_p_m,elevation_to_sweep_deg,force_n,coverage,ncc,ncc_raw\n";
+    const Iso pTu = world->phantomPose().inverse() * in.wTu;
+    const double c = std::abs(pTu.linear().col(1).x());
+    const Eigen::Vector3d x = pTu.translation();
+    char line[256];
+    std::snprintf(line, sizeof line, "%.3f,%.5f,%.5f,%.5f,%.2f,%.3f,%.4f,%.4f,%.4f\n", toSeconds(t), x.x(), x.y(), x.z(),
+                  std::acos(std::min(1.0, c)) * 180.0 / M_PI, in.contact.normal_force_n, coverage, b, r);
+    csv << line;
   }
 };
 
@@ -135,7 +157,9 @@ void TeleopRun::buildExpert() {
     rec_ = std::make_unique<expert::ConsoleRecorder>(consoleRecorderConfig(s_, out_));
   expert_ = std::make_unique<ExpertStation>(T, p_.expert, link_->expert(), clock_, *device_, *op_, rec_.get());
   eval_us_ = std::make_unique<sim::UltrasoundSimulator>(p_.rig->world().phantom());
-  eval_ = PreviewEval{&p_.rig->world(), eval_us_.get(), RateTimer(s_.output.preview_eval_hz)};
+  eval_.world = &p_.rig->world();
+  eval_.us = eval_us_.get();
+  eval_.timer = RateTimer(s_.output.preview_eval_hz);
   expert_->setPreviewHook([this](utime_t t, const Iso& sTu, const cv::Mat& p, const cv::Mat& m, double c, bool on) {
     eval_(t, sTu, p, m, c, on);
   });
@@ -216,6 +240,7 @@ void TeleopRun::finish(RunSummary& sum) {
     log_->close();
     sum.lcm_log = "run.lcm";
   }
+  if (eval_.n) writeFileAtomic((fs::path(out_) / "preview_eval.csv").string(), eval_.csv.str());
   if (s_.output.frames) {
     p_.expert.volume->saveNrrd((fs::path(out_) / "sweep.nrrd").string());
     std::vector<Eigen::Vector3f> v;
@@ -248,6 +273,9 @@ void TeleopRun::finish(RunSummary& sum) {
   t.sweep_frames = p_.sweep.frame_count;
   t.sweep_volume_spacing_m = s_.teleop.sweep.volume_spacing_m;
   t.sweep_volume_margin_m = s_.teleop.sweep.volume_margin_m;
+  t.sweep_volume_spacing_z_m = s_.teleop.sweep.volume_spacing_z_m;
+  t.sweep_volume_slice_sigma_m = s_.teleop.sweep.slice_sigma_m;
+  t.sweep_compression = s_.teleop.sweep.compression;
   t.cloud_points = p_.patient.cloud_s.size();
   t.fsm_state_at_end = expert::toString(expert_->fsm().state());
   t.command_tracking_rms_m = track_.n ? std::sqrt(track_.sq / track_.n) : 0.0;

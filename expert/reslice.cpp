@@ -213,7 +213,7 @@ bool resliceUsesSimd() {
 }
 
 double reslice(const SweepVolume& volume, const Eigen::Isometry3d& sTu, const ImageGeometry& geom,
-               cv::Mat1b& image, cv::Mat1b& mask) {
+               cv::Mat1b& image, cv::Mat1b& mask, double indentation_m) {
   geom.validate();
   if (image.rows != geom.height || image.cols != geom.width) image.create(geom.height, geom.width);
   if (mask.rows != geom.height || mask.cols != geom.width) mask.create(geom.height, geom.width);
@@ -233,11 +233,13 @@ double reslice(const SweepVolume& volume, const Eigen::Isometry3d& sTu, const Im
   const VolumeView V{volume.data(), volume.quads(), sy, sz, volume.quadRowStride(),
                      volume.quadLayerStride()};
   size_t covered = 0;
+  thread_local std::vector<float> shift;
+  volume.config().compression.rowShifts(geom.height, geom.z0_m, geom.spacing_axial_m, indentation_m, shift);
 
   for (int r = 0; r < geom.height; ++r) {
     uint8_t* out = image.ptr<uint8_t>(r);
     uint8_t* m = mask.ptr<uint8_t>(r);
-    const Eigen::Vector3d s = (q00 + r * dr) * double(kOne);
+    const Eigen::Vector3d s = (q00 + (r + double(shift[size_t(r)]) / geom.spacing_axial_m) * dr) * double(kOne);
     int64_t lo = 0, hi = geom.width - 1;
     int64_t S[3];
     for (int a = 0; a < 3; ++a) {
@@ -274,22 +276,24 @@ double reslice(const SweepVolume& volume, const Eigen::Isometry3d& sTu, const Im
 }
 
 ResliceResult reslice(const SweepVolume& volume, const Eigen::Isometry3d& sTu,
-                      const ImageGeometry& geom) {
+                      const ImageGeometry& geom, double indentation_m) {
   ResliceResult r;
-  r.coverage = reslice(volume, sTu, geom, r.image, r.mask);
+  r.coverage = reslice(volume, sTu, geom, r.image, r.mask, indentation_m);
   return r;
 }
 
 double resliceReference(const SweepVolume& volume, const Eigen::Isometry3d& sTu,
-                        const ImageGeometry& geom, cv::Mat1b& image, cv::Mat1b& mask) {
+                        const ImageGeometry& geom, cv::Mat1b& image, cv::Mat1b& mask, double indentation_m) {
   geom.validate();
   image.create(geom.height, geom.width);
   mask.create(geom.height, geom.width);
   const VolumeGrid& g = volume.grid();
+  std::vector<float> shift;
+  volume.config().compression.rowShifts(geom.height, geom.z0_m, geom.spacing_axial_m, indentation_m, shift);
   size_t covered = 0;
   for (int r = 0; r < geom.height; ++r)
     for (int c = 0; c < geom.width; ++c) {
-      const Eigen::Vector3d q = g.sToIndex(sTu * geom.pixelToProbe(c, r));
+      const Eigen::Vector3d q = g.sToIndex(sTu * (geom.pixelToProbe(c, r) + Eigen::Vector3d(0, 0, shift[size_t(r)])));
       const double fx = std::floor(q.x()), fy = std::floor(q.y()), fz = std::floor(q.z());
       const int i = int(fx), j = int(fy), k = int(fz);
       double val = 0;

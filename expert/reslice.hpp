@@ -31,13 +31,16 @@ struct ResliceResult {
 /// Re-slices `volume` at the image plane sTu (frame u in base s) with geometry `geom`.
 /// `image` and `mask` are (re)allocated to geom.height x geom.width only if needed, so repeated
 /// calls with the same outputs do not allocate. Returns the coverage fraction.
+/// With the volume's compression model enabled (SweepVolumeConfig::compression), the slice shows
+/// the tissue as compressed by a probe face `indentation_m` below the surface (each row samples
+/// the undeformed volume where its tissue lies); otherwise indentation_m is ignored.
 /// Throws std::invalid_argument on an invalid geometry.
 double reslice(const SweepVolume& volume, const Eigen::Isometry3d& sTu, const ImageGeometry& geom,
-               cv::Mat1b& image, cv::Mat1b& mask);
+               cv::Mat1b& image, cv::Mat1b& mask, double indentation_m = 0.0);
 
 /// Convenience overload returning a fresh result.
 ResliceResult reslice(const SweepVolume& volume, const Eigen::Isometry3d& sTu,
-                      const ImageGeometry& geom = ImageGeometry::defaultProbe());
+                      const ImageGeometry& geom = ImageGeometry::defaultProbe(), double indentation_m = 0.0);
 
 /// True if reslice() uses the AVX2 path on this CPU (else the scalar fixed-point path; both
 /// give identical results).
@@ -48,6 +51,6 @@ void setResliceSimd(bool enabled);
 
 /// Reference implementation (double precision, per-pixel transform, no fixed point): for tests.
 double resliceReference(const SweepVolume& volume, const Eigen::Isometry3d& sTu,
-                        const ImageGeometry& geom, cv::Mat1b& image, cv::Mat1b& mask);
+                        const ImageGeometry& geom, cv::Mat1b& image, cv::Mat1b& mask, double indentation_m = 0.0);
 
 }  // namespace vhmmt::expert

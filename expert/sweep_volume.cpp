@@ -190,6 +190,7 @@ SweepVolume::SweepVolume(const VolumeGrid& grid, const SweepVolumeConfig& config
   if (config.live_fill_radius_vox < 0 || config.live_fill_radius_vox > 8)
     throw std::invalid_argument("SweepVolume: live_fill_radius_vox must be in [0,8], got " +
                                 std::to_string(config.live_fill_radius_vox));
+  config.compression.validate();
   const size_t n = grid.voxelCount();
   touched_bits_.assign((n + 63) / 64, 0);
   const size_t nxb = size_t(grid.nx + 3) / 4, nyb = size_t(grid.ny + 3) / 4;
@@ -301,11 +302,17 @@ void SweepVolume::integrateRows(const PosedImage& frame, double slice_sigma_m, i
   const Eigen::Vector3d q00 = (vTu * g.pixelToProbe(0, 0)).cwiseProduct(inv_h);
   const Eigen::Vector3d dc = (vTu.linear().col(0) * g.spacing_lateral_m).cwiseProduct(inv_h);
   const Eigen::Vector3d dr = (vTu.linear().col(2) * g.spacing_axial_m).cwiseProduct(inv_h);
+  // each row's position in rows: r, or moved to where its tissue lies undeformed (compression)
+  std::vector<float> shift;
+  config_.compression.rowShifts(g.height, g.z0_m, g.spacing_axial_m, frame.indentation_m, shift);
+  std::vector<double> row(size_t(g.height));
+  for (int r = 0; r < g.height; ++r) row[size_t(r)] = r + double(shift[size_t(r)]) / g.spacing_axial_m;
 
-  // dirty box from the four corners (the mapping is affine), +1 for the trilinear neighbours
+  // dirty box from the four corners (the mapping is affine along each row), +1 for the trilinear
+  // neighbours
   Eigen::Vector3d lo = q00, hi = q00;
   for (int cc : {0, g.width - 1})
-    for (int rr : {0, g.height - 1}) {
+    for (double rr : {std::min(0.0, row.front()), std::max(double(g.height - 1), row.back())}) {
       const Eigen::Vector3d q = q00 + cc * dc + rr * dr;
       lo = lo.cwiseMin(q);
       hi = hi.cwiseMax(q);
@@ -335,7 +342,7 @@ void SweepVolume::integrateRows(const PosedImage& frame, double slice_sigma_m, i
   if (any) {
     for (int r = 0; r < g.height; ++r) {
       const uint8_t* px = frame.image.ptr<uint8_t>(r);
-      Eigen::Vector3d q = q00 + r * dr;
+      Eigen::Vector3d q = q00 + row[size_t(r)] * dr;
       for (int c = 0; c < g.width; ++c, q += dc) {
         bool inside = false;
         for (int m = -M; m <= M; ++m) inside |= splat(q + double(m) * de, float(px[c]), we[m + M]);
@@ -377,6 +384,7 @@ void SweepVolume::integrateLive(const PosedImage& frame) {
     binned.spacing_lateral_m = frame.spacing_lateral_m * b;
     binned.spacing_axial_m = frame.spacing_axial_m * b;
     binned.utime = frame.utime;
+    binned.indentation_m = frame.indentation_m;
     integrateRows(binned, config_.live_slice_sigma_m, refresh_rows);
   } else {
     integrateRows(frame, config_.live_slice_sigma_m, refresh_rows);

@@ -25,6 +25,8 @@
 #include <Eigen/Geometry>
 #include <opencv2/core.hpp>
 
+#include "expert/compression.hpp"
+
 #include <cstddef>
 #include <cstdint>
 #include <string>
@@ -62,6 +64,9 @@ struct PosedImage {
   double spacing_lateral_m = 0.038 / 256;
   double spacing_axial_m = 0.050 / 384;
   int64_t utime = 0;  ///< acquisition time (us)
+  /// Depth of the probe face below the patient's surface along the beam when the frame was taken
+  /// (m; indentationAlongBeam). Used only with SweepVolumeConfig::compression enabled.
+  double indentation_m = 0.0;
 
   /// Centred geometry (ImageGeometry::centred) for this image's size and spacing.
   ImageGeometry geometry() const {
@@ -140,6 +145,10 @@ struct SweepVolumeConfig {
   /// The expert station integrates a live frame only if it was acquired in contact: at least this
   /// probe force (N). The console replay (video/) applies the same rule to the logged frames.
   double live_min_contact_force_n = 0.5;
+  /// The tissue's compression under the probe (compression.hpp): with it enabled, frames are
+  /// compounded undeformed (each by its PosedImage::indentation_m) and reslice() compresses the
+  /// preview to the indentation it is asked for. Disabled by default (the paper's system).
+  TissueCompression compression;
 };
 
 /// Compounding statistics (for reports and benchmarks).

@@ -14,6 +14,7 @@
 
 #include "comm/config.hpp"
 #include "expert/console.hpp"
+#include "expert/point_cloud_model.hpp"
 #include "expert/reslice.hpp"
 #include "controllers/kinematics.hpp"
 #include "expert/teleop_fsm.hpp"
@@ -74,7 +75,7 @@ class RunView {
       cc.width = part.width;
       cc.height = part.height;
       console_ = std::make_unique<expert::ExpertConsole>(cc);
-      if (!tl_.sweep.empty()) vol_.emplace(expert::SweepVolume::fromSweep(tl_.sweep, vol_spacing_m_, vol_margin_m_));
+      if (!tl_.sweep.empty()) buildVolume();
       fTu_ = probeInFlange();
     }
   }
@@ -107,11 +108,38 @@ class RunView {
     if (src_.label.empty()) src_.label = j.value("name", "");
     if (j.contains("mode") && j["mode"].is_string()) src_.mode = j["mode"];
     if (src_.delay_s < 0 && j.contains("delay_s") && j["delay_s"].is_number()) src_.delay_s = j["delay_s"];
-    if (j.contains("sweep_volume") && j["sweep_volume"].is_object()) {
-      vol_spacing_m_ = j["sweep_volume"].value("spacing_m", vol_spacing_m_);
-      vol_margin_m_ = j["sweep_volume"].value("margin_m", vol_margin_m_);
-    }
+    if (j.contains("sweep_volume") && j["sweep_volume"].is_object()) readVolumeSettings(j["sweep_volume"]);
     readSteps(dir / "operator_trace.tsv");
+  }
+
+  void readVolumeSettings(const nlohmann::json& v) {
+    vol_spacing_m_ = v.value("spacing_m", vol_spacing_m_);
+    vol_spacing_z_m_ = v.value("spacing_z_m", vol_spacing_z_m_);
+    vol_margin_m_ = v.value("margin_m", vol_margin_m_);
+    vol_cfg_.slice_sigma_m = v.value("slice_sigma_m", vol_cfg_.slice_sigma_m);
+    if (!v.contains("compression") || !v["compression"].is_object()) return;
+    const nlohmann::json& c = v["compression"];
+    expert::TissueCompression& tc = vol_cfg_.compression;
+    tc.enabled = c.value("enabled", tc.enabled);
+    tc.decay_length_m = c.value("decay_length_m", tc.decay_length_m);
+    tc.thickness_m = c.value("thickness_m", tc.thickness_m);
+    tc.max_indentation_m = c.value("max_indentation_m", tc.max_indentation_m);
+  }
+
+  /// The run's sweep volume from the logged sweep; with its compression model, each frame's
+  /// indentation below the logged patient model, as the station measured them.
+  void buildVolume() {
+    std::vector<expert::PosedImage> frames = tl_.sweep;
+    if (vol_cfg_.compression.enabled && !tl_.cloud.empty()) {
+      surface_ = std::make_unique<expert::PointCloudModel>();
+      surface_->build(tl_.cloud);
+    }
+    for (auto& f : frames) f.indentation_m = indentation(f.sTu);
+    vol_.emplace(expert::SweepVolume::fromSweep(frames, vol_spacing_m_, vol_margin_m_, vol_cfg_, vol_spacing_z_m_));
+  }
+
+  double indentation(const Eigen::Isometry3d& sTu) const {
+    return surface_ ? expert::indentationAlongBeam(*surface_, sTu).value_or(0.0) : 0.0;
   }
 
   /// The operator's task step over time, from the run's operator_trace.tsv (if it has one).
@@ -164,8 +192,11 @@ class RunView {
   std::unique_ptr<SceneView> scene_;
   std::unique_ptr<expert::ExpertConsole> console_;
   std::optional<expert::SweepVolume> vol_;
-  /// The run's volume grid (summary.json "sweep_volume"; these for logs written before it).
-  double vol_spacing_m_ = 0.0003, vol_margin_m_ = 0.002;
+  /// The run's volume grid and settings (summary.json "sweep_volume"; these for logs written
+  /// before it).
+  double vol_spacing_m_ = 0.0003, vol_spacing_z_m_ = 0.0, vol_margin_m_ = 0.002;
+  expert::SweepVolumeConfig vol_cfg_;
+  std::unique_ptr<expert::PointCloudModel> surface_;  ///< the logged patient model (compression only)
   size_t live_integrated_ = 0;  ///< US frames of the log looked at for live integration so far
   Eigen::Isometry3d fTu_ = Eigen::Isometry3d::Identity();
   std::vector<std::pair<utime_t, std::string>> steps_;  ///< (time, task step) from the trace
@@ -187,6 +218,7 @@ void RunView::integrateLive(utime_t before) {
     pi.spacing_lateral_m = u.spacing_lateral_m;
     pi.spacing_axial_m = u.spacing_axial_m;
     pi.utime = u.t;
+    pi.indentation_m = indentation(pi.sTu);
     vol_->integrateLive(pi);
   }
 }
@@ -220,7 +252,8 @@ expert::ConsoleInput RunView::consoleInput(utime_t t, const Status& st) {
     ci.has_probe = true;
     ci.probe_sTu = g->sTf * fTu_;
     if (vol_) {
-      ci.preview_coverage = expert::reslice(*vol_, ci.probe_sTu, expert::ImageGeometry::defaultProbe(), preview_, mask_);
+      ci.preview_coverage = expert::reslice(*vol_, ci.probe_sTu, expert::ImageGeometry::defaultProbe(), preview_, mask_,
+                                            indentation(ci.probe_sTu));
       ci.preview = &preview_;
       ci.preview_mask = &mask_;
     }

@@ -111,12 +111,30 @@ TEST(PhaseCache, SweepVolumeKeyChangesWithEveryInput) {
   chain::CalibrationResult cal;
   cal.sTr_estimate.translation() << 0.5, 0.1, 0.9;
   cal.markers_used = 20;
-  const std::string k0 = chain::sweepVolumeKey(s, cal);
-  EXPECT_EQ(chain::sweepVolumeKey(s, cal), k0);                    // deterministic
-  EXPECT_EQ(chain::sweepVolumeKey(chain::loadScenario("scenarios/teleop_demo.yaml"), cal), k0);
+  const Eigen::Isometry3d sTr = cal.sTr_estimate;  // the station's (no injected error)
+  const std::string k0 = chain::sweepVolumeKey(s, cal, sTr);
+  EXPECT_EQ(chain::sweepVolumeKey(s, cal, sTr), k0);  // deterministic
+  EXPECT_EQ(chain::sweepVolumeKey(chain::loadScenario("scenarios/teleop_demo.yaml"), cal, sTr), k0);
   EXPECT_EQ(k0.rfind("sweep_volume-", 0), 0u);
+  // without the compression model the volume does not depend on the patient model
+  Eigen::Isometry3d moved = sTr;
+  moved.translation().x() += 1e-3;
+  EXPECT_EQ(chain::sweepVolumeKey(s, cal, moved), k0);
+  chain::Scenario sc = s;
+  sc.teleop.sweep.compression.enabled = true;
+  const std::string kc = chain::sweepVolumeKey(sc, cal, sTr);
+  EXPECT_NE(kc, k0);
+  EXPECT_NE(chain::sweepVolumeKey(sc, cal, moved), kc) << "the surface moves with the station's sTr";
+  chain::Scenario sd = sc;
+  sd.teleop.sweep.compression.decay_length_m *= 2;
+  EXPECT_NE(chain::sweepVolumeKey(sd, cal, sTr), kc);
+  sd = sc;
+  sd.teleop.patient.cloud_frames += 1;
+  EXPECT_NE(chain::sweepVolumeKey(sd, cal, sTr), kc) << "the patient model's inputs";
   std::vector<std::pair<const char*, std::function<void(chain::Scenario&, chain::CalibrationResult&)>>> changes = {
       {"volume spacing", [](auto& x, auto&) { x.teleop.sweep.volume_spacing_m *= 1.5; }},
+      {"volume spacing z", [](auto& x, auto&) { x.teleop.sweep.volume_spacing_z_m = 1e-4; }},
+      {"slice sigma", [](auto& x, auto&) { x.teleop.sweep.slice_sigma_m *= 0.5; }},
       {"volume margin", [](auto& x, auto&) { x.teleop.sweep.volume_margin_m += 1e-3; }},
       {"sweep lines", [](auto& x, auto&) { x.teleop.sweep.lines_y_m.push_back(0.0); }},
       {"sweep force", [](auto& x, auto&) { x.teleop.sweep.force_n += 0.5; }},
@@ -133,7 +151,7 @@ TEST(PhaseCache, SweepVolumeKeyChangesWithEveryInput) {
     chain::Scenario x = s;
     chain::CalibrationResult c = cal;
     change(x, c);
-    EXPECT_NE(chain::sweepVolumeKey(x, c), k0) << what;
+    EXPECT_NE(chain::sweepVolumeKey(x, c, sTr), k0) << what;
   }
   // the sweep itself does not depend on how it is compounded
   chain::Scenario x = s;

@@ -39,7 +39,11 @@ class ConsoleReplay : public ::testing::Test {
     s_.teleop.duration_s = 9.5;  // alignment, descent onto the vessel, the start of the sweep along it
     s_.teleop.sweep.lines_y_m = {0.0};
     s_.teleop.sweep.pass_duration_s = 4.0;
-    s_.teleop.sweep.volume_spacing_m = 0.0006;  // not the default: the replay must take the run's
+    // not the defaults: the replay must compound as the run did (grid, slice, compression model)
+    s_.teleop.sweep.volume_spacing_m = 0.0006;
+    s_.teleop.sweep.volume_spacing_z_m = 0.0003;
+    s_.teleop.sweep.slice_sigma_m = 0.0004;
+    s_.teleop.sweep.compression.enabled = true;
     s_.teleop.expert.console_width = 640;
     s_.teleop.expert.console_height = 360;
     s_.output.video = false;  // frames: console PNGs every 10th console frame (1 s)
@@ -123,7 +127,7 @@ TEST_F(ConsoleReplay, AReplayedConsoleFrameMatchesTheLiveOnePanelByPanel) {
   const double view = meanDiff(replayed, live, layout.viewRect());
   std::printf("replayed vs live console at %.1f s, mean |diff| (grey levels): preview %.3f, live US %.3f, "
               "RGB %.3f, 3D view %.3f\n", kAt, preview, us, rgb, view);
-  EXPECT_LT(preview, 0.5);  // measured 0.02 (the other panels: 0)
+  EXPECT_LT(preview, 0.5);  // measured 0.04 with the compression model on (the other panels: 0)
   EXPECT_LT(us, 0.5);
   EXPECT_LT(rgb, 0.5);
   EXPECT_LT(view, 0.5);
