@@ -123,8 +123,9 @@ void ExpertStation::notePreviewPose(utime_t now) {
 }
 
 double ExpertStation::indentation(const Eigen::Isometry3d& sTu) const {
-  if (!m_.volume->config().compression.enabled) return 0.0;
-  return expert::indentationAlongBeam(*m_.pcm, sTu).value_or(0.0);
+  const expert::TissueCompression& c = m_.volume->config().compression;
+  if (!c.enabled) return 0.0;
+  return expert::indentationAlongBeam(*m_.pcm, sTu, c.surface_radius_m).value_or(0.0);
 }
 
 void ExpertStation::updatePreview(utime_t now) {

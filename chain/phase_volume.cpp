@@ -46,6 +46,7 @@ void putConfig(Bytes& b, const expert::SweepVolumeConfig& c) {
   b.put(c.compression.decay_length_m);
   b.put(c.compression.thickness_m);
   b.put(c.compression.max_indentation_m);
+  b.put(c.compression.surface_radius_m);
 }
 
 expert::SweepVolumeConfig getConfig(ByteReader& b) {
@@ -62,6 +63,7 @@ expert::SweepVolumeConfig getConfig(ByteReader& b) {
   c.compression.decay_length_m = b.get<double>();
   c.compression.thickness_m = b.get<double>();
   c.compression.max_indentation_m = b.get<double>();
+  c.compression.surface_radius_m = b.get<double>();
   return c;
 }
 
@@ -138,7 +140,8 @@ std::string sweepVolumeKey(const Scenario& s, const CalibrationResult& calib, co
      << " " << spec.volume_margin_m << "|" << calib.sTr_estimate.matrix() << " " << calib.markers_used;
   const expert::TissueCompression& c = spec.compression;
   if (c.enabled)
-    in << "|compression " << c.decay_length_m << " " << c.thickness_m << " " << c.max_indentation_m << "|"
+    in << "|compression " << c.decay_length_m << " " << c.thickness_m << " " << c.max_indentation_m << " "
+       << c.surface_radius_m << "|"
        << patientModelInputs(s, expert_sTr);
   return phaseKey("sweep_volume", s, in.str());
 }
@@ -161,7 +164,8 @@ SweepVolumeResult compoundSweepVolume(const Scenario& s, const SweepResult& sw, 
   std::vector<expert::PosedImage> frames = sw.frames;
   if (cfg.compression.enabled) {
     if (!surface) throw std::runtime_error("sweep volume: the compression model needs the patient model's surface");
-    for (auto& f : frames) f.indentation_m = expert::indentationAlongBeam(*surface, f.sTu).value_or(0.0);
+    for (auto& f : frames)
+      f.indentation_m = expert::indentationAlongBeam(*surface, f.sTu, cfg.compression.surface_radius_m).value_or(0.0);
   }
   SweepVolumeResult r;
   r.volume = std::make_shared<expert::SweepVolume>(

@@ -181,6 +181,7 @@ void readSweep(const Config& sw, SweepSpec& x) {
   tc.decay_length_m = c.getDouble("decay_length_m", tc.decay_length_m, 1e-3, 1.0);
   tc.thickness_m = c.getDouble("thickness_m", tc.thickness_m, 5e-3, 1.0);
   tc.max_indentation_m = c.getDouble("max_indentation_m", tc.max_indentation_m, 1e-4, 0.05);
+  tc.surface_radius_m = c.getDouble("surface_radius_m", tc.surface_radius_m, 0.002, 0.1);
   if (tc.max_indentation_m >= tc.thickness_m) c.fail("max_indentation_m", "must be below thickness_m");
   x.volume_margin_m = sw.getDouble("volume_margin_m", x.volume_margin_m, 0.0, 0.05);
 }

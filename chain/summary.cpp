@@ -82,7 +82,8 @@ void putTeleop(nlohmann::json& j, const TeleopFigures& t, const LinkFigures& l) 
                         {{"enabled", c.enabled},
                          {"decay_length_m", c.decay_length_m},
                          {"thickness_m", c.thickness_m},
-                         {"max_indentation_m", c.max_indentation_m}}}};
+                         {"max_indentation_m", c.max_indentation_m},
+                         {"surface_radius_m", c.surface_radius_m}}}};
   j["link"] = {{"delay_e2f_mean_s", l.delay_e2f_mean_s}, {"delay_f2e_mean_s", l.delay_f2e_mean_s},
                {"delay_e2f_max_s", l.delay_e2f_max_s}, {"delay_f2e_max_s", l.delay_f2e_max_s},
                {"e2f_sent", l.e2f_sent}, {"e2f_delivered", l.e2f_delivered},

@@ -39,8 +39,10 @@ OperatorPtr makeScriptedOperator(const Scenario& s, const OperatorContext& ctx) 
 
 namespace {
 
-/// Preview fidelity against the simulator's true image at the commanded pose (evaluation only).
-/// Each sample is also a row of preview_eval.csv: where the preview was good and where not.
+/// Preview fidelity against the simulator's true image at the commanded pose (evaluation only),
+/// while the follower is in contact and the commanded face is on or in the gel (a commanded lift
+/// would compare the sweep with an uncoupled image). Each sample is also a row of
+/// preview_eval.csv: where the preview was good and where not.
 struct PreviewEval {
   sim::World* world = nullptr;
   sim::UltrasoundSimulator* us = nullptr;
@@ -52,6 +54,7 @@ struct PreviewEval {
     if (!teleop || coverage <= 0.5 || !world->contact().in_contact || !timer.due(t)) return;
     sim::UltrasoundInput in = sim::ultrasoundInputFromWorld(*world, 0);
     in.wTu = world->wTs() * sTu;
+    if ((in.wTp.inverse() * in.wTu).translation().z() > 0.0) return;  // commanded face above the surface
     const cv::Mat truth = us->simulate(in).image;
     cv::Mat fa, fb;
     cv::GaussianBlur(preview, fa, cv::Size(), 4.0);

@@ -18,6 +18,7 @@ void TissueCompression::validate() const {
   if (!(decay_length_m > 0)) bad("decay_length_m", decay_length_m, "> 0");
   if (!(thickness_m > 0)) bad("thickness_m", thickness_m, "> 0");
   if (!(max_indentation_m > 0) || max_indentation_m >= thickness_m) bad("max_indentation_m", max_indentation_m, "in (0, thickness_m)");
+  if (!(surface_radius_m > 0)) bad("surface_radius_m", surface_radius_m, "> 0");
 }
 
 double TissueCompression::displacement(double d, double delta) const {
@@ -52,7 +53,7 @@ std::optional<double> indentationAlongBeam(const PointCloudModel& model, const E
   thread_local PointCloudModel::Scratch scratch;
   thread_local std::vector<std::uint32_t> idx;
   const Eigen::Vector3d o = sTu.translation(), ez = sTu.linear().col(2);
-  if (model.nearest(o, 256, radius_m, scratch, idx) < 8) return std::nullopt;
+  if (model.nearest(o, 1024, radius_m, scratch, idx) < 8) return std::nullopt;
   const PlaneFit fit = fitPlane(model.points(), idx);
   if (fit.n_points < 8) return std::nullopt;
   const double c = fit.normal.dot(ez);

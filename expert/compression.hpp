@@ -32,6 +32,11 @@ struct TissueCompression {
   double thickness_m = 0.06;     ///< H: tissue depth above a rigid base
   /// Indentations beyond this are clamped (the 1-D model does not hold for deep presses).
   double max_indentation_m = 0.01;
+  /// The surface a face rests on: the patient model's points within this radius of the face
+  /// centre (half the 40 mm face). The model's depth noise sets it: a preview's raw NCC on
+  /// scenarios/preview_fidelity.yaml rose from 0.740 at 8 mm to 0.765 at 20 mm
+  /// (docs/visual_model.md); a strongly curved patient would want less.
+  double surface_radius_m = 0.02;
 
   /// Throws std::invalid_argument naming the field if enabled and a value is out of range.
   void validate() const;
@@ -43,9 +48,10 @@ struct TissueCompression {
 };
 
 /// Depth (m) of the probe face centre of sTu below the patient model's surface, along the beam
-/// (u z): the plane fitted to the model's points within radius_m of the face centre. Negative
-/// above the surface; nullopt if fewer than 8 points are there or the beam runs along the plane.
+/// (u z): the plane fitted to the model's points within radius_m of the face centre (at most the
+/// 1024 nearest). Negative above the surface; nullopt if fewer than 8 points are there or the beam
+/// is within ~80 deg of the plane.
 std::optional<double> indentationAlongBeam(const PointCloudModel& model, const Eigen::Isometry3d& sTu,
-                                           double radius_m = 0.008);
+                                           double radius_m);
 
 }  // namespace vhmmt::expert

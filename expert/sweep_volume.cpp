@@ -9,6 +9,7 @@
 #include <cstdio>
 #include <cstring>
 #include <fstream>
+#include <limits>
 #include <sstream>
 #include <stdexcept>
 
@@ -371,18 +372,26 @@ void SweepVolume::integrateLive(const PosedImage& frame) {
   // it, while they are still in cache (the same display values and quads as one refresh at the
   // end: each voxel's last refresh follows its last update)
   const int refresh_rows = config_.live_fill_radius_vox == 0 ? kLiveRefreshRows : 0;
-  // the largest bin <= live_pixel_bin that divides the image and keeps pixels within the voxel
-  // pitch (coarser pixels would leave holes in the frame's plane)
-  const double pitch = grid_.spacing().minCoeff() * (1.0 + 1e-9);
-  const double px = std::max(frame.spacing_lateral_m, frame.spacing_axial_m);
-  int b = config_.live_pixel_bin;
-  while (b > 1 && (b * px > pitch || frame.image.cols % b != 0 || frame.image.rows % b != 0)) --b;
-  if (b > 1 && !frame.image.empty()) {
+  // per image axis, the largest bin <= live_pixel_bin that divides the image and keeps pixels
+  // within the pitch of the voxel axes it runs along (coarser pixels would leave holes in the
+  // frame's plane; voxels finer along the beam keep the axial pixels)
+  const Eigen::Matrix3d vRu = grid_.sTv.linear().transpose() * frame.sTu.linear();
+  auto bin = [&](int n, double px, const Eigen::Vector3d& dir) {
+    double pitch = std::numeric_limits<double>::infinity();
+    for (int a = 0; a < 3; ++a)
+      if (std::abs(dir[a]) > 0.2) pitch = std::min(pitch, grid_.spacing()[a] * (1.0 + 1e-9));
+    int b = config_.live_pixel_bin;
+    while (b > 1 && (b * px > pitch || n % b != 0)) --b;
+    return b;
+  };
+  const int bl = bin(frame.image.cols, frame.spacing_lateral_m, vRu.col(0));
+  const int ba = bin(frame.image.rows, frame.spacing_axial_m, vRu.col(2));
+  if ((bl > 1 || ba > 1) && !frame.image.empty()) {
     PosedImage binned;  // pixel (0,0) of the centred geometry stays centred: same u frame
-    cv::resize(frame.image, binned.image, cv::Size(frame.image.cols / b, frame.image.rows / b), 0, 0, cv::INTER_AREA);
+    cv::resize(frame.image, binned.image, cv::Size(frame.image.cols / bl, frame.image.rows / ba), 0, 0, cv::INTER_AREA);
     binned.sTu = frame.sTu;
-    binned.spacing_lateral_m = frame.spacing_lateral_m * b;
-    binned.spacing_axial_m = frame.spacing_axial_m * b;
+    binned.spacing_lateral_m = frame.spacing_lateral_m * bl;
+    binned.spacing_axial_m = frame.spacing_axial_m * ba;
     binned.utime = frame.utime;
     binned.indentation_m = frame.indentation_m;
     integrateRows(binned, config_.live_slice_sigma_m, refresh_rows);

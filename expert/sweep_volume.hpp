@@ -139,8 +139,9 @@ struct SweepVolumeConfig {
   /// integrateLive() bins each live frame N x N (box mean) before compounding, N in [1, 8]; 1 =
   /// every pixel. The default 2 brings the probe's 0.148 x 0.130 mm pixels to about the voxel
   /// pitch (0.3 mm): trilinear splatting averages over a voxel anyway, and 4x fewer pixels are
-  /// splatted (docs/visual_model.md). A frame is binned by the largest factor <= N that divides
-  /// its size and keeps its pixels within the voxel pitch (coarser pixels would leave holes).
+  /// splatted (docs/visual_model.md). Each image axis is binned by the largest factor <= N that
+  /// divides its size and keeps its pixels within the pitch of the voxel axes it runs along
+  /// (coarser pixels would leave holes): voxels finer along the beam keep the axial pixels.
   int live_pixel_bin = 2;
   /// The expert station integrates a live frame only if it was acquired in contact: at least this
   /// probe force (N). The console replay (video/) applies the same rule to the logged frames.

@@ -124,6 +124,7 @@ class RunView {
     tc.decay_length_m = c.value("decay_length_m", tc.decay_length_m);
     tc.thickness_m = c.value("thickness_m", tc.thickness_m);
     tc.max_indentation_m = c.value("max_indentation_m", tc.max_indentation_m);
+    tc.surface_radius_m = c.value("surface_radius_m", tc.surface_radius_m);
   }
 
   /// The run's sweep volume from the logged sweep; with its compression model, each frame's
@@ -139,7 +140,8 @@ class RunView {
   }
 
   double indentation(const Eigen::Isometry3d& sTu) const {
-    return surface_ ? expert::indentationAlongBeam(*surface_, sTu).value_or(0.0) : 0.0;
+    if (!surface_) return 0.0;
+    return expert::indentationAlongBeam(*surface_, sTu, vol_cfg_.compression.surface_radius_m).value_or(0.0);
   }
 
   /// The operator's task step over time, from the run's operator_trace.tsv (if it has one).

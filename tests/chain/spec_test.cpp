@@ -75,6 +75,13 @@ std::map<std::string, std::string> structDefaults() {
       {"teleop.sweep.frame_hz", num(t.sweep.frame_hz)}, {"teleop.sweep.approach_height_m", num(t.sweep.approach_height_m)},
       {"teleop.sweep.volume_spacing_m", num(t.sweep.volume_spacing_m)},
       {"teleop.sweep.volume_margin_m", num(t.sweep.volume_margin_m)},
+      {"teleop.sweep.volume_spacing_z_m", num(t.sweep.volume_spacing_z_m)},
+      {"teleop.sweep.slice_sigma_m", num(t.sweep.slice_sigma_m)},
+      {"teleop.sweep.compression.enabled", t.sweep.compression.enabled ? "true" : "false"},
+      {"teleop.sweep.compression.decay_length_m", num(t.sweep.compression.decay_length_m)},
+      {"teleop.sweep.compression.thickness_m", num(t.sweep.compression.thickness_m)},
+      {"teleop.sweep.compression.max_indentation_m", num(t.sweep.compression.max_indentation_m)},
+      {"teleop.sweep.compression.surface_radius_m", num(t.sweep.compression.surface_radius_m)},
       {"teleop.calibration_views", num(t.calibration.views)}, {"teleop.calibration.width", num(t.calibration.width)},
       {"teleop.calibration.height", num(t.calibration.height)},
       {"teleop.calibration.min_detections", num(t.calibration.min_detections)},
@@ -201,6 +208,27 @@ TEST(Spec, AnEmptySweepLineListIsAnErrorNotAnOutOfBoundsRead) {
     FAIL() << "accepted an empty sweep";
   } catch (const ConfigError& e) {
     EXPECT_NE(std::string(e.what()).find("lines_y_m"), std::string::npos) << e.what();
+  }
+}
+
+TEST(Spec, TheCompressionModelIsReadAndAnImpossibleOneIsRejected) {
+  const chain::SweepSpec sw = chain::parseScenario(std::string(kMinimalTeleop) +
+                                                       "  sweep: {volume_spacing_z_m: 0.0001, compression: {enabled: true, "
+                                                       "decay_length_m: 0.02, surface_radius_m: 0.015}}\n",
+                                                   "c.yaml")
+                                  .teleop.sweep;
+  EXPECT_TRUE(sw.compression.enabled);
+  EXPECT_DOUBLE_EQ(sw.compression.decay_length_m, 0.02);
+  EXPECT_DOUBLE_EQ(sw.compression.surface_radius_m, 0.015);
+  EXPECT_DOUBLE_EQ(sw.volume_spacing_z_m, 0.0001);
+  for (const char* bad : {"compression: {thickness_m: 0.01, max_indentation_m: 0.02}", "volume_spacing_z_m: 0.00001"}) {
+    try {
+      chain::parseScenario(std::string(kMinimalTeleop) + "  sweep: {" + bad + "}\n", "bad.yaml");
+      ADD_FAILURE() << "accepted " << bad;
+    } catch (const ConfigError& e) {
+      const std::string key = std::string(bad).find("max_") != std::string::npos ? "max_indentation_m" : "volume_spacing_z_m";
+      EXPECT_NE(std::string(e.what()).find(key), std::string::npos) << e.what();
+    }
   }
 }
 

@@ -119,14 +119,14 @@ TEST(TissueCompression, IndentationIsTheFaceDepthBelowTheModelAlongTheBeam) {
     for (double y = -0.03; y <= 0.03; y += 0.002) pts.emplace_back(x, y, 0.0);
   PointCloudModel pcm;
   pcm.build(pts);
-  EXPECT_NEAR(indentationAlongBeam(pcm, probeAt(0.001, 0.0, 0.0015)).value(), 0.0015, 1e-9);
-  EXPECT_NEAR(indentationAlongBeam(pcm, probeAt(0.0, 0.002, -0.002)).value(), -0.002, 1e-9);  // above
+  EXPECT_NEAR(indentationAlongBeam(pcm, probeAt(0.001, 0.0, 0.0015), 0.008).value(), 0.0015, 1e-9);
+  EXPECT_NEAR(indentationAlongBeam(pcm, probeAt(0.0, 0.002, -0.002), 0.008).value(), -0.002, 1e-9);  // above
   // tilted 30 deg: the face is 1 mm deep along the beam, cos 30 x 1 mm below the plane
-  EXPECT_NEAR(indentationAlongBeam(pcm, probeAt(0.0, 0.0, 0.001, 30 * M_PI / 180)).value(), 0.001, 1e-9);
-  EXPECT_FALSE(indentationAlongBeam(pcm, probeAt(0.2, 0.0, 0.001)).has_value());  // no surface there
+  EXPECT_NEAR(indentationAlongBeam(pcm, probeAt(0.0, 0.0, 0.001, 30 * M_PI / 180), 0.02).value(), 0.001, 1e-9);
+  EXPECT_FALSE(indentationAlongBeam(pcm, probeAt(0.2, 0.0, 0.001), 0.02).has_value());  // no surface there
   Eigen::Isometry3d along = probeAt(0.0, 0.0, 0.0);
   along.linear() = Eigen::AngleAxisd(M_PI / 2, Eigen::Vector3d::UnitX()).toRotationMatrix() * along.linear();
-  EXPECT_FALSE(indentationAlongBeam(pcm, along).has_value());  // beam in the surface's plane
+  EXPECT_FALSE(indentationAlongBeam(pcm, along, 0.02).has_value());  // beam in the surface's plane
 }
 
 // A sweep pressed 2 mm deep, re-sliced for a probe 0.5 mm deep: with the model the preview shows
