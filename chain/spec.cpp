@@ -183,6 +183,11 @@ void readSweep(const Config& sw, SweepSpec& x) {
   tc.max_indentation_m = c.getDouble("max_indentation_m", tc.max_indentation_m, 1e-4, 0.05);
   tc.surface_radius_m = c.getDouble("surface_radius_m", tc.surface_radius_m, 0.002, 0.1);
   if (tc.max_indentation_m >= tc.thickness_m) c.fail("max_indentation_m", "must be below thickness_m");
+  try {
+    tc.validate();
+  } catch (const std::invalid_argument& e) {
+    c.fail("max_indentation_m", e.what());
+  }
   x.volume_margin_m = sw.getDouble("volume_margin_m", x.volume_margin_m, 0.0, 0.05);
 }
 

@@ -444,8 +444,9 @@ Reject InputValidator::check(const vhmmt_msgs::sweep_frame_t& m, utime_t now) {
   } else {
     r = checkUs(m.frame, l_, &d);
   }
-  // sequence per sweep: index must increase; a new sweep_id restarts it
-  const int64_t seq = static_cast<int64_t>(m.sweep_id) * (int64_t{1} << 32) + m.index;
+  // sequence per sweep: index must increase; a new sweep_id restarts it (a negative index is
+  // rejected above; INT32_MIN * 2^32 plus it would overflow: fuzz_lcm, regressions/lcm_sweep_seq_overflow)
+  const int64_t seq = m.index < 0 ? 0 : static_cast<int64_t>(m.sweep_id) * (int64_t{1} << 32) + m.index;
   return finish("sweep_frame", m.utime, seq, false, r, d, now);
 }
 

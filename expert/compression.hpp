@@ -30,7 +30,8 @@ struct TissueCompression {
   bool enabled = false;          ///< false: frames and previews are used as they are (the paper's system)
   double decay_length_m = 0.015; ///< L: decay length of the axial displacement below the face
   double thickness_m = 0.06;     ///< H: tissue depth above a rigid base
-  /// Indentations beyond this are clamped (the 1-D model does not hold for deep presses).
+  /// Indentations beyond this are clamped (the 1-D model does not hold for deep presses); must
+  /// be below L tanh(H/L), where the modelled layer would fold over.
   double max_indentation_m = 0.01;
   /// The surface a face rests on: the patient model's points within this radius of the face
   /// centre (half the 40 mm face). The model's depth noise sets it: a preview's raw NCC on

@@ -6,6 +6,8 @@
 #include <filesystem>
 #include <fstream>
 #include <sstream>
+#include <string>
+#include <vector>
 
 #include "comm/lcm_log.hpp"
 #include "chain/teleop.hpp"
@@ -43,6 +45,28 @@ TEST(TeleopDemo, DelayedChainWorksEndToEndAndTheCacheChangesNothing) {
   EXPECT_LT(r.tele.handeye_error_deg, 0.1);
   EXPECT_TRUE(fs::exists(out / "summary.json"));
   EXPECT_TRUE(fs::exists(out / "sweep.nrrd"));
+  // preview_eval.csv: one row per evaluation, whose raw NCC averages to the summary's
+  {
+    std::ifstream csv(out / "preview_eval.csv");
+    std::string line;
+    ASSERT_TRUE(std::getline(csv, line));
+    EXPECT_EQ(line, "t_s,x_p_m,y_p_m,z_p_m,elevation_to_sweep_deg,force_n,coverage,ncc,ncc_raw");
+    double sum = 0;
+    uint64_t rows = 0;
+    while (std::getline(csv, line)) {
+      std::vector<double> v;
+      std::stringstream in(line);
+      for (std::string f; std::getline(in, f, ',');) v.push_back(std::stod(f));
+      ASSERT_EQ(v.size(), 9u) << line;
+      EXPECT_LT(v[4], 10.0) << "the demo's probe stays transverse, like the sweep frames: " << line;
+      EXPECT_LE(v[3], 0.0) << "evaluated only with the commanded face in the gel: " << line;
+      sum += v[8];
+      ++rows;
+    }
+    EXPECT_EQ(rows, r.tele.preview_ncc_samples);
+    ASSERT_GT(rows, 0u);
+    EXPECT_NEAR(sum / double(rows), r.tele.preview_ncc_raw_mean, 1e-4);
+  }
   // the run's LCM log holds what crossed the link, decodable, goals in send order
   const auto goals = comm::LogReader::readAll((out / "run.lcm").string(), "GOAL_POSE");
   EXPECT_EQ(goals.size(), r.tele.goals_sent);

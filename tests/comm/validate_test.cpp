@@ -196,6 +196,11 @@ TEST(InputValidator, ChecksStateAndImages) {
   EXPECT_EQ(v.check(sw, now), Reject::Sequence);
   sw.index = 1;
   EXPECT_EQ(v.check(sw, now), Reject::None);
+  // the most negative sweep id with a negative index: a field rejection (its sequence number
+  // would overflow int64; found by fuzz_lcm, tests/fuzz/regressions/lcm_sweep_seq_overflow)
+  sw.sweep_id = std::numeric_limits<int32_t>::min();
+  sw.index = -1;
+  EXPECT_EQ(v.check(sw, now), Reject::Field);
 
   EXPECT_EQ(v.robotState().accepted(), 1u);
   EXPECT_EQ(v.robotState().rejectedTotal(), 3u);

@@ -109,6 +109,11 @@ TEST(TissueCompression, ValidateNamesTheField) {
   c = model();
   c.max_indentation_m = 0.07;
   EXPECT_THROW(c.validate(), std::invalid_argument);
+  c = model();
+  c.decay_length_m = 0.004;  // L tanh(H/L) = 4 mm < the 10 mm default limit: the layer folds over
+  EXPECT_THROW(c.validate(), std::invalid_argument);
+  c.max_indentation_m = 0.003;
+  EXPECT_NO_THROW(c.validate());
   c.enabled = false;
   EXPECT_NO_THROW(c.validate());  // an unused model is not checked
 }

@@ -27,7 +27,7 @@ add_custom_target(fuzz_lcmgen DEPENDS ${LCM_OUT}/stamp)
 
 add_library(fuzz_core STATIC
   ${SRC}/comm/config.cpp ${SRC}/comm/validate.cpp ${SRC}/comm/delay_line.cpp
-  ${SRC}/sim/phantom.cpp ${SRC}/chain/spec.cpp
+  ${SRC}/sim/phantom.cpp ${SRC}/chain/spec.cpp ${SRC}/expert/compression.cpp
   ${SRC}/controllers/safety.cpp ${SRC}/controllers/joint_impedance.cpp ${SRC}/controllers/ik.cpp
   ${SRC}/controllers/kinematics.cpp ${SRC}/controllers/otg.cpp)
 add_dependencies(fuzz_core fuzz_lcmgen)
