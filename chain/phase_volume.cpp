@@ -117,14 +117,16 @@ SweepVolumeResult decode(std::string_view bytes, SweepResult* sw) {
   return r;
 }
 
-}  // namespace
-
+/// The volume's compounding settings from the scenario (the console replay reads them back from
+/// summary.json's "sweep_volume").
 expert::SweepVolumeConfig sweepVolumeConfig(const SweepSpec& spec) {
   expert::SweepVolumeConfig cfg;
   cfg.slice_sigma_m = spec.slice_sigma_m;
   cfg.compression = spec.compression;
   return cfg;
 }
+
+}  // namespace
 
 Eigen::Vector3d scanCentre(const std::vector<expert::PosedImage>& frames) {
   Eigen::Vector3d c = Eigen::Vector3d::Zero();

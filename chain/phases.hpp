@@ -119,8 +119,6 @@ Eigen::Vector3d scanCentre(const std::vector<expert::PosedImage>& frames);
 /// @throws std::runtime_error if the compression model is on and `surface` is null.
 SweepVolumeResult compoundSweepVolume(const Scenario& s, const SweepResult& sweep, const expert::PointCloudModel* surface,
                                       const std::string& key, const PhaseCache& cache);
-/// The volume's settings from the scenario (the station and the console replay build alike).
-expert::SweepVolumeConfig sweepVolumeConfig(const SweepSpec& spec);
 
 struct PatientModelResult {
   std::vector<Eigen::Vector3d> cloud_s;

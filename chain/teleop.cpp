@@ -54,7 +54,8 @@ struct PreviewEval {
     if (!teleop || coverage <= 0.5 || !world->contact().in_contact || !timer.due(t)) return;
     sim::UltrasoundInput in = sim::ultrasoundInputFromWorld(*world, 0);
     in.wTu = world->wTs() * sTu;
-    if ((in.wTp.inverse() * in.wTu).translation().z() > 0.0) return;  // commanded face above the surface
+    const Iso pTu = in.wTp.inverse() * in.wTu;
+    if (pTu.translation().z() > 0.0) return;  // commanded face above the surface
     const cv::Mat truth = us->simulate(in).image;
     cv::Mat fa, fb;
     cv::GaussianBlur(preview, fa, cv::Size(), 4.0);
@@ -65,19 +66,18 @@ struct PreviewEval {
     ncc_raw += r;
     cov += coverage;
     ++n;
-    row(t, in, coverage, b, r);
+    row(t, pTu, in.contact.normal_force_n, coverage, b, r);
   }
   /// t, the commanded probe in the phantom frame p (position, and the angle of its elevational
   /// axis u y to p x, the sweep passes' direction: 0 = a transverse plane like the sweep frames'),
   /// the live contact force, coverage, NCC blurred and raw.
-  void row(utime_t t, const sim::UltrasoundInput& in, double coverage, double b, double r) {
+  void row(utime_t t, const Iso& pTu, double force_n, double coverage, double b, double r) {
     if (n == 1) csv << "t_s,x_p_m,y_p_m,z_p_m,elevation_to_sweep_deg,force_n,coverage,ncc,ncc_raw\n";
-    const Iso pTu = world->phantomPose().inverse() * in.wTu;
     const double c = std::abs(pTu.linear().col(1).x());
     const Eigen::Vector3d x = pTu.translation();
     char line[256];
     std::snprintf(line, sizeof line, "%.3f,%.5f,%.5f,%.5f,%.2f,%.3f,%.4f,%.4f,%.4f\n", toSeconds(t), x.x(), x.y(), x.z(),
-                  std::acos(std::min(1.0, c)) * 180.0 / M_PI, in.contact.normal_force_n, coverage, b, r);
+                  std::acos(std::min(1.0, c)) * 180.0 / M_PI, force_n, coverage, b, r);
     csv << line;
   }
 };
