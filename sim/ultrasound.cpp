@@ -183,12 +183,12 @@ void batchDepths(const SplatRun& c, const SplatGrid& g, const SplatBatch& b, con
   runDepthsQuad(g, n, c.rows, c.os, lo, f0, c1, c2, zi, fr, row);
 }
 
-// pass 3 (auto-vectorised): elevational weight w at the scatterer's image row (0 for a cell outside
-// the slab or the band), the grid offset (floats) of its 2 x 2 block, the weights of its left and
-// right columns (wl, wr) and the fractional row inside the block (fr)
+// pass 3 (auto-vectorised): the weights of the left and right columns of the scatterer's 2 x 2
+// block (wl, wr: its elevational weight at its image row, 0 for a cell outside the slab or the
+// band), the block's grid offset (floats) and the fractional row inside it (fr)
 VHMMT_CLONES void runWeights(
     const ElevBeam& e, const SplatGrid& g, int n, const float* __restrict zi, const float* __restrict y,
-    const float* __restrict row, const float* __restrict fc, float* __restrict fr, float* __restrict w,
+    const float* __restrict row, const float* __restrict fc, float* __restrict fr,
     float* __restrict wl, float* __restrict wr, int* __restrict off) {
   const int stride = g.stride;
   const float nz = float(g.nz) - 1e-3f, ncol = float(g.ncol) - 1e-3f, nrow = float(g.nrow) - 1e-3f;
@@ -205,11 +205,10 @@ VHMMT_CLONES void runWeights(
     const bool ok = (zi[t] >= 0.0f) & (zi[t] <= nz) & (fc[t] >= 0.0f) & (fc[t] <= ncol) & (fr[t] >= 0.0f) &
                     (fr[t] <= nrow) & (fr[t] >= r_lo) & (fr[t] < r_hi) & in_slab;
     const float okf = ok ? 1.0f : 0.0f;
-    const int c0 = ok ? int(fc[t]) : 0, r0 = ok ? int(fr[t]) : org;
+    const int c0 = ok ? int(fc[t]) : 0, r0 = ok ? int(fr[t]) : org;  // weight 0: zeros at the window's origin
     off[t] = 2 * ((r0 - org) * stride + c0);
     const float u = okf * (fc[t] - float(c0)), wt = okf * amp;  // bilinear weights inside the cell
     fr[t] = okf * (fr[t] - float(r0));
-    w[t] = wt;
     wl[t] = wt - u * wt;
     wr[t] = u * wt;
   }
@@ -243,21 +242,22 @@ inline v4f spread(float a, float b) { return v4f{a, a, b, b}; }
 // a batch of lattice cells: weights (vectorised), then a bilinear splat of each complex
 // amplitude onto the fine grid
 VHMMT_CLONES void splatBatch(const SplatRun& c, const SplatGrid& g, const SplatBatch& b) {
-  alignas(64) float fc[kRunMax], zi[kRunMax], y[kRunMax], fr[kRunMax], row[kRunMax], w[kRunMax];
+  alignas(64) float fc[kRunMax], zi[kRunMax], y[kRunMax], fr[kRunMax], row[kRunMax];
   alignas(64) float wl[kRunMax], wr[kRunMax];
   alignas(64) int gi[kRunMax], off[kRunMax];
   const int n = b.n;
   const size_t row_floats = 2 * size_t(g.stride);
   runPositions(c, g, b, fc, zi, y, gi);
   batchDepths(c, g, b, zi, fr, row);
-  runWeights(c.beam, g, n, zi, y, row, fc, fr, w, wl, wr, off);
+  runWeights(c.beam, g, n, zi, y, row, fc, fr, wl, wr, off);
   // cells 4 apart along a run land >= 4 columns apart: a read-modify-write seldom waits for the
-  // overlapping store of the cell just before it (store-to-load forwarding)
+  // overlapping store of the cell just before it (store-to-load forwarding). No branch on the
+  // weight: a cell outside the slab adds zeros (its branch mispredicted wherever slab and band
+  // edges cut the runs: -7 % transverse, -14 % oblique frame time)
   float* const grid = g.c;
   const float* const gauss = g.gauss;
   for (int t0 = 0; t0 < 4; ++t0)
     for (int t = t0; t < n; t += 4) {
-      if (w[t] == 0.0f) continue;  // outside the slab or the band
       const float v = fr[t];
       const v4f a = spread(wl[t], wr[t]) * pairTwice(gauss + gi[t]);
       addBlock(grid + off[t], row_floats, a * (1 - v), a * v);
