@@ -419,19 +419,19 @@ void walkLines(const LatticeLines& lines, const LineHashes& hash, const LineBox&
 VHMMT_CLONES void tissueRow(
     int W, float x0, float dx, float P0, float P1, float P2, float e0, float e1, float e2, float hx, float hy,
     float ztop, float zbot, float bg, float dl, float wall, float smin, float s_gel, float s_blood, float k_shadow,
-    const uint8_t* __restrict vcls, const float* __restrict cosang, float* __restrict rf, float* __restrict st) {
+    const float* __restrict vcls, const float* __restrict cosang, float* __restrict rf, float* __restrict st) {
   for (int j = 0; j < W; ++j) {
     const float xj = x0 + static_cast<float>(j) * dx;
     const float p0 = P0 + xj * e0, p1 = P1 + xj * e1, p2 = P2 + xj * e2;
     const float ins = (p0 <= hx && p0 >= -hx && p1 <= hy && p1 >= -hy && p2 <= ztop && p2 >= zbot) ? 1.0f : 0.0f;
-    const int vc = vcls[j];
+    const float vc = vcls[j];
     const float ca = cosang[j];
     const float rw = wall * (smin + (1.0f - smin) * ca);
-    const float r = bg + (vc == 2 ? dl : 0.0f) + (vc == 1 ? rw - bg : 0.0f);
+    const float r = bg + (vc == 2.0f ? dl : 0.0f) + (vc == 1.0f ? rw - bg : 0.0f);
     rf[j] = ins * r;
     const float g = (1.0f - ca) * (1.0f - ca);
     const float sw = s_gel * (1.0f - k_shadow * g);
-    st[j] = ins * (vc == 2 ? s_blood : (vc == 1 ? sw : s_gel));
+    st[j] = ins * (vc == 2.0f ? s_blood : (vc == 1.0f ? sw : s_gel));
   }
 }
 
@@ -668,6 +668,7 @@ UltrasoundSimulator::UltrasoundSimulator(const PhantomSpec& phantom, const Ultra
   step_.assign(static_cast<size_t>(W_) * H_, 0.0f);
   iq_.assign(2 * static_cast<size_t>(W_), 0.0f);
   pw_.assign(W_, 0.0f);
+  cls_row_.assign(W_, 0.0f);
   row_z0_.resize(H_);
   col_att_.resize(W_);
   col_cpl_.resize(W_);
@@ -995,10 +996,13 @@ void UltrasoundSimulator::reflectivityRows(const Eigen::Isometry3d& pTu) {
   for (int i = 0; i < H_; ++i) {
     const Eigen::Vector3d P = o + double(row_z0_[i]) * ez;
     const size_t r = static_cast<size_t>(i) * W_;
+    // the classes as floats: tissueRow then runs on one element width (with bytes GCC vectorised it
+    // 32 pixels at a time and spilled)
+    std::copy(&vcls_[r], &vcls_[r] + W_, cls_row_.begin());
     tissueRow(W_, float(-0.5 * cfg_.width_m + 0.5 * dx_), float(dx_), float(P.x()), float(P.y()), float(P.z()),
               float(ex.x()), float(ex.y()), float(ex.z()), hx, hy, float(cfg_.coupling_gel_m),
               float(-phantom_.size_m.z()), bg, float(phantom_.tissue.lumen_echo) - bg,
-              float(phantom_.tissue.wall_echo), float(cfg_.wall_specular_min), s_gel, s_blood, k_sh, &vcls_[r],
+              float(phantom_.tissue.wall_echo), float(cfg_.wall_specular_min), s_gel, s_blood, k_sh, cls_row_.data(),
               &cosang_[r], &refl_[r], &step_[r]);
   }
 }

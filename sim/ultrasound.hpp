@@ -239,6 +239,7 @@ class UltrasoundSimulator {
   std::vector<float> reflx_;                // one row of reflectivity per fine-grid float
   std::vector<float> cosang_;               // wall incidence |cos| per pixel
   std::vector<uint8_t> vcls_;               // vessel class: 0 none, 1 wall, 2 lumen
+  std::vector<float> cls_row_;              // one row of vcls_ as floats (reflectivityRows)
   std::vector<float> refl_;                 // reflectivity per pixel
   std::vector<float> step_;                 // per-pixel amplitude transmission (attenuation, shadow)
   std::vector<float> iq_;                   // one row of IQ, (re, im) interleaved
