@@ -397,7 +397,7 @@ void walkLines(const LatticeLines& lines, const LineHashes& hash, const LineBox&
     const Eigen::Vector3d Pa = lines.U0 + double(ia) * lines.Ua;
     for (int k0 = k_lo; k0 <= k_hi; k0 += kLineChunk) {
       const int n = std::min(kLineChunk, k_hi - k0 + 1);
-      lineRanges(lines, Pa, k0, n, i0, i1);
+      lineRanges(lines, Pa, k0, (n + 7) & ~7, i0, i1);  // whole vectors of 8 lines (the rest unused)
       for (int m = 0; m < n; ++m) {
         if (i0[m] > i1[m]) continue;
         const int ik = k0 + m;
