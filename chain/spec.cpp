@@ -182,9 +182,12 @@ void readSweep(const Config& sw, SweepSpec& x) {
   tc.thickness_m = c.getDouble("thickness_m", tc.thickness_m, 5e-3, 1.0);
   tc.max_indentation_m = c.getDouble("max_indentation_m", tc.max_indentation_m, 1e-4, 0.05);
   tc.surface_radius_m = c.getDouble("surface_radius_m", tc.surface_radius_m, 0.002, 0.1);
-  if (tc.max_indentation_m >= tc.thickness_m) c.fail("max_indentation_m", "must be below thickness_m");
+  // checked whether or not it is switched on (the ranges above leave only max_indentation_m able
+  // to fail: below thickness_m, and below L tanh(H/L) where the layer would fold over)
+  expert::TissueCompression on = tc;
+  on.enabled = true;
   try {
-    tc.validate();
+    on.validate();
   } catch (const std::invalid_argument& e) {
     c.fail("max_indentation_m", e.what());
   }

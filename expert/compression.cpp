@@ -5,7 +5,6 @@
 #include <stdexcept>
 #include <string>
 
-
 namespace vhmmt::expert {
 
 void TissueCompression::validate() const {
