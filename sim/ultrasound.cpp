@@ -856,24 +856,27 @@ void UltrasoundSimulator::mapRows(double delta_c) {
   {
     const double hb = phantom_.size_m.z(), lam = cfg_.strain_decay_m;
     const double sh = std::sinh(hb / lam);
-    double d = 0.5 * dz_ + delta_c;  // warm start, carried from row to row
+    double d = 0.5 * dz_ + delta_c;  // warm start: the previous row's root plus the tangent step
     for (int i = 0; i < H; ++i) {
       const double z = (i + 0.5) * dz_;
       double z0 = z;  // probe at or above the surface: no compression
       if (delta_c > 0.0) {
         // Newton on g(d) = d - delta + u(d) - z; g' = 1 + u'(d) > 0 since delta < lambda
+        double gp = 1.0;
         for (int it = 0; it < 6; ++it) {
           double u = 0.0, up = 0.0;
           if (d < hb) {
-            u = delta_c * std::sinh((hb - d) / lam) / sh;
-            up = -delta_c * std::cosh((hb - d) / lam) / (lam * sh);
+            const double e = std::exp((hb - d) / lam), ie = 1.0 / e;  // sinh and cosh from one exp
+            u = delta_c * (0.5 * (e - ie)) / sh;
+            up = -delta_c * (0.5 * (e + ie)) / (lam * sh);
           }
           const double g = d - delta_c + u - z;
-          d -= g / (1.0 + up);
+          gp = 1.0 + up;
+          d -= g / gp;
           if (std::abs(g) < 1e-10) break;
         }
         z0 = d - delta_c;
-        d += dz_;
+        d += dz_ / gp;
       }
       row_z0_[i] = static_cast<float>(z0);
     }
