@@ -25,10 +25,11 @@ Eigen::Isometry3d probeAt(double x, double y, double indentation_m, double yaw_r
 /// Model parts, switched off one at a time (state.range(2)) to give the cost of each.
 enum Off { kNone, kElevation, kFocalGain, kNoise, kReverb, kShadow, kOversample, kAllEffects };
 
-void run(benchmark::State& state, double yaw_rad, bool keep_envelope) {
+void run(benchmark::State& state, double yaw_rad, bool keep_envelope, double lattice_m = 0.0) {
   const PhantomSpec ph = PhantomSpec::load(std::string(VHMMT_SOURCE_DIR) + "/models/phantom/branched_vessel.yaml");
   UltrasoundConfig cfg;
-  const int off = state.range(2);
+  if (lattice_m > 0.0) cfg.lattice_spacing_m = lattice_m;
+  const int off = lattice_m > 0.0 ? kNone : int(state.range(2));
   if (off == kElevation || off == kAllEffects) cfg.elevation_profile = false;
   if (off == kFocalGain || off == kAllEffects) cfg.focal_gain = false;
   if (off == kNoise || off == kAllEffects) cfg.electronic_noise = false;
@@ -66,6 +67,9 @@ void BM_UltrasoundLongitudinal(benchmark::State& s) { run(s, 0.0, false); }
 /// study's traces) or halfway between the lattice axes (45 deg).
 void BM_UltrasoundOblique(benchmark::State& s) { run(s, double(s.range(2)) * M_PI / 180.0, false); }
 void BM_UltrasoundWithEnvelope(benchmark::State& s) { run(s, M_PI / 2, true); }
+/// Everything on with another scatterer lattice (third argument: its spacing in um; the default is
+/// 250): the frame's cost is the number of scatterers in the slab, ~ spacing^-3.
+void BM_UltrasoundLattice(benchmark::State& s) { run(s, M_PI / 2, false, 1e-6 * double(s.range(2))); }
 
 }  // namespace
 
@@ -86,5 +90,6 @@ BENCHMARK(BM_UltrasoundLongitudinal)->Args({256, 384, kNone})->Unit(benchmark::k
 // third argument: yaw of the lateral axis from the lattice's x axis (deg)
 BENCHMARK(BM_UltrasoundOblique)->Args({256, 384, 45})->Args({256, 384, 69})->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_UltrasoundWithEnvelope)->Args({256, 384, kNone})->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_UltrasoundLattice)->Args({256, 384, 200})->Args({256, 384, 300})->Unit(benchmark::kMicrosecond);
 
 BENCHMARK_MAIN();

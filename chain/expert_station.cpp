@@ -131,7 +131,7 @@ double ExpertStation::indentation(const Eigen::Isometry3d& sTu) const {
 void ExpertStation::updatePreview(utime_t now) {
   notePreviewPose(now);
   if (preview_time_ == now) return;
-  static const expert::ImageGeometry geom = expert::ImageGeometry::defaultProbe();
+  const expert::ImageGeometry& geom = m_.probe;
   cv::Mat1b img, mask;
   preview_cov_ = expert::reslice(*m_.volume, preview_sTu_, geom, img, mask, indentation(preview_sTu_));
   preview_.image = img;

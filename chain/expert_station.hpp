@@ -35,6 +35,8 @@ struct ExpertModels {
   std::shared_ptr<expert::PointCloudModel> pcm; ///< the patient model (octree)
   std::shared_ptr<expert::SweepVolume> volume;  ///< the pre-acquired sweep (live frames added)
   std::shared_ptr<const ctrl::Kinematics> kin;  ///< URDF model for the robot ghost
+  /// The probe's image geometry (the scenario's `ultrasound:` size and depth): the preview's.
+  expert::ImageGeometry probe = expert::ImageGeometry::defaultProbe();
 };
 
 /// A hook called with each console preview (for evaluation against the simulator; never seen by

@@ -31,6 +31,7 @@ FollowerStationConfig followerStationConfig(const Scenario& s, const Eigen::Isom
   fc.goal_freshness = freshness(s.teleop.link);
   fc.camera_width = s.output.camera_width;
   fc.camera_height = s.output.camera_height;
+  fc.ultrasound = s.ultrasound;
   fc.seed = s.seed;
   fc.sTr_published = sTr_calibrated;
   fc.hold_goal_hz = s.rates.goal_hz;
@@ -42,7 +43,7 @@ FollowerStation::FollowerStation(Follower& rig, comm::Transport& bus, const Cloc
     : rig_(rig), bus_(bus), clock_(clock), cfg_(cfg), hold_timer_(cfg.hold_goal_hz),
       period_us_(fromSeconds(rig.robot().config().control_period_s)), gv_(goalLimits(rig, cfg)) {
   const sim::World& w = rig_.world();
-  if (cfg_.streams.live_us_hz > 0) us_ = std::make_unique<sim::UltrasoundSimulator>(w.phantom());
+  if (cfg_.streams.live_us_hz > 0) us_ = std::make_unique<sim::UltrasoundSimulator>(w.phantom(), cfg_.ultrasound);
   if (cfg_.streams.rgb_hz > 0) {
     sim::RgbdCameraConfig cc;
     cc.width = cfg_.camera_width;
@@ -78,6 +79,12 @@ void FollowerStation::onGoal(const vhmmt_msgs::goal_pose_t& g, utime_t now) {
 }
 
 bool FollowerStation::step(utime_t now) {
+  if (!stepControl(now)) return false;
+  publishStreams(now + period_us_);  // the state measured at the end of the period
+  return true;
+}
+
+bool FollowerStation::stepControl(utime_t now) {
   // before the first goal, keep re-issuing the hold goal so that the watchdog stays quiet
   if (!has_goal_ && hold_timer_.due(now)) rig_.submitGoal(rig_.now(), hold_sTf_);
   bool ok;
@@ -90,7 +97,6 @@ bool FollowerStation::step(utime_t now) {
     return false;
   }
   accumulate();
-  streams_.tick(now + period_us_);  // the state measured at the end of the period
   return true;
 }
 

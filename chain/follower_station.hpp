@@ -29,6 +29,7 @@ struct FollowerStationConfig {
   FollowerStreams streams;
   comm::FreshnessLimits goal_freshness;  ///< from freshness(LinkSpec)
   int camera_width = 320, camera_height = 240;
+  sim::UltrasoundConfig ultrasound;  ///< the live B-mode model (Scenario::ultrasound)
   uint64_t seed = 1;
   double hold_goal_hz = 100.0;  ///< before the first goal: the hold goal is re-issued at this rate
   Eigen::Isometry3d sTr_published = Eigen::Isometry3d::Identity();  ///< RGB_FRAME.sTr as calibrated
@@ -46,6 +47,12 @@ class FollowerStation {
   /// over by the bus handler), then the streams due at the end of the period, stamped with the
   /// station clock (`now` + period). False if the robot stopped.
   bool step(utime_t now);
+  /// The two halves of step(), for a lockstep loop that advances the link's clock to the end of
+  /// the period before the streams leave (so they are sent when they are stamped, and arrive
+  /// exactly the link's delay later): the control period, then publishStreams(now + period()).
+  bool stepControl(utime_t now);
+  void publishStreams(utime_t t) { streams_.tick(t); }
+  utime_t period() const { return period_us_; }
   /// Holds the current flange pose until the first goal arrives (called before teleoperation).
   void holdCurrentPose();
   Follower& rig() { return rig_; }

@@ -55,7 +55,7 @@ class SweepRun {
  public:
   SweepRun(const Scenario& s, const Models& m, const std::string& out_dir)
       : s_(s), path_(sweepPath(s.teleop.sweep, &end_s_)), rig_(withPath(s, path_), m, markerRig(out_dir, "scene.xml")),
-        link_(chain::linkConfig(s.teleop.link), s.seed, clock_), us_(rig_.world().phantom()),
+        link_(chain::linkConfig(s.teleop.link), s.seed, clock_), us_(rig_.world().phantom(), s.ultrasound),
         iv_([&] {
           comm::InputValidator::Limits l;
           l.fresh = freshness(s.teleop.link);

@@ -155,12 +155,25 @@ std::string exeIdentity() {
   return o.str();
 }
 
+// the B-mode model settings a scenario can change (chain/spec.cpp, readUltrasound): every phase
+// that images depends on them
+std::string ultrasoundInputs(const sim::UltrasoundConfig& u) {
+  std::ostringstream o;
+  o.precision(17);
+  o << "us " << u.lateral_px << " " << u.axial_px << " " << u.depth_m << " " << u.center_frequency_hz << " "
+    << u.gain_db << " " << u.dynamic_range_db << " " << u.tgc_compensation << " " << u.electronic_noise << " "
+    << u.noise_floor_db << " " << u.elevation_profile << " " << u.focal_gain << " " << u.reverberation << " "
+    << u.edge_shadow << " " << u.lattice_spacing_m << " " << u.speckle_seed << " tgc";
+  for (double v : u.tgc_slider_db) o << " " << v;
+  return o.str();
+}
+
 }  // namespace
 
 std::string phaseKey(const std::string& phase, const Scenario& s, const std::string& inputs) {
   std::ostringstream o;
   o << phase << "|" << exeIdentity() << "|" << fileText(s.urdf_path) << "|" << fileText(s.phantom_path) << "|"
-    << s.contact_stiffness_n_per_m << "|" << s.seed << "|" << inputs;
+    << s.contact_stiffness_n_per_m << "|" << s.seed << "|" << ultrasoundInputs(s.ultrasound) << "|" << inputs;
   char hex[17];
   std::snprintf(hex, sizeof(hex), "%016llx", static_cast<unsigned long long>(fnv1a(o.str())));
   return phase + "-" + hex;

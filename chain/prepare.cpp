@@ -63,6 +63,9 @@ PreparedChain prepareChain(const Scenario& s, const std::string& out_dir, const 
   // compounded after the patient model: its surface sets each frame's indentation
   if (!vol.volume) vol = compoundSweepVolume(setup, p.sweep, p.expert.pcm.get(), vol_key, cache);
   p.expert.volume = vol.volume;
+  const sim::UltrasoundConfig& u = s.ultrasound;
+  p.expert.probe = expert::ImageGeometry::centred(u.lateral_px, u.axial_px, u.width_m / u.lateral_px,
+                                                  u.depth_m / u.axial_px);
   lap("sweep_volume");
   return p;
 }

@@ -76,7 +76,7 @@ RunSummary runFollowerRealtime(const Scenario& s, const std::string& out_dir, co
   sum.interrupted = o.control.stopRequested();
   sum.follower = station.figures();
   sum.link.delay_e2f_mean_s = station.goalAge().mean();
-  sum.link.delay_e2f_max_s = station.goalAge().max;
+  sum.link.delay_e2f_max_s = station.goalAge().max();
   sum.link.e2f_delivered = station.goalAge().n;
   sum.tele.phases_cached = {{"calibration", p.calib.cached}, {"sweep", p.sweep.cached}};
   sum.tele.phase_wall_s = p.wall_s;
@@ -135,7 +135,7 @@ RunSummary runExpertRealtime(const Scenario& s, const std::string& out_dir, cons
   sum.tele.phase_wall_s = p.wall_s;
   sum.tele.phase_wall_s["overruns"] = static_cast<double>(overruns);
   sum.link.delay_f2e_mean_s = station.stateAge().mean();
-  sum.link.delay_f2e_max_s = station.stateAge().max;
+  sum.link.delay_f2e_max_s = station.stateAge().max();
   sum.link.f2e_delivered = station.stateAge().n;
   sum.link.stale_inputs = ef.inputs_rejected;
   sum.task = op->summary();

@@ -43,7 +43,7 @@ ScriptedSinks::ScriptedSinks(const Scenario& s, const std::string& out_dir, cons
           "force_n,force_t,indentation_m,coupled\n";
   }
   if (o.lcm_log) log_ = std::make_unique<LogSink>((fs::path(out_dir) / "run.lcm").string());
-  if (t_us_.hz() > 0 || t_video_.hz() > 0) us_ = std::make_unique<sim::UltrasoundSimulator>(world.phantom());
+  if (t_us_.hz() > 0 || t_video_.hz() > 0) us_ = std::make_unique<sim::UltrasoundSimulator>(world.phantom(), s.ultrasound);
   sim::RgbdCameraConfig cc;
   cc.width = o.camera_width;
   cc.height = o.camera_height;

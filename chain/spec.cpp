@@ -295,6 +295,31 @@ void readOutput(const Config& o, OutputSpec& x) {
   x.preview_eval_hz = o.getDouble("preview_eval_hz", x.preview_eval_hz, 0.0, 1000.0);
 }
 
+// the B-mode model's user settings (the rest of sim::UltrasoundConfig stays at its defaults)
+void readUltrasound(const Config& u, sim::UltrasoundConfig& x) {
+  x.lateral_px = static_cast<int>(u.getInt("lateral_px", x.lateral_px, 16, 2048));
+  x.axial_px = static_cast<int>(u.getInt("axial_px", x.axial_px, 16, 4096));
+  x.depth_m = u.getDouble("depth_m", x.depth_m, 0.005, 0.3);
+  x.center_frequency_hz = u.getDouble("center_frequency_hz", x.center_frequency_hz, 1e6, 30e6);
+  x.gain_db = u.getDouble("gain_db", x.gain_db, -80.0, 40.0);
+  x.dynamic_range_db = u.getDouble("dynamic_range_db", x.dynamic_range_db, 10.0, 120.0);
+  x.tgc_compensation = u.getDouble("tgc_compensation", x.tgc_compensation, 0.0, 2.0);
+  if (u.has("tgc_slider_db")) {
+    x.tgc_slider_db.clear();
+    for (const Config& e : u.child("tgc_slider_db").elements()) x.tgc_slider_db.push_back(e.asDouble());
+    for (double v : x.tgc_slider_db)
+      if (!(std::abs(v) <= 60.0)) u.fail("tgc_slider_db", "each slider must be within +-60 dB (got " + std::to_string(v) + ")");
+  }
+  x.electronic_noise = u.getBool("electronic_noise", x.electronic_noise);
+  x.noise_floor_db = u.getDouble("noise_floor_db", x.noise_floor_db, -200.0, 0.0);
+  x.elevation_profile = u.getBool("elevation_profile", x.elevation_profile);
+  x.focal_gain = u.getBool("focal_gain", x.focal_gain);
+  x.reverberation = u.getBool("reverberation", x.reverberation);
+  x.edge_shadow = u.getBool("edge_shadow", x.edge_shadow);
+  x.lattice_spacing_m = u.getDouble("lattice_spacing_m", x.lattice_spacing_m, 1e-4, 1e-3);
+  x.speckle_seed = static_cast<uint32_t>(u.getInt("speckle_seed", x.speckle_seed, 0, UINT32_MAX));
+}
+
 Scenario read(const Config& c, const std::string& source) {
   Scenario s;
   s.source = source;
@@ -318,6 +343,7 @@ Scenario read(const Config& c, const std::string& source) {
   if (s.waypoints.empty() && need_waypoints) g.fail("waypoints", "needs at least one waypoint");
   readTeleop(c, s);
   readOutput(c.child("output"), s.output);
+  readUltrasound(c.child("ultrasound"), s.ultrasound);
   c.finish();
   return s;
 }

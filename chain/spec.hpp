@@ -17,6 +17,7 @@
 #include "controllers/cartesian_impedance.hpp"
 #include "controllers/joint_impedance.hpp"
 #include "expert/compression.hpp"
+#include "sim/ultrasound.hpp"
 
 namespace vhmmt::chain {
 
@@ -175,6 +176,9 @@ struct Scenario {
   double max_press_depth_m = 0.03;    ///< the force loop moves the goal at most this far below the path
   TeleopSpec teleop;
   OutputSpec output;
+  /// The B-mode model of every ultrasound image of the run (sweep, live, lockstep frames, the
+  /// evaluation truth): the `ultrasound:` keys over sim::UltrasoundConfig's defaults.
+  sim::UltrasoundConfig ultrasound;
 
   /// The controller configurations as the follower builds them: safety, seed, period, OTG
   /// scale and friction-model error applied.

@@ -1,5 +1,6 @@
 #include "chain/summary.hpp"
 
+#include <cmath>
 #include <filesystem>
 
 #include "chain/output.hpp"
@@ -23,17 +24,23 @@ nlohmann::json safetyJson(const ctrl::SafetyCounters& sc) {
           {"rejected_ik_branch", sc.rejected_ik_branch}};
 }
 
-void putFollower(nlohmann::json& j, const FollowerFigures& f) {
+// a figure, or null where it was not measured (NaN)
+nlohmann::json orNull(double v) { return std::isnan(v) ? nlohmann::json(nullptr) : nlohmann::json(v); }
+
+// tracking of the scripted waypoints: measured by a lockstep waypoint run only (a teleop run
+// tracks the commanded pose instead: command_tracking_rms_m), null otherwise
+void putFollower(nlohmann::json& j, const FollowerFigures& f, bool waypoint_run) {
   j["max_contact_force_n"] = f.max_contact_force_n;
   j["max_normal_force_n"] = f.max_normal_force_n;
   j["mean_press_force_n"] = f.mean_press_force_n;
   j["max_indentation_m"] = f.max_indentation_m;
-  j["tracking_rms_m"] = f.tracking_rms_m;
-  j["tracking_rms_free_m"] = f.tracking_rms_free_m;
-  j["tracking_max_m"] = f.tracking_max_m;
-  j["final_error_m"] = f.final_error_m;
-  j["tracking_rms_tangential_m"] = f.tracking_rms_tangential_m;
-  j["final_drift_m"] = f.final_drift_m;
+  auto w = [&](double v) { return waypoint_run ? nlohmann::json(v) : nlohmann::json(nullptr); };
+  j["tracking_rms_m"] = w(f.tracking_rms_m);
+  j["tracking_rms_free_m"] = w(f.tracking_rms_free_m);
+  j["tracking_max_m"] = w(f.tracking_max_m);
+  j["final_error_m"] = w(f.final_error_m);
+  j["tracking_rms_tangential_m"] = w(f.tracking_rms_tangential_m);
+  j["final_drift_m"] = w(f.final_drift_m);
   j["ik_failures"] = f.safety.rejected_ik;
   j["torque_clipped_cycles"] = f.torque_clipped_cycles;
   j["control_cycles"] = f.control_cycles;
@@ -84,13 +91,13 @@ void putTeleop(nlohmann::json& j, const TeleopFigures& t, const LinkFigures& l) 
                          {"thickness_m", c.thickness_m},
                          {"max_indentation_m", c.max_indentation_m},
                          {"surface_radius_m", c.surface_radius_m}}}};
-  j["link"] = {{"delay_e2f_mean_s", l.delay_e2f_mean_s}, {"delay_f2e_mean_s", l.delay_f2e_mean_s},
-               {"delay_e2f_max_s", l.delay_e2f_max_s}, {"delay_f2e_max_s", l.delay_f2e_max_s},
+  j["link"] = {{"delay_e2f_mean_s", orNull(l.delay_e2f_mean_s)}, {"delay_f2e_mean_s", orNull(l.delay_f2e_mean_s)},
+               {"delay_e2f_max_s", orNull(l.delay_e2f_max_s)}, {"delay_f2e_max_s", orNull(l.delay_f2e_max_s)},
                {"e2f_sent", l.e2f_sent}, {"e2f_delivered", l.e2f_delivered},
                {"f2e_sent", l.f2e_sent}, {"f2e_delivered", l.f2e_delivered},
                {"stale_inputs", l.stale_inputs}};
-  j["measured_delay_e2f_s"] = l.delay_e2f_mean_s;
-  j["measured_delay_f2e_s"] = l.delay_f2e_mean_s;
+  j["measured_delay_e2f_s"] = orNull(l.delay_e2f_mean_s);
+  j["measured_delay_f2e_s"] = orNull(l.delay_f2e_mean_s);
 }
 
 }  // namespace
@@ -104,9 +111,9 @@ nlohmann::json toJson(const RunSummary& s) {
   j["sim_duration_s"] = s.sim_duration_s;
   j["wall_time_s"] = s.wall_time_s;
   j["realtime_factor"] = s.realtime_factor;
-  putFollower(j, s.follower);
+  putFollower(j, s.follower, !s.teleop);
   if (s.teleop) putTeleop(j, s.tele, s.link);
-  j["task"] = s.task;
+  j["task"] = s.task.empty() ? nlohmann::json(nullptr) : s.task;  // null: no operator model ran
   j["lcm_log"] = s.lcm_log;
   j["lcm_log_events"] = s.lcm_log_events;
   j["interrupted"] = s.interrupted;

@@ -6,6 +6,7 @@
 #include <nlohmann/json.hpp>
 
 #include <algorithm>
+#include <limits>
 #include <cstdint>
 #include <map>
 #include <string>
@@ -47,22 +48,24 @@ struct FollowerFigures {
   std::vector<RecoveredReflex> recovered_reflexes;  ///< each reflex recovered from, in order
 };
 
-/// Age of received messages (receiver clock - message time stamp), seconds.
+/// Age of received messages (receiver clock - message time stamp), seconds. NaN (summary.json:
+/// null) while nothing was received: no measurement is not a zero delay.
 struct AgeStats {
-  double sum = 0.0, max = 0.0;
+  double sum = 0.0, max_s = 0.0;
   uint64_t n = 0;
   void add(double age_s) {
     sum += age_s;
-    max = n ? std::max(max, age_s) : age_s;
+    max_s = n ? std::max(max_s, age_s) : age_s;
     ++n;
   }
-  double mean() const { return n ? sum / n : 0.0; }
+  double mean() const { return n ? sum / n : std::numeric_limits<double>::quiet_NaN(); }
+  double max() const { return n ? max_s : std::numeric_limits<double>::quiet_NaN(); }
 };
 
-/// The link as the receivers measured it (from message time stamps).
+/// The link as the receivers measured it (from message time stamps; NaN: nothing received).
 struct LinkFigures {
-  double delay_e2f_mean_s = 0.0, delay_f2e_mean_s = 0.0;
-  double delay_e2f_max_s = 0.0, delay_f2e_max_s = 0.0;
+  double delay_e2f_mean_s = std::numeric_limits<double>::quiet_NaN(), delay_f2e_mean_s = delay_e2f_mean_s;
+  double delay_e2f_max_s = delay_e2f_mean_s, delay_f2e_max_s = delay_e2f_mean_s;
   uint64_t e2f_sent = 0, e2f_delivered = 0, f2e_sent = 0, f2e_delivered = 0;
   uint64_t stale_inputs = 0;  ///< follower messages the expert rejected (stale/corrupt)
 };

@@ -159,7 +159,7 @@ void TeleopRun::buildExpert() {
   if (s_.output.video || s_.output.frames)
     rec_ = std::make_unique<expert::ConsoleRecorder>(consoleRecorderConfig(s_, out_));
   expert_ = std::make_unique<ExpertStation>(T, p_.expert, link_->expert(), clock_, *device_, *op_, rec_.get());
-  eval_us_ = std::make_unique<sim::UltrasoundSimulator>(p_.rig->world().phantom());
+  eval_us_ = std::make_unique<sim::UltrasoundSimulator>(p_.rig->world().phantom(), s_.ultrasound);
   eval_.world = &p_.rig->world();
   eval_.us = eval_us_.get();
   eval_.timer = RateTimer(s_.output.preview_eval_hz);
@@ -205,7 +205,11 @@ bool TeleopRun::tick(utime_t now) {
   clock_.set(now);
   expert_->tick(now);
   link_->pump();
-  if (!follower_->step(now)) return false;
+  if (!follower_->stepControl(now)) return false;
+  // the streams measured at the end of the period leave then: they arrive one link delay later
+  const utime_t end = now + follower_->period();
+  clock_.set(end);
+  follower_->publishStreams(end);
   link_->pump();
   if (track_timer_.due(p_.rig->now()) && expert_->fsm().state() == expert::TeleopState::Teleoperation)
     track_.sample(p_.rig->now(), p_.rig->robot().lastState().sTf());
@@ -288,9 +292,9 @@ void TeleopRun::finish(RunSummary& sum) {
   const auto &e2f = link_->statsE2F(), &f2e = link_->statsF2E();
   // as the receivers measured them from the message time stamps
   l.delay_e2f_mean_s = follower_->goalAge().mean();
-  l.delay_e2f_max_s = follower_->goalAge().max;
+  l.delay_e2f_max_s = follower_->goalAge().max();
   l.delay_f2e_mean_s = expert_->stateAge().mean();
-  l.delay_f2e_max_s = expert_->stateAge().max;
+  l.delay_f2e_max_s = expert_->stateAge().max();
   l.e2f_sent = e2f.received;
   l.e2f_delivered = e2f.delivered;
   l.f2e_sent = f2e.received;

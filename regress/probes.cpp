@@ -118,7 +118,7 @@ std::optional<cv::RotatedRect> fitLumen(const cv::Mat& img, cv::Point2f seed_px,
 
 nlohmann::json eccentricityForce(const chain::Scenario& s) {
   const sim::PhantomSpec ph = phantomOf(s);
-  sim::UltrasoundSimulator us(ph);
+  sim::UltrasoundSimulator us(ph, s.ultrasound);
   const auto& large = ph.vessels.at(0);
   const double k = ph.contact.stiffness_n_per_m;
   nlohmann::json forces = nlohmann::json::array(), ecc = forces, minor = forces;

@@ -137,6 +137,7 @@ class RunView {
     }
     for (auto& f : frames) f.indentation_m = indentation(f.sTu);
     vol_.emplace(expert::SweepVolume::fromSweep(frames, vol_spacing_m_, vol_margin_m_, vol_cfg_, vol_spacing_z_m_));
+    probe_ = tl_.sweep.front().geometry();  // the probe that took the sweep: the preview's geometry
   }
 
   double indentation(const Eigen::Isometry3d& sTu) const {
@@ -203,6 +204,7 @@ class RunView {
   Eigen::Isometry3d fTu_ = Eigen::Isometry3d::Identity();
   std::vector<std::pair<utime_t, std::string>> steps_;  ///< (time, task step) from the trace
   cv::Mat1b preview_, mask_;
+  expert::ImageGeometry probe_ = expert::ImageGeometry::defaultProbe();
   cv::Mat out_;
   ctrl::Kinematics kin_ = ctrl::Kinematics::fromUrdf(std::string(VHMMT_SOURCE_DIR) + "/models/panda/panda_probe.urdf");
 };
@@ -225,8 +227,9 @@ void RunView::integrateLive(utime_t before) {
   }
 }
 
-// The station's console at tick t sees follower messages delivered before t (the link delivers
-// after the station's tick: log time < t) and its own goal of tick t (log time <= t).
+// The station's console at tick t sees follower messages delivered up to t (the streams leave at
+// the end of the follower's period and are delivered before the station's next tick: log time
+// <= t) and its own goal of tick t (log time <= t).
 expert::ConsoleInput RunView::consoleInput(utime_t t, const Status& st) {
   expert::ConsoleInput ci;
   ci.mode = src_.mode == "mmt" ? expert::ConsoleMode::kMMT : expert::ConsoleMode::kVHMMT;
@@ -235,26 +238,26 @@ expert::ConsoleInput RunView::consoleInput(utime_t t, const Status& st) {
   ci.state = st.state;
   ci.note = src_.label + (st.step.empty() ? "" : ": " + st.step) + " (replayed from " +
             fs::path(src_.log_path).filename().string() + ")";
-  const StateSample* s = tl_.stateSeen(t - 1);
+  const StateSample* s = tl_.stateSeen(t);
   ci.measured_force_n = s ? s->force_n : -1.0;
   const GoalSample* g = tl_.goalSeen(t);
   ci.force_n = g ? g->force_n : 0.0;
-  if (const ImageSample* u = tl_.imageSeen(tl_.us, t - 1)) {
+  if (const ImageSample* u = tl_.imageSeen(tl_.us, t)) {
     ci.live_us = &u->image;
     ci.live_us_age_s = toSeconds(t - u->t);
     ci.us_spacing_lateral_m = u->spacing_lateral_m;
   }
-  if (const ImageSample* r = tl_.imageSeen(tl_.rgb, t - 1)) ci.rgb = &r->image;
+  if (const ImageSample* r = tl_.imageSeen(tl_.rgb, t)) ci.rgb = &r->image;
   if (!tl_.cloud.empty()) ci.points_s = &tl_.cloud;
   if (vol_) {
-    integrateLive(t);
+    integrateLive(t + 1);  // the frames delivered up to t
     ci.sweep_box = &vol_->grid();
   }
   if (g) {
     ci.has_probe = true;
     ci.probe_sTu = g->sTf * fTu_;
     if (vol_) {
-      ci.preview_coverage = expert::reslice(*vol_, ci.probe_sTu, expert::ImageGeometry::defaultProbe(), preview_, mask_,
+      ci.preview_coverage = expert::reslice(*vol_, ci.probe_sTu, probe_, preview_, mask_,
                                             indentation(ci.probe_sTu));
       ci.preview = &preview_;
       ci.preview_mask = &mask_;

@@ -8,6 +8,7 @@
 #include <regex>
 #include <sstream>
 
+#include "chain/phases.hpp"
 #include "chain/spec.hpp"
 #include "comm/config.hpp"
 
@@ -100,6 +101,20 @@ std::map<std::string, std::string> structDefaults() {
       {"teleop.console_png_every", num(t.expert.console_png_every)},
       {"teleop.align_time_s", num(t.expert.align_time_s)}, {"teleop.press_depth_m", num(t.expert.press_depth_m)},
       {"operator.type", "`" + t.operator_type + "`"},
+      {"ultrasound.depth_m", num(d.ultrasound.depth_m)},
+      {"ultrasound.center_frequency_hz", num(d.ultrasound.center_frequency_hz)},
+      {"ultrasound.gain_db", num(d.ultrasound.gain_db)},
+      {"ultrasound.dynamic_range_db", num(d.ultrasound.dynamic_range_db)},
+      {"ultrasound.tgc_compensation", num(d.ultrasound.tgc_compensation)},
+      {"ultrasound.tgc_slider_db", d.ultrasound.tgc_slider_db.empty() ? "none" : "?"},
+      {"ultrasound.electronic_noise", d.ultrasound.electronic_noise ? "true" : "false"},
+      {"ultrasound.noise_floor_db", num(d.ultrasound.noise_floor_db)},
+      {"ultrasound.elevation_profile", d.ultrasound.elevation_profile ? "true" : "false"},
+      {"ultrasound.focal_gain", d.ultrasound.focal_gain ? "true" : "false"},
+      {"ultrasound.reverberation", d.ultrasound.reverberation ? "true" : "false"},
+      {"ultrasound.edge_shadow", d.ultrasound.edge_shadow ? "true" : "false"},
+      {"ultrasound.lattice_spacing_m", num(d.ultrasound.lattice_spacing_m)},
+      {"ultrasound.speckle_seed", std::to_string(d.ultrasound.speckle_seed)},
   };
 }
 
@@ -252,4 +267,40 @@ TEST(Spec, LinkFaultsReachTheDelayLines) {
   EXPECT_EQ(lc.f2e.outage_max_s, 3.0);
   EXPECT_EQ(lc.e2f.spike_rate_hz, 0.5);
   EXPECT_EQ(lc.f2e.spike_delay_us, 300000);
+}
+
+TEST(Spec, TheUltrasoundModelIsReadAndEveryPhaseThatImagesDependsOnIt) {
+  const chain::Scenario d = chain::parseScenario(kMinimal, "d.yaml");
+  const chain::Scenario s = chain::parseScenario(
+      std::string(kMinimal) +
+          "ultrasound: {lateral_px: 128, axial_px: 192, depth_m: 0.04, reverberation: false, tgc_slider_db: [0, 6, 12],"
+          " lattice_spacing_m: 0.0003, speckle_seed: 7}\n",
+      "us.yaml");
+  EXPECT_EQ(s.ultrasound.lateral_px, 128);
+  EXPECT_EQ(s.ultrasound.axial_px, 192);
+  EXPECT_DOUBLE_EQ(s.ultrasound.depth_m, 0.04);
+  EXPECT_FALSE(s.ultrasound.reverberation);
+  EXPECT_TRUE(s.ultrasound.edge_shadow);  // untouched keys keep the model's defaults
+  EXPECT_EQ(s.ultrasound.tgc_slider_db, (std::vector<double>{0, 6, 12}));
+  EXPECT_DOUBLE_EQ(s.ultrasound.lattice_spacing_m, 3e-4);
+  EXPECT_EQ(s.ultrasound.speckle_seed, 7u);
+  EXPECT_EQ(d.ultrasound.lateral_px, sim::UltrasoundConfig{}.lateral_px);
+  // each setting changes the phases' cache keys (a cached sweep of another probe is never reused)
+  for (const char* one : {"lateral_px: 128", "depth_m: 0.04", "gain_db: -10", "tgc_slider_db: [3]",
+                          "electronic_noise: false", "elevation_profile: false", "lattice_spacing_m: 0.0003",
+                          "speckle_seed: 7", "center_frequency_hz: 7e6"}) {
+    const chain::Scenario v = chain::parseScenario(std::string(kMinimal) + "ultrasound: {" + one + "}\n", "v.yaml");
+    EXPECT_NE(chain::phaseKey("sweep", v, ""), chain::phaseKey("sweep", d, "")) << one;
+  }
+  for (const char* bad : {"lateral_px: 4", "depth_m: -0.01", "tgc_slider_db: [0, 90]", "lattice_spacing_m: 0.00001",
+                          "reverb: false"}) {
+    try {
+      chain::parseScenario(std::string(kMinimal) + "ultrasound: {" + bad + "}\n", "bad_us.yaml");
+      ADD_FAILURE() << "accepted " << bad;
+    } catch (const ConfigError& e) {
+      const std::string key = std::string(bad).substr(0, std::string(bad).find(':'));
+      EXPECT_NE(std::string(e.what()).find(key), std::string::npos) << e.what();
+      EXPECT_NE(std::string(e.what()).find("bad_us.yaml"), std::string::npos) << e.what();
+    }
+  }
 }

@@ -29,7 +29,9 @@ TEST(TeleopDemo, DelayedChainWorksEndToEndAndTheCacheChangesNothing) {
   EXPECT_GT(r.tele.sweep_frames, 50u);
   // measured by the receivers from message time stamps
   EXPECT_NEAR(r.link.delay_e2f_mean_s, 0.5, 1e-6);
-  EXPECT_NEAR(r.link.delay_f2e_mean_s, 0.5, 1.1e-3);  // states stamped at the end of the period
+  // states stamped at the end of their period leave then: they too arrive exactly the delay later
+  EXPECT_NEAR(r.link.delay_f2e_mean_s, 0.5, 1e-6);
+  EXPECT_NEAR(r.link.delay_f2e_max_s, 0.5, 1e-6);
   EXPECT_GT(r.tele.goals_sent, 1000u);
   EXPECT_TRUE(r.follower.goal_rejections.empty());
   EXPECT_EQ(r.follower.safety.rejected_jump + r.follower.safety.rejected_ik, 0u);

@@ -1,0 +1,46 @@
+// summary.json states what was measured: a figure nobody measured is null, never a zero that a
+// study would average as a result.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "chain/summary.hpp"
+
+using namespace vhmmt;
+
+TEST(Summary, ALinkThatDeliveredNothingHasNoMeasuredDelay) {
+  chain::AgeStats none;
+  EXPECT_TRUE(std::isnan(none.mean()));
+  EXPECT_TRUE(std::isnan(none.max()));
+  chain::RunSummary s;
+  s.teleop = true;
+  s.link.delay_e2f_mean_s = none.mean();
+  s.link.delay_e2f_max_s = none.max();
+  chain::AgeStats some;
+  some.add(0.5);
+  some.add(0.7);
+  s.link.delay_f2e_mean_s = some.mean();
+  s.link.delay_f2e_max_s = some.max();
+  const nlohmann::json j = chain::toJson(s);
+  EXPECT_TRUE(j["measured_delay_e2f_s"].is_null()) << j["measured_delay_e2f_s"];
+  EXPECT_TRUE(j["link"]["delay_e2f_max_s"].is_null());
+  EXPECT_DOUBLE_EQ(j["measured_delay_f2e_s"].get<double>(), 0.6);
+  EXPECT_DOUBLE_EQ(j["link"]["delay_f2e_max_s"].get<double>(), 0.7);
+}
+
+TEST(Summary, WaypointTrackingIsNullInATeleopRunAndTheScriptedOperatorHasNoTask) {
+  chain::RunSummary s;
+  s.follower.tracking_rms_m = 0.002;
+  s.follower.final_drift_m = 0.001;
+  const nlohmann::json lockstep = chain::toJson(s);
+  EXPECT_DOUBLE_EQ(lockstep["tracking_rms_m"].get<double>(), 0.002);
+  EXPECT_DOUBLE_EQ(lockstep["final_drift_m"].get<double>(), 0.001);
+  s.teleop = true;
+  s.task = nlohmann::json::object();  // a scripted operator reports nothing
+  const nlohmann::json teleop = chain::toJson(s);
+  for (const char* k : {"tracking_rms_m", "tracking_rms_free_m", "tracking_max_m", "final_error_m",
+                        "tracking_rms_tangential_m", "final_drift_m"})
+    EXPECT_TRUE(teleop[k].is_null()) << k << " = " << teleop[k];
+  EXPECT_TRUE(teleop["task"].is_null()) << teleop["task"];
+  EXPECT_TRUE(teleop["command_tracking_rms_m"].is_number());
+}
