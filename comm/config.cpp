@@ -96,7 +96,7 @@ Config Config::fromYaml(YAML::Node root, const std::string& name) {
 }
 
 std::string Config::keyPath(const std::string& key) const {
-  return path_.empty() ? key : path_ + "." + key;
+  return path_.empty() ? key : key.empty() ? path_ : path_ + "." + key;
 }
 
 void Config::fail(const std::string& key, const std::string& problem) const {
@@ -320,7 +320,7 @@ void Config::finish() const {
   if (node_.IsMap()) {
     for (const auto& kv : node_) {
       const std::string k = kv.first.IsScalar() ? kv.first.Scalar() : show(kv.first);
-      if (!used_->keys.count(k)) fail(k, "unknown key (misspelt? see the scenario schema in scenarios/README.md)");
+      if (!used_->keys.count(k)) fail(k, "unknown key (misspelt? the keys: scenarios/README.md for a scenario, the commented models/phantom/branched_vessel.yaml for a phantom)");
     }
   }
   for (const auto& c : used_->children) c.finish();

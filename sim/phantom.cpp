@@ -57,6 +57,8 @@ PhantomSpec PhantomSpec::fromConfig(const Config& c) {
       for (const Config& e : pt.elements()) xyzv.push_back(e.asDouble());
       const Eigen::Vector3d p(xyzv[0], xyzv[1], xyzv[2]);
       if (!s.inside(p)) pt.fail("", "centreline point lies outside the block");
+      if (!vs_.centerline.empty() && (p - vs_.centerline.back()).norm() < 1e-4)
+        pt.fail("", "centreline point within 0.1 mm of the one before it (a segment needs a length)");
       vs_.centerline.push_back(p);
     }
     if (vs_.centerline.size() < 2) v.fail("centerline", "needs at least 2 points");

@@ -1,5 +1,6 @@
 #include "sim/world.hpp"
 
+#include <atomic>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -37,18 +38,7 @@ World::World(const WorldConfig& cfg) : cfg_(cfg) {
   phantom_ = cfg.phantom ? *cfg.phantom : PhantomSpec::load(cfg.phantom_path);
   if (cfg.override_contact) phantom_.contact = cfg.contact;
 
-  const std::string xml = buildSceneMjcf(cfg_, phantom_);
-  mjcf_path_ = cfg.mjcf_out_path;
-  if (mjcf_path_.empty())
-    mjcf_path_ = (fs::temp_directory_path() / ("vhmmt_scene_" + std::to_string(::getpid()) + ".xml")).string();
-  {
-    std::ofstream f(mjcf_path_);
-    if (!f) throw std::runtime_error("cannot write the scene MJCF to '" + mjcf_path_ + "'");
-    f << xml;
-  }
-  char err[1024] = "";
-  m_ = mj_loadXML(mjcf_path_.c_str(), nullptr, err, sizeof(err));
-  if (!m_) throw std::runtime_error("MuJoCo could not load the scene generated from '" + cfg.urdf_path + "' (" + mjcf_path_ + "): " + err);
+  loadScene(buildSceneMjcf(cfg_, phantom_));
   d_ = mj_makeData(m_);
 
   for (int i = 0; i < 7; ++i) {
@@ -75,6 +65,34 @@ World::World(const WorldConfig& cfg) : cfg_(cfg) {
   setJointState(q0, dq0);
   probeBody_T_u_ = bodyPose("probe_link").inverse() * bodyPose("us_probe");
   computeContact();
+}
+
+// writes the scene MJCF (files in the scene's folder referenced relative to it; atomically: a temporary file renamed; without mjcf_out_path a temporary
+// file removed once MuJoCo has read it) and loads it
+void World::loadScene(std::string xml) {
+  const bool keep = !cfg_.mjcf_out_path.empty();
+  if (keep) {  // files beside the scene (calibration markers) by relative path: the folder can move
+    const std::string dir = fs::absolute(fs::path(cfg_.mjcf_out_path)).parent_path().string() + "/";
+    const std::string from = "file=\"" + dir;
+    for (size_t at = xml.find(from); at != std::string::npos; at = xml.find(from, at)) xml.replace(at, from.size(), "file=\"");
+  }
+  static std::atomic<uint64_t> serial{0};
+  const std::string tag = std::to_string(::getpid()) + "_" + std::to_string(serial++);
+  const std::string tmp = keep ? cfg_.mjcf_out_path + ".part" + tag
+                               : (fs::temp_directory_path() / ("vhmmt_scene_" + tag + ".xml")).string();
+  {
+    std::ofstream f(tmp);
+    if (!(f << xml) || !f.flush()) throw std::runtime_error("cannot write the scene MJCF to '" + tmp + "'");
+  }
+  mjcf_path_ = keep ? cfg_.mjcf_out_path : tmp;
+  if (keep) fs::rename(tmp, mjcf_path_);
+  char err[1024] = "";
+  m_ = mj_loadXML(mjcf_path_.c_str(), nullptr, err, sizeof(err));
+  if (!keep) fs::remove(tmp);
+  if (!m_)
+    throw std::runtime_error("MuJoCo could not load the scene generated from the robot '" + cfg_.urdf_path +
+                             "' and the phantom '" + (cfg_.phantom ? std::string("(given)") : cfg_.phantom_path) +
+                             "' (" + mjcf_path_ + "): " + err);
 }
 
 World::~World() {

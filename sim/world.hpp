@@ -102,6 +102,8 @@ class World {
   const mjData* data() const { return d_; }
   const WorldConfig& config() const { return cfg_; }
   const PhantomSpec& phantom() const { return phantom_; }
+  /// The scene MJCF as written (WorldConfig::mjcf_out_path; without one a temporary file, removed
+  /// once loaded).
   const std::string& mjcfPath() const { return mjcf_path_; }
 
   double timeS() const { return d_->time; }
@@ -134,6 +136,7 @@ class World {
   WorldConfig cfg_;
   PhantomSpec phantom_;
   std::string mjcf_path_;
+  void loadScene(std::string xml);
   mjModel* m_ = nullptr;
   mjData* d_ = nullptr;
   std::array<int, 7> qpos_adr_{}, dof_adr_{};

@@ -27,10 +27,16 @@ int vhmmt::tools::runCli(int argc, const char* const* argv) {
     auto run = std::make_shared<std::function<int()>>(e.setup(*sub));
     sub->callback([run, &action] { action = *run; });
   }
+  if (argc > 1 && argv[1][0] != '-' &&
+      std::none_of(reg.begin(), reg.end(), [&](const CommandEntry& e) { return e.name == argv[1]; })) {
+    std::cerr << "vhmmt: unknown command '" << argv[1] << "' (vhmmt --help lists the commands)\n";
+    return 2;
+  }
   try {
     app.parse(argc, const_cast<char**>(argv));
   } catch (const CLI::ParseError& e) {
-    return app.exit(e);
+    const int rc = app.exit(e);  // prints the message (or the help)
+    return rc == 0 ? 0 : 2;      // a usage error is bad input, like a bad scenario
   }
   try {
     return action ? action() : 1;
