@@ -61,7 +61,7 @@ std::array<double, 7> startAtFirstWaypoint(const Scenario& s, const Models& m, c
   ikc.joint_margin_rad = s.safety.joint_margin_rad;
   const ctrl::InverseKinematics ik(*m.kin, ikc);
   const ctrl::IkResult r0 = ik.solve(sTf0, home, s.seed);
-  if (!r0.success) throw std::runtime_error(s.source + ": the first waypoint is unreachable (" + r0.message + ")");
+  if (!r0.success) throw ConfigError(s.source + ": the first waypoint is unreachable (" + r0.message + ")");
   std::array<double, 7> q;
   for (int i = 0; i < 7; ++i) q[i] = r0.q[i];
   return q;
@@ -164,7 +164,19 @@ bool Follower::step() {
   }
   if (recovering_) updateRecovery();
   if (alg1_ && alg1_->branchSwitches() != branch_seen_) logBranchSwitch();
+  logGuardRejections();
   return reflex_.empty();
+}
+
+void Follower::logGuardRejections() {
+  const uint64_t n = counters().rejected_guard;
+  if (n == guard_seen_) return;
+  guard_seen_ = n;
+  std::ostringstream os;
+  os << "follower: t=" << 1e-6 * double(now()) << " s: goal rejected by the motion guard (below the phantom's "
+     << "surface or the floor, out of the arm's reach, or in the base keep-out): holding the last accepted goal ("
+     << n << " so far)";
+  log_.log("goal_guard", os.str(), now());
 }
 
 void Follower::logBranchSwitch() {

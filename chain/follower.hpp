@@ -95,6 +95,8 @@ class Follower {
   bool recovering_ = false;
   double recovering_s_ = 0.0, quiet_s_ = 0.0;
   uint64_t branch_seen_ = 0;  // branch switches of the current controller already logged
+  uint64_t guard_seen_ = 0;   // guard rejections (all controllers of the run) already logged
+  void logGuardRejections();
   comm::RateLimitedLog log_;
 };
 

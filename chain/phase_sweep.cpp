@@ -2,6 +2,7 @@
 // force; frames posed by the follower's kinematics and probe calibration fTu, sent over the
 // delayed link as SWEEP_FRAME and validated by the expert, who keeps what arrives.
 #include <cstdio>
+#include <cmath>
 #include <sstream>
 
 #include "chain/messages.hpp"
@@ -9,6 +10,7 @@
 #include "chain/phases.hpp"
 #include "chain/scheduler.hpp"
 #include "comm/channels.hpp"
+#include "comm/config.hpp"
 #include "comm/link.hpp"
 #include "comm/validate.hpp"
 #include "sim/ultrasound.hpp"
@@ -39,6 +41,27 @@ std::vector<Waypoint> sweepPath(const SweepSpec& sw, double* end_s) {
   }
   *end_s = t + 0.5;
   return w;
+}
+
+// frames are recorded only while the whole probe face touches the gel: a sweep line whose face
+// overhangs the block would record nothing (or silently fewer frames), so say so before sweeping
+void checkSweepOnBlock(const Scenario& s, const sim::PhantomSpec& ph) {
+  const SweepSpec& sw = s.teleop.sweep;
+  const sim::WorldConfig wc;  // the probe face the contact model samples
+  const double half_y = 0.5 * ph.size_m.y() - 0.5 * wc.probe_face_lateral_m;  // the array lies along p y
+  const double half_x = 0.5 * ph.size_m.x() - 0.5 * wc.probe_face_elevational_m;
+  auto fail = [&](const std::string& key, double v, double lim, const char* axis) {
+    std::ostringstream o;
+    o << s.source << ": key 'teleop.sweep." << key << "': " << v << " m puts the " << 1e3 * wc.probe_face_lateral_m
+      << " x " << 1e3 * wc.probe_face_elevational_m << " mm probe face over the edge of the phantom's block ("
+      << 1e3 * ph.size_m.x() << " x " << 1e3 * ph.size_m.y() << " mm): frames are recorded only with the whole face "
+      << "on the gel, so keep |" << axis << "| <= " << lim << " m";
+    throw ConfigError(o.str());
+  };
+  for (double y : sw.lines_y_m)
+    if (std::abs(y) > half_y + 1e-9) fail("lines_y_m", y, half_y, "y");
+  for (double x : sw.x_range_m)
+    if (std::abs(x) > half_x + 1e-9) fail("x_range_m", x, half_x, "x");
 }
 
 expert::PosedImage fromMsg(const vhmmt_msgs::sweep_frame_t& m) {
@@ -81,7 +104,10 @@ class SweepRun {
       link_.pump();
     }
     if (result_.frames.size() < 10)
-      throw std::runtime_error("the autonomous sweep recorded only " + std::to_string(result_.frames.size()) + " frames");
+      throw std::runtime_error("the autonomous sweep recorded only " + std::to_string(result_.frames.size()) +
+                               " frames (a frame needs the whole probe face on the gel and a press force: see "
+                               "teleop.sweep.force_n, lines_y_m and x_range_m; the follower's log lines above say "
+                               "which goals it did not follow)");
     rig_.world().q(result_.q_end.data());
     return std::move(result_);
   }
@@ -238,6 +264,7 @@ std::vector<vhmmt_msgs::sweep_frame_t> sweepFrameMessages(const std::vector<expe
 }
 
 SweepResult sweepPhase(const Scenario& s, const Models& m, const std::string& out_dir, const PhaseCache& cache) {
+  checkSweepOnBlock(s, *m.phantom);
   const std::string key = sweepKey(s);
   if (auto hit = cache.get(key)) {
     try {

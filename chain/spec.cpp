@@ -87,7 +87,8 @@ void readRates(const Config& r, Rates& x) {
   x.video_hz = r.getDouble("video_hz", x.video_hz, 0.0, 60.0);
   const double sub = x.physics_hz / x.control_hz;
   if (std::abs(sub - std::round(sub)) > 1e-9)
-    r.fail("physics_hz", "must be a whole multiple of control_hz (" + std::to_string(x.control_hz) + ")");
+    r.fail("physics_hz", "value '" + std::to_string(x.physics_hz) + "' must be a whole multiple of control_hz (" +
+                             std::to_string(x.control_hz) + ")");
   for (const auto& [key, hz] : {std::pair{"goal_hz", x.goal_hz}, {"state_log_hz", x.state_log_hz},
                                 {"ultrasound_hz", x.ultrasound_hz}, {"rgbd_hz", x.rgbd_hz}, {"video_hz", x.video_hz}})
     if (hz > x.control_hz) r.fail(key, "the scheduler steps at control_hz (" + std::to_string(x.control_hz) + "): a faster rate cannot be honoured");

@@ -58,6 +58,11 @@ int runInfo(const Options& o) {
     c.bytes += rec.data.size();
     ++total;
   }
+  if (total == 0 && r.fileBytes() > 0) {
+    std::fprintf(stderr, "lcmlog info: %s: not an LCM event log (no event in its %llu bytes)\n", o.in.c_str(),
+                 static_cast<unsigned long long>(r.fileBytes()));
+    return 2;
+  }
   std::printf("%-24s %10s %12s %10s %12s\n", "channel", "events", "bytes", "rate_hz", "span_s");
   for (auto& [name, c] : chans) {
     const double span = vhmmt::toSeconds(c.last - c.first);

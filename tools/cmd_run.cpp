@@ -60,8 +60,10 @@ std::function<int()> setupRun(CLI::App& app) {
       ->capture_default_str()
       ->check(CLI::Range(1, 64));
   app.footer(
-      "Writes DIR/summary.json (schema: scenarios/README.md, 'Summary'), DIR/state.csv, DIR/scene.xml and, "
-      "as the scenario's output section asks, frames/, videos and run.lcm. Same scenario and seed => identical "
+      "Writes DIR/summary.json (schema: scenarios/README.md, 'Summary'), DIR/scene.xml and, as the scenario's "
+      "output section asks, DIR/state.csv, frames/, video.mp4 and run.lcm; a teleop scenario writes console/ "
+      "(PNGs, console.mp4), sweep.nrrd, preview_eval.csv and run.lcm instead of state.csv, frames/ and "
+      "video.mp4 (the follower's states are ROBOT_STATE in run.lcm). Same scenario and seed => identical "
       "outputs. SIGINT/SIGTERM stop the run cleanly (summary.json says \"interrupted\": true; exit 130). "
       "Exit codes: 0 done, 2 bad input, 3 the robot stopped (reflex), 130 interrupted.");
   return [o]() {

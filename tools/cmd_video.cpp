@@ -59,11 +59,11 @@ void addOptions(CLI::App& app, VideoOptions& o) {
   app.add_option("--fps", o.spec.encoder.fps, "frames per second")->check(CLI::Range(1.0, 120.0))->capture_default_str();
   app.add_option("--crf", o.spec.encoder.crf, "x264 quality (lower is better)")->check(CLI::Range(0, 51))->capture_default_str();
   app.add_option("--from", o.spec.t_start_s, "start at this run time (s; default: the log's start)");
-  app.add_option("--to", o.spec.t_end_s, "end at this run time (s; default: the log's end)");
+  app.add_option("--to", o.spec.t_end_s, "end at this run time (s; the frame at --to is the last one; default: the log's end)");
   app.add_option("--camera", o.spec.camera, "preset: overview, side, front, top, probe, rgbd")->capture_default_str();
   app.add_option("--camera-path", o.spec.camera_path, "moving camera: key frames T:PRESET,... (T in s from the start)");
   app.add_option("--label", o.labels, "label per run (default: the run's name)");
-  app.add_option("--png-at", o.spec.png_at_s, "also write the frame at this run time (s) as PNG next to the video");
+  app.add_option("--png-at", o.spec.png_at_s, "also write the frame at this run time (s) as PNG next to the video (VIDEO_frame_T.png)");
   app.add_flag("--no-overlay", [&o](int64_t) { o.spec.overlay = false; }, "no time/delay/force/state overlay");
   app.add_flag("--no-progress-bar", [&o](int64_t) { o.spec.progress_bar = false; }, "no timeline bar in the video");
   app.add_flag("--quiet,-q", o.quiet, "no progress output");

@@ -325,8 +325,8 @@ VideoStats renderVideo(const std::vector<Source>& sources, const VideoSpec& spec
       if (!png_done[p] && ts + 0.5 / spec.encoder.fps > spec.png_at_s[p]) {
         png_done[p] = true;
         char name[64];
-        std::snprintf(name, sizeof(name), "frame_%.3f.png", spec.png_at_s[p]);
-        const std::string pth = (fs::path(spec.png_dir) / name).string();
+        std::snprintf(name, sizeof(name), "_frame_%.3f.png", spec.png_at_s[p]);
+        const std::string pth = (fs::path(spec.png_dir) / (fs::path(out_mp4).stem().string() + name)).string();
         expert::writeImageAtomic(pth, canvas);
         stats.pngs.push_back(pth);
       }

@@ -43,7 +43,7 @@ struct VideoSpec {
   bool progress_bar = true;             ///< a timeline bar along the bottom of the video
   EncoderConfig encoder;
   std::vector<double> png_at_s;         ///< also write the frames nearest these run times as PNG
-  std::string png_dir;                  ///< where (frame_T.png)
+  std::string png_dir;                  ///< where (<video stem>_frame_T.png: two videos never share one)
 };
 
 struct VideoStats {

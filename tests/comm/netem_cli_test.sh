@@ -51,4 +51,16 @@ grep -q "f2e .*delay 30 ms, loss 10 %" "$W/err" || fail "f2e config not applied:
   --duration-s 0.1 > "$W/out" 2> "$W/err"
 grep -q "outages 0.5/s" "$W/err" || fail "outages not applied: $(cat "$W/err")"
 grep -q "delay spikes 1/s of +300 ms" "$W/err" || fail "spikes not applied: $(cat "$W/err")"
+# random bytes are not a log; an unknown command and a usage error are bad input (exit 2)
+head -c 4096 /dev/urandom > "$W/garbage.lcm"
+set +e
+"$V" lcmlog info "$W/garbage.lcm" > /dev/null 2> "$W/err"; rc=$?
+[ $rc -eq 2 ] || fail "lcmlog info accepted random bytes (rc $rc)"
+grep -q "not an LCM event log" "$W/err" || fail "lcmlog info message: $(cat "$W/err")"
+"$V" frobnicate > /dev/null 2> "$W/err"; rc=$?
+[ $rc -eq 2 ] || fail "unknown command: rc $rc"
+grep -q "unknown command 'frobnicate'" "$W/err" || fail "the unknown command is not named: $(cat "$W/err")"
+"$V" netem --from memq:// --to memq:// --no-such-option > /dev/null 2>&1; rc=$?
+[ $rc -eq 2 ] || fail "unknown option: rc $rc"
+set -e
 echo "netem CLI checks passed"

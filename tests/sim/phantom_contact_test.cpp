@@ -4,8 +4,13 @@
 // (F = pinv(J^T) (tau - g)), as a force estimate on a real Panda would.
 #include <gtest/gtest.h>
 
+#include <fstream>
+#include <iterator>
+
 #include "controllers/ik.hpp"
 #include "controllers/joint_pd.hpp"
+#include "comm/config.hpp"
+#include "sim/phantom.hpp"
 #include "sim/robot.hpp"
 
 using namespace vhmmt;
@@ -76,4 +81,22 @@ TEST(PhantomContact, IndentationIsMonotoneAndMatchesTheConfiguredStiffness) {
   RecordProperty("stiffness_measured_n_per_m", std::to_string(k_meas));
   for (size_t i = 0; i < forces.size(); ++i)
     std::printf("indentation %.3f mm  force %.2f N\n", indents[i] * 1e3, forces[i]);
+}
+
+TEST(PhantomFile, CoincidentCentrelinePointsAreALoadErrorNamingThePoint) {
+  std::ifstream f("models/phantom/branched_vessel.yaml");
+  ASSERT_TRUE(f) << "run from the source root";
+  std::string text((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+  const std::string second = "[0.000, 0.010, -0.020]";
+  const size_t at = text.find(second);
+  ASSERT_NE(at, std::string::npos);
+  text.replace(at, second.size(), "[-0.075, 0.010, -0.020]");  // = the first point of that vessel
+  try {
+    sim::PhantomSpec::parse(text, "dup.yaml");
+    FAIL() << "accepted a zero-length vessel segment";
+  } catch (const ConfigError& e) {
+    const std::string w = e.what();
+    EXPECT_NE(w.find("dup.yaml"), std::string::npos) << w;
+    EXPECT_NE(w.find("vessels[0].centerline[1]'"), std::string::npos) << w;  // no trailing dot
+  }
 }

@@ -2,7 +2,12 @@
 // finite differences, MuJoCo's own Jacobians, an analytic spring for the phantom contact.
 #include <gtest/gtest.h>
 
+#include <filesystem>
+#include <fstream>
 #include <random>
+#include <unistd.h>
+
+#include <opencv2/imgcodecs.hpp>
 
 #include "controllers/joint_pd.hpp"
 #include "controllers/kinematics.hpp"
@@ -171,4 +176,31 @@ TEST(RobotControl, RateLimitingClipsInsteadOfStopping) {
   }
   EXPECT_NEAR(r.lastState().tau_J_d[0] - last[0], 1.0, 0.05);  // 1000 Nm/s * 1 ms
   EXPECT_EQ(r.clippedCycles(), 1u);
+}
+
+TEST(WorldConstruction, TheSceneFileIsWrittenWholeAndATemporaryOneIsRemoved) {
+  namespace fs = std::filesystem;
+  auto c = defaultConfig();
+  {
+    sim::World w(c);  // no mjcf_out_path: a temporary file, gone once MuJoCo has read it
+    EXPECT_FALSE(fs::exists(w.mjcfPath())) << w.mjcfPath();
+  }
+  const fs::path dir = fs::temp_directory_path() / ("vhmmt_world_test_" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  c.mjcf_out_path = (dir / "scene.xml").string();
+  // an asset beside the scene (given by absolute path) is referenced relative to it: the folder can move
+  ASSERT_TRUE(cv::imwrite((dir / "t.png").string(), cv::Mat(8, 8, CV_8UC3, cv::Scalar(200, 200, 200))));
+  c.extra_assets_xml = "    <texture name=\"t\" type=\"2d\" file=\"" + (dir / "t.png").string() + "\"/>\n";
+  {
+    sim::World w(c);
+    EXPECT_EQ(w.mjcfPath(), c.mjcf_out_path);
+  }
+  EXPECT_TRUE(fs::exists(c.mjcf_out_path));
+  for (const auto& e : fs::directory_iterator(dir))  // no partial file left behind
+    EXPECT_TRUE(e.path().filename() == "scene.xml" || e.path().filename() == "t.png") << e.path();
+  std::ifstream f(c.mjcf_out_path);
+  const std::string xml((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+  EXPECT_EQ(xml.find(dir.string()), std::string::npos) << "the scene names its own folder absolutely";
+  EXPECT_NE(xml.find("file=\"t.png\""), std::string::npos);
+  fs::remove_all(dir);
 }

@@ -25,7 +25,7 @@ LOG="$T/run_s/run.lcm"
 "$BIN/vhmmt" video --from-log "$LOG" --from-log "$LOG" --layout side-by-side --panel both --size 640x360 --fps 5 \
   --camera-path "0:overview,1:probe" --label A --label B --png-at 0.6 --out "$T/b.mp4" -q
 [ "$(probe "$T/b.mp4")" = "h264,640,360,6" ]
-[ -f "$T/frame_0.600.png" ]
+[ -f "$T/b_frame_0.600.png" ]
 
 rc=0; "$BIN/vhmmt" video --from-log "$LOG" --size 4000x3000 --out "$T/c.mp4" -q 2> "$T/e1" || rc=$?
 [ "$rc" = 2 ] && grep -q "option --size" "$T/e1"
