@@ -17,7 +17,7 @@
 #include "controllers/cartesian_impedance.hpp"
 #include "controllers/joint_impedance.hpp"
 #include "expert/compression.hpp"
-#include "sim/ultrasound.hpp"
+#include "sim/ultrasound_config.hpp"
 
 namespace vhmmt::chain {
 
