@@ -32,6 +32,7 @@ PhantomLayout PhantomLayout::load(const std::string& path) {
   }
   const Config lm = c.child("landmarks", true);
   const auto sw = lm.getVector("sweep_min_x_m", 2, {});
+  if (!(sw[0] < sw[1])) lm.fail("sweep_min_x_m", "the sweep's start must lie before its end ([start, end] with start < end)");
   L.sweep_min_x_m[0] = sw[0];
   L.sweep_min_x_m[1] = sw[1];
   L.view_switch_x_m = lm.requireDouble("view_switch_x_m");

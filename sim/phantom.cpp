@@ -78,6 +78,7 @@ PhantomSpec PhantomSpec::fromConfig(const Config& c) {
   s.contact.friction = k.getDouble("friction", 0.3, 0.0, 2.0);
   const Config l = c.child("landmarks");
   auto sweep = l.getVector("sweep_min_x_m", 2, {-0.06, 0.06});
+  if (!(sweep[0] < sweep[1])) l.fail("sweep_min_x_m", "the sweep's start must lie before its end ([start, end] with start < end)");
   s.sweep_min_x_m[0] = sweep[0];
   s.sweep_min_x_m[1] = sweep[1];
   s.view_switch_x_m = l.getDouble("view_switch_x_m", -0.03);

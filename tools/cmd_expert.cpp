@@ -10,11 +10,13 @@
 #include <fstream>
 #include <iostream>
 #include <map>
+#include <sstream>
 #include <vector>
 
 #include "comm/channels.hpp"
 #include "comm/transport.hpp"
 #include "comm/validate.hpp"
+#include "chain/output.hpp"
 #include "chain/realtime.hpp"
 #include "chain/spec.hpp"
 #include "comm/config.hpp"
@@ -109,12 +111,13 @@ int run(const Options& o) {
             << last_acked << ", round trip ms median " << med << " p99 " << p99 << "; " << validator.summary()
             << std::endl;
   if (!o.json.empty()) {
-    std::ofstream j(o.json);
+    std::ostringstream j;
     auto num = [](double v) { return std::isnan(v) ? std::string("null") : std::to_string(v); };
     j << "{\"goals_sent\": " << seq << ", \"states\": " << states << ", \"last_acked\": " << last_acked
       << ", \"rtt_ms\": {\"median\": " << num(med) << ", \"p99\": " << num(p99) << ", \"n\": " << rtt.size()
       << "}, \"state_rejected\": " << validator.robotState().rejectedTotal() << ", \"goals_rejected_at_follower\": "
       << last.goals_rejected << "}\n";
+    vhmmt::chain::writeFileAtomic(o.json, j.str());  // a reader never sees half a file
   }
   return states > 0 ? 0 : 1;
 }

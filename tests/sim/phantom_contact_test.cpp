@@ -100,3 +100,18 @@ TEST(PhantomFile, CoincidentCentrelinePointsAreALoadErrorNamingThePoint) {
     EXPECT_NE(w.find("vessels[0].centerline[1]'"), std::string::npos) << w;  // no trailing dot
   }
 }
+
+TEST(PhantomFile, AReversedSweepLandmarkIsALoadError) {
+  std::ifstream f("models/phantom/branched_vessel.yaml");
+  std::string text((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+  const std::string fwd = "sweep_min_x_m: [-0.060, 0.060]";
+  const size_t at = text.find(fwd);
+  ASSERT_NE(at, std::string::npos);
+  text.replace(at, fwd.size(), "sweep_min_x_m: [0.060, -0.060]");
+  try {
+    sim::PhantomSpec::parse(text, "rev.yaml");
+    FAIL() << "accepted a sweep landmark that ends before it starts";
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("sweep_min_x_m"), std::string::npos) << e.what();
+  }
+}
