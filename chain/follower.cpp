@@ -169,7 +169,8 @@ bool Follower::step() {
 }
 
 void Follower::logGuardRejections() {
-  const uint64_t n = counters().rejected_guard;
+  // every control period: the controller's own counter, not the whole counters() struct
+  const uint64_t n = replaced_.rejected_guard + (alg1_ ? alg1_->guardRejections() : cart_->guardRejections());
   if (n == guard_seen_) return;
   guard_seen_ = n;
   std::ostringstream os;

@@ -61,6 +61,8 @@ class CartesianImpedanceController {
     return [this](const RobotState& s, double p) { return update(s, p); };
   }
   SafetyCounters counters() const;
+  /// Goals the motion guard rejected (counters().rejected_guard), without copying the counters.
+  uint64_t guardRejections() const { return c_.rejected_guard; }
 
   struct Telemetry {
     Eigen::Isometry3d goal = Eigen::Isometry3d::Identity();  ///< filtered goal + back-off

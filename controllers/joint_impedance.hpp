@@ -111,6 +111,8 @@ class JointImpedanceController {
   SafetyCounters counters() const;
   /// Goals held because their IK solution switched arm branches (counters().rejected_ik_branch).
   uint64_t branchSwitches() const { return c_branch_; }
+  /// Goals the motion guard rejected (counters().rejected_guard), without building the counters.
+  uint64_t guardRejections() const { return c_guard_; }
 
   struct Telemetry {
     Vec7 q_goal = Vec7::Zero();  ///< current OTG target q_g (+ back-off, extrapolation), rad

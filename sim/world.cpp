@@ -67,8 +67,9 @@ World::World(const WorldConfig& cfg) : cfg_(cfg) {
   computeContact();
 }
 
-// writes the scene MJCF (files in the scene's folder referenced relative to it; atomically: a temporary file renamed; without mjcf_out_path a temporary
-// file removed once MuJoCo has read it) and loads it
+// writes the scene MJCF and loads it. With mjcf_out_path: files in the scene's folder are named
+// relative to it, and the file is written whole (a temporary file renamed). Without: a temporary
+// file, removed once MuJoCo has read it.
 void World::loadScene(std::string xml) {
   const bool keep = !cfg_.mjcf_out_path.empty();
   if (keep) {  // files beside the scene (calibration markers) by relative path: the folder can move

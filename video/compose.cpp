@@ -188,7 +188,7 @@ class RunView {
   }
 
   expert::ConsoleInput consoleInput(utime_t t, const Status& st);
-  void integrateLive(utime_t before);
+  void integrateLive(utime_t upto);
 
   Source src_;
   Timeline tl_;
@@ -209,11 +209,11 @@ class RunView {
   ctrl::Kinematics kin_ = ctrl::Kinematics::fromUrdf(std::string(VHMMT_SOURCE_DIR) + "/models/panda/panda_probe.urdf");
 };
 
-/// The live frames the station integrated into its sweep volume, up to log time `before` (in
+/// The live frames the station integrated into its sweep volume, up to and including log time `upto` (in
 /// order, the station's contact rule; frames the station's validator refused are not marked in
 /// the log and are integrated too). Time only moves forward in a video.
-void RunView::integrateLive(utime_t before) {
-  for (; live_integrated_ < tl_.us.size() && tl_.us[live_integrated_].at < before; ++live_integrated_) {
+void RunView::integrateLive(utime_t upto) {
+  for (; live_integrated_ < tl_.us.size() && tl_.us[live_integrated_].at <= upto; ++live_integrated_) {
     const ImageSample& u = tl_.us[live_integrated_];
     if (!(u.force_n > vol_->config().live_min_contact_force_n)) continue;
     expert::PosedImage pi;
@@ -250,7 +250,7 @@ expert::ConsoleInput RunView::consoleInput(utime_t t, const Status& st) {
   if (const ImageSample* r = tl_.imageSeen(tl_.rgb, t)) ci.rgb = &r->image;
   if (!tl_.cloud.empty()) ci.points_s = &tl_.cloud;
   if (vol_) {
-    integrateLive(t + 1);  // the frames delivered up to t
+    integrateLive(t);
     ci.sweep_box = &vol_->grid();
   }
   if (g) {

@@ -288,7 +288,9 @@ TEST(Spec, TheUltrasoundModelIsReadAndEveryPhaseThatImagesDependsOnIt) {
   // each setting changes the phases' cache keys (a cached sweep of another probe is never reused)
   for (const char* one : {"lateral_px: 128", "depth_m: 0.04", "gain_db: -10", "tgc_slider_db: [3]",
                           "electronic_noise: false", "elevation_profile: false", "lattice_spacing_m: 0.0003",
-                          "speckle_seed: 7", "center_frequency_hz: 7e6"}) {
+                          "speckle_seed: 7", "center_frequency_hz: 7e6", "axial_px: 192", "dynamic_range_db: 60",
+                          "tgc_compensation: 0.5", "noise_floor_db: -60", "focal_gain: false", "reverberation: false",
+                          "edge_shadow: false"}) {
     const chain::Scenario v = chain::parseScenario(std::string(kMinimal) + "ultrasound: {" + one + "}\n", "v.yaml");
     EXPECT_NE(chain::phaseKey("sweep", v, ""), chain::phaseKey("sweep", d, "")) << one;
   }
