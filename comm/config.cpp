@@ -100,7 +100,17 @@ std::string Config::keyPath(const std::string& key) const {
 }
 
 void Config::fail(const std::string& key, const std::string& problem) const {
-  throw ConfigError(state_->file + ": key '" + keyPath(key) + "': " + problem);
+  throw ConfigError(state_->file + ": key '" + keyPath(key) + "': " + problem + lineOf(key));
+}
+
+static std::string lineOfMark(const YAML::Mark& m, const char* what) {
+  return m.is_null() || m.line < 0 ? std::string() : " (" + std::string(what) + std::to_string(m.line + 1) + ")";
+}
+
+std::string Config::lineOf(const std::string& key) const {
+  if (key.empty() || !node_.IsMap()) return lineOfMark(node_.Mark(), "line ");
+  if (const YAML::Node* n = find(key)) return lineOfMark(n->Mark(), "line ");
+  return path_.empty() ? std::string() : lineOfMark(node_.Mark(), "in the map at line ");  // a missing key
 }
 
 
@@ -115,7 +125,7 @@ void Config::expectMap() const {
   if (node_.IsMap()) return;
   if (path_.empty()) throw ConfigError(state_->file + ": top level must be a map of keys");
   throw ConfigError(state_->file + ": key '" + path_ + "': expected a map of keys, got " +
-                    kindName(node_) + " " + show(node_));
+                    kindName(node_) + " " + show(node_) + lineOf(""));
 }
 
 const YAML::Node* Config::find(const std::string& key) const {
@@ -163,7 +173,7 @@ std::vector<Config> Config::elements() const {
   if (absent_) return out;  // a missing optional list
   if (!node_.IsSequence())
     throw ConfigError(state_->file + ": key '" + path_ + "': expected a list, got " +
-                      kindName(node_) + " " + show(node_));
+                      kindName(node_) + " " + show(node_) + lineOf(""));
   for (size_t i = 0; i < node_.size(); ++i) {
     Config c(node_[i], state_, path_ + "[" + std::to_string(i) + "]");
     used_->children.push_back(c);
@@ -286,7 +296,7 @@ std::string Config::getPath(const std::string& key, const std::string& def) cons
 
 double Config::asDouble() const {
   double v;
-  if (!toDouble(node_, v)) throw ConfigError(state_->file + ": key '" + path_ + "': expected a finite number, got " + show(node_));
+  if (!toDouble(node_, v)) throw ConfigError(state_->file + ": key '" + path_ + "': expected a finite number, got " + show(node_) + lineOf(""));
   return v;
 }
 

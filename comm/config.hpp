@@ -16,7 +16,9 @@
 
 namespace vhmmt {
 
-/// A configuration error: message "FILE: key 'a.b': problem (value 'v')".
+/// A configuration error: message "FILE: key 'a.b': problem (value 'v') (line N)"; the line is
+/// that of the value (or, for a missing key, of the map it belongs in), 1-based, and absent for a
+/// tree that was not parsed from text.
 class ConfigError : public std::runtime_error {
  public:
   using std::runtime_error::runtime_error;
@@ -86,6 +88,7 @@ class Config {
   };
   Config(YAML::Node node, std::shared_ptr<State> state, std::string path);
   std::string keyPath(const std::string& key) const;
+  std::string lineOf(const std::string& key) const;  // " (line N)" of key's value, else of this node
   void expectMap() const;  // throws unless this node is a map
   YAML::Node at(const std::string& key) const;
 

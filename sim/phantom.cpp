@@ -1,6 +1,8 @@
 #include "sim/phantom.hpp"
 
+#include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <limits>
 
 #include "comm/config.hpp"
@@ -16,6 +18,34 @@ Eigen::Isometry3d poseFromXyzRpy(const double xyz[3], const double rpy[3]) {
   T.translation() = Eigen::Vector3d(xyz[0], xyz[1], xyz[2]);
   return T;
 }
+
+namespace {
+constexpr double kMaxTopTiltDeg = 45.0;  // beyond it the probe would not scan the top face
+
+std::string fixed(double v, int digits) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.*f", digits, v);
+  return buf;
+}
+
+// The block's top face (z_p = 0, where the probe scans) faces up, and no part of the block lies
+// below the board (world z = 0: the scene's board top, sim/mjcf_builder.cpp)
+void checkPoseInWorld(const Config& pose, const PhantomSpec& s) {
+  const double tilt_deg = std::acos(std::clamp(s.wTp.linear()(2, 2), -1.0, 1.0)) * 180.0 / M_PI;
+  if (tilt_deg > kMaxTopTiltDeg)
+    pose.fail("rpy", "the top face (z_p = 0, where the probe scans) is tilted " + fixed(tilt_deg, 1) +
+                         " deg from level (at most " + fixed(kMaxTopTiltDeg, 0) + ")");
+  double z_min = std::numeric_limits<double>::infinity();
+  for (double x : {-0.5, 0.5})
+    for (double y : {-0.5, 0.5})
+      for (double z : {-1.0, 0.0})
+        z_min = std::min(z_min, (s.wTp * Eigen::Vector3d(x * s.size_m.x(), y * s.size_m.y(), z * s.size_m.z())).z());
+  if (z_min < -1e-3)
+    pose.fail("xyz", "the block's lowest corner lies " + fixed(-1e3 * z_min, 1) +
+                         " mm below the board (world z = 0); a level block rests on it at z = size_m z = " +
+                         fixed(s.size_m.z(), 3) + " m");
+}
+}  // namespace
 
 PhantomSpec PhantomSpec::load(const std::string& path) {
   PhantomSpec s = fromConfig(Config::load(path));
@@ -42,6 +72,7 @@ PhantomSpec PhantomSpec::fromConfig(const Config& c) {
   auto xyz = pose.getVector("xyz", 3, {});
   auto rpy = pose.getVector("rpy", 3, {0, 0, 0});
   s.wTp = poseFromXyzRpy(xyz.data(), rpy.data());
+  checkPoseInWorld(pose, s);
 
   const Config vs = c.child("vessels", true);
   for (const Config& v : vs.elements()) {

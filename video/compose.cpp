@@ -80,6 +80,7 @@ class RunView {
     }
   }
   const Timeline& timeline() const { return tl_; }
+  std::optional<Eigen::Vector3d> phantomTop() const { return scene_ ? scene_->phantomTop() : std::nullopt; }
   const Source& source() const { return src_; }
 
   /// Frame at run time t (us): BGR, panel size, the scene part with the overlay if asked.
@@ -291,8 +292,10 @@ VideoStats renderVideo(const std::vector<Source>& sources, const VideoSpec& spec
   std::vector<std::unique_ptr<RunView>> views;
   for (const auto& s : sources) views.push_back(std::make_unique<RunView>(s, panel, psize));
   std::optional<CameraPath> path;
-  if (!spec.camera_path.empty()) path = CameraPath::parse(spec.camera_path);
-  const CameraPose fixed = cameraPreset(spec.camera);
+  // the probe preset looks at the first run's phantom (a console-only video draws no scene)
+  const Eigen::Vector3d phantom_top = views[0]->phantomTop().value_or(CameraPose{}.lookat_w);
+  if (!spec.camera_path.empty()) path = CameraPath::parse(spec.camera_path, phantom_top);
+  const CameraPose fixed = cameraPreset(spec.camera, phantom_top);
   const Timeline& tl0 = views[0]->timeline();
   // default start: the log's first state, down to a whole frame period (frames at k / fps)
   const double t0 = spec.t_start_s >= 0 ? spec.t_start_s : std::floor(toSeconds(tl0.t_begin) * spec.encoder.fps) / spec.encoder.fps;

@@ -10,9 +10,8 @@ namespace vhmmt::video {
 
 std::vector<std::string> cameraPresetNames() { return {"overview", "side", "front", "top", "probe", "rgbd"}; }
 
-CameraPose cameraPreset(const std::string& name) {
+CameraPose cameraPreset(const std::string& name, const Eigen::Vector3d& phantom_top) {
   CameraPose c;
-  const Eigen::Vector3d phantom_top(0.50, 0.0, 0.06);  // models/phantom/branched_vessel.yaml pose_in_world
   if (name == "overview") return c;
   if (name == "side") return {{0.35, 0.0, 0.30}, 1.5, 90.0, -10.0, ""};
   if (name == "front") return {{0.35, 0.0, 0.30}, 1.6, 180.0, -15.0, ""};
@@ -25,7 +24,7 @@ CameraPose cameraPreset(const std::string& name) {
   throw ConfigError("camera preset '" + name + "' is unknown (known: overview, side, front, top, probe, rgbd)");
 }
 
-CameraPath CameraPath::parse(const std::string& text) {
+CameraPath CameraPath::parse(const std::string& text, const Eigen::Vector3d& phantom_top_w) {
   CameraPath p;
   std::stringstream ss(text);
   for (std::string item; std::getline(ss, item, ',');) {
@@ -39,7 +38,7 @@ CameraPath CameraPath::parse(const std::string& text) {
     } catch (const std::exception&) {
       throw ConfigError("option --camera-path: expected T:PRESET, got '" + item + "'");
     }
-    CameraPose c = cameraPreset(item.substr(colon + 1));
+    CameraPose c = cameraPreset(item.substr(colon + 1), phantom_top_w);
     if (!c.model_camera.empty()) throw ConfigError("option --camera-path: '" + item + "': a model camera cannot move");
     if (!p.keys.empty() && t <= p.keys.back().first)
       throw ConfigError("option --camera-path: times must increase, got '" + item + "'");
@@ -78,6 +77,12 @@ SceneView::SceneView(const std::string& scene_xml, int width, int height) {
   }
   renderer_ = std::make_unique<sim::OffscreenRenderer>(m_, width, height);
   rgb_.create(height, width, CV_8UC3);
+}
+
+std::optional<Eigen::Vector3d> SceneView::phantomTop() const {
+  const int id = mj_name2id(m_, mjOBJ_BODY, "phantom");
+  if (id < 0) return std::nullopt;
+  return Eigen::Vector3d(m_->body_pos[3 * id], m_->body_pos[3 * id + 1], m_->body_pos[3 * id + 2]);
 }
 
 SceneView::~SceneView() {

@@ -6,6 +6,7 @@
 
 #include <Eigen/Core>
 #include <memory>
+#include <optional>
 #include <opencv2/core.hpp>
 #include <string>
 #include <vector>
@@ -25,9 +26,10 @@ struct CameraPose {
   std::string model_camera;  ///< non-empty: render through this MuJoCo camera instead (e.g. "rgbd")
 };
 
-/// Presets: overview, side, front, top, probe (close to the phantom), rgbd (the scene's RGB-D
-/// camera). @throws vhmmt::ConfigError naming the preset and the known ones.
-CameraPose cameraPreset(const std::string& name);
+/// Presets: overview, side, front, top, probe (close to the phantom: looks at `phantom_top_w`,
+/// its top-face centre in the world), rgbd (the scene's RGB-D camera). @throws
+/// vhmmt::ConfigError naming the preset and the known ones.
+CameraPose cameraPreset(const std::string& name, const Eigen::Vector3d& phantom_top_w);
 std::vector<std::string> cameraPresetNames();
 
 /// Key frames "T:PRESET,T:PRESET,..." (T in s from the video start, increasing); the camera
@@ -35,7 +37,7 @@ std::vector<std::string> cameraPresetNames();
 struct CameraPath {
   std::vector<std::pair<double, CameraPose>> keys;
   /// @throws vhmmt::ConfigError naming the option and the bad text.
-  static CameraPath parse(const std::string& text);
+  static CameraPath parse(const std::string& text, const Eigen::Vector3d& phantom_top_w);
   CameraPose at(double t_s) const;
 };
 
@@ -51,6 +53,8 @@ class SceneView {
   /// Renders the scene with the arm at joint angles q (rad) as BGR (CV_8UC3, width x height).
   const cv::Mat& render(const ctrl::Vec7& q, const CameraPose& cam);
   int width() const { return renderer_->width(); }
+  /// The phantom's top-face centre in the world (its body "phantom"), if the scene has one.
+  std::optional<Eigen::Vector3d> phantomTop() const;
   int height() const { return renderer_->height(); }
 
  private:

@@ -7,6 +7,8 @@
 # z up out of the gel, so depth below the surface is -z.
 name: branched_two_vessel
 size_m: [0.150, 0.100, 0.060]          # x, y, z extent of the block
+# pose_in_world: no corner of the block may lie below the board (world z = 0), and the top face
+# may tilt at most 45 deg from level (both are load errors)
 pose_in_world:                           # wTp: where the top surface centre sits
   xyz: [0.50, 0.00, 0.060]               # the block rests on the board (z = 0)
   rpy: [0.0, 0.0, 0.0]

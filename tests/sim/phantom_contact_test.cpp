@@ -115,3 +115,40 @@ TEST(PhantomFile, AReversedSweepLandmarkIsALoadError) {
     EXPECT_NE(std::string(e.what()).find("sweep_min_x_m"), std::string::npos) << e.what();
   }
 }
+
+namespace {
+// the reference phantom file with its pose replaced; the load error's text ("" if it loads)
+std::string loadWithPose(const std::string& pose) {
+  std::ifstream f("models/phantom/branched_vessel.yaml");
+  std::string text((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+  const std::string ref = "  xyz: [0.50, 0.00, 0.060]               # the block rests on the board (z = 0)\n"
+                          "  rpy: [0.0, 0.0, 0.0]";
+  const size_t at = text.find(ref);
+  if (at == std::string::npos) return "reference pose not found in the phantom file";
+  text.replace(at, ref.size(), pose);
+  try {
+    sim::PhantomSpec::parse(text, "pose.yaml");
+  } catch (const ConfigError& e) {
+    return e.what();
+  }
+  return "";
+}
+}  // namespace
+
+TEST(PhantomFile, APoseThatSinksTheBlockOrTurnsItsTopAwayIsALoadError) {
+  // the block is 60 mm tall: resting on the board, or on a stand, or tilted on a wedge is fine
+  EXPECT_EQ(loadWithPose("  xyz: [0.5, 0, 0.060]\n  rpy: [0, 0, 0]"), "");
+  EXPECT_EQ(loadWithPose("  xyz: [0.5, 0, 0.150]\n  rpy: [0, 0, 0.7]"), "");
+  EXPECT_EQ(loadWithPose("  xyz: [0.5, 0, 0.120]\n  rpy: [0.5, 0, 0]"), "");  // 29 deg, corners above z = 0
+  const std::string sunk = loadWithPose("  xyz: [0.5, 0, 0.040]\n  rpy: [0, 0, 0]");
+  EXPECT_NE(sunk.find("pose_in_world.xyz"), std::string::npos) << sunk;
+  EXPECT_NE(sunk.find("20.0 mm below the board"), std::string::npos) << sunk;
+  std::printf("%s\n", sunk.c_str());
+  // level but for a tilt that digs a corner in: 0.3 rad about x lifts one bottom edge, sinks the other
+  const std::string corner = loadWithPose("  xyz: [0.5, 0, 0.060]\n  rpy: [0.3, 0, 0]");
+  EXPECT_NE(corner.find("below the board"), std::string::npos) << corner;
+  const std::string upside_down = loadWithPose("  xyz: [0.5, 0, 0.2]\n  rpy: [3.14159, 0, 0]");
+  EXPECT_NE(upside_down.find("pose_in_world.rpy"), std::string::npos) << upside_down;
+  EXPECT_NE(upside_down.find("tilted 180.0 deg from level"), std::string::npos) << upside_down;
+  EXPECT_NE(loadWithPose("  xyz: [0.5, 0, 0.2]\n  rpy: [0, 0.8, 0]").find("tilted 45.8 deg"), std::string::npos);
+}

@@ -9,6 +9,7 @@
 
 #include "comm/config.hpp"
 #include "chain/lockstep.hpp"
+#include "sim/phantom.hpp"
 #include "video/compose.hpp"
 #include "video/timeline.hpp"
 
@@ -109,16 +110,30 @@ TEST_F(Replay, BadSpecsAreRefused) {
   spec.layout = Layout::kSideBySide;
   EXPECT_THROW(renderVideo(one, spec, (dir_ / "x.mp4").string()), ConfigError);
   EXPECT_THROW(parseLayout("mosaic"), ConfigError);
-  EXPECT_THROW(CameraPath::parse("0:overview,0:side"), ConfigError);
-  EXPECT_THROW(CameraPath::parse("0:overview,x"), ConfigError);
-  EXPECT_THROW(cameraPreset("fisheye"), ConfigError);
+  const Eigen::Vector3d top(0.5, 0.0, 0.06);
+  EXPECT_THROW(CameraPath::parse("0:overview,0:side", top), ConfigError);
+  EXPECT_THROW(CameraPath::parse("0:overview,x", top), ConfigError);
+  EXPECT_THROW(cameraPreset("fisheye", top), ConfigError);
   EXPECT_THROW(Timeline::load((dir_ / "live.yaml").string()), std::runtime_error);
   EXPECT_FALSE(fs::exists(dir_ / "x.mp4"));
 }
 
+// the probe preset looks at the phantom of the run's scene, wherever the phantom file puts it
+TEST_F(Replay, TheProbeCameraLooksAtTheScenesPhantom) {
+  const SceneView view((dir_ / "run" / "scene.xml").string(), 320, 240);
+  const auto top = view.phantomTop();
+  ASSERT_TRUE(top.has_value());
+  const sim::PhantomSpec ph = sim::PhantomSpec::load("models/phantom/branched_vessel.yaml");
+  EXPECT_LT((*top - ph.wTp.translation()).norm(), 1e-9);
+  const Eigen::Vector3d elsewhere(0.3, -0.2, 0.1);
+  EXPECT_EQ(cameraPreset("probe", elsewhere).lookat_w, elsewhere);
+  EXPECT_EQ(CameraPath::parse("0:probe,1:side", elsewhere).at(0).lookat_w, elsewhere);
+}
+
 TEST(CameraPathTest, MovesBetweenKeyFrames) {
-  const CameraPath p = CameraPath::parse("0:overview,10:side");
-  const CameraPose a = cameraPreset("overview"), b = cameraPreset("side");
+  const Eigen::Vector3d top(0.5, 0.0, 0.06);
+  const CameraPath p = CameraPath::parse("0:overview,10:side", top);
+  const CameraPose a = cameraPreset("overview", top), b = cameraPreset("side", top);
   EXPECT_DOUBLE_EQ(p.at(-1).azimuth_deg, a.azimuth_deg);
   EXPECT_DOUBLE_EQ(p.at(5).azimuth_deg, 0.5 * (a.azimuth_deg + b.azimuth_deg));
   EXPECT_DOUBLE_EQ(p.at(20).distance_m, b.distance_m);
