@@ -84,7 +84,9 @@ Config Config::load(const std::string& path) {
 }
 
 Config Config::parse(const std::string& text, const std::string& name) {
-  return fromYaml(loadYaml(text, name), name);
+  Config c = fromYaml(loadYaml(text, name), name);
+  c.state_->lines = true;  // parsed from this text: its positions are the text's
+  return c;
 }
 
 Config Config::fromYaml(YAML::Node root, const std::string& name) {
@@ -92,6 +94,7 @@ Config Config::fromYaml(YAML::Node root, const std::string& name) {
   auto st = std::make_shared<State>();
   st->file = name;
   st->dir = ".";
+  st->lines = false;
   return Config(n, st, "");
 }
 
@@ -108,6 +111,7 @@ static std::string lineOfMark(const YAML::Mark& m, const char* what) {
 }
 
 std::string Config::lineOf(const std::string& key) const {
+  if (!state_->lines) return "";
   if (key.empty() || !node_.IsMap()) return lineOfMark(node_.Mark(), "line ");
   if (const YAML::Node* n = find(key)) return lineOfMark(n->Mark(), "line ");
   return path_.empty() ? std::string() : lineOfMark(node_.Mark(), "in the map at line ");  // a missing key

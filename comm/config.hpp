@@ -18,7 +18,8 @@ namespace vhmmt {
 
 /// A configuration error: message "FILE: key 'a.b': problem (value 'v') (line N)"; the line is
 /// that of the value (or, for a missing key, of the map it belongs in), 1-based, and absent for a
-/// tree that was not parsed from text.
+/// tree given as YAML nodes (fromYaml: built or edited in memory, its positions are not the
+/// file's).
 class ConfigError : public std::runtime_error {
  public:
   using std::runtime_error::runtime_error;
@@ -85,6 +86,7 @@ class Config {
  private:
   struct State {
     std::string file, dir;
+    bool lines = true;  // positions refer to `file` (false for a tree built or edited in memory)
   };
   Config(YAML::Node node, std::shared_ptr<State> state, std::string path);
   std::string keyPath(const std::string& key) const;

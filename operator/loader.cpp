@@ -7,7 +7,7 @@ namespace vhmmt::op {
 OperatorSpec parseOperatorSection(const YAML::Node& node, const std::string& source) {
   YAML::Node root;
   root["operator"] = node ? node : YAML::Node(YAML::NodeType::Map);
-  const Config top = Config::parse(YAML::Dump(root), source);
+  const Config top = Config::fromYaml(root, source);
   const Config c = top.child("operator");
   OperatorSpec spec;
   spec.type = c.getEnum("type", spec.type, {"scripted", "sonographer"});
@@ -24,15 +24,35 @@ OperatorSpec parseOperatorSection(const YAML::Node& node, const std::string& sou
   s.task.step_timeout_s = task.getDouble("step_timeout_s", s.task.step_timeout_s, 1.0);
   s.task.hold_s = task.getDouble("hold_s", s.task.hold_s, 0.0, 10.0);
   s.task.branch_view_x_m = task.getDouble("branch_view_x_m", s.task.branch_view_x_m, -1.0, 1.0);
+  s.task.large_vessel = task.getString("large_vessel", s.task.large_vessel);
+  s.task.branch_vessel = task.getString("branch_vessel", s.task.branch_vessel);
+  if (s.task.large_vessel == s.task.branch_vessel)
+    task.fail("branch_vessel", "the branch must be another vessel than the large one ('" + s.task.large_vessel + "')");
   top.finish();
   return spec;
+}
+
+void requireTaskVessels(const PhantomLayout& layout, const TaskConfig& task, const std::string& source) {
+  std::string names;
+  for (const auto& v : layout.vessels) names += (names.empty() ? "" : ", ") + v.name;
+  for (const auto& [key, name] : {std::pair<const char*, std::string>{"large_vessel", task.large_vessel},
+                                  {"branch_vessel", task.branch_vessel}}) {
+    bool found = false;
+    for (const auto& v : layout.vessels) found = found || v.name == name;
+    if (!found)
+      throw ConfigError(source + ": key 'operator.task." + key + "': the paper's task scans a vessel named '" + name +
+                        "', and " + layout.source + " has none (its vessels: " + names +
+                        "); name one of them here");
+  }
 }
 
 chain::OperatorPtr makeOperator(const YAML::Node& node, const std::string& phantom_path,
                                 const std::string& source) {
   const OperatorSpec spec = parseOperatorSection(node, source);
   if (spec.type != "sonographer") return nullptr;
-  return std::make_unique<Sonographer>(PhantomLayout::load(phantom_path), spec.sonographer);
+  PhantomLayout layout = PhantomLayout::load(phantom_path);
+  requireTaskVessels(layout, spec.sonographer.task, source);
+  return std::make_unique<Sonographer>(std::move(layout), spec.sonographer);
 }
 
 }  // namespace vhmmt::op

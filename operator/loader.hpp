@@ -25,7 +25,11 @@ OperatorSpec parseOperatorSection(const YAML::Node& operator_section, const std:
 
 /// The operator for the scenario's `operator:` section; the layout is read from the scenario's
 /// phantom file (its published layout). Returns nullptr for type scripted (the chain keeps its
-/// waypoint operator). @throws vhmmt::ConfigError.
+/// waypoint operator). @throws vhmmt::ConfigError, also when the phantom has no vessel of the
+/// names the task scans (`operator.task.large_vessel`, `branch_vessel`).
+/// @throws vhmmt::ConfigError naming `source`'s key and the vessels `layout` has.
+void requireTaskVessels(const PhantomLayout& layout, const TaskConfig& task, const std::string& source);
+
 chain::OperatorPtr makeOperator(const YAML::Node& operator_section, const std::string& phantom_path,
                                 const std::string& source = "scenario operator section");
 

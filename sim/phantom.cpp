@@ -98,7 +98,10 @@ PhantomSpec PhantomSpec::fromConfig(const Config& c) {
   const Config t = c.child("tissue");
   s.tissue.speed_of_sound_mps = t.getDouble("speed_of_sound_mps", 1540.0, 1000.0, 2000.0);
   s.tissue.attenuation_db_per_cm_mhz = t.getDouble("attenuation_db_per_cm_mhz", 0.5, 0.0, 5.0);
-  s.tissue.scatterers_per_mm3 = t.getDouble("scatterers_per_mm3", 5.0, 0.1, 100.0);
+  if (t.has("scatterers_per_mm3"))  // the density is the simulator's lattice: a setting without effect is an error
+    t.fail("scatterers_per_mm3", "is not a phantom setting: the simulator places one tissue-fixed scatterer per cell "
+                                 "of the scenario's ultrasound.lattice_spacing_m (default 0.25 mm, 64 per mm^3); "
+                                 "remove the key");
   s.tissue.background_echo = t.getDouble("background_echo", 1.0, 0.0, 100.0);
   s.tissue.wall_echo = t.getDouble("wall_echo", 3.0, 0.0, 100.0);
   s.tissue.lumen_echo = t.getDouble("lumen_echo", 0.02, 0.0, 100.0);

@@ -23,7 +23,6 @@ struct VesselSpec {
 struct TissueSpec {
   double speed_of_sound_mps = 1540.0;
   double attenuation_db_per_cm_mhz = 0.5;
-  double scatterers_per_mm3 = 5.0;
   double background_echo = 1.0;
   double wall_echo = 3.0;
   double lumen_echo = 0.02;

@@ -31,7 +31,6 @@ vessels:
 tissue:
   speed_of_sound_mps: 1540.0
   attenuation_db_per_cm_mhz: 0.5         # gel background
-  scatterers_per_mm3: 5.0
   background_echo: 1.0                   # relative backscatter amplitude
   wall_echo: 3.0
   lumen_echo: 0.02                       # anechoic

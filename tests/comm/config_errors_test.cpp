@@ -43,3 +43,15 @@ TEST(Config, ErrorsNameTheLine) {
             }).substr(0, 40),
             "s.yaml: key 'b.d': unknown key (misspelt");
 }
+
+// a tree handed over as nodes may have been edited (a study's overrides, a section copied out of
+// a scenario): its positions are not the named file's, so errors carry no line
+TEST(Config, ATreeGivenAsNodesNamesNoLine) {
+  const YAML::Node root = YAML::Load("x: 1\ny: 2\n");
+  try {
+    Config::fromYaml(root, "case.yaml").getDouble("y", 0, 5, 6);
+    FAIL() << "accepted 2 in [5, 6]";
+  } catch (const ConfigError& e) {
+    EXPECT_EQ(std::string(e.what()), "case.yaml: key 'y': value '2' is outside [5, 6]");
+  }
+}

@@ -143,6 +143,28 @@ TEST(Loader, StrictOperatorSection) {
   EXPECT_NE(makeOperator(YAML::Load("{type: sonographer}"), test::phantomPath()), nullptr);
 }
 
+// The task scans two named vessels of the phantom: names it lacks are a configuration error naming
+// the key and the vessels the file has; another phantom's names are set in operator.task
+TEST(Loader, TheTaskVesselsMustExistInThePhantom) {
+  PhantomLayout L = PhantomLayout::load(test::phantomPath());
+  TaskConfig task;
+  EXPECT_NO_THROW(requireTaskVessels(L, task, "s.yaml"));
+  L.vessels[1].name = "renal";
+  try {
+    requireTaskVessels(L, task, "s.yaml");
+    FAIL() << "accepted a phantom without a vessel named 'branch'";
+  } catch (const ConfigError& e) {
+    const std::string w = e.what();
+    EXPECT_NE(w.find("s.yaml: key 'operator.task.branch_vessel'"), std::string::npos) << w;
+    EXPECT_NE(w.find("its vessels: large, renal"), std::string::npos) << w;
+  }
+  const auto spec = parseOperatorSection(YAML::Load("{type: sonographer, task: {branch_vessel: renal}}"), "s.yaml");
+  EXPECT_EQ(spec.sonographer.task.branch_vessel, "renal");
+  EXPECT_NO_THROW(requireTaskVessels(L, spec.sonographer.task, "s.yaml"));
+  EXPECT_THROW(parseOperatorSection(YAML::Load("{type: sonographer, task: {branch_vessel: large}}"), "s.yaml"),
+               ConfigError);
+}
+
 // A preview is black where the sweep did not pass (mask 0). That region is "no data", not a
 // lumen: with it drawn at the edge of the image, the vessel is still the one lumen seen, and
 // reading the same picture without its mask does see a second, false lumen (test sanity).

@@ -152,3 +152,22 @@ TEST(PhantomFile, APoseThatSinksTheBlockOrTurnsItsTopAwayIsALoadError) {
   EXPECT_NE(upside_down.find("tilted 180.0 deg from level"), std::string::npos) << upside_down;
   EXPECT_NE(loadWithPose("  xyz: [0.5, 0, 0.2]\n  rpy: [0, 0.8, 0]").find("tilted 45.8 deg"), std::string::npos);
 }
+
+// the scatterer density is the simulator's lattice (ultrasound.lattice_spacing_m): a phantom file
+// that sets one gets an error pointing there, not a setting that silently does nothing
+TEST(PhantomFile, AScattererDensityIsRefusedWithWhereItIsSet) {
+  std::ifstream f("models/phantom/branched_vessel.yaml");
+  std::string text((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+  const std::string at_key = "  background_echo:";
+  const size_t at = text.find(at_key);
+  ASSERT_NE(at, std::string::npos);
+  text.insert(at, "  scatterers_per_mm3: 5.0\n");
+  try {
+    sim::PhantomSpec::parse(text, "dense.yaml");
+    FAIL() << "accepted a setting the simulator does not read";
+  } catch (const ConfigError& e) {
+    const std::string w = e.what();
+    EXPECT_NE(w.find("tissue.scatterers_per_mm3"), std::string::npos) << w;
+    EXPECT_NE(w.find("ultrasound.lattice_spacing_m"), std::string::npos) << w;
+  }
+}
