@@ -83,10 +83,26 @@ TEST(PhantomContact, IndentationIsMonotoneAndMatchesTheConfiguredStiffness) {
     std::printf("indentation %.3f mm  force %.2f N\n", indents[i] * 1e3, forces[i]);
 }
 
-TEST(PhantomFile, CoincidentCentrelinePointsAreALoadErrorNamingThePoint) {
+namespace {
+// the reference phantom file's text (tests run from the source root); empty if unreadable
+std::string referencePhantomText() {
   std::ifstream f("models/phantom/branched_vessel.yaml");
-  ASSERT_TRUE(f) << "run from the source root";
-  std::string text((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+  return std::string((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+}
+// the load error of a phantom file's text ("" if it loads)
+std::string phantomLoadError(const std::string& text, const std::string& name) {
+  try {
+    sim::PhantomSpec::parse(text, name);
+  } catch (const ConfigError& e) {
+    return e.what();
+  }
+  return "";
+}
+}  // namespace
+
+TEST(PhantomFile, CoincidentCentrelinePointsAreALoadErrorNamingThePoint) {
+  std::string text = referencePhantomText();
+  ASSERT_FALSE(text.empty()) << "run from the source root";
   const std::string second = "[0.000, 0.010, -0.020]";
   const size_t at = text.find(second);
   ASSERT_NE(at, std::string::npos);
@@ -102,8 +118,7 @@ TEST(PhantomFile, CoincidentCentrelinePointsAreALoadErrorNamingThePoint) {
 }
 
 TEST(PhantomFile, AReversedSweepLandmarkIsALoadError) {
-  std::ifstream f("models/phantom/branched_vessel.yaml");
-  std::string text((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+  std::string text = referencePhantomText();
   const std::string fwd = "sweep_min_x_m: [-0.060, 0.060]";
   const size_t at = text.find(fwd);
   ASSERT_NE(at, std::string::npos);
@@ -119,19 +134,13 @@ TEST(PhantomFile, AReversedSweepLandmarkIsALoadError) {
 namespace {
 // the reference phantom file with its pose replaced; the load error's text ("" if it loads)
 std::string loadWithPose(const std::string& pose) {
-  std::ifstream f("models/phantom/branched_vessel.yaml");
-  std::string text((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+  std::string text = referencePhantomText();
   const std::string ref = "  xyz: [0.50, 0.00, 0.060]               # the block rests on the board (z = 0)\n"
                           "  rpy: [0.0, 0.0, 0.0]";
   const size_t at = text.find(ref);
   if (at == std::string::npos) return "reference pose not found in the phantom file";
   text.replace(at, ref.size(), pose);
-  try {
-    sim::PhantomSpec::parse(text, "pose.yaml");
-  } catch (const ConfigError& e) {
-    return e.what();
-  }
-  return "";
+  return phantomLoadError(text, "pose.yaml");
 }
 }  // namespace
 
@@ -156,18 +165,12 @@ TEST(PhantomFile, APoseThatSinksTheBlockOrTurnsItsTopAwayIsALoadError) {
 // the scatterer density is the simulator's lattice (ultrasound.lattice_spacing_m): a phantom file
 // that sets one gets an error pointing there, not a setting that silently does nothing
 TEST(PhantomFile, AScattererDensityIsRefusedWithWhereItIsSet) {
-  std::ifstream f("models/phantom/branched_vessel.yaml");
-  std::string text((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+  std::string text = referencePhantomText();
   const std::string at_key = "  background_echo:";
   const size_t at = text.find(at_key);
   ASSERT_NE(at, std::string::npos);
   text.insert(at, "  scatterers_per_mm3: 5.0\n");
-  try {
-    sim::PhantomSpec::parse(text, "dense.yaml");
-    FAIL() << "accepted a setting the simulator does not read";
-  } catch (const ConfigError& e) {
-    const std::string w = e.what();
-    EXPECT_NE(w.find("tissue.scatterers_per_mm3"), std::string::npos) << w;
-    EXPECT_NE(w.find("ultrasound.lattice_spacing_m"), std::string::npos) << w;
-  }
+  const std::string w = phantomLoadError(text, "dense.yaml");
+  EXPECT_NE(w.find("tissue.scatterers_per_mm3"), std::string::npos) << w;
+  EXPECT_NE(w.find("ultrasound.lattice_spacing_m"), std::string::npos) << w;
 }
