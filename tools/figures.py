@@ -151,9 +151,11 @@ def fmt_rows(f):
 
 def table(f):
     lines = [BEGIN, "",
-             "Measured by `tools/figures.sh` on %s (%d cores, load average %.1f while measured: other work shared the "
-             "machine; CPU times are the steadier figures). Each command reproduces its row; the regression suite "
-             "(`vhmmt check`) failed %d cases in the same run." % (f["date"], f["nproc"], f["load_average"][0], f["check_failed"]),
+             "Measured by `tools/figures.sh` on %s (%d cores, load average %.1f while measured%s; CPU times are "
+             "the steadier figures). Each command reproduces its row; the regression suite (`vhmmt check`) failed "
+             "%d cases in the same run." % (f["date"], f["nproc"], f["load_average"][0],
+                                            ": other work shared the machine" if f["load_average"][0] > 0.5 * f["nproc"] else "",
+                                            f["check_failed"]),
              "", "| figure | value | command |", "|---|---|---|"]
     lines += ["| %s | %s | %s |" % r for r in fmt_rows(f)]
     return "\n".join(lines + ["", END])
