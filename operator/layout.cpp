@@ -39,9 +39,14 @@ PhantomLayout PhantomLayout::load(const std::string& path) {
   return L;
 }
 
-const VesselLayout& PhantomLayout::vessel(const std::string& name) const {
+const VesselLayout* PhantomLayout::find(const std::string& name) const {
   for (const auto& v : vessels)
-    if (v.name == name) return v;
+    if (v.name == name) return &v;
+  return nullptr;
+}
+
+const VesselLayout& PhantomLayout::vessel(const std::string& name) const {
+  if (const VesselLayout* v = find(name)) return *v;
   throw std::out_of_range(source + ": no vessel named '" + name + "'");
 }
 

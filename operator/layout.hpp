@@ -30,6 +30,8 @@ struct PhantomLayout {
   static PhantomLayout load(const std::string& path);
   /// @throws std::out_of_range naming the vessel.
   const VesselLayout& vessel(const std::string& name) const;
+  /// The vessel of that name, or nullptr.
+  const VesselLayout* find(const std::string& name) const;
 };
 
 /// Point of the centreline at x (p, m), clamped to its x range, and the unit direction there

@@ -37,9 +37,7 @@ void requireTaskVessels(const PhantomLayout& layout, const TaskConfig& task, con
   for (const auto& v : layout.vessels) names += (names.empty() ? "" : ", ") + v.name;
   for (const auto& [key, name] : {std::pair<const char*, std::string>{"large_vessel", task.large_vessel},
                                   {"branch_vessel", task.branch_vessel}}) {
-    bool found = false;
-    for (const auto& v : layout.vessels) found = found || v.name == name;
-    if (!found)
+    if (!layout.find(name))
       throw ConfigError(source + ": key 'operator.task." + key + "': the paper's task scans a vessel named '" + name +
                         "', and " + layout.source + " has none (its vessels: " + names +
                         "); name one of them here");

@@ -23,13 +23,14 @@ struct OperatorSpec {
 /// @throws vhmmt::ConfigError naming `source`, the key and the value.
 OperatorSpec parseOperatorSection(const YAML::Node& operator_section, const std::string& source);
 
-/// The operator for the scenario's `operator:` section; the layout is read from the scenario's
-/// phantom file (its published layout). Returns nullptr for type scripted (the chain keeps its
-/// waypoint operator). @throws vhmmt::ConfigError, also when the phantom has no vessel of the
-/// names the task scans (`operator.task.large_vessel`, `branch_vessel`).
+/// The task's vessels (`operator.task.large_vessel`, `branch_vessel`) are in `layout`.
 /// @throws vhmmt::ConfigError naming `source`'s key and the vessels `layout` has.
 void requireTaskVessels(const PhantomLayout& layout, const TaskConfig& task, const std::string& source);
 
+/// The operator for the scenario's `operator:` section; the layout is read from the scenario's
+/// phantom file (its published layout). Returns nullptr for type scripted (the chain keeps its
+/// waypoint operator). @throws vhmmt::ConfigError, also when the phantom lacks the task's
+/// vessels (requireTaskVessels).
 chain::OperatorPtr makeOperator(const YAML::Node& operator_section, const std::string& phantom_path,
                                 const std::string& source = "scenario operator section");
 

@@ -129,7 +129,8 @@ std::string buildSceneMjcf(const WorldConfig& cfg, const PhantomSpec& ph) {
      << "  <worldbody>\n"
      << "    <light pos=\"0.5 -0.5 2.0\" dir=\"0 0.25 -1\" diffuse=\"0.6 0.6 0.6\" castshadow=\"false\"/>\n"
      << "    <geom name=\"floor\" type=\"plane\" pos=\"0 0 -0.75\" size=\"3 3 0.1\" rgba=\"0.3 0.3 0.3 1\" contype=\"0\" conaffinity=\"0\"/>\n"
-     << "    <geom name=\"board\" type=\"box\" pos=\"0.35 0 -0.01\" size=\"0.6 0.45 0.01\" material=\"board\" contype=\"0\" conaffinity=\"0\"/>\n";
+     << "    <geom name=\"board\" type=\"box\" pos=\"0.35 0 " << num(kBoardTopZ_m - 0.01)
+     << "\" size=\"0.6 0.45 0.01\" material=\"board\" contype=\"0\" conaffinity=\"0\"/>\n";
   // RGB-D camera: MuJoCo cameras look along their -z with y up
   {
     const Eigen::Vector3d f = (cfg.camera.target_w - cfg.camera.pos_w).normalized();
@@ -144,7 +145,7 @@ std::string buildSceneMjcf(const WorldConfig& cfg, const PhantomSpec& ph) {
   // visual only (the probe contact is World's compliant model, the image is the US simulator's)
   {
     const Eigen::Quaterniond q(ph.wTp.linear());
-    os << "    <body name=\"phantom\" mocap=\"true\" pos=\"" << vec3(ph.wTp.translation()) << "\" quat=\""
+    os << "    <body name=\"" << kPhantomBody << "\" mocap=\"true\" pos=\"" << vec3(ph.wTp.translation()) << "\" quat=\""
        << quat(q) << "\">\n"
        << "      <geom name=\"phantom_gel\" type=\"box\" pos=\"0 0 " << num(-0.5 * ph.size_m.z()) << "\" size=\""
        << vec3(0.5 * ph.size_m) << "\" rgba=\"0.55 0.75 0.85 0.55\" contype=\"0\" conaffinity=\"0\"/>\n";
@@ -154,7 +155,7 @@ std::string buildSceneMjcf(const WorldConfig& cfg, const PhantomSpec& ph) {
            << "\" size=\"" << num(v.radius_m) << "\" rgba=\"0.7 0.15 0.15 1\" group=\"2\" contype=\"0\" conaffinity=\"0\"/>\n";
       }
     }
-    auto extra = cfg.extra_body_xml.find("phantom");
+    auto extra = cfg.extra_body_xml.find(kPhantomBody);
     if (extra != cfg.extra_body_xml.end()) os << extra->second << "\n";
     os << "    </body>\n";
   }

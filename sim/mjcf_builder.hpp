@@ -10,6 +10,9 @@
 
 namespace vhmmt::sim {
 
+/// The phantom's mocap body in the scene (at wTp), for readers of a written scene.
+inline constexpr const char* kPhantomBody = "phantom";
+
 /// Scene MJCF for `cfg` and `phantom`. @throws std::runtime_error naming the URDF on failure.
 std::string buildSceneMjcf(const WorldConfig& cfg, const PhantomSpec& phantom);
 

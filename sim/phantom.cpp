@@ -29,7 +29,7 @@ std::string fixed(double v, int digits) {
 }
 
 // The block's top face (z_p = 0, where the probe scans) faces up, and no part of the block lies
-// below the board (world z = 0: the scene's board top, sim/mjcf_builder.cpp)
+// below the board
 void checkPoseInWorld(const Config& pose, const PhantomSpec& s) {
   const double tilt_deg = std::acos(std::clamp(s.wTp.linear()(2, 2), -1.0, 1.0)) * 180.0 / M_PI;
   if (tilt_deg > kMaxTopTiltDeg)
@@ -40,10 +40,11 @@ void checkPoseInWorld(const Config& pose, const PhantomSpec& s) {
     for (double y : {-0.5, 0.5})
       for (double z : {-1.0, 0.0})
         z_min = std::min(z_min, (s.wTp * Eigen::Vector3d(x * s.size_m.x(), y * s.size_m.y(), z * s.size_m.z())).z());
-  if (z_min < -1e-3)
-    pose.fail("xyz", "the block's lowest corner lies " + fixed(-1e3 * z_min, 1) +
-                         " mm below the board (world z = 0); a level block rests on it at z = size_m z = " +
-                         fixed(s.size_m.z(), 3) + " m");
+  if (z_min < kBoardTopZ_m - 1e-3)
+    pose.fail("xyz", "the block's lowest corner lies " + fixed(1e3 * (kBoardTopZ_m - z_min), 1) +
+                         " mm below the board (world z = " + fixed(kBoardTopZ_m, 3) +
+                         "); a level block rests on it at z = board + size_m z = " + fixed(kBoardTopZ_m + s.size_m.z(), 3) +
+                         " m");
 }
 }  // namespace
 

@@ -35,6 +35,10 @@ struct ContactSpec {
   double friction = 0.3;
 };
 
+/// World height of the top of the board the phantom rests on (the scene draws it there): no part
+/// of a phantom may lie below it.
+inline constexpr double kBoardTopZ_m = 0.0;
+
 struct PhantomSpec {
   std::string name;
   std::string source;  ///< file it was read from

@@ -50,7 +50,7 @@ World::World(const WorldConfig& cfg) : cfg_(cfg) {
   }
   probe_body_ = mj_name2id(m_, mjOBJ_BODY, "probe_link");
   flange_body_ = mj_name2id(m_, mjOBJ_BODY, "panda_link8");
-  phantom_body_ = mj_name2id(m_, mjOBJ_BODY, "phantom");
+  phantom_body_ = mj_name2id(m_, mjOBJ_BODY, kPhantomBody);
   if (probe_body_ < 0 || flange_body_ < 0 || phantom_body_ < 0)
     throw std::runtime_error("scene from '" + cfg.urdf_path + "' lacks probe_link, panda_link8 or phantom");
   phantom_mocap_ = m_->body_mocapid[phantom_body_];

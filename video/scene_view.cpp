@@ -5,6 +5,7 @@
 #include <stdexcept>
 
 #include "comm/config.hpp"
+#include "sim/mjcf_builder.hpp"
 
 namespace vhmmt::video {
 
@@ -80,7 +81,7 @@ SceneView::SceneView(const std::string& scene_xml, int width, int height) {
 }
 
 std::optional<Eigen::Vector3d> SceneView::phantomTop() const {
-  const int id = mj_name2id(m_, mjOBJ_BODY, "phantom");
+  const int id = mj_name2id(m_, mjOBJ_BODY, sim::kPhantomBody);
   if (id < 0) return std::nullopt;
   return Eigen::Vector3d(m_->body_pos[3 * id], m_->body_pos[3 * id + 1], m_->body_pos[3 * id + 2]);
 }
