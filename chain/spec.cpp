@@ -272,9 +272,12 @@ void readTeleop(const Config& c, Scenario& s) {
   readPatient(tp, t.patient);
   readExpert(tp, t);
   if (c.has("operator")) {
-    t.operator_node = YAML::Clone(c.opaque("operator"));
+    // the file's own nodes keep their lines for the operator room's errors; a tree edited in
+    // memory is copied (its owner may edit it again)
+    t.operator_lines = c.filePositions();
+    t.operator_node = t.operator_lines ? c.opaque("operator") : YAML::Clone(c.opaque("operator"));
     if (!t.operator_node.IsMap()) c.fail("operator", "must be a map");
-    const YAML::Node type = t.operator_node["type"];
+    const YAML::Node type = static_cast<const YAML::Node&>(t.operator_node)["type"];
     if (type && !type.IsScalar()) c.fail("operator.type", "must be a string");
     if (type) t.operator_type = type.as<std::string>();
   }

@@ -132,6 +132,7 @@ struct TeleopSpec {
   std::vector<Waypoint> operator_waypoints;  ///< scripted operator: probe targets (p, teleop time)
   std::string operator_type = "scripted";    ///< `operator.type`
   YAML::Node operator_node;                  ///< the `operator:` section, for the operator room
+  bool operator_lines = false;               ///< operator_node's positions are lines of `source`
 };
 
 struct OutputSpec {

@@ -89,12 +89,12 @@ Config Config::parse(const std::string& text, const std::string& name) {
   return c;
 }
 
-Config Config::fromYaml(YAML::Node root, const std::string& name) {
+Config Config::fromYaml(YAML::Node root, const std::string& name, bool file_lines) {
   YAML::Node n = checkRoot(root, name);
   auto st = std::make_shared<State>();
   st->file = name;
   st->dir = ".";
-  st->lines = false;
+  st->lines = file_lines;
   return Config(n, st, "");
 }
 

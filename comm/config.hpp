@@ -33,8 +33,9 @@ class Config {
   /// Parses text (for tests); `name` stands in for the file name in errors.
   static Config parse(const std::string& text, const std::string& name);
   /// An already parsed tree (e.g. one a fuzzer edited); the same checks as parse() (a map at
-  /// the top, no duplicate keys).
-  static Config fromYaml(YAML::Node root, const std::string& name);
+  /// the top, no duplicate keys). file_lines: its nodes were parsed from `name` and not edited,
+  /// so errors may name their lines (filePositions() of the Config they came from).
+  static Config fromYaml(YAML::Node root, const std::string& name, bool file_lines = false);
 
   bool has(const std::string& key) const;
   /// Child map or sequence; a missing optional child is an empty map.
@@ -80,6 +81,8 @@ class Config {
   void requireRate(const std::string& key, double rate_hz, double base_hz) const;
 
   const std::string& file() const { return state_->file; }
+  /// The nodes' positions are lines of file() (false for a tree built or edited in memory).
+  bool filePositions() const { return state_->lines; }
   const std::string& path() const { return path_; }
   [[noreturn]] void fail(const std::string& key, const std::string& problem) const;
 

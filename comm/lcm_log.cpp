@@ -1,7 +1,6 @@
 #include "comm/lcm_log.hpp"
 
-#include <cstdio>
-
+#include <algorithm>
 #include <cstdio>
 #include <filesystem>
 #include <stdexcept>
@@ -73,29 +72,102 @@ void LogRecorder::close() {
   writer_.close();
 }
 
-LogReader::LogReader(const std::string& path) {
-  if (!std::filesystem::exists(path)) throw std::runtime_error("LCM log: no such file: " + path);
-  log_ = std::make_unique<lcm::LogFile>(path, "r");
-  if (!log_->good()) throw std::runtime_error("LCM log: cannot open '" + path + "'");
-  std::error_code ec;
-  file_bytes_ = std::filesystem::file_size(path, ec);
-  if (ec) throw std::runtime_error("LCM log: '" + path + "' is not a regular file");
+namespace {
+
+constexpr uint32_t kLogSync = 0xEDA1DA01u;
+constexpr size_t kHeaderBytes = 28;        // sync, event number, time stamp, two lengths
+constexpr uint32_t kMaxChannelLen = 1000;  // LCM's own bound on a logged channel name
+
+uint64_t bigEndian(const uint8_t* p, int n) {
+  uint64_t v = 0;
+  for (int i = 0; i < n; ++i) v = (v << 8) | p[i];
+  return v;
 }
 
-LogReader::~LogReader() = default;
+}  // namespace
+
+LogReader::LogReader(const std::string& path) {
+  if (!std::filesystem::exists(path)) throw std::runtime_error("LCM log: no such file: " + path);
+  if (!std::filesystem::is_regular_file(path)) throw std::runtime_error("LCM log: '" + path + "' is not a regular file");
+  f_ = std::fopen(path.c_str(), "rb");
+  if (!f_) throw std::runtime_error("LCM log: cannot open '" + path + "'");
+  measure(path);
+}
+
+LogReader::LogReader(std::FILE* stream, const std::string& name) : f_(stream) {
+  if (!f_) throw std::runtime_error("LCM log: no stream for '" + name + "'");
+  measure(name);
+}
+
+void LogReader::measure(const std::string& name) {
+  const bool ok = std::fseek(f_, 0, SEEK_END) == 0;
+  const long end = ok ? std::ftell(f_) : -1;
+  if (end < 0) throw std::runtime_error("LCM log: cannot seek in '" + name + "'");
+  file_bytes_ = uint64_t(end);
+}
+
+LogReader::~LogReader() {
+  if (f_) std::fclose(f_);
+}
+
+bool LogReader::readAt(uint64_t pos, void* dst, size_t n) {
+  if (pos + n > file_bytes_ || std::fseek(f_, long(pos), SEEK_SET) != 0) return false;
+  return std::fread(dst, 1, n, f_) == n;
+}
+
+bool LogReader::headerAt(uint64_t pos, Header& h, std::string& channel) {
+  uint8_t b[kHeaderBytes];
+  if (!readAt(pos, b, sizeof b) || bigEndian(b, 4) != kLogSync) return false;
+  h.eventnum = int64_t(bigEndian(b + 4, 8));
+  h.utime = int64_t(bigEndian(b + 12, 8));
+  h.channel_len = uint32_t(bigEndian(b + 20, 4));
+  h.data_len = uint32_t(bigEndian(b + 24, 4));
+  if (h.channel_len == 0 || h.channel_len >= kMaxChannelLen) return false;
+  if (pos + kHeaderBytes + h.channel_len + h.data_len > file_bytes_) return false;  // also a cut last event
+  channel.resize(h.channel_len);
+  if (!readAt(pos + kHeaderBytes, channel.data(), h.channel_len)) return false;
+  for (char c : channel)
+    if (c < 0x20 || c > 0x7e) return false;
+  return true;
+}
+
+uint64_t LogReader::resync(uint64_t pos) {
+  Header h;
+  std::string ch;
+  std::vector<uint8_t> buf(1 << 16);
+  for (uint64_t at = pos + 1; at + kHeaderBytes <= file_bytes_;) {
+    const size_t n = size_t(std::min<uint64_t>(buf.size(), file_bytes_ - at));
+    if (!readAt(at, buf.data(), n)) break;
+    for (size_t i = 0; i + 4 <= n; ++i)
+      if (bigEndian(&buf[i], 4) == kLogSync && headerAt(at + i, h, ch)) return at + i;
+    at += n - 3;  // a sync word may straddle two chunks
+  }
+  return file_bytes_;
+}
 
 bool LogReader::next(LogRecord& out) {
-  const lcm::LogEvent* ev = log_->readNextEvent();
-  if (!ev) return false;
+  Header h;
+  std::string channel;
+  if (pos_ + kHeaderBytes > file_bytes_) return false;
+  if (!headerAt(pos_, h, channel)) {
+    const uint64_t at = resync(pos_);
+    if (at >= file_bytes_) {  // nothing valid follows: a truncated or damaged tail
+      pos_ = file_bytes_;
+      return false;
+    }
+    ++corrupt_regions_;
+    corrupt_bytes_ += at - pos_;
+    pos_ = at;
+    headerAt(pos_, h, channel);
+  }
+  out.eventnum = h.eventnum;
+  out.utime = h.utime;
+  out.channel = std::move(channel);
+  out.data.resize(h.data_len);
+  if (h.data_len > 0 && !readAt(pos_ + kHeaderBytes + h.channel_len, out.data.data(), h.data_len)) return false;
+  pos_ += kHeaderBytes + h.channel_len + h.data_len;
+  good_bytes_ = pos_;
   ++events_;
-  // the reader stands at the end of this event
-  const long pos = std::ftell(log_->getFilePtr());
-  if (pos >= 0) good_bytes_ = uint64_t(pos);
-  out.eventnum = ev->eventnum;
-  out.utime = ev->timestamp;
-  out.channel = ev->channel;
-  const auto* p = static_cast<const uint8_t*>(ev->data);
-  out.data.assign(p, p + ev->datalen);
   return true;
 }
 

@@ -4,6 +4,7 @@
 #pragma once
 
 #include <cstdint>
+#include <cstdio>
 #include <memory>
 #include <regex>
 #include <string>
@@ -71,12 +72,23 @@ class LogRecorder {
   std::vector<std::pair<Transport*, Transport::SubId>> subs_;
 };
 
+/// Reads the lcm-logger format itself (each event: sync word 0xEDA1DA01, event number, time
+/// stamp, channel and data lengths, big-endian, then the channel name and the data). A header
+/// that fails its checks (sync word, a channel name of 1-999 printable characters, data within
+/// the file) starts a corrupt region: the reader skips to the next byte where a valid header
+/// begins and goes on, counting the regions and their bytes, so one damaged byte does not lose
+/// the rest of a run (LCM's own reader stops there).
 class LogReader {
  public:
   /// @throws std::runtime_error if the file cannot be opened.
   explicit LogReader(const std::string& path);
+  /// Reads an open stream from its start (e.g. fmemopen'd bytes); takes ownership, closes it.
+  /// @throws std::runtime_error naming `name` if it is null or cannot seek.
+  LogReader(std::FILE* stream, const std::string& name);
   ~LogReader();
-  /// Next event, false at the end (or at a truncated/corrupt tail).
+  LogReader(const LogReader&) = delete;
+  LogReader& operator=(const LogReader&) = delete;
+  /// Next event, false at the end (after the last complete event).
   bool next(LogRecord& out);
   /// Every event whose channel matches `channel_regex`.
   static std::vector<LogRecord> readAll(const std::string& path, const std::string& channel_regex = ".*");
@@ -89,10 +101,25 @@ class LogReader {
   uint64_t fileBytes() const { return file_bytes_; }
   /// Events read so far.
   uint64_t events() const { return events_; }
+  /// Corrupt regions skipped so far (between two valid events), and their bytes.
+  uint64_t corruptRegions() const { return corrupt_regions_; }
+  uint64_t corruptBytes() const { return corrupt_bytes_; }
 
  private:
-  std::unique_ptr<lcm::LogFile> log_;
-  uint64_t good_bytes_ = 0, file_bytes_ = 0, events_ = 0;
+  struct Header {
+    int64_t eventnum = 0, utime = 0;
+    uint32_t channel_len = 0, data_len = 0;
+  };
+  /// The header at `pos` and its channel name, if they pass the checks.
+  bool headerAt(uint64_t pos, Header& h, std::string& channel);
+  /// The first position > pos where a valid header starts; file_bytes_ if none.
+  uint64_t resync(uint64_t pos);
+  bool readAt(uint64_t pos, void* dst, size_t n);
+  void measure(const std::string& name);  // file_bytes_ from the stream's end
+
+  std::FILE* f_ = nullptr;
+  uint64_t pos_ = 0, good_bytes_ = 0, file_bytes_ = 0, events_ = 0;
+  uint64_t corrupt_regions_ = 0, corrupt_bytes_ = 0;
 };
 
 }  // namespace vhmmt::comm

@@ -4,10 +4,10 @@
 
 namespace vhmmt::op {
 
-OperatorSpec parseOperatorSection(const YAML::Node& node, const std::string& source) {
+OperatorSpec parseOperatorSection(const YAML::Node& node, const std::string& source, bool file_lines) {
   YAML::Node root;
   root["operator"] = node ? node : YAML::Node(YAML::NodeType::Map);
-  const Config top = Config::fromYaml(root, source);
+  const Config top = Config::fromYaml(root, source, file_lines && node);
   const Config c = top.child("operator");
   OperatorSpec spec;
   spec.type = c.getEnum("type", spec.type, {"scripted", "sonographer"});
@@ -45,8 +45,8 @@ void requireTaskVessels(const PhantomLayout& layout, const TaskConfig& task, con
 }
 
 chain::OperatorPtr makeOperator(const YAML::Node& node, const std::string& phantom_path,
-                                const std::string& source) {
-  const OperatorSpec spec = parseOperatorSection(node, source);
+                                const std::string& source, bool file_lines) {
+  const OperatorSpec spec = parseOperatorSection(node, source, file_lines);
   if (spec.type != "sonographer") return nullptr;
   PhantomLayout layout = PhantomLayout::load(phantom_path);
   requireTaskVessels(layout, spec.sonographer.task, source);

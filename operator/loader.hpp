@@ -20,8 +20,10 @@ struct OperatorSpec {
   SonographerConfig sonographer;
 };
 
-/// @throws vhmmt::ConfigError naming `source`, the key and the value.
-OperatorSpec parseOperatorSection(const YAML::Node& operator_section, const std::string& source);
+/// @throws vhmmt::ConfigError naming `source`, the key and the value (and its line in `source`
+/// when file_lines: the section's nodes were parsed from that file, chain::TeleopSpec::operator_lines).
+OperatorSpec parseOperatorSection(const YAML::Node& operator_section, const std::string& source,
+                                  bool file_lines = false);
 
 /// The task's vessels (`operator.task.large_vessel`, `branch_vessel`) are in `layout`.
 /// @throws vhmmt::ConfigError naming `source`'s key and the vessels `layout` has.
@@ -32,6 +34,6 @@ void requireTaskVessels(const PhantomLayout& layout, const TaskConfig& task, con
 /// waypoint operator). @throws vhmmt::ConfigError, also when the phantom lacks the task's
 /// vessels (requireTaskVessels).
 chain::OperatorPtr makeOperator(const YAML::Node& operator_section, const std::string& phantom_path,
-                                const std::string& source = "scenario operator section");
+                                const std::string& source = "scenario operator section", bool file_lines = false);
 
 }  // namespace vhmmt::op

@@ -70,6 +70,12 @@ int runInfo(const Options& o) {
                 static_cast<unsigned long long>(c.bytes), span > 0 ? (c.n - 1) / span : 0.0, span);
   }
   std::printf("total %llu events\n", static_cast<unsigned long long>(total));
+  if (r.corruptRegions() > 0) {
+    std::printf("corrupt: %llu regions (%llu bytes) skipped; the events between them were read\n",
+                static_cast<unsigned long long>(r.corruptRegions()), static_cast<unsigned long long>(r.corruptBytes()));
+    std::fprintf(stderr, "lcmlog info: %s has %llu corrupt regions (%llu bytes)\n", o.in.c_str(),
+                 static_cast<unsigned long long>(r.corruptRegions()), static_cast<unsigned long long>(r.corruptBytes()));
+  }
   if (r.truncated()) {
     // an interrupted writer (e.g. run.lcm.part): the last event is incomplete
     std::printf("truncated: %llu bytes after the last complete event (event %llu ends at byte "

@@ -4,29 +4,29 @@
 # Usage: tools/fuzz.sh [--help] [SECONDS_PER_TARGET] [RUNS_PER_TARGET (default 1000000)]
 #   Each target stops at RUNS executions or its time cap, whichever comes first. Without
 #   SECONDS_PER_TARGET every target has its own CI cap (below). FUZZ_LANES workers (2) take the
-#   targets from a queue, longest first: at most 8 minutes; at the measured rates all five reach
+#   targets from a queue, longest first: at most 8 minutes; at the measured rates all six reach
 #   10^6 on 2 free cores (tests/fuzz/README.md).
 #   Every target reports its executions; a crash, leak or sanitizer report (or a failing
 #   regression input) fails the script (exit 1) and leaves the reproducer in build-fuzz/crashes/.
 #   New corpus entries go to build-fuzz/corpus/ (merge the interesting ones into
 #   tests/fuzz/corpus/ by hand, small). Writes build-fuzz/fuzz_summary.csv
 #   (target,executions,seconds,exec_per_s,cpu_s,exec_per_cpu_s,crash_files).
-#   Env: FUZZ_BUILD_DIR, FUZZ_TARGETS (default all five), FUZZ_LANES (2), FUZZ_JOBS (build, 2).
+#   Env: FUZZ_BUILD_DIR, FUZZ_TARGETS (default all six), FUZZ_LANES (2), FUZZ_JOBS (build, 2).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 if [ "${1:-}" = "--help" ] || [ "${1:-}" = "-h" ]; then sed -n '2,13p' "$0" | sed 's/^# \{0,1\}//'; exit 0; fi
 SECONDS_PER_TARGET=${1:-}
 RUNS=${2:-1000000}
 B=${FUZZ_BUILD_DIR:-build-fuzz}
-TARGETS=${FUZZ_TARGETS:-"scenario follower phantom config lcm"}  # longest first
+TARGETS=${FUZZ_TARGETS:-"scenario follower phantom config lcmlog lcm"}  # longest first
 LANES=${FUZZ_LANES:-2}
 # time cap (s) and longest input (bytes) per target: each stops at RUNS executions, the cap only
 # bounds a loaded machine. The two slowest targets run first, one per worker, with the largest
-# caps; each worker then takes one of phantom / config (lcm takes seconds): the caps add up to
-# 465-490 s per worker, so the step stays within 8 minutes however loaded the machine is
-# (tests/fuzz/README.md: measured rates, and what a loaded machine buys).
-declare -A BUDGET=([lcm]=30 [config]=150 [scenario]=310 [follower]=290 [phantom]=180)
-declare -A MAXLEN=([lcm]=512 [config]=512 [phantom]=768 [follower]=258 [scenario]=1024)
+# caps; each worker then takes one of phantom / config and one of lcmlog / lcm (seconds each):
+# the caps add up to 490-500 s per worker, so the step stays within 8.5 minutes however loaded
+# the machine is (tests/fuzz/README.md: measured rates, and what a loaded machine buys).
+declare -A BUDGET=([lcm]=30 [lcmlog]=30 [config]=150 [scenario]=310 [follower]=290 [phantom]=180)
+declare -A MAXLEN=([lcm]=512 [lcmlog]=1024 [config]=512 [phantom]=768 [follower]=258 [scenario]=1024)
 mkdir -p "$B"
 command -v clang++-14 > /dev/null || { echo "fuzz: clang++-14 missing (tools/setup.sh installs it)"; exit 2; }
 cmake -S tests/fuzz -B "$B" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_COMPILER=clang++-14 \

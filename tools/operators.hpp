@@ -12,7 +12,7 @@ namespace vhmmt::tools {
 inline chain::OperatorFactory operatorFactory() {
   return [](const chain::Scenario& s, const chain::OperatorContext& ctx) -> chain::OperatorPtr {
     if (s.teleop.operator_type == "scripted") return chain::makeScriptedOperator(s, ctx);
-    chain::OperatorPtr op = op::makeOperator(s.teleop.operator_node, ctx.phantom_path, s.source);
+    chain::OperatorPtr op = op::makeOperator(s.teleop.operator_node, ctx.phantom_path, s.source, s.teleop.operator_lines);
     if (!op) return chain::makeScriptedOperator(s, ctx);
     return std::make_unique<chain::AligningOperator>(std::move(op));
   };

@@ -1,5 +1,7 @@
 #include "video/scene_view.hpp"
 
+#include <filesystem>
+
 #include <opencv2/imgproc.hpp>
 #include <sstream>
 #include <stdexcept>
@@ -67,6 +69,9 @@ CameraPose CameraPath::at(double t) const {
 
 SceneView::SceneView(const std::string& scene_xml, int width, int height) {
   char err[1000] = "";
+  if (!std::filesystem::is_regular_file(scene_xml))
+    throw std::runtime_error(scene_xml + ": no such scene file (a run writes scene.xml and its markers/ beside its "
+                                         "run.lcm; replay the log from that folder)");
   m_ = mj_loadXML(scene_xml.c_str(), nullptr, err, sizeof(err));
   if (!m_) throw std::runtime_error(scene_xml + ": MuJoCo cannot load the scene: " + err);
   d_ = mj_makeData(m_);

@@ -99,6 +99,14 @@ Timeline Timeline::load(const std::string& path) {
   comm::LogRecord r;
   while (reader.next(r))
     if (!add(tl, r)) ++tl.bad_messages;
+  tl.corrupt_regions = reader.corruptRegions();
+  tl.corrupt_bytes = reader.corruptBytes();
+  tl.truncated_bytes = reader.fileBytes() - reader.goodBytes();
+  if (tl.bad_messages + tl.corrupt_regions + tl.truncated_bytes > 0)
+    std::fprintf(stderr, "%s: damaged log, replayed what is intact: %llu messages failed to decode, %llu corrupt "
+                 "regions (%llu bytes) skipped, %llu bytes of a cut last event\n", path.c_str(),
+                 (unsigned long long)tl.bad_messages, (unsigned long long)tl.corrupt_regions,
+                 (unsigned long long)tl.corrupt_bytes, (unsigned long long)tl.truncated_bytes);
   if (tl.states.empty()) throw std::runtime_error(path + ": no ROBOT_STATE messages (not a vhmmt run log?)");
   auto by_t = [](const StateSample& a, const StateSample& b) { return a.t < b.t; };
   tl.t_begin = std::min_element(tl.states.begin(), tl.states.end(), by_t)->t;

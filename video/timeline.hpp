@@ -48,9 +48,11 @@ struct Timeline {
   utime_t t_begin = 0, t_end = 0;    ///< span of the ROBOT_STATE stamps
 
   /// Reads every known channel. @throws std::runtime_error naming the file if it cannot be
-  /// read or holds no ROBOT_STATE; messages that fail to decode are counted in `bad_messages`.
+  /// read or holds no ROBOT_STATE. Damage is counted, and reported in one stderr line: messages
+  /// that fail to decode, corrupt regions the reader skipped, the bytes of a cut last event.
   static Timeline load(const std::string& path);
   uint64_t bad_messages = 0;
+  uint64_t corrupt_regions = 0, corrupt_bytes = 0, truncated_bytes = 0;
 
   /// Joint angles at follower time t, linear between the two nearest samples (clamped).
   ctrl::Vec7 qAt(utime_t t) const;

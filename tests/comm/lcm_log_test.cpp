@@ -149,3 +149,43 @@ TEST(LcmLog, ReaderReportsATruncatedLastEvent) {
   EXPECT_EQ(r.fileBytes() - r.goodBytes(), (full / 5) - 30);
   std::filesystem::remove_all(std::filesystem::path(path).parent_path());
 }
+
+// One damaged byte must not lose the rest of a run: LCM's reader stops at the first bad header,
+// ours skips to the next valid one and counts what it skipped
+TEST(LcmLog, ReaderSkipsCorruptRegions) {
+  const std::string path = tmpPath("c.lcm");
+  std::vector<uint64_t> starts;  // byte offset of each event
+  {
+    LogWriter w(path);
+    const std::vector<uint8_t> payload(64, 5);
+    for (int i = 0; i < 10; ++i) {
+      w.flush();
+      starts.push_back(std::filesystem::exists(path + ".part") ? std::filesystem::file_size(path + ".part") : 0);
+      w.write(1000 * i, "CH" + std::to_string(i), payload.data(), payload.size());
+    }
+  }
+  auto poke = [&](uint64_t at, uint8_t v) {
+    std::FILE* f = std::fopen(path.c_str(), "r+b");
+    ASSERT_NE(f, nullptr);
+    std::fseek(f, long(at), SEEK_SET);
+    std::fputc(v, f);
+    std::fclose(f);
+  };
+  poke(starts[3], 0x00);           // event 3: its sync word
+  poke(starts[6] + 20, 0x7f);      // event 6: a channel name of ~2 GB
+  poke(starts[8] + 28 + 1, 0x01);  // event 8: a control character in its channel name
+  LogReader r(path);
+  LogRecord rec;
+  std::vector<int64_t> seen;
+  while (r.next(rec)) {
+    seen.push_back(rec.eventnum);
+    EXPECT_EQ(rec.channel, "CH" + std::to_string(rec.eventnum));
+    EXPECT_EQ(rec.utime, 1000 * rec.eventnum);
+    EXPECT_EQ(rec.data.size(), 64u);
+  }
+  EXPECT_EQ(seen, (std::vector<int64_t>{0, 1, 2, 4, 5, 7, 9}));
+  EXPECT_EQ(r.corruptRegions(), 3u);
+  EXPECT_EQ(r.corruptBytes(), 3 * (starts[1] - starts[0]));  // every event has the same size
+  EXPECT_FALSE(r.truncated());
+  std::filesystem::remove_all(std::filesystem::path(path).parent_path());
+}

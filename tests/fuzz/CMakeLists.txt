@@ -26,7 +26,7 @@ add_custom_command(OUTPUT ${LCM_OUT}/stamp
 add_custom_target(fuzz_lcmgen DEPENDS ${LCM_OUT}/stamp)
 
 add_library(fuzz_core STATIC
-  ${SRC}/comm/config.cpp ${SRC}/comm/validate.cpp ${SRC}/comm/delay_line.cpp
+  ${SRC}/comm/config.cpp ${SRC}/comm/validate.cpp ${SRC}/comm/delay_line.cpp ${SRC}/comm/lcm_log.cpp ${SRC}/comm/transport.cpp
   ${SRC}/sim/phantom.cpp ${SRC}/chain/spec.cpp ${SRC}/expert/compression.cpp
   ${SRC}/controllers/safety.cpp ${SRC}/controllers/joint_impedance.cpp ${SRC}/controllers/ik.cpp
   ${SRC}/controllers/kinematics.cpp ${SRC}/controllers/otg.cpp)
@@ -51,7 +51,7 @@ target_compile_definitions(fuzz_core PUBLIC VHMMT_SOURCE_DIR="${SRC}")
 target_compile_options(fuzz_core PUBLIC ${SAN} -fsanitize=fuzzer-no-link)
 target_link_libraries(fuzz_core PUBLIC Eigen3::Eigen PkgConfig::URDFDOM PkgConfig::LCM yaml-cpp
                       NLopt::nlopt Threads::Threads)
-foreach(t lcm config follower scenario phantom)
+foreach(t lcm lcmlog config follower scenario phantom)
   add_executable(fuzz_${t} ${CMAKE_CURRENT_SOURCE_DIR}/fuzz_${t}.cpp)
   target_link_libraries(fuzz_${t} PRIVATE fuzz_core)
   target_link_options(fuzz_${t} PRIVATE ${SAN} -fsanitize=fuzzer)

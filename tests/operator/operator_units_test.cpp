@@ -5,6 +5,7 @@
 
 #include <cmath>
 
+#include "chain/spec.hpp"
 #include "comm/config.hpp"
 #include "operator/layout.hpp"
 #include "operator/loader.hpp"
@@ -141,6 +142,28 @@ TEST(Loader, StrictOperatorSection) {
   EXPECT_THROW(parseOperatorSection(YAML::Load("{type: robot}"), "s.yaml"), ConfigError);
   EXPECT_EQ(makeOperator(YAML::Load("{type: scripted}"), test::phantomPath()), nullptr);
   EXPECT_NE(makeOperator(YAML::Load("{type: sonographer}"), test::phantomPath()), nullptr);
+}
+
+// A scenario read from its text keeps the operator section's positions: an error names the line
+// of the value (a tree edited in memory names none, Config.ATreeGivenAsNodesNamesNoLine)
+TEST(Loader, OperatorErrorsNameTheScenarioLine) {
+  const std::string text =
+      "name: x\n"
+      "teleop: {mode: vhmmt}\n"
+      "operator:\n"
+      "  type: sonographer\n"
+      "  task:\n"
+      "    hold_s: 20\n";
+  const chain::Scenario s = chain::parseScenario(text, "s.yaml");
+  ASSERT_TRUE(s.teleop.operator_lines);
+  try {
+    parseOperatorSection(s.teleop.operator_node, s.source, s.teleop.operator_lines);
+    FAIL() << "accepted hold_s 20 (range [0, 10])";
+  } catch (const ConfigError& e) {
+    EXPECT_EQ(std::string(e.what()), "s.yaml: key 'operator.task.hold_s': value '20' is outside [0, 10] (line 6)");
+  }
+  const chain::Scenario m = chain::parseScenario(YAML::Load(text), "m.yaml");
+  EXPECT_FALSE(m.teleop.operator_lines);
 }
 
 // The task scans two named vessels of the phantom: names it lacks are a configuration error naming
