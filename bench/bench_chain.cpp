@@ -34,7 +34,7 @@ void BM_TeleopPhase(benchmark::State& state) {
     comm::LockstepLink link(chain::linkConfig(s.teleop.link), s.seed, clock);
     chain::FollowerStationConfig fc;
     fc.streams = s.teleop.streams;
-    fc.goal_freshness = chain::freshness(s.teleop.link);
+    fc.goal_freshness = chain::freshness(s.teleop.link, comm::Direction::E2F);
     chain::FollowerStation follower(*p.rig, link.follower(), clock, fc);
     follower.holdCurrentPose();
     follower.setProfile(&fprof);

@@ -33,7 +33,7 @@ expert::ConsoleConfig consoleConfig(const ExpertSpec& e) {
 
 comm::InputValidator::Limits inputLimits(const LinkSpec& l) {
   comm::InputValidator::Limits il;
-  il.fresh = freshness(l);
+  il.fresh = freshness(l, comm::Direction::F2E);
   return il;
 }
 
@@ -147,7 +147,7 @@ Percept ExpertStation::percept(utime_t now) {
   Percept p;
   p.utime = now;
   p.mode = consoleMode();
-  p.delay_s_shown = t_.link.delay_s;
+  p.delay_s_shown = 0.5 * roundTrip(t_.link);
   if (p.mode == expert::ConsoleMode::kVHMMT) {
     notePreviewPose(now);  // a console frame of this tick re-slices at the pose as perceived
     if (op_.looksAtPreview() && !preview_.image.empty()) {
@@ -198,7 +198,8 @@ void ExpertStation::console(utime_t now) {
   expert::ConsoleInput ci;
   ci.mode = consoleMode();
   ci.time_s = toSeconds(now);
-  ci.delay_s = t_.link.delay_s;
+  ci.delay_e2f_s = t_.link.delay_e2f_s;
+  ci.delay_f2e_s = t_.link.delay_f2e_s;
   ci.force_n = tick_.force_m.norm();
   ci.measured_force_n = force_meas_;
   ci.state = fig_.fsm_state;

@@ -28,7 +28,7 @@ comm::GoalLimits goalLimits(const Follower& rig, const FollowerStationConfig& cf
 FollowerStationConfig followerStationConfig(const Scenario& s, const Eigen::Isometry3d& sTr_calibrated) {
   FollowerStationConfig fc;
   fc.streams = s.teleop.streams;
-  fc.goal_freshness = freshness(s.teleop.link);
+  fc.goal_freshness = freshness(s.teleop.link, comm::Direction::E2F);
   fc.camera_width = s.output.camera_width;
   fc.camera_height = s.output.camera_height;
   fc.ultrasound = s.ultrasound;

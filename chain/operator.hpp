@@ -39,7 +39,7 @@ struct ShownImage {
 struct Percept {
   utime_t utime = 0;                         ///< expert-station time
   expert::ConsoleMode mode = expert::ConsoleMode::kVHMMT;
-  double delay_s_shown = 0.0;                ///< the one-way delay printed in the status bar
+  double delay_s_shown = 0.0;                ///< half the round trip printed in the status bar (s)
   /// Re-sliced at the commanded pose (VH-MMT only), as the console last drew it (console_hz).
   ShownImage preview;
   ShownImage live_us;                        ///< the delayed live image

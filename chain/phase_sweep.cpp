@@ -81,7 +81,7 @@ class SweepRun {
         link_(chain::linkConfig(s.teleop.link), s.seed, clock_), us_(rig_.world().phantom(), s.ultrasound),
         iv_([&] {
           comm::InputValidator::Limits l;
-          l.fresh = freshness(s.teleop.link);
+          l.fresh = freshness(s.teleop.link, comm::Direction::F2E);
           return l;
         }()),
         force_loop_{s.force_gain_m_per_ns, s.max_press_depth_m}, goal_timer_(s.rates.goal_hz),
@@ -96,7 +96,7 @@ class SweepRun {
   SweepResult run() {
     const utime_t dt = fromSeconds(1.0 / s_.rates.control_hz);
     const utime_t stop = fromSeconds(end_s_);
-    const comm::FreshnessLimits fl = freshness(s_.teleop.link);
+    const comm::FreshnessLimits fl = freshness(s_.teleop.link, comm::Direction::F2E);
     const utime_t give_up = stop + fl.expected_delay_us + fl.max_age_us;
     for (utime_t now = 0; now < give_up && !complete_; now += dt) {
       clock_.set(now);
@@ -171,7 +171,7 @@ std::string sweepInputs(const Scenario& s) {
   o << w.x_range_m[0] << " " << w.x_range_m[1] << " " << w.pass_duration_s << " " << w.force_n << " " << w.frame_hz
     << " " << w.approach_height_m;
   const LinkSpec& l = s.teleop.link;
-  o << "|" << l.delay_s << " " << l.jitter_s << " " << l.loss << " " << l.burst << " " << l.freshness_margin_s;
+  o << "|" << l.delay_e2f_s << " " << l.delay_f2e_s << " " << l.jitter_s << " " << l.loss << " " << l.burst << " " << l.freshness_margin_s;
   const auto& a = s.algorithm1;
   o << "|" << s.controller << " " << a.k.transpose() << " " << a.d.transpose() << " " << a.k_e.transpose() << " "
     << s.otg_limit_scale << " " << a.feedforward_goal_velocity << " " << a.ik_latency_us << " " << a.friction.scale;

@@ -6,16 +6,18 @@
 
 namespace vhmmt::chain {
 
-comm::FreshnessLimits freshness(const LinkSpec& l) {
+comm::FreshnessLimits freshness(const LinkSpec& l, comm::Direction d) {
+  if (d != comm::Direction::E2F && d != comm::Direction::F2E)
+    throw std::invalid_argument("chain::freshness: a direction across the link (E2F or F2E)");
   comm::FreshnessLimits f;
-  f.expected_delay_us = fromSeconds(l.delay_s);
+  f.expected_delay_us = fromSeconds(d == comm::Direction::E2F ? l.delay_e2f_s : l.delay_f2e_s);
   f.max_age_us = fromSeconds(3.0 * l.jitter_s + l.freshness_margin_s);
   return f;
 }
 
 comm::LinkConfig linkConfig(const LinkSpec& l) {
   comm::LinkParams lp;
-  lp.delay_us = fromSeconds(l.delay_s);
+  lp.delay_us = fromSeconds(l.delay_e2f_s);
   lp.jitter_us = fromSeconds(l.jitter_s);
   lp.loss = l.loss;
   lp.burst = l.burst;
@@ -26,7 +28,9 @@ comm::LinkConfig linkConfig(const LinkSpec& l) {
   lp.spike_duration_s = l.spike_duration_s;
   lp.spike_delay_us = fromSeconds(l.spike_delay_s);
   lp.reorder = l.reorder;
-  return comm::LinkConfig::symmetric(lp);
+  comm::LinkConfig c = comm::LinkConfig::symmetric(lp);
+  c.f2e.delay_us = fromSeconds(l.delay_f2e_s);
+  return c;
 }
 
 ctrl::JointImpedanceConfig Scenario::algorithm1Config() const {
@@ -226,7 +230,9 @@ void readPatient(const Config& tp, PatientModelSpec& x) {
 }
 
 void readLink(const Config& tp, LinkSpec& x) {
-  x.delay_s = tp.getDouble("delay_s", x.delay_s, 0.0, 10.0);
+  if (tp.has("delay_s")) x.delay_e2f_s = x.delay_f2e_s = tp.getDouble("delay_s", x.delay_e2f_s, 0.0, 10.0);
+  x.delay_e2f_s = tp.getDouble("delay_e2f_s", x.delay_e2f_s, 0.0, 10.0);  // per direction, over delay_s
+  x.delay_f2e_s = tp.getDouble("delay_f2e_s", x.delay_f2e_s, 0.0, 10.0);
   x.jitter_s = tp.getDouble("jitter_s", x.jitter_s, 0.0, 1.0);
   x.loss = tp.getDouble("loss", x.loss, 0.0, 0.9);
   x.burst = tp.getDouble("burst", x.burst, 1.0, 1000.0);

@@ -43,7 +43,8 @@ struct Rates {
 /// The delayed link, each direction alike. Every freshness window derives from it
 /// (freshness()).
 struct LinkSpec {
-  double delay_s = 0.5;   ///< one-way delay
+  double delay_e2f_s = 0.5;  ///< one-way delay, expert to follower (GOAL_POSE)
+  double delay_f2e_s = 0.5;  ///< one-way delay, follower to expert (ROBOT_STATE, images, the sweep)
   double jitter_s = 0.0;  ///< uniform +- jitter
   double loss = 0.0;      ///< mean loss rate
   double burst = 1.0;     ///< mean loss-burst length (messages); > 1: Gilbert-Elliott bursts
@@ -56,10 +57,14 @@ struct LinkSpec {
   bool reorder = false;  ///< jittered messages may overtake each other (else they keep their order)
 };
 
-/// The freshness window of every message that crosses the link: expected delay, and allowed
-/// lateness 3 jitter + margin. The one place this window is computed.
-comm::FreshnessLimits freshness(const LinkSpec& l);
-/// The delay lines (each direction alike) the link spec describes: lockstep and `vhmmt netem`.
+/// The freshness window of the messages that cross the link in direction `d` (E2F or F2E): that
+/// direction's delay, and allowed lateness 3 jitter + margin. The one place this window is
+/// computed.
+comm::FreshnessLimits freshness(const LinkSpec& l, comm::Direction d);
+/// The round trip (s): a command's effect is seen this long after it is sent.
+inline double roundTrip(const LinkSpec& l) { return l.delay_e2f_s + l.delay_f2e_s; }
+/// The delay lines the link spec describes (each direction its delay, the rest alike): lockstep
+/// and `vhmmt netem`.
 comm::LinkConfig linkConfig(const LinkSpec& l);
 
 /// The follower's autonomous sweep (before teleoperation; the paper recorded it once).

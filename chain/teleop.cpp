@@ -166,7 +166,7 @@ void TeleopRun::buildExpert() {
   expert_->setPreviewHook([this](utime_t t, const Iso& sTu, const cv::Mat& p, const cv::Mat& m, double c, bool on) {
     eval_(t, sTu, p, m, c, on);
   });
-  track_ = CommandTracking{fromSeconds(T.link.delay_s), p_.models.kin->fTu(), {}, 0, 0};
+  track_ = CommandTracking{fromSeconds(T.link.delay_e2f_s), p_.models.kin->fTu(), {}, 0, 0};
   expert_->on_goal = [this](utime_t t, const Iso& sTf) { track_.commanded.emplace_back(t, sTf); };
   trace_ = std::make_unique<OperatorTrace>((fs::path(out_) / "operator_trace.tsv").string(),
                                            s_.output.operator_trace_hz, *op_);

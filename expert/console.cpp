@@ -285,7 +285,9 @@ void ExpertConsole::drawStatus(const ConsoleInput& in) {
     x += cv::getTextSize(s, kFont, 0.52, 1, &base).width + 22;
   };
   item(fmt("t %.2f s", in.time_s));
-  item(fmt("delay %.0f ms", 1000.0 * in.delay_s) + fmt(" (RTT %.0f ms)", 2000.0 * in.delay_s));
+  const double e2f_ms = 1000.0 * in.delay_e2f_s, f2e_ms = 1000.0 * in.delay_f2e_s;
+  const bool same = std::lround(e2f_ms) == std::lround(f2e_ms);  // else "to the robot / back"
+  item(fmt("delay %.0f", e2f_ms) + (same ? "" : fmt("/%.0f", f2e_ms)) + fmt(" ms (RTT %.0f ms)", e2f_ms + f2e_ms));
   std::string f = fmt("force %.1f N", in.force_n);
   if (in.measured_force_n >= 0) f += fmt(" (meas. %.1f N)", in.measured_force_n);
   item(f);

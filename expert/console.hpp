@@ -50,7 +50,8 @@ struct ConsoleConfig {
 struct ConsoleInput {
   ConsoleMode mode = ConsoleMode::kVHMMT;
   double time_s = 0.0;          ///< simulated time
-  double delay_s = 0.0;         ///< one-way communication delay
+  double delay_e2f_s = 0.0;     ///< one-way communication delay, expert to follower
+  double delay_f2e_s = 0.0;     ///< follower to expert
   double force_n = 0.0;         ///< force magnitude shown to the operator (haptic or measured)
   double measured_force_n = -1; ///< delayed measured probe force; < 0 = not shown
   std::string state;            ///< state machine state (e.g. "TELEOP", "INDEXING")

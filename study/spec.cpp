@@ -142,6 +142,18 @@ std::vector<int> conditionOrder(const std::string& method, int n, int s, uint64_
 
 namespace {
 
+// without a `tables:` key: every measure by condition, and every measure by comparison if the
+// study compares conditions (an explicit empty list asks for none)
+std::vector<TableSpec> defaultTables(const StudySpec& s) {
+  TableSpec by_condition{"measures", "Measures by condition", "conditions", {}};
+  for (const Measure& m : s.measures) by_condition.measures.push_back(m.name);
+  std::vector<TableSpec> t;
+  if (by_condition.measures.empty()) return t;
+  t.push_back(by_condition);
+  if (!s.comparisons.empty()) t.push_back({"comparisons", "Comparisons", "comparisons", by_condition.measures});
+  return t;
+}
+
 bool validDotted(const std::string& k) {
   if (k.empty() || k.front() == '.' || k.back() == '.' || k.find("..") != std::string::npos) return false;
   return std::all_of(k.begin(), k.end(), [](char c) { return std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '.'; });
@@ -257,6 +269,7 @@ void readAnalysis(const Config& c, StudySpec& s) {
     }
     s.tables.push_back(t);
   }
+  if (!c.has("tables")) s.tables = defaultTables(s);
   const Config p = c.child("plot");
   s.plot_x = p.has("x") ? checkedKey(p, "x", false) : s.plot_x;
   s.plot_series = p.has("series") ? checkedKey(p, "series", true) : s.plot_series;

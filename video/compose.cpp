@@ -235,7 +235,7 @@ expert::ConsoleInput RunView::consoleInput(utime_t t, const Status& st) {
   expert::ConsoleInput ci;
   ci.mode = src_.mode == "mmt" ? expert::ConsoleMode::kMMT : expert::ConsoleMode::kVHMMT;
   ci.time_s = st.t_s;
-  ci.delay_s = st.delay_s;
+  ci.delay_e2f_s = ci.delay_f2e_s = st.delay_s;  // the log gives the states' age (follower to expert)
   ci.state = st.state;
   ci.note = src_.label + (st.step.empty() ? "" : ": " + st.step) + " (replayed from " +
             fs::path(src_.log_path).filename().string() + ")";

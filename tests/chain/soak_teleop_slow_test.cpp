@@ -57,7 +57,7 @@ chain::Scenario soakScenario(double soak_s, double limit_n) {
   t.expert.press_depth_m = 0.01;  // the hand aims 1 cm into the gel: ~60 N uncapped
   t.operator_waypoints = scanScript(soak_s, s.seed);
   chain::LinkSpec& l = t.link;
-  l.delay_s = 0.5;
+  l.delay_e2f_s = l.delay_f2e_s = 0.5;
   l.jitter_s = 0.02;
   l.reorder = true;
   l.loss = 0.2;

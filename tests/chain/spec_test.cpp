@@ -62,7 +62,8 @@ std::map<std::string, std::string> structDefaults() {
       {"output.operator_trace_hz", num(d.output.operator_trace_hz)},
       {"output.preview_eval_hz", num(d.output.preview_eval_hz)},
       {"teleop.mode", "`" + t.mode + "`"}, {"teleop.duration_s", num(t.duration_s)},
-      {"teleop.delay_s", num(t.link.delay_s)}, {"teleop.jitter_s", num(t.link.jitter_s)},
+      {"teleop.delay_s", num(t.link.delay_e2f_s)}, {"teleop.delay_e2f_s", num(t.link.delay_e2f_s)},
+      {"teleop.delay_f2e_s", num(t.link.delay_f2e_s)}, {"teleop.jitter_s", num(t.link.jitter_s)},
       {"teleop.loss", num(t.link.loss)}, {"teleop.burst", num(t.link.burst)},
       {"teleop.freshness_margin_s", num(t.link.freshness_margin_s)},
       {"teleop.faults.outage_rate_hz", num(t.link.outage_rate_hz)}, {"teleop.faults.outage_min_s", num(t.link.outage_min_s)},
@@ -162,7 +163,8 @@ TEST(Spec, AnEmptyTeleopSectionEqualsTheDefaultTeleopSpec) {
   const chain::TeleopSpec t = chain::parseScenario(kMinimalTeleop, "teleop.yaml").teleop;
   EXPECT_TRUE(t.enabled);
   EXPECT_EQ(t.mode, d.mode);
-  EXPECT_EQ(t.link.delay_s, d.link.delay_s);
+  EXPECT_EQ(t.link.delay_e2f_s, d.link.delay_e2f_s);
+  EXPECT_EQ(t.link.delay_f2e_s, d.link.delay_f2e_s);
   EXPECT_EQ(t.link.freshness_margin_s, d.link.freshness_margin_s);
   EXPECT_EQ(t.sweep.lines_y_m, d.sweep.lines_y_m);
   EXPECT_EQ(t.sweep.x_range_m, d.sweep.x_range_m);
@@ -198,12 +200,40 @@ TEST(Spec, TheReadmeTableStatesTheStructDefaults) {
 
 TEST(Spec, FreshnessIsDerivedFromTheLinkInOnePlace) {
   chain::LinkSpec l;
-  l.delay_s = 1.0;
+  l.delay_e2f_s = 1.0;
+  l.delay_f2e_s = 0.25;
   l.jitter_s = 0.02;
   l.freshness_margin_s = 0.1;
-  const comm::FreshnessLimits f = chain::freshness(l);
+  const comm::FreshnessLimits f = chain::freshness(l, comm::Direction::E2F);
   EXPECT_EQ(f.expected_delay_us, 1000000);
   EXPECT_EQ(f.max_age_us, 160000);
+  const comm::FreshnessLimits b = chain::freshness(l, comm::Direction::F2E);
+  EXPECT_EQ(b.expected_delay_us, 250000);
+  EXPECT_EQ(b.max_age_us, 160000);
+  EXPECT_THROW(chain::freshness(l, comm::Direction::Any), std::invalid_argument);
+}
+
+// teleop.delay_s sets both directions; delay_e2f_s / delay_f2e_s override one each, and the
+// link's delay lines take them
+TEST(Spec, EachDirectionCanHaveItsOwnDelay) {
+  const auto link = [](const std::string& teleop) {
+    const std::string t = "teleop: {operator_waypoints: [{t: 0, xyz: [0, 0, 0.02]}], " + teleop + "}\n";
+    return chain::parseScenario(std::string(kMinimal) + t, "d.yaml").teleop.link;
+  };
+  const chain::LinkSpec both = link("delay_s: 0.8");
+  EXPECT_EQ(both.delay_e2f_s, 0.8);
+  EXPECT_EQ(both.delay_f2e_s, 0.8);
+  const chain::LinkSpec one = link("delay_s: 0.8, delay_f2e_s: 0.2");
+  EXPECT_EQ(one.delay_e2f_s, 0.8);
+  EXPECT_EQ(one.delay_f2e_s, 0.2);
+  EXPECT_EQ(chain::roundTrip(one), 1.0);
+  const comm::LinkConfig c = chain::linkConfig(one);
+  EXPECT_EQ(c.e2f.delay_us, 800000);
+  EXPECT_EQ(c.f2e.delay_us, 200000);
+  const chain::LinkSpec dflt = link("delay_e2f_s: 0.1");
+  EXPECT_EQ(dflt.delay_e2f_s, 0.1);
+  EXPECT_EQ(dflt.delay_f2e_s, chain::LinkSpec().delay_f2e_s);
+  EXPECT_THROW(link("delay_f2e_s: -1"), ConfigError);
 }
 
 TEST(Spec, RatesTheSchedulerCannotHonourAreRejected) {

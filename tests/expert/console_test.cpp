@@ -48,7 +48,7 @@ struct Scene {
     ConsoleInput in;
     in.mode = mode;
     in.time_s = 12.5;
-    in.delay_s = 0.5;
+    in.delay_e2f_s = in.delay_f2e_s = 0.5;
     in.force_n = 4.2;
     in.state = "TELEOP";
     in.preview = &preview;

@@ -143,7 +143,7 @@ TEST(SweepWithSimulator, ObliquePreviewMatchesSimulatedFrame) {
     ExpertConsole console;
     ConsoleInput in;
     in.time_s = 42.0;
-    in.delay_s = 0.5;
+    in.delay_e2f_s = in.delay_f2e_s = 0.5;
     in.force_n = 0.5;
     in.state = "TELEOP";
     in.preview = &res.image;

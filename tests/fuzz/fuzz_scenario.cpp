@@ -63,7 +63,8 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     // what the loader accepted must be usable: the derived configurations are built from it
     (void)s.algorithm1Config();
     (void)s.cartesianConfig();
-    (void)chain::freshness(s.teleop.link);
+    (void)chain::freshness(s.teleop.link, comm::Direction::E2F);
+    (void)chain::freshness(s.teleop.link, comm::Direction::F2E);
     if (!(s.rates.control_hz > 0.0) || (!s.teleop.enabled && s.waypoints.empty())) std::abort();
     if (s.teleop.enabled && (s.teleop.sweep.lines_y_m.empty() ||
                              (s.teleop.operator_type == "scripted" && s.teleop.operator_waypoints.empty())))

@@ -203,3 +203,17 @@ TEST(StudySpec, ShippedStudyFilesLoad) {
   EXPECT_EQ(paper.paper["comparisons"].size(), 12u);
   EXPECT_EQ(paper.comparisons.size(), 3u);
 }
+
+// a study without a `tables:` key still reports numbers: every measure by condition, and by
+// comparison when it compares conditions; `tables: []` asks for none
+TEST(StudySpec, WithoutTablesEveryMeasureIsTabulated) {
+  const auto t = expand(kStudy).spec.tables;
+  ASSERT_EQ(t.size(), 2u);
+  EXPECT_EQ(t[0].layout, "conditions");
+  EXPECT_EQ(t[0].measures, std::vector<std::string>{"m"});
+  EXPECT_EQ(t[1].layout, "comparisons");
+  EXPECT_EQ(t[1].measures, std::vector<std::string>{"m"});
+  const std::string no_comparisons = kStudy.substr(0, kStudy.find("comparisons:"));
+  EXPECT_EQ(expand(no_comparisons).spec.tables.size(), 1u);
+  EXPECT_TRUE(expand(kStudy + "tables: []\n").spec.tables.empty());
+}

@@ -124,7 +124,7 @@ TEST(TuneExpansion, CasesAreValidTeleopScenarios) {
   const chain::Scenario s = chain::loadScenario(p);
   EXPECT_TRUE(s.teleop.enabled);
   EXPECT_EQ(s.teleop.mode, "mmt");
-  EXPECT_DOUBLE_EQ(s.teleop.link.delay_s, 0.5);
+  EXPECT_DOUBLE_EQ(s.teleop.link.delay_e2f_s, 0.5);
   EXPECT_DOUBLE_EQ(s.teleop.expert.press_depth_m, 0.006);
   EXPECT_EQ(s.seed, 4u);
   EXPECT_DOUBLE_EQ(s.safety.force_limit_n, 30.0);
