@@ -131,12 +131,13 @@ bool LogReader::headerAt(uint64_t pos, Header& h, std::string& channel) {
   return true;
 }
 
-uint64_t LogReader::resync(uint64_t pos) {
+uint64_t LogReader::resync(uint64_t pos, uint64_t end) {
   Header h;
   std::string ch;
-  std::vector<uint8_t> buf(1 << 16);
-  for (uint64_t at = pos + 1; at + kHeaderBytes <= file_bytes_;) {
-    const size_t n = size_t(std::min<uint64_t>(buf.size(), file_bytes_ - at));
+  if (pos + 1 + kHeaderBytes > end) return file_bytes_;
+  std::vector<uint8_t> buf(size_t(std::min<uint64_t>(1 << 16, end - pos - 1)));
+  for (uint64_t at = pos + 1; at + kHeaderBytes <= end;) {
+    const size_t n = size_t(std::min<uint64_t>(buf.size(), end - at));
     if (!readAt(at, buf.data(), n)) break;
     for (size_t i = 0; i + 4 <= n; ++i)
       if (bigEndian(&buf[i], 4) == kLogSync && headerAt(at + i, h, ch)) return at + i;
@@ -145,20 +146,28 @@ uint64_t LogReader::resync(uint64_t pos) {
   return file_bytes_;
 }
 
+bool LogReader::swallows(uint64_t pos, const Header& h) {
+  const uint64_t end = pos + kHeaderBytes + h.channel_len + h.data_len;
+  uint8_t next[4];
+  if (end + 4 > file_bytes_ || (readAt(end, next, 4) && bigEndian(next, 4) == kLogSync)) return false;
+  // no sync word where the next event should start: a damaged length, if a valid header lies
+  // inside what this one claims (an intact event before a damaged one is kept)
+  return resync(pos, end) < file_bytes_;
+}
+
 bool LogReader::next(LogRecord& out) {
   Header h;
   std::string channel;
-  if (pos_ + kHeaderBytes > file_bytes_) return false;
-  if (!headerAt(pos_, h, channel)) {
-    const uint64_t at = resync(pos_);
-    if (at >= file_bytes_) {  // nothing valid follows: a truncated or damaged tail
-      pos_ = file_bytes_;
-      return false;
-    }
+  const uint64_t start = pos_;
+  while (pos_ + kHeaderBytes <= file_bytes_ && !(headerAt(pos_, h, channel) && !swallows(pos_, h)))
+    pos_ = resync(pos_, file_bytes_);
+  if (pos_ + kHeaderBytes > file_bytes_) {  // nothing valid follows: the end, or a cut or damaged tail
+    pos_ = file_bytes_;
+    return false;
+  }
+  if (pos_ > start) {
     ++corrupt_regions_;
-    corrupt_bytes_ += at - pos_;
-    pos_ = at;
-    headerAt(pos_, h, channel);
+    corrupt_bytes_ += pos_ - start;
   }
   out.eventnum = h.eventnum;
   out.utime = h.utime;

@@ -75,9 +75,10 @@ class LogRecorder {
 /// Reads the lcm-logger format itself (each event: sync word 0xEDA1DA01, event number, time
 /// stamp, channel and data lengths, big-endian, then the channel name and the data). A header
 /// that fails its checks (sync word, a channel name of 1-999 printable characters, data within
-/// the file) starts a corrupt region: the reader skips to the next byte where a valid header
-/// begins and goes on, counting the regions and their bytes, so one damaged byte does not lose
-/// the rest of a run (LCM's own reader stops there).
+/// the file, and no valid header inside its data unless the next one follows it) starts a
+/// corrupt region: the reader skips to the next byte where a valid header begins and goes on,
+/// counting the regions and their bytes, so one damaged byte does not lose the rest of a run
+/// (LCM's own reader stops there).
 class LogReader {
  public:
   /// @throws std::runtime_error if the file cannot be opened.
@@ -112,8 +113,10 @@ class LogReader {
   };
   /// The header at `pos` and its channel name, if they pass the checks.
   bool headerAt(uint64_t pos, Header& h, std::string& channel);
-  /// The first position > pos where a valid header starts; file_bytes_ if none.
-  uint64_t resync(uint64_t pos);
+  /// The first position in (pos, end - header) where a valid header starts; file_bytes_ if none.
+  uint64_t resync(uint64_t pos, uint64_t end);
+  /// The event at pos claims bytes that hold another valid header (its length is damaged).
+  bool swallows(uint64_t pos, const Header& h);
   bool readAt(uint64_t pos, void* dst, size_t n);
   void measure(const std::string& name);  // file_bytes_ from the stream's end
 

@@ -23,9 +23,9 @@ LANES=${FUZZ_LANES:-2}
 # time cap (s) and longest input (bytes) per target: each stops at RUNS executions, the cap only
 # bounds a loaded machine. The two slowest targets run first, one per worker, with the largest
 # caps; each worker then takes one of phantom / config and one of lcmlog / lcm (seconds each):
-# the caps add up to 490-500 s per worker, so the step stays within 8.5 minutes however loaded
+# the caps add up to 500-505 s per worker, so the step stays within 8.5 minutes however loaded
 # the machine is (tests/fuzz/README.md: measured rates, and what a loaded machine buys).
-declare -A BUDGET=([lcm]=30 [lcmlog]=30 [config]=150 [scenario]=310 [follower]=290 [phantom]=180)
+declare -A BUDGET=([lcm]=30 [lcmlog]=45 [config]=150 [scenario]=310 [follower]=290 [phantom]=180)
 declare -A MAXLEN=([lcm]=512 [lcmlog]=1024 [config]=512 [phantom]=768 [follower]=258 [scenario]=1024)
 mkdir -p "$B"
 command -v clang++-14 > /dev/null || { echo "fuzz: clang++-14 missing (tools/setup.sh installs it)"; exit 2; }

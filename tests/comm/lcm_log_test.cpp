@@ -172,6 +172,7 @@ TEST(LcmLog, ReaderSkipsCorruptRegions) {
     std::fclose(f);
   };
   poke(starts[3], 0x00);           // event 3: its sync word
+  poke(starts[4] + 26, 0x01);      // event 4: its data length + 256 (it would swallow 5-6)
   poke(starts[6] + 20, 0x7f);      // event 6: a channel name of ~2 GB
   poke(starts[8] + 28 + 1, 0x01);  // event 8: a control character in its channel name
   LogReader r(path);
@@ -183,9 +184,9 @@ TEST(LcmLog, ReaderSkipsCorruptRegions) {
     EXPECT_EQ(rec.utime, 1000 * rec.eventnum);
     EXPECT_EQ(rec.data.size(), 64u);
   }
-  EXPECT_EQ(seen, (std::vector<int64_t>{0, 1, 2, 4, 5, 7, 9}));
-  EXPECT_EQ(r.corruptRegions(), 3u);
-  EXPECT_EQ(r.corruptBytes(), 3 * (starts[1] - starts[0]));  // every event has the same size
+  EXPECT_EQ(seen, (std::vector<int64_t>{0, 1, 2, 5, 7, 9}));
+  EXPECT_EQ(r.corruptRegions(), 3u);                         // events 3-4, 6, 8
+  EXPECT_EQ(r.corruptBytes(), 4 * (starts[1] - starts[0]));  // every event has the same size
   EXPECT_FALSE(r.truncated());
   std::filesystem::remove_all(std::filesystem::path(path).parent_path());
 }
