@@ -148,6 +148,10 @@ chain::Action Sonographer::act(const chain::Percept& p) {
   const double t = toSeconds(p.utime);
   const double dt = last_t_ > 0 ? t - last_t_ : 0.0;
   last_t_ = t;
+  // what the console shows, from the first percept on (a task that never starts still names it)
+  delay_shown_s_ = p.delay_s_shown;
+  vh_ = p.mode == expert::ConsoleMode::kVHMMT;
+  seen_console_ = true;
   const bool teleop = p.fsm_state == expert::TeleopState::Teleoperation ||
                       p.fsm_state == expert::TeleopState::Indexing;
   if (!initialised_ && (!teleop || !init(p, t))) {
@@ -159,8 +163,6 @@ chain::Action Sonographer::act(const chain::Percept& p) {
   }
   ws_centre_ = p.workspace_center_m;
   ws_half_ = p.workspace_half_extent_m;
-  delay_shown_s_ = p.delay_s_shown;
-  vh_ = p.mode == expert::ConsoleMode::kVHMMT;
   perceive(p, t);
   wrist_q_ = p.wrist_q_rad;
   wrist_min_ = p.wrist_min_rad;
@@ -214,8 +216,9 @@ std::string Sonographer::debugLine(double t) const {
 nlohmann::json Sonographer::summary() const {
   nlohmann::json j = rec_.summary();
   j["subject"] = toJson(subject_);
-  j["mode"] = vh_ ? "VHMMT" : "MMT";
-  j["delay_s"] = delay_shown_s_;
+  // null if no console frame ever reached the operator
+  j["mode"] = seen_console_ ? nlohmann::json(vh_ ? "VHMMT" : "MMT") : nlohmann::json();
+  j["delay_s"] = seen_console_ ? nlohmann::json(delay_shown_s_) : nlohmann::json();
   j["pressing"] = {{"coupling_steps", coupling_steps_}, {"force_offset_n", motor_.forceOffset()}};
   return j;
 }

@@ -135,6 +135,7 @@ class Sonographer : public chain::Operator {
   double delay_shown_s_ = 0.0;
   double last_width_m_ = 0.0;  ///< image width seen on the live panel (m)
   bool vh_ = false;
+  bool seen_console_ = false;  // a percept arrived (mode and delay_shown_s_ are the console's)
   double belief_offset_[2] = {0.0, 0.0};  ///< lateral error of the believed large / branch path (m)
   double belief_yaw_[2] = {0.0, 0.0};     ///< direction error of the believed paths (rad)
 

@@ -166,6 +166,23 @@ TEST(Loader, OperatorErrorsNameTheScenarioLine) {
   EXPECT_FALSE(m.teleop.operator_lines);
 }
 
+// The task record names the console's mode and delay from the first percept on, also when the
+// task never starts (before: MMT and 0 s until the alignment was done); none seen: null
+TEST(Loader, TheTaskRecordNamesTheConsoleItSaw) {
+  const chain::OperatorPtr op = makeOperator(YAML::Load("{type: sonographer}"), test::phantomPath());
+  ASSERT_NE(op, nullptr);
+  EXPECT_TRUE(op->summary()["mode"].is_null());
+  EXPECT_TRUE(op->summary()["delay_s"].is_null());
+  chain::Percept p;
+  p.utime = 1000;
+  p.mode = expert::ConsoleMode::kVHMMT;
+  p.delay_s_shown = 0.7;
+  p.fsm_state = expert::TeleopState::Idle;  // not teleoperating yet: the operator only waits
+  op->act(p);
+  EXPECT_EQ(op->summary()["mode"], "VHMMT");
+  EXPECT_DOUBLE_EQ(op->summary()["delay_s"].get<double>(), 0.7);
+}
+
 // The task scans two named vessels of the phantom: names it lacks are a configuration error naming
 // the key and the vessels the file has; another phantom's names are set in operator.task
 TEST(Loader, TheTaskVesselsMustExistInThePhantom) {
