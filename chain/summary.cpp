@@ -57,9 +57,11 @@ void putFollower(nlohmann::json& j, const FollowerFigures& f, bool waypoint_run)
 
 void putTeleop(nlohmann::json& j, const TeleopFigures& t, const LinkFigures& l) {
   j["mode"] = t.mode;
-  j["preview_ncc_mean"] = t.preview_ncc_mean;
-  j["preview_ncc_raw_mean"] = t.preview_ncc_raw_mean;
-  j["preview_coverage_mean"] = t.preview_coverage_mean;
+  // means over no evaluation are not 0 (a study averaging cases would count them): null
+  const bool evaluated = t.preview_ncc_samples > 0;
+  j["preview_ncc_mean"] = evaluated ? nlohmann::json(t.preview_ncc_mean) : nlohmann::json();
+  j["preview_ncc_raw_mean"] = evaluated ? nlohmann::json(t.preview_ncc_raw_mean) : nlohmann::json();
+  j["preview_coverage_mean"] = evaluated ? nlohmann::json(t.preview_coverage_mean) : nlohmann::json();
   j["preview_ncc_samples"] = t.preview_ncc_samples;
   j["calibration_error_mm"] = t.calibration_error_mm;
   j["calibration_error_deg"] = t.calibration_error_deg;
@@ -67,7 +69,7 @@ void putTeleop(nlohmann::json& j, const TeleopFigures& t, const LinkFigures& l) 
   j["handeye_error_deg"] = t.handeye_error_deg;
   j["calibration_markers_used"] = t.calibration_markers_used;
   j["haptic_force_max_n"] = t.haptic_force_max_n;
-  j["command_tracking_rms_m"] = t.command_tracking_rms_m;
+  j["command_tracking_rms_m"] = orNull(t.command_tracking_rms_m);
   j["goals_sent"] = t.goals_sent;
   uint64_t rejected = 0;
   for (const auto& kv : j["safety"]["link_goal_rejections"].items()) rejected += kv.value().get<uint64_t>();

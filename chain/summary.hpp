@@ -81,7 +81,8 @@ struct TeleopFigures {
   double handeye_error_mm = 0.0, handeye_error_deg = 0.0;          ///< the ArUco estimate alone
   int calibration_markers_used = 0;
   double haptic_force_max_n = 0.0;
-  double command_tracking_rms_m = 0.0;  ///< follower probe vs the pose commanded one delay earlier
+  /// follower probe vs the pose commanded one delay earlier (NaN: not measured, null in the JSON)
+  double command_tracking_rms_m = std::numeric_limits<double>::quiet_NaN();
   uint64_t goals_sent = 0, console_frames = 0, sweep_frames = 0, cloud_points = 0;
   std::string fsm_state_at_end;
   double teleop_duration_s = 0.0;       ///< simulated time of the teleoperation phase

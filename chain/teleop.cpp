@@ -285,7 +285,7 @@ void TeleopRun::finish(RunSummary& sum) {
   t.sweep_compression = s_.teleop.sweep.compression;
   t.cloud_points = p_.patient.cloud_s.size();
   t.fsm_state_at_end = expert::toString(expert_->fsm().state());
-  t.command_tracking_rms_m = track_.n ? std::sqrt(track_.sq / track_.n) : 0.0;
+  t.command_tracking_rms_m = track_.n ? std::sqrt(track_.sq / track_.n) : std::nan("");  // none: null
   t.phases_cached = {{"calibration", p_.calib.cached}, {"sweep", p_.sweep.cached}, {"patient_model", p_.patient.cached},
                       {"sweep_volume", p_.volume_cached}};
   LinkFigures& l = sum.link;

@@ -38,7 +38,9 @@ void report(const vhmmt::chain::RunSummary& r) {
   std::cerr << "done: " << r.sim_duration_s << " s simulated in " << r.wall_time_s << " s (" << r.realtime_factor
             << "x real time), max force " << r.follower.max_contact_force_n << " N";
   if (r.teleop)
-    std::cerr << "; preview NCC " << r.tele.preview_ncc_mean << ", haptic force max " << r.tele.haptic_force_max_n
+    std::cerr << "; preview NCC "
+              << (r.tele.preview_ncc_samples ? std::to_string(r.tele.preview_ncc_mean) : std::string("n/a (not evaluated)"))
+              << ", haptic force max " << r.tele.haptic_force_max_n
               << " N, calibration error " << r.tele.calibration_error_mm << " mm / " << r.tele.calibration_error_deg
               << " deg";
   else

@@ -36,6 +36,7 @@ TEST(Summary, WaypointTrackingIsNullInATeleopRunAndTheScriptedOperatorHasNoTask)
   EXPECT_DOUBLE_EQ(lockstep["tracking_rms_m"].get<double>(), 0.002);
   EXPECT_DOUBLE_EQ(lockstep["final_drift_m"].get<double>(), 0.001);
   s.teleop = true;
+  s.tele.command_tracking_rms_m = 0.003;
   s.task = nlohmann::json::object();  // a scripted operator reports nothing
   const nlohmann::json teleop = chain::toJson(s);
   for (const char* k : {"tracking_rms_m", "tracking_rms_free_m", "tracking_max_m", "final_error_m",
@@ -43,4 +44,20 @@ TEST(Summary, WaypointTrackingIsNullInATeleopRunAndTheScriptedOperatorHasNoTask)
     EXPECT_TRUE(teleop[k].is_null()) << k << " = " << teleop[k];
   EXPECT_TRUE(teleop["task"].is_null()) << teleop["task"];
   EXPECT_TRUE(teleop["command_tracking_rms_m"].is_number());
+}
+
+// a run that ended before anything was evaluated or commanded reports null, not 0 (a study's
+// mean over cases would count a 0)
+TEST(Summary, FiguresOfNothingMeasuredAreNull) {
+  chain::RunSummary s;
+  s.teleop = true;
+  const nlohmann::json none = chain::toJson(s);
+  for (const char* k : {"preview_ncc_mean", "preview_ncc_raw_mean", "preview_coverage_mean", "command_tracking_rms_m"})
+    EXPECT_TRUE(none[k].is_null()) << k << " = " << none[k];
+  EXPECT_EQ(none["preview_ncc_samples"], 0);
+  s.tele.preview_ncc_samples = 3;
+  s.tele.preview_ncc_mean = 0.9;
+  const nlohmann::json some = chain::toJson(s);
+  EXPECT_DOUBLE_EQ(some["preview_ncc_mean"].get<double>(), 0.9);
+  EXPECT_TRUE(some["preview_coverage_mean"].is_number());
 }
