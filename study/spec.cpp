@@ -195,7 +195,8 @@ SubjectsSpec readSubjects(const Config& c) {
   s.count = static_cast<int>(c.getInt("count", s.count, 1, 10000));
   s.file = c.has("file") ? c.getPath("file", "") : "";
   s.into = c.has("into") ? checkedKey(c, "into", true) : s.into;
-  s.seed_key = c.has("seed_key") ? checkedKey(c, "seed_key", true) : s.seed_key;
+  s.seed_key_given = c.has("seed_key");
+  s.seed_key = s.seed_key_given ? checkedKey(c, "seed_key", true) : s.seed_key;
   for (const Config& p : c.child("params").elements()) {
     const std::string key = checkedKey(p, "key", false);
     if (s.into.empty()) p.fail("key", "subject parameters need subjects.into (the section that receives them)");
@@ -453,7 +454,8 @@ Study expandStudy(const StudySpec& spec) {
         uint64_t seed = mixSeed(mixSeed(spec.seed, si + 1), static_cast<uint64_t>(rep) + 1);
         if (spec.seed_mode == "per_case") seed = mixSeed(seed, static_cast<uint64_t>(order[pos]) + 1);
         sc["seed"] = std::to_string(seed & 0x7fffffff);
-        if (!spec.subjects.seed_key.empty()) setDotted(sc, spec.subjects.seed_key, YAML::Node(std::to_string(sub.seed)));
+        const bool seeds = !spec.subjects.seed_key.empty() && (spec.subjects.seed_key_given || sc["teleop"]);
+        if (seeds) setDotted(sc, spec.subjects.seed_key, YAML::Node(std::to_string(sub.seed)));
         if (!spec.subjects.into.empty())
           for (const auto& kv : sub.params) setDotted(sc, spec.subjects.into + "." + kv.first.as<std::string>(), kv.second);
         if (!spec.order_key.empty()) setDotted(sc, spec.order_key, YAML::Node(std::to_string(pos)));

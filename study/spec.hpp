@@ -29,6 +29,9 @@ struct SubjectsSpec {
   std::string file;                               ///< YAML list of {id, seed?, params}
   std::string into = "operator.subject";          ///< dotted key receiving the parameters
   std::string seed_key = "operator.subject_seed";  ///< dotted key receiving the subject seed ("": none)
+  /// seed_key was given in the study file; else it applies to teleoperation cases only (the
+  /// operator sits at a console: a scenario without `teleop:` has no `operator:` section)
+  bool seed_key_given = false;
   std::vector<std::pair<std::string, Distribution>> params;
 };
 

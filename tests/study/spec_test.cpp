@@ -217,3 +217,18 @@ TEST(StudySpec, WithoutTablesEveryMeasureIsTabulated) {
   EXPECT_EQ(expand(no_comparisons).spec.tables.size(), 1u);
   EXPECT_TRUE(expand(kStudy + "tables: []\n").spec.tables.empty());
 }
+
+// the subject seed goes to operator.subject_seed by default only in teleoperation cases: a
+// lockstep scenario has no operator section, and a study of one failed with "key 'operator':
+// unknown key" unless it set subjects.seed_key: ""
+TEST(StudySpec, TheDefaultSubjectSeedKeyAppliesToTeleoperationCasesOnly) {
+  const std::string study =
+      "name: t\nbase: base.yaml\nseed: 3\nconditions:\n  - {name: a, set: {controller.otg_limit_scale: 0.3}}\n"
+      "measures:\n  - {name: m, path: tracking_rms_m}\n";
+  const YAML::Node lockstep = YAML::Load(expand(study).cases.at(0).yaml);
+  EXPECT_FALSE(lockstep["operator"].IsDefined());
+  const YAML::Node teleop = YAML::Load(expand(study, kBase + "teleop: {mode: mmt}\n").cases.at(0).yaml);
+  EXPECT_TRUE(teleop["operator"]["subject_seed"].IsDefined());
+  const std::string given = study + "subjects: {seed_key: robot.subject}\n";
+  EXPECT_TRUE(YAML::Load(expand(given).cases.at(0).yaml)["robot"]["subject"].IsDefined());
+}
