@@ -57,11 +57,10 @@ void putFollower(nlohmann::json& j, const FollowerFigures& f, bool waypoint_run)
 
 void putTeleop(nlohmann::json& j, const TeleopFigures& t, const LinkFigures& l) {
   j["mode"] = t.mode;
-  // means over no evaluation are not 0 (a study averaging cases would count them): null
-  const bool evaluated = t.preview_ncc_samples > 0;
-  j["preview_ncc_mean"] = evaluated ? nlohmann::json(t.preview_ncc_mean) : nlohmann::json();
-  j["preview_ncc_raw_mean"] = evaluated ? nlohmann::json(t.preview_ncc_raw_mean) : nlohmann::json();
-  j["preview_coverage_mean"] = evaluated ? nlohmann::json(t.preview_coverage_mean) : nlohmann::json();
+  // means over nothing measured are NaN, null here (a study averaging cases would count a 0)
+  j["preview_ncc_mean"] = orNull(t.preview_ncc_mean);
+  j["preview_ncc_raw_mean"] = orNull(t.preview_ncc_raw_mean);
+  j["preview_coverage_mean"] = orNull(t.preview_coverage_mean);
   j["preview_ncc_samples"] = t.preview_ncc_samples;
   j["calibration_error_mm"] = t.calibration_error_mm;
   j["calibration_error_deg"] = t.calibration_error_deg;

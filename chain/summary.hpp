@@ -73,9 +73,10 @@ struct LinkFigures {
 /// Teleoperation figures (expert side and evaluation).
 struct TeleopFigures {
   std::string mode;
-  double preview_ncc_mean = 0.0;      ///< preview vs the true image at the commanded pose, blurred (sigma 4 px)
-  double preview_ncc_raw_mean = 0.0;  ///< the same without blurring
-  double preview_coverage_mean = 0.0;
+  // the means are NaN where nothing was measured (null in the JSON)
+  double preview_ncc_mean = std::numeric_limits<double>::quiet_NaN();  ///< preview vs the true image at the commanded pose, blurred (sigma 4 px)
+  double preview_ncc_raw_mean = std::numeric_limits<double>::quiet_NaN();  ///< the same without blurring
+  double preview_coverage_mean = std::numeric_limits<double>::quiet_NaN();
   uint64_t preview_ncc_samples = 0;
   double calibration_error_mm = 0.0, calibration_error_deg = 0.0;  ///< sTr in use vs truth
   double handeye_error_mm = 0.0, handeye_error_deg = 0.0;          ///< the ArUco estimate alone

@@ -263,9 +263,10 @@ void TeleopRun::finish(RunSummary& sum) {
   TeleopFigures& t = sum.tele;
   t.mode = s_.teleop.mode;
   t.preview_ncc_samples = eval_.n;
-  t.preview_ncc_mean = eval_.n ? eval_.ncc / eval_.n : 0.0;
-  t.preview_ncc_raw_mean = eval_.n ? eval_.ncc_raw / eval_.n : 0.0;
-  t.preview_coverage_mean = eval_.n ? eval_.cov / eval_.n : 0.0;
+  const double none = std::nan("");  // no evaluation: null in the summary, not 0
+  t.preview_ncc_mean = eval_.n ? eval_.ncc / eval_.n : none;
+  t.preview_ncc_raw_mean = eval_.n ? eval_.ncc_raw / eval_.n : none;
+  t.preview_coverage_mean = eval_.n ? eval_.cov / eval_.n : none;
   const expert::PoseError ce = expert::poseError(p_.expert.cal.sTr, p_.sTr_true);
   const expert::PoseError he = expert::poseError(p_.calib.sTr_estimate, p_.sTr_true);
   t.calibration_error_mm = ce.translation_mm;

@@ -57,7 +57,9 @@ TEST(Summary, FiguresOfNothingMeasuredAreNull) {
   EXPECT_EQ(none["preview_ncc_samples"], 0);
   s.tele.preview_ncc_samples = 3;
   s.tele.preview_ncc_mean = 0.9;
+  s.tele.preview_coverage_mean = 0.8;  // the real-time expert measures coverage without NCC samples
   const nlohmann::json some = chain::toJson(s);
   EXPECT_DOUBLE_EQ(some["preview_ncc_mean"].get<double>(), 0.9);
-  EXPECT_TRUE(some["preview_coverage_mean"].is_number());
+  EXPECT_DOUBLE_EQ(some["preview_coverage_mean"].get<double>(), 0.8);
+  EXPECT_TRUE(some["preview_ncc_raw_mean"].is_null());
 }
