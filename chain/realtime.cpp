@@ -129,7 +129,7 @@ RunSummary runExpertRealtime(const Scenario& s, const std::string& out_dir, cons
   sum.tele.goals_sent = ef.goals_sent;
   sum.tele.console_frames = ef.console_frames;
   sum.tele.fsm_state_at_end = ef.fsm_state;
-  sum.tele.preview_coverage_mean = ncov ? cov / ncov : std::nan("");  // none measured: null
+  if (ncov) sum.tele.preview_coverage_mean = cov / ncov;  // else NaN: null
   sum.tele.sweep_frames = p.sweep.frame_count;
   sum.tele.cloud_points = p.patient.cloud_s.size();
   sum.tele.phase_wall_s = p.wall_s;

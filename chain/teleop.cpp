@@ -263,10 +263,11 @@ void TeleopRun::finish(RunSummary& sum) {
   TeleopFigures& t = sum.tele;
   t.mode = s_.teleop.mode;
   t.preview_ncc_samples = eval_.n;
-  const double none = std::nan("");  // no evaluation: null in the summary, not 0
-  t.preview_ncc_mean = eval_.n ? eval_.ncc / eval_.n : none;
-  t.preview_ncc_raw_mean = eval_.n ? eval_.ncc_raw / eval_.n : none;
-  t.preview_coverage_mean = eval_.n ? eval_.cov / eval_.n : none;
+  if (eval_.n) {  // else the means stay NaN (null in the summary)
+    t.preview_ncc_mean = eval_.ncc / eval_.n;
+    t.preview_ncc_raw_mean = eval_.ncc_raw / eval_.n;
+    t.preview_coverage_mean = eval_.cov / eval_.n;
+  }
   const expert::PoseError ce = expert::poseError(p_.expert.cal.sTr, p_.sTr_true);
   const expert::PoseError he = expert::poseError(p_.calib.sTr_estimate, p_.sTr_true);
   t.calibration_error_mm = ce.translation_mm;
@@ -286,7 +287,7 @@ void TeleopRun::finish(RunSummary& sum) {
   t.sweep_compression = s_.teleop.sweep.compression;
   t.cloud_points = p_.patient.cloud_s.size();
   t.fsm_state_at_end = expert::toString(expert_->fsm().state());
-  t.command_tracking_rms_m = track_.n ? std::sqrt(track_.sq / track_.n) : std::nan("");  // none: null
+  if (track_.n) t.command_tracking_rms_m = std::sqrt(track_.sq / track_.n);  // else NaN: null
   t.phases_cached = {{"calibration", p_.calib.cached}, {"sweep", p_.sweep.cached}, {"patient_model", p_.patient.cached},
                       {"sweep_volume", p_.volume_cached}};
   LinkFigures& l = sum.link;

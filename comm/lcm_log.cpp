@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <stdexcept>
 
@@ -110,9 +111,25 @@ LogReader::~LogReader() {
   if (f_) std::fclose(f_);
 }
 
+bool LogReader::readRaw(uint64_t pos, void* dst, size_t n) {
+  return std::fseek(f_, long(pos), SEEK_SET) == 0 && std::fread(dst, 1, n, f_) == n;
+}
+
+// through one window of the file: a header, its channel, the peek at the next sync word and
+// most payloads come from one read (a seek per event each was 4 lseek calls per event)
 bool LogReader::readAt(uint64_t pos, void* dst, size_t n) {
-  if (pos + n > file_bytes_ || std::fseek(f_, long(pos), SEEK_SET) != 0) return false;
-  return std::fread(dst, 1, n, f_) == n;
+  if (pos + n > file_bytes_) return false;
+  if (pos < win_pos_ || pos + n > win_pos_ + win_.size()) {
+    if (n >= kWindowBytes) return readRaw(pos, dst, n);
+    win_.resize(size_t(std::min<uint64_t>(kWindowBytes, file_bytes_ - pos)));
+    win_pos_ = pos;
+    if (!readRaw(pos, win_.data(), win_.size())) {
+      win_.clear();
+      return false;
+    }
+  }
+  std::memcpy(dst, win_.data() + (pos - win_pos_), n);
+  return true;
 }
 
 bool LogReader::headerAt(uint64_t pos, Header& h, std::string& channel) {

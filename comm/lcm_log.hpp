@@ -117,10 +117,14 @@ class LogReader {
   uint64_t resync(uint64_t pos, uint64_t end);
   /// The event at pos claims bytes that hold another valid header (its length is damaged).
   bool swallows(uint64_t pos, const Header& h);
-  bool readAt(uint64_t pos, void* dst, size_t n);
+  bool readAt(uint64_t pos, void* dst, size_t n);   // through win_
+  bool readRaw(uint64_t pos, void* dst, size_t n);  // from the stream
+  static constexpr size_t kWindowBytes = size_t(1) << 18;
   void measure(const std::string& name);  // file_bytes_ from the stream's end
 
   std::FILE* f_ = nullptr;
+  std::vector<uint8_t> win_;  // file bytes [win_pos_, win_pos_ + size)
+  uint64_t win_pos_ = 0;
   uint64_t pos_ = 0, good_bytes_ = 0, file_bytes_ = 0, events_ = 0;
   uint64_t corrupt_regions_ = 0, corrupt_bytes_ = 0;
 };

@@ -1,5 +1,6 @@
 // vhmmt run SCENARIO --out DIR: one lockstep run of a scenario (scripted follower run, or the
 // whole teleoperation chain when the scenario has a `teleop:` section).
+#include <cmath>
 #include <cstdlib>
 #include <iostream>
 #include <string>
@@ -39,7 +40,7 @@ void report(const vhmmt::chain::RunSummary& r) {
             << "x real time), max force " << r.follower.max_contact_force_n << " N";
   if (r.teleop)
     std::cerr << "; preview NCC "
-              << (r.tele.preview_ncc_samples ? std::to_string(r.tele.preview_ncc_mean) : std::string("n/a (not evaluated)"))
+              << (std::isnan(r.tele.preview_ncc_mean) ? std::string("n/a (not evaluated)") : std::to_string(r.tele.preview_ncc_mean))
               << ", haptic force max " << r.tele.haptic_force_max_n
               << " N, calibration error " << r.tele.calibration_error_mm << " mm / " << r.tele.calibration_error_deg
               << " deg";
