@@ -262,95 +262,97 @@ SafetyCounters JointImpedanceController::counters() const {
   return c;
 }
 
-Torques JointImpedanceController::update(const RobotState& s, double period_s) {
-  const double dt = period_s > 0 ? period_s : cfg_.period_s;
-  const int64_t now = s.time_us;
-  // ---- share q_m with thread 1 (never block the control loop) ----
-  {
-    std::unique_lock<std::mutex> lk(state_mtx_, std::try_to_lock);
-    if (lk.owns_lock()) {
-      shared_q_ = s.q;
-      shared_time_us_ = now;
-      shared_valid_ = true;
-    }
+void JointImpedanceController::shareMeasured(const RobotState& s) {
+  std::unique_lock<std::mutex> lk(state_mtx_, std::try_to_lock);  // never block the control loop
+  if (!lk.owns_lock()) return;
+  shared_q_ = s.q;
+  shared_time_us_ = s.time_us;
+  shared_valid_ = true;
+}
+
+void JointImpedanceController::initialize(const RobotState& s) {
+  initialized_ = true;
+  q_last_ = s.q;
+  q_goal_ = s.q;
+  otg_in_.current_position = s.q;
+  otg_in_.current_velocity.setZero();
+  otg_in_.current_acceleration.setZero();
+  otg_out_.new_position = s.q;
+  otg_out_.new_velocity.setZero();
+  otg_out_.new_acceleration.setZero();
+  last_goal_us_ = s.time_us;
+  // continue from the last command (rate limit), or from gravity compensation
+  safety_.resetTorque(s.tau_J_d.allFinite() && s.tau_J_d.squaredNorm() > 0 ? s.tau_J_d : model_.gravity(s));
+}
+
+void JointImpedanceController::estimateGoalVelocity(const JointGoal& newest) {
+  hist_[hist_head_] = Past{newest.goal_utime, newest.q};
+  hist_head_ = (hist_head_ + 1) % int(hist_.size());
+  hist_n_ = std::min(hist_n_ + 1, int(hist_.size()));
+  v_goal_.setZero();
+  if (!cfg_.feedforward_goal_velocity || hist_n_ < 2) {
+    v_filt_.setZero();
+    return;
   }
-  if (!initialized_) {
-    initialized_ = true;
-    q_last_ = s.q;
-    q_goal_ = s.q;
-    otg_in_.current_position = s.q;
-    otg_in_.current_velocity.setZero();
-    otg_in_.current_acceleration.setZero();
-    otg_out_.new_position = s.q;
-    otg_out_.new_velocity.setZero();
-    otg_out_.new_acceleration.setZero();
-    last_goal_us_ = now;
-    // continue from the last command (rate limit), or from gravity compensation
-    safety_.resetTorque(s.tau_J_d.allFinite() && s.tau_J_d.squaredNorm() > 0 ? s.tau_J_d
-                                                                            : model_.gravity(s));
+  // the oldest goal within feedforward_window_s (and not older than the timeout)
+  const int64_t win = int64_t(cfg_.feedforward_window_s * 1e6);
+  const Past* ref = nullptr;
+  for (int k = 1; k < hist_n_; ++k) {
+    const Past& p = hist_[(hist_head_ - 1 - k + 2 * int(hist_.size())) % int(hist_.size())];
+    if (newest.goal_utime - p.utime > int64_t(cfg_.feedforward_timeout_s * 1e6)) break;
+    ref = &p;
+    if (newest.goal_utime - p.utime >= win) break;
   }
-  // ---- lockstep: release the IK solutions whose simulated latency has elapsed ----
+  if (!ref || newest.goal_utime <= ref->utime) return;
+  const double dtg = 1e-6 * double(newest.goal_utime - ref->utime);
+  const Vec7 v_raw = (newest.q - ref->q) / dtg;
+  // low-pass over the goal stream: a jittery (incoherent) goal stream averages out
+  const double tau = cfg_.feedforward_filter_s;
+  const double step = 1e-6 * double(newest.goal_utime - prev_goal_utime_);
+  const double alpha = tau > 0 ? std::min(1.0, step / (tau + step)) : 1.0;
+  v_filt_ += alpha * (v_raw - v_filt_);
+  v_goal_ = v_filt_;
+  double scale = 1.0;
+  for (int i = 0; i < kDof; ++i)
+    scale = std::min(scale, 0.9 * cfg_.otg_limits.v_max[i] / std::max(std::fabs(v_goal_[i]), 1e-12));
+  v_goal_ *= scale;
+}
+
+void JointImpedanceController::takeNewestGoal(int64_t now) {
+  // lockstep: release the IK solutions whose simulated latency has elapsed
   while (!delay_.empty() && delay_.front().ready_us <= now) {
     queues_->out.push(delay_.front());
     delay_.pop_front();
   }
-  // ---- the newest goal from the queue ----
   JointGoal newest;
-  const bool have_newest = queues_->out.popNewest(newest);
-  if (have_newest && newest.hold) {
-    hold();  // the IK switched arm branches: no goal to go to
-    last_goal_us_ = now;
-  } else if (have_newest) {
-    // goal history -> velocity estimate over >= feedforward_window_s
-    hist_[hist_head_] = Past{newest.goal_utime, newest.q};
-    hist_head_ = (hist_head_ + 1) % int(hist_.size());
-    hist_n_ = std::min(hist_n_ + 1, int(hist_.size()));
-    v_goal_.setZero();
-    if (!cfg_.feedforward_goal_velocity || hist_n_ < 2) v_filt_.setZero();
-    if (cfg_.feedforward_goal_velocity && hist_n_ >= 2) {
-      const int64_t win = int64_t(cfg_.feedforward_window_s * 1e6);
-      const Past* ref = nullptr;
-      for (int k = 1; k < hist_n_; ++k) {
-        const Past& p = hist_[(hist_head_ - 1 - k + 2 * int(hist_.size())) % int(hist_.size())];
-        if (newest.goal_utime - p.utime > int64_t(cfg_.feedforward_timeout_s * 1e6)) break;
-        ref = &p;
-        if (newest.goal_utime - p.utime >= win) break;
-      }
-      if (ref && newest.goal_utime > ref->utime) {
-        const double dtg = 1e-6 * double(newest.goal_utime - ref->utime);
-        const Vec7 v_raw = (newest.q - ref->q) / dtg;
-        // low-pass over the goal stream: a jittery (incoherent) goal stream averages out
-        const double tau = cfg_.feedforward_filter_s;
-        const double step = 1e-6 * double(newest.goal_utime - prev_goal_utime_);
-        const double alpha = tau > 0 ? std::min(1.0, step / (tau + step)) : 1.0;
-        v_filt_ += alpha * (v_raw - v_filt_);
-        v_goal_ = v_filt_;
-        double scale = 1.0;
-        for (int i = 0; i < kDof; ++i)
-          scale = std::min(scale, 0.9 * cfg_.otg_limits.v_max[i] /
-                                      std::max(std::fabs(v_goal_[i]), 1e-12));
-        v_goal_ *= scale;
-      }
-    }
-    startReapproach(newest.q);
-    goal_utime_ = newest.goal_utime;
-    prev_goal_utime_ = newest.goal_utime;
-    q_goal_ = newest.q;
-    last_goal_us_ = now;
-    tel_.goal_seq = newest.seq;
-    tel_.goal_tag = newest.tag;
-    tel_.goal_utime = newest.goal_utime;
-    tel_.holding = false;
-  }
-  // ---- watchdog: no goal for too long -> hold compliantly where the trajectory stops ----
+  if (!queues_->out.popNewest(newest)) return;
+  last_goal_us_ = now;
+  if (newest.hold) return hold();  // the IK switched arm branches: no goal to go to
+  estimateGoalVelocity(newest);
+  startReapproach(newest.q);
+  goal_utime_ = newest.goal_utime;
+  prev_goal_utime_ = newest.goal_utime;
+  q_goal_ = newest.q;
+  tel_.goal_seq = newest.seq;
+  tel_.goal_tag = newest.tag;
+  tel_.goal_utime = newest.goal_utime;
+  tel_.holding = false;
+}
+
+void JointImpedanceController::watchdog(const RobotState& s) {
+  // no goal for too long: hold compliantly where the trajectory stops
   const SafetyConfig& sc = cfg_.safety;
-  if (sc.goal_timeout_s > 0 && !tel_.holding && 1e-6 * double(now - last_goal_us_) > sc.goal_timeout_s) {
+  const double silent_s = 1e-6 * double(s.time_us - last_goal_us_);
+  if (sc.goal_timeout_s > 0 && !tel_.holding && silent_s > sc.goal_timeout_s) {
     ++c2_.watchdog_holds;
     hold();
   }
-  if (1e-6 * double(now - last_goal_us_) > cfg_.feedforward_timeout_s) v_goal_.setZero();
+  if (silent_s > cfg_.feedforward_timeout_s) v_goal_.setZero();
   restartAtMeasured(s);  // held back or slowed down: never wind the spring up into a jump
-  // ---- force limit: compliant back-off of the goal along the contact force ----
+}
+
+Vec7 JointImpedanceController::shapeTarget(const RobotState& s, double dt, Vec7& target_v) {
+  // force limit: compliant back-off of the goal along the contact force
   Vec7 target = q_goal_;
   const Eigen::Vector3d off = safety_.updateBackoff(s.O_F_ext_hat_K.head<3>(), dt, c2_);
   if (off.squaredNorm() > 0) {
@@ -360,40 +362,38 @@ Torques JointImpedanceController::update(const RobotState& s, double period_s) {
     A.diagonal().array() += 1e-4;
     target += Jp.transpose() * A.ldlt().solve(off);
   }
-  Vec7 target_v = tel_.reapproach ? Vec7::Zero() : v_goal_;
+  target_v = tel_.reapproach ? Vec7::Zero() : v_goal_;
   // while the force limit pushes the goal back, stop at the goal: no feed-forward
   if (off.squaredNorm() > 1e-12) target_v.setZero();
   if (target_v.squaredNorm() > 0) {
     // extrapolate the goal over its age (IK latency + transport)
-    const double age = std::min(cfg_.feedforward_max_horizon_s,
-                                std::max(0.0, 1e-6 * double(now - goal_utime_)));
+    const double age = std::min(cfg_.feedforward_max_horizon_s, std::max(0.0, 1e-6 * double(s.time_us - goal_utime_)));
     target += age * target_v;
   }
   if (safety_.clampJoints(target, kin_.qMin(), kin_.qMax())) {
     ++c2_.joint_margin_clips;
     target_v.setZero();
   }
-  // ---- OTG step ----
-  const OtgResult res = stepOtg(target, target_v);
-  if (res == OtgResult::kErrorInvalidInput) {
+  return target;
+}
+
+void JointImpedanceController::advanceTrajectory(const Vec7& target, const Vec7& target_v) {
+  if (stepOtg(target, target_v) == OtgResult::kErrorInvalidInput) {
     // cannot happen with finite targets; stay where the trajectory is
     otg_out_.new_position = otg_in_.current_position;
     otg_out_.new_velocity.setZero();
     otg_out_.new_acceleration.setZero();
   }
   otg_out_.passToInput(otg_in_);
-  if (tel_.reapproach && (target - otg_out_.new_position).cwiseAbs().maxCoeff() <
-                             0.2 * sc.reapproach_threshold_rad) {
+  if (tel_.reapproach &&
+      (target - otg_out_.new_position).cwiseAbs().maxCoeff() < 0.2 * cfg_.safety.reapproach_threshold_rad) {
     tel_.reapproach = false;  // reached: full limits again
     otg_in_.limits = cfg_.otg_limits;
   }
-  const Vec7& q_n = otg_out_.new_position;
-  const Vec7& dq_n = otg_out_.new_velocity;
-  // ---- Algorithm 1 ----
-  Vec7 dq_d = dq_n + cfg_.k_e.cwiseProduct(q_n - s.q);
-  if (safety_.saturateVelocity(dq_d)) ++c2_.velocity_clips;
-  const Vec7 q_d = q_last_ + dt * dq_d;
-  q_last_ = q_n;
+}
+
+Vec7 JointImpedanceController::torques(const RobotState& s, double dt, const Vec7& q_d, const Vec7& dq_d) {
+  const SafetyConfig& sc = cfg_.safety;
   Vec7 kp = cfg_.k, kd = cfg_.d;
   if (tel_.holding) {
     kp *= sc.hold_stiffness_scale;
@@ -408,7 +408,26 @@ Torques JointImpedanceController::update(const RobotState& s, double period_s) {
                            s.O_F_ext_hat_K.head<3>(), c2_);
   tau += model_.gravity(s);
   if (cfg_.compensate_coriolis) tau += model_.coriolis(s);
-  tau = safety_.limitTorque(tau, dt, c2_);
+  return safety_.limitTorque(tau, dt, c2_);
+}
+
+Torques JointImpedanceController::update(const RobotState& s, double period_s) {
+  const double dt = period_s > 0 ? period_s : cfg_.period_s;
+  shareMeasured(s);
+  if (!initialized_) initialize(s);
+  takeNewestGoal(s.time_us);
+  watchdog(s);
+  Vec7 target_v;
+  const Vec7 target = shapeTarget(s, dt, target_v);
+  advanceTrajectory(target, target_v);
+  const Vec7& q_n = otg_out_.new_position;
+  const Vec7& dq_n = otg_out_.new_velocity;
+  // ---- Algorithm 1 ----
+  Vec7 dq_d = dq_n + cfg_.k_e.cwiseProduct(q_n - s.q);
+  if (safety_.saturateVelocity(dq_d)) ++c2_.velocity_clips;
+  const Vec7 q_d = q_last_ + dt * dq_d;
+  q_last_ = q_n;
+  const Vec7 tau = torques(s, dt, q_d, dq_d);
 
   tel_.q_goal = target;
   tel_.v_goal = otg_in_.target_velocity;

@@ -154,6 +154,15 @@ class JointImpedanceController {
   void restartAtMeasured(const RobotState& s);  // thread 2: robot far from the trajectory
   /// thread 2: one OTG cycle towards (target, target_v) from otg_in_ into otg_out_.
   OtgResult stepOtg(const Vec7& target, const Vec7& target_v);
+  // thread 2, the steps of update():
+  void shareMeasured(const RobotState& s);         // q_m for thread 1, if its lock is free
+  void initialize(const RobotState& s);            // first cycle: trajectory and goal at q_m
+  void takeNewestGoal(int64_t now);                // newest IK solution (or hold) from the queue
+  void estimateGoalVelocity(const JointGoal& newest);  // feed-forward v_g from the goal history
+  void watchdog(const RobotState& s);              // goal timeout -> hold; tracking restart
+  Vec7 shapeTarget(const RobotState& s, double dt, Vec7& target_v);  // back-off, extrapolation, clip
+  void advanceTrajectory(const Vec7& target, const Vec7& target_v);  // OTG step, re-approach end
+  Vec7 torques(const RobotState& s, double dt, const Vec7& q_d, const Vec7& dq_d);  // impedance + safety
 
   Kinematics kin_;
   const ModelInterface& model_;
