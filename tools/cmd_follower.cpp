@@ -77,14 +77,19 @@ int runStation(const vhmmt::chain::Scenario& s, const Options& o) {
   return r.follower.reflex.empty() ? 0 : 3;
 }
 
-int run(const Options& o) {
-  using namespace vhmmt;
-  const auto s = chain::loadScenario(o.scenario);
-  if (s.teleop.enabled) return runStation(s, o);
-  std::filesystem::create_directories(o.out);
-  chain::Follower f(s, chain::Models::load(s), chain::RigOptions{(std::filesystem::path(o.out) / "scene.xml").string(), std::nullopt, {}});
-  const Eigen::Isometry3d sTw = f.world().wTs().inverse();
+/// What the communication thread and the control thread share.
+struct Shared {
+  moodycamel::ConcurrentQueue<Goal> goals{64};
+  moodycamel::ConcurrentQueue<vhmmt_msgs::robot_state_t> states{1024};
+  std::atomic<int64_t> last_goal_seq{-1}, rejected{0};
+  std::atomic<bool> control_done{false};
+  std::string reflex;  // set by the control thread before control_done
+};
 
+/// The goal checks (the --goal-limits file, the delay and age options), referenced at the
+/// robot's current flange pose.
+vhmmt::comm::GoalValidator makeValidator(const Options& o, vhmmt::chain::Follower& f) {
+  using namespace vhmmt;
   comm::GoalLimits limits;
   if (!o.goal_limits.empty()) {
     auto c = Config::load(o.goal_limits);
@@ -94,107 +99,128 @@ int run(const Options& o) {
   limits.fresh.expected_delay_us = fromSeconds(o.expected_delay_ms * 1e-3);
   limits.fresh.max_age_us = fromSeconds(o.max_age_ms * 1e-3);
   comm::GoalValidator validator(limits);
-  {
-    const Eigen::Isometry3d T0 = f.robot().lastState().sTf();
-    const Eigen::Quaterniond q0(T0.linear());
-    validator.setReference(T0.translation(), {q0.w(), q0.x(), q0.y(), q0.z()}, wallNowUs());
+  const Eigen::Isometry3d T0 = f.robot().lastState().sTf();
+  const Eigen::Quaterniond q0(T0.linear());
+  validator.setReference(T0.translation(), {q0.w(), q0.x(), q0.y(), q0.z()}, wallNowUs());
+  return validator;
+}
+
+/// A received goal pose as sTf.
+Eigen::Isometry3d goalPose(const vhmmt_msgs::goal_pose_t& g) {
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.translation() = Eigen::Vector3d(g.position[0], g.position[1], g.position[2]);
+  T.linear() = Eigen::Quaterniond(g.orientation[0], g.orientation[1], g.orientation[2], g.orientation[3])
+                   .normalized()
+                   .toRotationMatrix();
+  return T;
+}
+
+/// The communication thread: receive and validate goals, publish the queued states, and the
+/// reflex (FOLLOWER_EVENT) once the control thread has stopped.
+void commLoop(const Options& o, vhmmt::comm::GoalValidator& validator, Shared& sh) {
+  using namespace vhmmt;
+  comm::Transport t(o.url);
+  t.subscribe<vhmmt_msgs::goal_pose_t>(
+      comm::ch::kGoalPose,
+      [&](const std::string&, const vhmmt_msgs::goal_pose_t& g, utime_t recv) {
+        if (validator.check(g, recv) != comm::Reject::None) {
+          sh.rejected.store(static_cast<int64_t>(validator.counter().rejectedTotal()));
+          return;
+        }
+        if (g.clutch) return;  // indexing: the follower holds
+        sh.goals.enqueue(Goal{goalPose(g), g.seq});
+      },
+      [&](const std::string&, size_t n) {
+        validator.countCorrupt(n, wallNowUs());
+        sh.rejected.store(static_cast<int64_t>(validator.counter().rejectedTotal()));
+      },
+      10000);
+  if (!o.ready_file.empty()) std::ofstream(o.ready_file) << "ready\n";
+  vhmmt_msgs::robot_state_t m;
+  while (!sh.control_done) {  // the control thread watches the signals
+    t.handleTimeoutUs(500);
+    while (sh.states.try_dequeue(m)) t.publish(comm::ch::kRobotState, m);
   }
+  while (sh.states.try_dequeue(m)) t.publish(comm::ch::kRobotState, m);
+  if (sh.reflex.empty()) return;
+  vhmmt_msgs::sm_event_t ev{};
+  ev.utime = wallNowUs();
+  ev.source = "follower";
+  ev.from_state = "running";
+  ev.to_state = "fault";
+  ev.reason = sh.reflex;
+  t.publish(comm::ch::kFollowerEvent, ev);
+}
 
-  moodycamel::ConcurrentQueue<Goal> goals(64);
-  moodycamel::ConcurrentQueue<vhmmt_msgs::robot_state_t> states(1024);
-  std::atomic<int64_t> last_goal_seq{-1}, rejected{0};
-  std::atomic<bool> control_done{false};
-  std::string reflex;
+struct ControlStats {
+  int64_t cycles = 0, overruns = 0, goals_applied = 0;
+};
 
-  // communication thread: receive + validate goals, publish states
-  std::thread comm_thread([&] {
-    comm::Transport t(o.url);
-    t.subscribe<vhmmt_msgs::goal_pose_t>(
-        comm::ch::kGoalPose,
-        [&](const std::string&, const vhmmt_msgs::goal_pose_t& g, utime_t recv) {
-          if (validator.check(g, recv) != comm::Reject::None) {
-            rejected.store(static_cast<int64_t>(validator.counter().rejectedTotal()));
-            return;
-          }
-          if (g.clutch) return;  // indexing: the follower holds
-          Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-          T.translation() = Eigen::Vector3d(g.position[0], g.position[1], g.position[2]);
-          T.linear() = Eigen::Quaterniond(g.orientation[0], g.orientation[1], g.orientation[2], g.orientation[3])
-                           .normalized()
-                           .toRotationMatrix();
-          goals.enqueue(Goal{T, g.seq});
-        },
-        [&](const std::string&, size_t n) {
-          validator.countCorrupt(n, wallNowUs());
-          rejected.store(static_cast<int64_t>(validator.counter().rejectedTotal()));
-        },
-        10000);
-    if (!o.ready_file.empty()) std::ofstream(o.ready_file) << "ready\n";
-    vhmmt_msgs::robot_state_t m;
-    while (!control_done) {  // the control thread watches the signals
-      t.handleTimeoutUs(500);
-      while (states.try_dequeue(m)) t.publish(comm::ch::kRobotState, m);
-    }
-    while (states.try_dequeue(m)) t.publish(comm::ch::kRobotState, m);
-    if (!reflex.empty()) {
-      vhmmt_msgs::sm_event_t ev{};
-      ev.utime = wallNowUs();
-      ev.source = "follower";
-      ev.from_state = "running";
-      ev.to_state = "fault";
-      ev.reason = reflex;
-      t.publish(comm::ch::kFollowerEvent, ev);
-    }
-  });
-
-  // control thread (this one): the control rate on the wall clock
+/// The control thread (the caller's): the control rate on the wall clock, the newest goal from
+/// the queue, a state queued every state_hz.
+ControlStats controlLoop(const Options& o, const vhmmt::chain::Scenario& s, vhmmt::chain::Follower& f, Shared& sh) {
   using clk = std::chrono::steady_clock;
+  const Eigen::Isometry3d sTw = f.world().wTs().inverse();
   const auto period = std::chrono::nanoseconds(static_cast<int64_t>(1e9 / s.rates.control_hz));
   const int64_t state_every = std::max<int64_t>(1, std::llround(s.rates.control_hz / o.state_hz));
   const auto t0 = clk::now();
   auto next = t0;
-  int64_t cycles = 0, overruns = 0, seq = 0, goals_applied = 0;
+  ControlStats st;
+  int64_t seq = 0;
   Goal g;
   while (!g_stop) {
     if (o.duration_s > 0 && clk::now() - t0 >= std::chrono::duration<double>(o.duration_s)) break;
     bool have = false;
-    while (goals.try_dequeue(g)) have = true;  // newest goal wins
+    while (sh.goals.try_dequeue(g)) have = true;  // newest goal wins
     if (have) {
       f.submitGoal(f.now(), g.sTf);
-      last_goal_seq.store(g.seq);
-      ++goals_applied;
+      sh.last_goal_seq.store(g.seq);
+      ++st.goals_applied;
     }
     if (!f.step()) {
-      reflex = f.reflex();
+      sh.reflex = f.reflex();
       break;
     }
-    ++cycles;
-    if (cycles % state_every == 0) {
+    ++st.cycles;
+    if (st.cycles % state_every == 0) {
       vhmmt_msgs::robot_state_t m{};
-      m.utime = wallNowUs();
+      m.utime = vhmmt::wallNowUs();
       m.seq = seq++;
       fillState(m, f.robot().lastState(), f.world(), sTw);
       m.controller_state = 4;
-      m.goal_seq = last_goal_seq.load();
-      m.goals_rejected = rejected.load();
-      states.enqueue(m);
+      m.goal_seq = sh.last_goal_seq.load();
+      m.goals_rejected = sh.rejected.load();
+      sh.states.enqueue(m);
     }
     next += period;
     const auto now = clk::now();
     if (now > next) {
-      ++overruns;
+      ++st.overruns;
       if (now - next > 10 * period) next = now;  // far behind: do not try to catch up
     } else {
       std::this_thread::sleep_until(next);
     }
   }
-  control_done = true;
+  return st;
+}
+
+int run(const Options& o) {
+  using namespace vhmmt;
+  const auto s = chain::loadScenario(o.scenario);
+  if (s.teleop.enabled) return runStation(s, o);
+  std::filesystem::create_directories(o.out);
+  chain::Follower f(s, chain::Models::load(s), chain::RigOptions{(std::filesystem::path(o.out) / "scene.xml").string(), std::nullopt, {}});
+  comm::GoalValidator validator = makeValidator(o, f);
+  Shared sh;
+  std::thread comm_thread([&] { commLoop(o, validator, sh); });
+  const ControlStats st = controlLoop(o, s, f, sh);
+  sh.control_done = true;
   comm_thread.join();
-  std::cout << "follower: " << cycles << " control cycles, " << overruns << " overruns, " << goals_applied
+  std::cout << "follower: " << st.cycles << " control cycles, " << st.overruns << " overruns, " << st.goals_applied
             << " goals applied; " << validator.counter().summary();
-  if (!reflex.empty()) std::cout << "; stopped: " << reflex;
+  if (!sh.reflex.empty()) std::cout << "; stopped: " << sh.reflex;
   std::cout << std::endl;
-  return reflex.empty() ? 0 : 3;
+  return sh.reflex.empty() ? 0 : 3;
 }
 
 std::function<int()> setup(CLI::App& app) {
