@@ -153,36 +153,33 @@ bool InverseKinematics::sqp(const Eigen::Isometry3d& goal, Vec7& q, int& evals, 
   return p.done;
 }
 
-IkResult InverseKinematics::solve(const Eigen::Isometry3d& goal, const Vec7& q_seed_in,
-                                  uint64_t call_seed) const {
-  IkResult r;
-  const auto t0 = std::chrono::steady_clock::now();
-  // ---- validate the goal ----
+namespace {
+
+// what makes a goal unusable (empty: a finite rigid transform)
+std::string goalDefect(const Eigen::Isometry3d& goal) {
   const Eigen::Matrix4d& M = goal.matrix();
   const Eigen::Matrix3d R = goal.linear();
   const double orth = (R.transpose() * R - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff();
-  if (!M.allFinite() || orth > 1e-6 || R.determinant() < 0) {
-    std::ostringstream os;
-    os << "invalid goal: finite=" << M.allFinite() << " |R^T R - I|max=" << orth
-       << " det(R)=" << R.determinant() << " p=(" << goal.translation().transpose() << ")";
-    r.status = IkStatus::kInvalidGoal;
-    r.message = os.str();
-    r.q = q_seed_in;
-    return r;
-  }
-  Vec7 q_seed = q_seed_in;
-  for (int i = 0; i < kDof; ++i)
-    q_seed[i] = std::isfinite(q_seed[i]) ? std::min(std::max(q_seed[i], lo_[i]), hi_[i])
-                                         : 0.5 * (lo_[i] + hi_[i]);
+  if (M.allFinite() && orth <= 1e-6 && R.determinant() >= 0) return {};
+  std::ostringstream os;
+  os << "invalid goal: finite=" << M.allFinite() << " |R^T R - I|max=" << orth << " det(R)=" << R.determinant()
+     << " p=(" << goal.translation().transpose() << ")";
+  return os.str();
+}
 
-  uint64_t mix = cfg_.seed ^ (call_seed * 0xD1B54A32D192ED03ull);
-  Rng rng(splitmix64(mix));
-
+/// The runs of one solve: the solution closest to the seed goes into r, the best failure is kept.
+struct Candidates {
+  IkResult& r;
+  const Vec7& q_seed;
   double best_d = std::numeric_limits<double>::infinity();
   double best_fail = std::numeric_limits<double>::infinity();
-  Vec7 fail_q = q_seed;
+  Vec7 fail_q;
   double fail_ep = 0, fail_er = 0;
-  auto consider = [&](bool ok, const Vec7& q, double ep, double er, IkSolverKind kind) {
+
+  Candidates(IkResult& result, const Vec7& seed) : r(result), q_seed(seed), fail_q(seed) {}
+
+  void consider(bool ok, const Vec7& q, double ep, double er, IkSolverKind kind) {
+    ++r.attempts;
     if (ok) {
       ++r.solutions;
       const double d = (q - q_seed).squaredNorm();
@@ -199,60 +196,69 @@ IkResult InverseKinematics::solve(const Eigen::Isometry3d& goal, const Vec7& q_s
       fail_ep = ep;
       fail_er = er;
     }
-  };
+  }
+};
+
+}  // namespace
+
+Vec7 InverseKinematics::usableSeed(const Vec7& q_seed_in) const {
+  Vec7 q = q_seed_in;
+  for (int i = 0; i < kDof; ++i)
+    q[i] = std::isfinite(q[i]) ? std::min(std::max(q[i], lo_[i]), hi_[i]) : 0.5 * (lo_[i] + hi_[i]);
+  return q;
+}
+
+IkResult InverseKinematics::solve(const Eigen::Isometry3d& goal, const Vec7& q_seed_in,
+                                  uint64_t call_seed) const {
+  IkResult r;
+  const auto t0 = std::chrono::steady_clock::now();
+  r.message = goalDefect(goal);
+  if (!r.message.empty()) {
+    r.status = IkStatus::kInvalidGoal;
+    r.q = q_seed_in;
+    return r;
+  }
+  const Vec7 q_seed = usableSeed(q_seed_in);
+  uint64_t mix = cfg_.seed ^ (call_seed * 0xD1B54A32D192ED03ull);
+  Rng rng(splitmix64(mix));
+  Candidates c(r, q_seed);
   auto out_of_time = [&]() {
     if (cfg_.time_budget_s <= 0) return false;
-    return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() >
-           cfg_.time_budget_s;
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() > cfg_.time_budget_s;
   };
-
+  double ep, er;
   // ---- seeded runs ----
-  {
-    Vec7 q = q_seed;
-    double ep, er;
-    const bool ok = newton(goal, q, r.iterations, ep, er);
-    ++r.attempts;
-    consider(ok, q, ep, er, IkSolverKind::kNewton);
-  }
+  Vec7 q = q_seed;
+  const bool ok = newton(goal, q, r.iterations, ep, er);
+  c.consider(ok, q, ep, er, IkSolverKind::kNewton);
   const bool distance = cfg_.mode == IkConfig::Mode::kDistance;
-  if (cfg_.use_sqp && (r.solutions == 0 || (distance && cfg_.sqp_always_from_seed)) &&
-      !out_of_time()) {
-    Vec7 q = q_seed;
-    double ep, er;
-    const bool ok = sqp(goal, q, r.iterations, ep, er);
-    ++r.attempts;
-    consider(ok, q, ep, er, IkSolverKind::kSqp);
+  if (cfg_.use_sqp && (r.solutions == 0 || (distance && cfg_.sqp_always_from_seed)) && !out_of_time()) {
+    q = q_seed;
+    const bool ok_sqp = sqp(goal, q, r.iterations, ep, er);
+    c.consider(ok_sqp, q, ep, er, IkSolverKind::kSqp);
   }
-  // ---- random restarts ----
-  if (r.solutions == 0) {
-    int extra = -1;
-    for (int a = 1; a < cfg_.max_attempts && !out_of_time(); ++a) {
-      Vec7 q;
-      for (int i = 0; i < kDof; ++i) q[i] = rng.uniform(lo_[i], hi_[i]);
-      double ep, er;
-      const bool use_sqp = cfg_.use_sqp && cfg_.sqp_every > 0 && a % cfg_.sqp_every == 0;
-      const bool ok = use_sqp ? sqp(goal, q, r.iterations, ep, er)
-                              : newton(goal, q, r.iterations, ep, er);
-      ++r.attempts;
-      consider(ok, q, ep, er, use_sqp ? IkSolverKind::kSqp : IkSolverKind::kNewton);
-      if (r.solutions > 0) {
-        if (!distance) break;
-        if (++extra >= cfg_.extra_restarts) break;
-      }
-    }
+  // ---- random restarts, when the seeded runs found nothing ----
+  const bool seeded_failed = r.solutions == 0;
+  for (int a = 1, extra = -1; seeded_failed && a < cfg_.max_attempts && !out_of_time(); ++a) {
+    for (int i = 0; i < kDof; ++i) q[i] = rng.uniform(lo_[i], hi_[i]);
+    const bool use_sqp = cfg_.use_sqp && cfg_.sqp_every > 0 && a % cfg_.sqp_every == 0;
+    const bool ok_a = use_sqp ? sqp(goal, q, r.iterations, ep, er) : newton(goal, q, r.iterations, ep, er);
+    c.consider(ok_a, q, ep, er, use_sqp ? IkSolverKind::kSqp : IkSolverKind::kNewton);
+    // the first solution ends the search, or extra_restarts more in the distance mode
+    if (r.solutions > 0 && (!distance || ++extra >= cfg_.extra_restarts)) break;
   }
   if (r.solutions > 0) {
     r.success = true;
     r.status = IkStatus::kSolved;
     return r;
   }
-  r.q = fail_q;
-  r.pos_error_m = fail_ep;
-  r.rot_error_rad = fail_er;
+  r.q = c.fail_q;
+  r.pos_error_m = c.fail_ep;
+  r.rot_error_rad = c.fail_er;
   std::ostringstream os;
-  os << "no solution within tolerance (" << cfg_.tolerance_pos_m << " m, "
-     << cfg_.tolerance_rot_rad << " rad) after " << r.attempts << " attempts; best error "
-     << fail_ep << " m, " << fail_er << " rad; goal p=(" << goal.translation().transpose() << ")";
+  os << "no solution within tolerance (" << cfg_.tolerance_pos_m << " m, " << cfg_.tolerance_rot_rad << " rad) after "
+     << r.attempts << " attempts; best error " << c.fail_ep << " m, " << c.fail_er << " rad; goal p=("
+     << goal.translation().transpose() << ")";
   r.message = os.str();
   return r;
 }

@@ -85,6 +85,7 @@ class InverseKinematics {
   /// One damped Newton run from q (in/out). Returns true on convergence.
   bool newton(const Eigen::Isometry3d& goal, Vec7& q, int& iters, double& ep, double& er) const;
   bool sqp(const Eigen::Isometry3d& goal, Vec7& q, int& evals, double& ep, double& er) const;
+  Vec7 usableSeed(const Vec7& q_seed_in) const;  // clamped into the limits; NaN joints at mid-range
   bool within(double ep, double er) const {
     return ep <= cfg_.tolerance_pos_m && er <= cfg_.tolerance_rot_rad;
   }
