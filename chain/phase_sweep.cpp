@@ -170,8 +170,7 @@ std::string sweepInputs(const Scenario& s) {
   for (double y : w.lines_y_m) o << y << ",";
   o << w.x_range_m[0] << " " << w.x_range_m[1] << " " << w.pass_duration_s << " " << w.force_n << " " << w.frame_hz
     << " " << w.approach_height_m;
-  const LinkSpec& l = s.teleop.link;
-  o << "|" << l.delay_e2f_s << " " << l.delay_f2e_s << " " << l.jitter_s << " " << l.loss << " " << l.burst << " " << l.freshness_margin_s;
+  o << "|" << linkInputs(s.teleop.link);  // the frames cross the link
   const auto& a = s.algorithm1;
   o << "|" << s.controller << " " << a.k.transpose() << " " << a.d.transpose() << " " << a.k_e.transpose() << " "
     << s.otg_limit_scale << " " << a.feedforward_goal_velocity << " " << a.ik_latency_us << " " << a.friction.scale;
@@ -180,7 +179,9 @@ std::string sweepInputs(const Scenario& s) {
     << c.damping_ratio << " " << c.k_null;
   const auto& f = s.safety;
   o << "|" << f.force_limit_n << " " << f.goal_max_age_s << " " << f.goal_timeout_s << " " << f.max_goal_jump_m
-    << " " << f.max_goal_jump_rad << " " << f.stream_confirm_goals << " " << f.joint_margin_rad;
+    << " " << f.max_goal_jump_rad << " " << f.stream_confirm_goals << " " << f.joint_margin_rad << " "
+    << f.max_ik_step_rad << " " << f.reapproach_speed_mps << " " << f.reapproach_rate_radps << " "
+    << f.max_reflex_recoveries << " " << f.reflex_quiet_s << " " << f.reflex_recovery_timeout_s;
   o << "|" << s.rates.physics_hz << " " << s.rates.control_hz << " " << s.rates.goal_hz << " " << s.friction_scale
     << " " << s.limit_rate << " " << s.force_gain_m_per_ns << " " << s.max_press_depth_m << " "
     << s.initial_q_given;

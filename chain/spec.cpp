@@ -1,6 +1,7 @@
 #include "chain/spec.hpp"
 
 #include <cmath>
+#include <sstream>
 
 #include "comm/config.hpp"
 
@@ -13,6 +14,16 @@ comm::FreshnessLimits freshness(const LinkSpec& l, comm::Direction d) {
   f.expected_delay_us = fromSeconds(d == comm::Direction::E2F ? l.delay_e2f_s : l.delay_f2e_s);
   f.max_age_us = fromSeconds(3.0 * l.jitter_s + l.freshness_margin_s);
   return f;
+}
+
+std::string linkInputs(const LinkSpec& l) {
+  static_assert(sizeof(LinkSpec) == 12 * sizeof(double) + sizeof(double), "a new LinkSpec field must enter linkInputs()");
+  std::ostringstream o;
+  o.precision(17);
+  o << l.delay_e2f_s << " " << l.delay_f2e_s << " " << l.jitter_s << " " << l.loss << " " << l.burst << " "
+    << l.freshness_margin_s << " outage " << l.outage_rate_hz << " " << l.outage_min_s << " " << l.outage_max_s
+    << " spike " << l.spike_rate_hz << " " << l.spike_duration_s << " " << l.spike_delay_s << " reorder " << l.reorder;
+  return o.str();
 }
 
 comm::LinkConfig linkConfig(const LinkSpec& l) {

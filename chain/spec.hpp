@@ -66,6 +66,8 @@ inline double roundTrip(const LinkSpec& l) { return l.delay_e2f_s + l.delay_f2e_
 /// The delay lines the link spec describes (each direction its delay, the rest alike): lockstep
 /// and `vhmmt netem`.
 comm::LinkConfig linkConfig(const LinkSpec& l);
+/// Every field of the link spec as text (the phase cache keys of what crosses the link).
+std::string linkInputs(const LinkSpec& l);
 
 /// The follower's autonomous sweep (before teleoperation; the paper recorded it once).
 struct SweepSpec {
