@@ -94,6 +94,7 @@ Follower::Follower(const Scenario& s, const Models& m, const RigOptions& opt) : 
     sc.surface_point = g.point_s;
     sc.surface_normal = g.normal_s;
     sc.surface_half_extent = g.half_extent;
+    sc.surface_stiffness_n_per_m = g.stiffness_n_per_m;
   };
   if (s.controller == "cartesian_impedance") {
     cart_cfg_ = s.cartesianConfig();
@@ -148,6 +149,7 @@ SurfaceGuard surfaceGuard(const sim::PhantomSpec& ph, const Eigen::Isometry3d& w
   g.point_s = sTp.translation();
   g.normal_s = sTp.linear().col(2);
   g.half_extent = (0.5 * ph.size_m.head<2>() - Eigen::Vector2d::Constant(0.005)).cwiseMax(0.0);
+  g.stiffness_n_per_m = ph.contact.stiffness_n_per_m;
   return g;
 }
 

@@ -218,6 +218,14 @@ bool Safety::capNeeded(const Eigen::Isometry3d& sTu, const Eigen::Vector3d& forc
              cfg_.approach_zone_m;
 }
 
+double Safety::inwardSpeedLimit(const Eigen::Vector3d& n, const Eigen::Matrix3d& Linv_p) const {
+  const double v = std::min(cfg_.approach_speed_mps, cfg_.approach_speed_per_n * cfg_.force_limit_n);
+  const double k = cfg_.surface_stiffness_n_per_m;
+  if (!(k > 0)) return v;
+  const double m_n = 1.0 / std::max(n.dot(Linv_p * n), 1e-9);  // effective mass along n (kg)
+  return std::min(v, (1.0 - cfg_.force_cap_fraction) * cfg_.force_limit_n / std::sqrt(k * m_n));
+}
+
 Vec7 Safety::capForce(const Vec7& tau_task, const Jac& J, const Mat7& M, const Vec7& dq,
                       const Eigen::Isometry3d& sTu, const Eigen::Vector3d& force,
                       SafetyCounters& c) {
@@ -246,9 +254,7 @@ Vec7 Safety::capForce(const Vec7& tau_task, const Jac& J, const Mat7& M, const V
     ++c.force_cap_cycles;
   }
   const double v_in = -n.dot((J * dq).head<3>());
-  const double v_max =
-      std::min(cfg_.approach_speed_mps, cfg_.approach_speed_per_n * cfg_.force_limit_n) +
-      cfg_.approach_speed_per_m * h;
+  const double v_max = inwardSpeedLimit(n, Linv.topLeftCorner<3, 3>()) + cfg_.approach_speed_per_m * h;
   if (v_in > v_max) {
     pull += cfg_.contact_damping_ns_per_m * (v_in - v_max);
     ++c.approach_brake_cycles;

@@ -66,6 +66,12 @@ struct SafetyConfig {
   double approach_speed_per_n = 0.002;
   double approach_speed_per_m = 5.0;
   double contact_damping_ns_per_m = 1000.0;
+  /// Stiffness of the surface (N/m; the follower sets the phantom's; 0: unknown). Meeting a
+  /// surface of stiffness k at inward speed v adds a force peak of ~ v sqrt(k m_n), m_n the
+  /// arm's effective mass along n, which no torque can cap within the impact. So the inward
+  /// speed near and in contact is also limited to (1 - force_cap_fraction) force_limit_n /
+  /// sqrt(k m_n): the capped push plus the impact peak stay within the limit.
+  double surface_stiffness_n_per_m = 0.0;
   /// Anti-windup: while the cap pulls, the goal backs off along n at this rate per N of pull
   /// (m/s per N), so the impedance spring does not wind up behind the cap.
   double cap_windup_rate_m_per_ns = 0.002;
@@ -222,6 +228,9 @@ class Safety {
 
   /// True if capForce may act at this probe pose and force (the caller then computes M).
   bool capNeeded(const Eigen::Isometry3d& sTu, const Eigen::Vector3d& force) const;
+  /// Inward probe speed allowed along n in contact (m/s); Linv_p: the translational block of
+  /// J M^-1 J^T at the probe face.
+  double inwardSpeedLimit(const Eigen::Vector3d& n, const Eigen::Matrix3d& Linv_p) const;
   /// Torque-level contact-force cap. tau_task: the task torques (impedance part, without
   /// gravity and Coriolis), Nm; J_u: 6x7 Jacobian of the probe face (base frame); M: joint
   /// mass matrix; dq: joint velocities; sTu: probe face pose; force: the measured force on the

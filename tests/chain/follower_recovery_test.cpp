@@ -12,7 +12,10 @@
 #include <string>
 #include <vector>
 
+#include <filesystem>
+
 #include "chain/follower.hpp"
+#include "chain/lockstep.hpp"
 
 using namespace vhmmt;
 
@@ -157,4 +160,34 @@ TEST(FollowerRecovery, TheSummaryPeakForceIsTheMagnitudeTheReflexMeasures) {
   EXPECT_DOUBLE_EQ(r.fig.max_contact_force_n, r.max_force_n);  // |F|, not its normal part
   EXPECT_LE(r.fig.max_normal_force_n, r.fig.max_contact_force_n);
   EXPECT_GT(r.fig.max_normal_force_n, 0.5 * r.fig.max_contact_force_n);
+}
+
+// A stiff surface met at the scripted approach speed: before, the impact alone exceeded the
+// limit (1e6 N/m: 66.9 N peak, two reflexes, the press never held; 3e5 N/m: 33.1 N) because no
+// torque caps a force that rises within a few milliseconds. The inward speed near the surface is
+// now limited by the surface's stiffness and the arm's effective mass (ctrl::SafetyConfig::
+// surface_stiffness_n_per_m).
+TEST(FollowerRecovery, AStiffSurfaceIsMetSlowlyEnoughToStayWithinTheLimit) {
+  for (const char* k : {"300000", "1000000"}) {
+    chain::Scenario s = chain::parseScenario(std::string("duration_s: 5.0\nphantom: {contact_stiffness_n_per_m: ") + k +
+                                                 "}\n"
+                                                 "rates: {ultrasound_hz: 0, rgbd_hz: 0, video_hz: 0}\n"
+                                                 "output: {video: false, lcm_log: false, frames: false}\n"
+                                                 "goal:\n"
+                                                 "  waypoints:\n"
+                                                 "    - {t: 0.0, xyz: [-0.045, 0.010, 0.030], rpy: [0, 0, 1.5708]}\n"
+                                                 "    - {t: 1.5, xyz: [-0.045, 0.010, 0.005], rpy: [0, 0, 1.5708]}\n"
+                                                 "    - {t: 2.0, xyz: [-0.045, 0.010, -0.001], rpy: [0, 0, 1.5708], force_n: 15}\n"
+                                                 "    - {t: 4.5, xyz: [0.0, 0.010, -0.001], rpy: [0, 0, 1.5708], force_n: 15}\n",
+                                             "stiff_surface.yaml");
+    const auto r = chain::runLockstep(s, (std::filesystem::temp_directory_path() / "vhmmt_stiff_surface").string());
+    std::printf("%s N/m: max |F| %.1f N, mean press %.1f N, %llu approach-brake cycles, %llu recoveries\n", k,
+                r.follower.max_contact_force_n, r.follower.mean_press_force_n,
+                static_cast<unsigned long long>(r.follower.safety.approach_brake_cycles),
+                static_cast<unsigned long long>(r.follower.safety.reflex_recoveries));
+    EXPECT_TRUE(r.follower.reflex.empty()) << k << ": " << r.follower.reflex;
+    EXPECT_LE(r.follower.max_contact_force_n, s.safety.force_limit_n) << k;
+    EXPECT_EQ(r.follower.safety.reflex_recoveries, 0u) << k;
+    EXPECT_GT(r.follower.mean_press_force_n, 10.0) << k << ": the press still reaches its target";
+  }
 }
