@@ -94,7 +94,9 @@ void readVec7(const Config& n, const char* key, ctrl::Vec7& v, double lo, double
 
 void readRates(const Config& r, Rates& x) {
   x.physics_hz = r.getDouble("physics_hz", x.physics_hz, 500.0, 20000.0);
-  x.control_hz = r.getDouble("control_hz", x.control_hz, 100.0, 1000.0);
+  // below ~150 Hz the default gains of Algorithm 1 are unstable (125 Hz: the probe wanders
+  // 0.3 m RMS from its goal, 474 torque clips; 200 Hz tracks as at 1 kHz)
+  x.control_hz = r.getDouble("control_hz", x.control_hz, 200.0, 1000.0);
   x.goal_hz = r.getDouble("goal_hz", x.goal_hz, 1.0, 1000.0);
   x.state_log_hz = r.getDouble("state_log_hz", x.state_log_hz, 0.0, 1000.0);
   x.ultrasound_hz = r.getDouble("ultrasound_hz", x.ultrasound_hz, 0.0, 200.0);

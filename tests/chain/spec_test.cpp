@@ -246,6 +246,19 @@ TEST(Spec, RatesTheSchedulerCannotHonourAreRejected) {
   }
 }
 
+TEST(Spec, AControlRateTooLowForTheControllerIsRejected) {
+  // 125 Hz used to be accepted: Algorithm 1's default gains were unstable there (0.3 m RMS)
+  for (const char* hz : {"125", "199"}) {
+    try {
+      chain::parseScenario(std::string(kMinimal) + "rates: {control_hz: " + hz + ", goal_hz: 100}\n", "slow.yaml");
+      FAIL() << "accepted control_hz " << hz;
+    } catch (const ConfigError& e) {
+      EXPECT_NE(std::string(e.what()).find("control_hz"), std::string::npos) << e.what();
+    }
+  }
+  EXPECT_NO_THROW(chain::parseScenario(std::string(kMinimal) + "rates: {control_hz: 200, goal_hz: 100}\n", "ok.yaml"));
+}
+
 TEST(Spec, AnEmptySweepLineListIsAnErrorNotAnOutOfBoundsRead) {
   const std::string bad = std::string(kMinimalTeleop) + "  sweep: {lines_y_m: []}\n";
   try {
