@@ -97,20 +97,22 @@ PhantomSpec PhantomSpec::fromConfig(const Config& c) {
     s.vessels.push_back(vs_);
   }
   const Config t = c.child("tissue");
-  s.tissue.speed_of_sound_mps = t.getDouble("speed_of_sound_mps", 1540.0, 1000.0, 2000.0);
-  s.tissue.attenuation_db_per_cm_mhz = t.getDouble("attenuation_db_per_cm_mhz", 0.5, 0.0, 5.0);
+  const TissueSpec td{};  // the defaults: the struct's
+  s.tissue.speed_of_sound_mps = t.getDouble("speed_of_sound_mps", td.speed_of_sound_mps, 1000.0, 2000.0);
+  s.tissue.attenuation_db_per_cm_mhz = t.getDouble("attenuation_db_per_cm_mhz", td.attenuation_db_per_cm_mhz, 0.0, 5.0);
   if (t.has("scatterers_per_mm3"))  // the density is the simulator's lattice: a setting without effect is an error
     t.fail("scatterers_per_mm3", "is not a phantom setting: the simulator places one tissue-fixed scatterer per cell "
                                  "of the scenario's ultrasound.lattice_spacing_m (default 0.25 mm, 64 per mm^3); "
                                  "remove the key");
-  s.tissue.background_echo = t.getDouble("background_echo", 1.0, 0.0, 100.0);
-  s.tissue.wall_echo = t.getDouble("wall_echo", 3.0, 0.0, 100.0);
-  s.tissue.lumen_echo = t.getDouble("lumen_echo", 0.02, 0.0, 100.0);
-  s.tissue.vessel_compliance_pa = t.getDouble("vessel_compliance_pa", 8000.0, 1.0, 1e7);
+  s.tissue.background_echo = t.getDouble("background_echo", td.background_echo, 1e-3, 100.0);
+  s.tissue.wall_echo = t.getDouble("wall_echo", td.wall_echo, 0.0, 100.0);
+  s.tissue.lumen_echo = t.getDouble("lumen_echo", td.lumen_echo, 0.0, 100.0);
+  s.tissue.vessel_compliance_pa = t.getDouble("vessel_compliance_pa", td.vessel_compliance_pa, 1.0, 1e7);
   const Config k = c.child("contact");
-  s.contact.stiffness_n_per_m = k.getDouble("stiffness_n_per_m", 6000.0, 10.0, 1e6);
-  s.contact.damping_ns_per_m = k.getDouble("damping_ns_per_m", 80.0, 0.0, 1e5);
-  s.contact.friction = k.getDouble("friction", 0.3, 0.0, 2.0);
+  const ContactSpec kd{};
+  s.contact.stiffness_n_per_m = k.getDouble("stiffness_n_per_m", kd.stiffness_n_per_m, 10.0, 1e6);
+  s.contact.damping_ns_per_m = k.getDouble("damping_ns_per_m", kd.damping_ns_per_m, 0.0, 1e5);
+  s.contact.friction = k.getDouble("friction", kd.friction, 0.0, 2.0);
   const Config l = c.child("landmarks");
   auto sweep = l.getVector("sweep_min_x_m", 2, {-0.06, 0.06});
   if (!(sweep[0] < sweep[1])) l.fail("sweep_min_x_m", "the sweep's start must lie before its end ([start, end] with start < end)");

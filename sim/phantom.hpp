@@ -26,7 +26,9 @@ struct TissueSpec {
   double background_echo = 1.0;
   double wall_echo = 3.0;
   double lumen_echo = 0.02;
-  double vessel_compliance_pa = 8000.0;
+  /// Pressure that halves a compliance-1 vessel's minor axis (Pa); e ~0.1-0.25 in the paper's
+  /// sweeps at the sweep force.
+  double vessel_compliance_pa = 100000.0;
 };
 
 struct ContactSpec {

@@ -1,7 +1,8 @@
 # Branched two-vessel gel phantom, after the paper's commercial training block.
 # The paper does not publish the block's dimensions: every number here is an assumption
 # (docs/facts.md, "The phantom and the task"). Read by sim::PhantomSpec (scene, contact and the
-# ultrasound simulator). Units: m, s, N, dB.
+# ultrasound simulator). Units: m, s, N, dB. Every key of tissue:, contact: and landmarks: may
+# be left out; its default is the value written here (sim/phantom.hpp).
 #
 # Phantom frame p: origin at the centre of the top (scanning) surface, x along the long axis,
 # z up out of the gel, so depth below the surface is -z.
@@ -31,7 +32,7 @@ vessels:
 tissue:
   speed_of_sound_mps: 1540.0
   attenuation_db_per_cm_mhz: 0.5         # gel background
-  background_echo: 1.0                   # relative backscatter amplitude
+  background_echo: 1.0                   # relative backscatter amplitude, > 0 (the B-mode gain is set relative to it)
   wall_echo: 3.0
   lumen_echo: 0.02                       # anechoic
   vessel_compliance_pa: 100000.0         # pressure that halves a compliance-1 vessel's minor axis (paper: e ~0.1-0.25 in sweeps)
