@@ -71,6 +71,9 @@ RegressionCase loadCase(const std::string& dir) {
   c.golden_json = readJson(c.golden_path);
   const auto& g = c.golden_json;
   if (!g.is_object()) bad(c.golden_path, "", "expected a JSON object");
+  for (auto it = g.begin(); it != g.end(); ++it)
+    if (it.key() != "description" && it.key() != "probe" && it.key() != "metrics")
+      bad(c.golden_path, it.key(), "unknown key (known: description, probe, metrics)");
   if (g.contains("probe")) {
     if (!g["probe"].is_string()) bad(c.golden_path, "probe", "expected a string, got " + g["probe"].dump());
     c.probe = g["probe"];
@@ -136,6 +139,13 @@ std::vector<MetricResult> compare(const RegressionCase& c, const nlohmann::json&
     r.pass = r.now && m.golden && std::abs(*r.now - *m.golden) <= m.tolerance();
     out.push_back(r);
   }
+  return out;
+}
+
+std::vector<std::string> unmeasured(const RegressionCase& c, const std::vector<MetricResult>& results) {
+  std::vector<std::string> out;
+  for (const auto& r : results)
+    if (!r.now) out.push_back(c.name + "/" + r.metric.name + " (path '" + r.metric.path + "')");
   return out;
 }
 

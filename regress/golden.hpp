@@ -47,8 +47,12 @@ struct MetricResult {
 /// and |now - golden| <= tolerance.
 std::vector<MetricResult> compare(const RegressionCase& c, const nlohmann::json& summary);
 
-/// Rewrites the case's golden.json (atomically) with the `now` values of `results`; returns a
-/// line per changed metric ("name: old -> new").
+/// The metrics of `results` without a measured value ("CASE/name (path 'p')"): their path is
+/// not a number in summary.json, so `--update` cannot set their golden.
+std::vector<std::string> unmeasured(const RegressionCase& c, const std::vector<MetricResult>& results);
+
+/// Rewrites the case's golden.json (atomically) with the `now` values of `results` (an
+/// unmeasured metric keeps its golden); returns a line per changed metric ("name: old -> new").
 std::vector<std::string> updateGolden(const RegressionCase& c, const std::vector<MetricResult>& results);
 
 }  // namespace vhmmt::regress

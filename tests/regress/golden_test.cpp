@@ -77,5 +77,26 @@ TEST_F(GoldenFile, BadFilesNameTheKey) {
   expectError("{not json", "not valid JSON");
 }
 
+TEST_F(GoldenFile, UnknownTopLevelKeyIsAnError) {
+  write(R"({"descriptoin": "x", "metrics": [{"name": "a", "rel_tol": 1}]})");
+  try {
+    loadCase(dir_.string());
+    ADD_FAILURE() << "a misspelt top-level key was accepted";
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("golden.json: key 'descriptoin': unknown key"), std::string::npos) << e.what();
+  }
+}
+
+TEST_F(GoldenFile, UnmeasuredMetricsAreNamedAndKeepTheirGolden) {
+  write(R"({"metrics": [{"name": "a", "path": "no.such", "golden": 2.0, "rel_tol": 0.1}, {"name": "b", "abs_tol": 1}]})");
+  const auto c = loadCase(dir_.string());
+  const auto res = compare(c, {{"b", 3.0}});
+  EXPECT_EQ(unmeasured(c, res), std::vector<std::string>{"case1/a (path 'no.such')"});
+  updateGolden(c, res);
+  const auto c2 = loadCase(dir_.string());
+  EXPECT_EQ(c2.metrics[0].golden, 2.0);
+  EXPECT_EQ(c2.metrics[1].golden, 3.0);
+}
+
 }  // namespace
 }  // namespace vhmmt::regress
