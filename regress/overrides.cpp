@@ -7,6 +7,7 @@
 
 #include "comm/config.hpp"
 #include "chain/output.hpp"
+#include "chain/spec.hpp"
 
 namespace vhmmt::regress {
 namespace fs = std::filesystem;
@@ -34,16 +35,17 @@ void setDotted(YAML::Node root, const std::string& dotted, const YAML::Node& val
 
 }  // namespace
 
-void writeOverridden(const std::string& in_path, const std::vector<Override>& sets, const std::string& out_path) {
+YAML::Node overridden(const std::string& in_path, const std::vector<Override>& sets) {
   YAML::Node root;
   try {
     root = YAML::LoadFile(in_path);
   } catch (const YAML::Exception& e) {
     throw ConfigError(in_path + ": not valid YAML: " + e.what());
   }
+  if (!root.IsMap()) throw ConfigError(in_path + ": expected a map of scenario keys at the top");
   const fs::path dir = fs::absolute(in_path).parent_path();
   for (const char* k : {"urdf", "phantom"})
-    if (root["models"] && root["models"][k]) {
+    if (root["models"] && root["models"][k] && root["models"][k].IsScalar()) {
       const fs::path p(root["models"][k].as<std::string>());
       if (p.is_relative() && fs::exists(dir / p)) root["models"][k] = (dir / p).lexically_normal().string();
     }
@@ -54,9 +56,25 @@ void writeOverridden(const std::string& in_path, const std::vector<Override>& se
       throw ConfigError("option --set " + key + "=" + text + ": value is not valid YAML: " + e.what());
     }
   }
+  return root;
+}
+
+std::string describe(const std::string& in_path, const std::vector<Override>& sets) {
+  if (sets.empty()) return in_path;
+  std::string s = in_path + " with --set";
+  for (const auto& [key, text] : sets) s += " " + key + "=" + text;
+  return s;
+}
+
+void validateOverridden(const std::string& in_path, const std::vector<Override>& sets) {
+  chain::parseScenario(overridden(in_path, sets), describe(in_path, sets));
+}
+
+void writeOverridden(const std::string& in_path, const std::vector<Override>& sets, const std::string& out_path) {
   YAML::Emitter e;
-  e << root;
-  chain::writeFileAtomic(out_path, std::string("# ") + in_path + " with --set overrides\n" + e.c_str() + "\n");
+  e << overridden(in_path, sets);
+  const std::string what = sets.empty() ? "a copy of " + in_path + " (model paths made absolute)" : describe(in_path, sets);
+  chain::writeFileAtomic(out_path, "# " + what + "\n" + e.c_str() + "\n");
 }
 
 }  // namespace vhmmt::regress
