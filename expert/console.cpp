@@ -18,9 +18,65 @@ const cv::Scalar kRed(0, 0, 255), kWhite(235, 235, 235), kGrey(150, 150, 150),
     kPanelBg(22, 22, 22), kTitleBg(48, 40, 36), kGhost(0, 165, 255), kGreen(90, 200, 90);
 constexpr int kFont = cv::FONT_HERSHEY_SIMPLEX;
 
+constexpr double kStatusScale = 0.52, kMinScale = 0.3;  ///< status bar text; no text smaller (~7 px)
+
 void text(cv::Mat& img, const std::string& s, cv::Point org, double scale, const cv::Scalar& col,
           int thick = 1) {
   cv::putText(img, s, org, kFont, scale, col, thick, cv::LINE_AA);
+}
+
+int textWidth(const std::string& s, double scale, int thick = 1) {
+  int base = 0;
+  return cv::getTextSize(s, kFont, scale, thick, &base).width;
+}
+
+/// `scale`, or the largest smaller one (not below kMinScale) at which `s` is at most max_w wide.
+double fitScale(const std::string& s, double scale, int max_w, int thick = 1) {
+  while (scale > kMinScale && textWidth(s, scale, thick) > max_w) scale = std::max(kMinScale, scale * 0.95);
+  return scale;
+}
+
+/// `s` cut to at most max_w pixels at `scale`, ending in ".." if cut ("" if nothing fits).
+std::string clip(std::string s, double scale, int max_w, int thick = 1) {
+  if (textWidth(s, scale, thick) <= max_w) return s;
+  while (!s.empty() && textWidth(s + "..", scale, thick) > max_w) s.pop_back();
+  return s.empty() ? s : s + "..";
+}
+
+/// Text within max_w pixels of org.x: smaller if it must be, cut if even kMinScale is too wide.
+void fitText(cv::Mat& img, const std::string& s, cv::Point org, double scale, const cv::Scalar& col, int thick,
+             int max_w) {
+  scale = fitScale(s, scale, max_w, thick);
+  text(img, clip(s, scale, max_w, thick), org, scale, col, thick);
+}
+
+/// Text centred on `centre.x` (baseline centre.y) within max_w pixels.
+void centredText(cv::Mat& img, const std::string& s, cv::Point centre, double scale, const cv::Scalar& col,
+                 int thick, int max_w) {
+  scale = fitScale(s, scale, max_w, thick);
+  const std::string c = clip(s, scale, max_w, thick);
+  text(img, c, {centre.x - textWidth(c, scale, thick) / 2, centre.y}, scale, col, thick);
+}
+
+/// A panel title within the panel's width: in full if legible, else up to its first ':' or " (".
+void titleText(cv::Mat& panel, const std::string& title, double scale) {
+  const int max_w = panel.cols - 12;
+  const std::string brief = title.substr(0, std::min(title.find(':'), title.find(" (")));
+  fitText(panel, fitScale(title, scale, max_w) >= 0.4 ? title : brief, {6, 16}, scale, kWhite, 1, max_w);
+}
+
+int gapAt(double scale) { return int(std::lround(22 * scale / kStatusScale)); }
+
+/// The scale (kStatusScale, or smaller down to kMinScale) at which the items fit max_w in a row.
+double rowScale(const std::vector<std::string>& items, int max_w) {
+  auto width = [&](double sc) {
+    int w = -gapAt(sc);
+    for (const auto& i : items) w += textWidth(i, sc) + gapAt(sc);
+    return w;
+  };
+  double scale = kStatusScale;
+  while (scale > kMinScale && width(scale) > max_w) scale = std::max(kMinScale, scale * 0.95);
+  return scale;
 }
 
 /// Largest rectangle of aspect w:h centred in `box`.
@@ -110,7 +166,7 @@ void ExpertConsole::drawUsPanel(const cv::Rect& r, const char* title, const cv::
   cv::Mat panel = canvas_(r);
   panel.setTo(kPanelBg);
   cv::rectangle(panel, cv::Rect(0, 0, r.width, 22), kTitleBg, cv::FILLED);
-  text(panel, title, {6, 16}, 0.5, kWhite);
+  titleText(panel, title, 0.5);
   const cv::Rect body(r.x + 4, r.y + 26, r.width - 8, r.height - 30 - 20);
   const bool covered = is_preview && in.mode == ConsoleMode::kMMT;
   if (covered) {
@@ -119,12 +175,12 @@ void ExpertConsole::drawUsPanel(const cv::Rect& r, const char* title, const cv::
     b.setTo(cv::Scalar(55, 55, 55));
     for (int x = -b.rows; x < b.cols; x += 24)
       cv::line(b, {x, b.rows}, {x + b.rows, 0}, cv::Scalar(65, 65, 65), 6);
-    text(b, "PREVIEW COVERED", {b.cols / 2 - 95, b.rows / 2 - 10}, 0.7, kWhite, 2);
-    text(b, "conventional MMT", {b.cols / 2 - 80, b.rows / 2 + 20}, 0.55, kGrey);
+    centredText(b, "PREVIEW COVERED", {b.cols / 2, b.rows / 2 - 10}, 0.7, kWhite, 2, b.cols - 8);
+    centredText(b, "conventional MMT", {b.cols / 2, b.rows / 2 + 20}, 0.55, kGrey, 1, b.cols - 8);
     return;
   }
   if (!img || img->empty()) {
-    text(canvas_, "no signal", {body.x + body.width / 2 - 40, body.y + body.height / 2}, 0.6, kGrey);
+    centredText(canvas_, "no signal", {body.x + body.width / 2, body.y + body.height / 2}, 0.6, kGrey, 1, body.width - 8);
     return;
   }
   // true aspect: fit the image's physical size (um), not its pixel count
@@ -167,9 +223,9 @@ void ExpertConsole::drawUsPanel(const cv::Rect& r, const char* title, const cv::
   }
   const int ty = r.y + r.height - 7;
   if (is_preview && in.preview_coverage >= 0)
-    text(canvas_, fmt("coverage %.0f %%", 100.0 * in.preview_coverage), {r.x + 6, ty}, 0.45, kWhite);
+    fitText(canvas_, fmt("coverage %.0f %%", 100.0 * in.preview_coverage), {r.x + 6, ty}, 0.45, kWhite, 1, r.width - 12);
   if (!is_preview && in.live_us_age_s >= 0)
-    text(canvas_, fmt("age %.0f ms", 1000.0 * in.live_us_age_s), {r.x + 6, ty}, 0.45, kWhite);
+    fitText(canvas_, fmt("age %.0f ms", 1000.0 * in.live_us_age_s), {r.x + 6, ty}, 0.45, kWhite, 1, r.width - 12);
 }
 
 void ExpertConsole::drawRgbPanel(const ConsoleInput& in) {
@@ -177,10 +233,10 @@ void ExpertConsole::drawRgbPanel(const ConsoleInput& in) {
   cv::Mat panel = canvas_(r);
   panel.setTo(kPanelBg);
   cv::rectangle(panel, cv::Rect(0, 0, r.width, 22), kTitleBg, cv::FILLED);
-  text(panel, "RGB camera (delayed)", {6, 16}, 0.5, kWhite);
+  titleText(panel, "RGB camera (delayed)", 0.5);
   const cv::Rect body(r.x + 4, r.y + 26, r.width - 8, r.height - 30);
   if (!in.rgb || in.rgb->empty()) {
-    text(canvas_, "no signal", {body.x + body.width / 2 - 40, body.y + body.height / 2}, 0.6, kGrey);
+    centredText(canvas_, "no signal", {body.x + body.width / 2, body.y + body.height / 2}, 0.6, kGrey, 1, body.width - 8);
     return;
   }
   const cv::Rect dst = fitRect(body, in.rgb->cols, in.rgb->rows);
@@ -267,32 +323,54 @@ void ExpertConsole::draw3dPanel(const ConsoleInput& in) {
     if (!in.robot_commanded_s.empty()) line3(in.robot_commanded_s.back(), in.probe_sTu.translation(), kGhost, 3);
   }
   cv::rectangle(panel, cv::Rect(0, 0, r.width, 22), kTitleBg, cv::FILLED);
-  text(panel, "3D model: cloud, robot ghost (commanded), probe plane", {6, 16}, 0.45, kWhite);
+  titleText(panel, "3D model: cloud, robot ghost (commanded), probe plane", 0.45);
 }
 
+namespace {
+
+/// The MMT / VH-MMT badge at the bar's left (narrower below 640 px); returns the x after it.
+int drawBadge(cv::Mat& bar, ConsoleMode mode) {
+  const bool vh = mode == ConsoleMode::kVHMMT;
+  const double k = std::min(1.0, bar.cols / 640.0);
+  const int w = int(std::lround(96 * k));
+  cv::rectangle(bar, cv::Rect(6, 4, w, bar.rows - 8), vh ? cv::Scalar(60, 140, 40) : cv::Scalar(40, 90, 170),
+                cv::FILLED);
+  text(bar, vh ? "VH-MMT" : "MMT", {6 + int(std::lround(8 * k)), bar.rows / 2 + int(std::lround(6 * k))}, 0.6 * k,
+       kWhite, k < 0.75 ? 1 : 2);
+  return 6 + w + 12;
+}
+
+/// Time, delay, force, state: labelled, or (compact) the values alone.
+std::vector<std::string> statusItems(const ConsoleInput& in, bool compact) {
+  const double e2f_ms = 1000.0 * in.delay_e2f_s, f2e_ms = 1000.0 * in.delay_f2e_s;
+  const bool same = std::lround(e2f_ms) == std::lround(f2e_ms);  // else "to the robot / back"
+  const std::string delay = fmt("%.0f", e2f_ms) + (same ? "" : fmt("/%.0f", f2e_ms)) + " ms";
+  std::string force = fmt("%.1f N", in.force_n);
+  if (in.measured_force_n >= 0) force += fmt(compact ? " (%.1f)" : " (meas. %.1f N)", in.measured_force_n);
+  std::vector<std::string> items{fmt(compact ? "%.2f s" : "t %.2f s", in.time_s),
+                                 compact ? delay : "delay " + delay + fmt(" (RTT %.0f ms)", e2f_ms + f2e_ms),
+                                 compact ? force : "force " + force};
+  if (!in.state.empty()) items.push_back(compact ? in.state : "state " + in.state);
+  return items;
+}
+
+}  // namespace
+
+// The items in one row, labelled if they fit at a legible size, then the note in what is left.
 void ExpertConsole::drawStatus(const ConsoleInput& in) {
   cv::Mat bar = canvas_(status_rect_);
   bar.setTo(cv::Scalar(30, 26, 24));
-  const int y = status_rect_.height / 2 + 6;
-  const bool vh = in.mode == ConsoleMode::kVHMMT;
-  cv::rectangle(bar, cv::Rect(6, 4, 96, status_rect_.height - 8),
-                vh ? cv::Scalar(60, 140, 40) : cv::Scalar(40, 90, 170), cv::FILLED);
-  text(bar, vh ? "VH-MMT" : "MMT", {14, y}, 0.6, kWhite, 2);
-  int x = 114;
-  auto item = [&](const std::string& s) {
-    text(bar, s, {x, y}, 0.52, kWhite);
-    int base = 0;
-    x += cv::getTextSize(s, kFont, 0.52, 1, &base).width + 22;
-  };
-  item(fmt("t %.2f s", in.time_s));
-  const double e2f_ms = 1000.0 * in.delay_e2f_s, f2e_ms = 1000.0 * in.delay_f2e_s;
-  const bool same = std::lround(e2f_ms) == std::lround(f2e_ms);  // else "to the robot / back"
-  item(fmt("delay %.0f", e2f_ms) + (same ? "" : fmt("/%.0f", f2e_ms)) + fmt(" ms (RTT %.0f ms)", e2f_ms + f2e_ms));
-  std::string f = fmt("force %.1f N", in.force_n);
-  if (in.measured_force_n >= 0) f += fmt(" (meas. %.1f N)", in.measured_force_n);
-  item(f);
-  if (!in.state.empty()) item("state " + in.state);
-  if (!in.note.empty()) item(in.note);
+  const int x0 = in.mode_badge ? drawBadge(bar, in.mode) : 8;
+  std::vector<std::string> items = statusItems(in, false);
+  double scale = rowScale(items, bar.cols - x0 - 6);
+  if (scale < 0.4) scale = rowScale(items = statusItems(in, true), bar.cols - x0 - 6);
+  const int y = bar.rows / 2 + int(std::lround(6 * scale / kStatusScale));
+  int x = x0;
+  for (const auto& s : items) {
+    if (bar.cols - x - 6 > 0) fitText(bar, s, {x, y}, scale, kWhite, 1, bar.cols - x - 6);
+    x += textWidth(s, scale) + gapAt(scale);
+  }
+  if (!in.note.empty() && bar.cols - x - 6 >= 40) text(bar, clip(in.note, scale, bar.cols - x - 6), {x, y}, scale, kWhite);
 }
 
 const cv::Mat3b& ExpertConsole::compose(const ConsoleInput& in) {

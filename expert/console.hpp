@@ -49,6 +49,7 @@ struct ConsoleConfig {
 /// Images: US as CV_8UC1 (or BGR), RGB as CV_8UC3 BGR; any size (letterboxed into the panel).
 struct ConsoleInput {
   ConsoleMode mode = ConsoleMode::kVHMMT;
+  bool mode_badge = true;       ///< the MMT / VH-MMT badge in the status bar (false: a run without a mode)
   double time_s = 0.0;          ///< simulated time
   double delay_e2f_s = 0.0;     ///< one-way communication delay, expert to follower
   double delay_f2e_s = 0.0;     ///< follower to expert
