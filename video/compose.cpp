@@ -6,6 +6,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
@@ -82,6 +83,7 @@ class RunView {
   const Timeline& timeline() const { return tl_; }
   std::optional<Eigen::Vector3d> phantomTop() const { return scene_ ? scene_->phantomTop() : std::nullopt; }
   const Source& source() const { return src_; }
+  void setLabel(const std::string& label) { src_.label = label; }
 
   /// Frame at run time t (us): BGR, panel size, the scene part with the overlay if asked.
   const cv::Mat& frame(utime_t t, const CameraPose& cam, bool overlay) {
@@ -107,7 +109,7 @@ class RunView {
     const auto j = in ? nlohmann::json::parse(in, nullptr, false) : nlohmann::json();
     if (!j.is_object()) return;
     if (src_.label.empty()) src_.label = j.value("name", "");
-    if (j.contains("mode") && j["mode"].is_string()) src_.mode = j["mode"];
+    if (src_.mode.empty() && j.contains("mode") && j["mode"].is_string()) src_.mode = j["mode"];
     if (src_.delay_s < 0 && j.contains("delay_s") && j["delay_s"].is_number()) src_.delay_s = j["delay_s"];
     if (j.contains("sweep_volume") && j["sweep_volume"].is_object()) readVolumeSettings(j["sweep_volume"]);
     readSteps(dir / "operator_trace.tsv");
@@ -234,6 +236,7 @@ void RunView::integrateLive(utime_t upto) {
 expert::ConsoleInput RunView::consoleInput(utime_t t, const Status& st) {
   expert::ConsoleInput ci;
   ci.mode = src_.mode == "mmt" ? expert::ConsoleMode::kMMT : expert::ConsoleMode::kVHMMT;
+  ci.mode_badge = !src_.mode.empty();  // a lockstep run has no teleop mode
   ci.time_s = st.t_s;
   ci.delay_e2f_s = ci.delay_f2e_s = st.delay_s;  // the log gives the states' age (follower to expert)
   ci.state = st.state;
@@ -269,53 +272,149 @@ expert::ConsoleInput RunView::consoleInput(utime_t t, const Status& st) {
   return ci;
 }
 
-void checkSpec(const std::vector<Source>& sources, const VideoSpec& spec) {
+std::string secs(double t_s) {
+  char b[48];
+  std::snprintf(b, sizeof(b), "%.3f", t_s);
+  return b;
+}
+
+void checkTimes(const VideoSpec& spec) {
+  auto nonNegative = [](const char* option, double t) {
+    if (!(t >= 0)) throw ConfigError(std::string("option ") + option + ": " + secs(t) + " s is negative (run time starts at 0)");
+  };
+  if (spec.t_start_s) nonNegative("--from", *spec.t_start_s);
+  if (spec.t_end_s) nonNegative("--to", *spec.t_end_s);
+  for (double t : spec.png_at_s) nonNegative("--png-at", t);
+  if (spec.t_start_s && spec.t_end_s && *spec.t_end_s <= *spec.t_start_s)
+    throw ConfigError("options --from/--to: empty window [" + secs(*spec.t_start_s) + ", " + secs(*spec.t_end_s) + "] s");
+}
+
+}  // namespace
+
+void checkSpec(size_t runs, const VideoSpec& spec) {
   const size_t want = spec.layout == Layout::kSideBySide ? 2 : 1;
-  if (sources.size() != want)
+  if (runs != want)
     throw ConfigError("layout " + std::string(spec.layout == Layout::kSideBySide ? "side-by-side needs 2 runs" : "scene/console needs 1 run") +
-                      ", got " + std::to_string(sources.size()));
+                      ", got " + std::to_string(runs));
   if (spec.width < 320 || spec.height < 180 || spec.width > 1920 || spec.height > 1080 || spec.width % 4 || spec.height % 2)
     throw ConfigError("option --size: " + std::to_string(spec.width) + "x" + std::to_string(spec.height) +
                       " must lie within 320x180 .. 1920x1080, width a multiple of 4, height even");
   if (spec.panel != "scene" && spec.panel != "console" && spec.panel != "both")
     throw ConfigError("option --panel: '" + spec.panel + "' is not scene, console or both");
+  checkTimes(spec);
+}
+
+namespace {
+
+/// The frames of a video: t0 + k / fps for k < n, none past t1 (s), within the span every log
+/// covers; the frame each PNG time asks for.
+struct Window {
+  double t0 = 0, t1 = 0, fps = 1;
+  int64_t n = 0;
+  std::vector<int64_t> png_frames;  ///< per VideoSpec::png_at_s
+  double at(int64_t k) const { return t0 + double(k) / fps; }
+};
+
+/// The frame nearest each PNG time; more than half a period outside the window is an error.
+std::vector<int64_t> pngFrames(const Window& w, const VideoSpec& spec, const std::string& span) {
+  std::vector<int64_t> frames;
+  for (double t : spec.png_at_s) {
+    const double k = std::round((t - w.t0) * w.fps);
+    if (k < 0 || k > double(w.n - 1))
+      throw ConfigError("option --png-at: " + secs(t) + " s is outside the video, which spans [" + secs(w.t0) + ", " +
+                        secs(w.at(w.n - 1)) + "] s (the log" + span);
+    frames.push_back(int64_t(k));
+  }
+  return frames;
+}
+
+Window window(const std::vector<std::unique_ptr<RunView>>& views, const VideoSpec& spec) {
+  double begin = 0, end = std::numeric_limits<double>::infinity();
+  for (const auto& v : views) {
+    begin = std::max(begin, toSeconds(v->timeline().t_begin));
+    end = std::min(end, toSeconds(v->timeline().t_end));
+  }
+  const std::string span = (views.size() > 1 ? "s both cover [" : " spans [") + secs(begin) + ", " + secs(end) + "] s)";
+  Window w;
+  w.fps = spec.encoder.fps;
+  // default start: the log's first state, down to a whole frame period (frames at k / fps)
+  w.t0 = spec.t_start_s.value_or(std::floor(begin * w.fps) / w.fps);
+  if (w.t0 >= end) throw ConfigError("option --from: " + secs(w.t0) + " s is not before the end of the log (the log" + span);
+  w.t1 = std::min(spec.t_end_s.value_or(end), end);
+  if (spec.t_end_s && *spec.t_end_s > end)
+    std::fprintf(stderr, "vhmmt video: --to %s s is past the end of the log (the log%s: the video ends at %s s\n",
+                 secs(*spec.t_end_s).c_str(), span.c_str(), secs(end).c_str());
+  if (w.t1 <= w.t0) throw ConfigError("options --from/--to: empty window [" + secs(w.t0) + ", " + secs(w.t1) + "] s");
+  w.n = int64_t(std::floor((w.t1 - w.t0) * w.fps + 1e-9)) + 1;
+  w.png_frames = pngFrames(w, spec, span);
+  return w;
+}
+
+/// PNG of frame k (if a PNG time asked for it), named by the frame's time.
+void writePng(const Window& w, int64_t k, const cv::Mat& canvas, const VideoSpec& spec, const std::string& out_mp4,
+              VideoStats* stats) {
+  if (std::find(w.png_frames.begin(), w.png_frames.end(), k) == w.png_frames.end()) return;
+  const std::string name = fs::path(out_mp4).stem().string() + "_frame_" + secs(w.at(k)) + ".png";
+  const std::string path = (fs::path(spec.png_dir) / name).string();
+  expert::writeImageAtomic(path, canvas);
+  stats->pngs.push_back(path);
+}
+
+/// The runs replayed, labelled distinctly (labels: as drawn).
+std::vector<std::unique_ptr<RunView>> openViews(const std::vector<Source>& sources, const std::string& panel,
+                                                cv::Size size, std::vector<std::string>* labels) {
+  std::vector<std::unique_ptr<RunView>> views;
+  std::vector<std::string> logs;
+  for (const auto& s : sources) {
+    views.push_back(std::make_unique<RunView>(s, panel, size));
+    labels->push_back(views.back()->source().label);
+    logs.push_back(s.log_path);
+  }
+  *labels = distinctLabels(*labels, logs);
+  for (size_t i = 0; i < views.size(); ++i) views[i]->setLabel((*labels)[i]);
+  return views;
 }
 
 }  // namespace
 
+std::vector<std::string> distinctLabels(std::vector<std::string> labels, const std::vector<std::string>& logs) {
+  auto folder = [&](size_t i) { return fs::path(logs[i]).parent_path().filename().string(); };
+  auto tag = [](const std::string& label, const std::string& t) { return label.empty() ? t : label + " (" + t + ")"; };
+  const std::vector<std::string> given = labels;
+  for (size_t i = 0; i < given.size(); ++i) {
+    const auto same = [&](size_t j) { return j != i && given[j] == given[i]; };
+    bool dup = false, dup_folder = false;
+    for (size_t j = 0; j < given.size(); ++j) {
+      dup = dup || same(j);
+      dup_folder = dup_folder || (same(j) && folder(j) == folder(i));
+    }
+    if (dup) labels[i] = dup_folder ? tag(given[i], "#" + std::to_string(i + 1)) : tag(given[i], folder(i));
+  }
+  return labels;
+}
+
 VideoStats renderVideo(const std::vector<Source>& sources, const VideoSpec& spec, const std::string& out_mp4,
                        const VideoProgress& progress) {
-  checkSpec(sources, spec);
+  checkSpec(sources.size(), spec);
   const bool sbs = spec.layout == Layout::kSideBySide;
   const std::string panel = spec.layout == Layout::kScene ? "scene" : spec.layout == Layout::kConsole ? "console" : spec.panel;
   const cv::Size psize(sbs ? spec.width / 2 : spec.width, spec.height);
-  std::vector<std::unique_ptr<RunView>> views;
-  for (const auto& s : sources) views.push_back(std::make_unique<RunView>(s, panel, psize));
+  VideoStats stats;
+  const std::vector<std::unique_ptr<RunView>> views = openViews(sources, panel, psize, &stats.labels);
+  const Window w = window(views, spec);
   std::optional<CameraPath> path;
   // the probe preset looks at the first run's phantom (a console-only video draws no scene)
   const Eigen::Vector3d phantom_top = views[0]->phantomTop().value_or(CameraPose{}.lookat_w);
   if (!spec.camera_path.empty()) path = CameraPath::parse(spec.camera_path, phantom_top);
   const CameraPose fixed = cameraPreset(spec.camera, phantom_top);
-  const Timeline& tl0 = views[0]->timeline();
-  // default start: the log's first state, down to a whole frame period (frames at k / fps)
-  const double t0 = spec.t_start_s >= 0 ? spec.t_start_s : std::floor(toSeconds(tl0.t_begin) * spec.encoder.fps) / spec.encoder.fps;
-  double t1 = spec.t_end_s;
-  if (t1 < 0) {  // the span all runs cover
-    t1 = toSeconds(tl0.t_end);
-    for (const auto& v : views) t1 = std::min(t1, toSeconds(v->timeline().t_end));
-  }
-  if (t1 <= t0) throw ConfigError("options --from/--to: empty window [" + std::to_string(t0) + ", " + std::to_string(t1) + "] s");
-  const int64_t n = std::max<int64_t>(1, int64_t(std::floor((t1 - t0) * spec.encoder.fps)) + 1);
 
   FfmpegWriter writer(out_mp4, spec.width, spec.height, spec.encoder);
-  VideoStats stats;
   cv::Mat canvas(spec.height, spec.width, CV_8UC3);
-  std::vector<bool> png_done(spec.png_at_s.size(), false);
   Clock::duration t_render{}, t_enc{};
   const auto wall0 = Clock::now();
-  for (int64_t k = 0; k < n; ++k) {
-    const double ts = t0 + k / spec.encoder.fps;
-    const CameraPose cam = path ? path->at(ts - t0) : fixed;
+  for (int64_t k = 0; k < w.n; ++k) {
+    const double ts = w.at(k);
+    const CameraPose cam = path ? path->at(ts - w.t0) : fixed;
     for (size_t i = 0; i < views.size(); ++i) {
       const auto a = Clock::now();
       const cv::Mat& f = views[i]->frame(fromSeconds(ts), cam, spec.overlay);
@@ -323,26 +422,20 @@ VideoStats renderVideo(const std::vector<Source>& sources, const VideoSpec& spec
       f.copyTo(canvas(cv::Rect(int(i) * psize.width, 0, psize.width, psize.height)));
     }
     if (sbs) cv::line(canvas, {psize.width, 0}, {psize.width, spec.height}, cv::Scalar(255, 255, 255), 2);
-    if (spec.progress_bar) drawProgressBar(canvas, n > 1 ? double(k) / double(n - 1) : 1.0);
-    for (size_t p = 0; p < spec.png_at_s.size(); ++p)
-      if (!png_done[p] && ts + 0.5 / spec.encoder.fps > spec.png_at_s[p]) {
-        png_done[p] = true;
-        char name[64];
-        std::snprintf(name, sizeof(name), "_frame_%.3f.png", spec.png_at_s[p]);
-        const std::string pth = (fs::path(spec.png_dir) / (fs::path(out_mp4).stem().string() + name)).string();
-        expert::writeImageAtomic(pth, canvas);
-        stats.pngs.push_back(pth);
-      }
+    if (spec.progress_bar) drawProgressBar(canvas, w.n > 1 ? double(k) / double(w.n - 1) : 1.0);
+    writePng(w, k, canvas, spec, out_mp4, &stats);
     const auto b = Clock::now();
     writer.write(canvas);
     t_enc += Clock::now() - b;
-    if (progress) progress(double(k + 1) / double(n));
+    if (progress) progress(double(k + 1) / double(w.n));
   }
   writer.close();
-  stats.frames = n;
-  stats.render_ms_per_frame = ms(t_render) / n;
-  stats.encode_ms_per_frame = ms(t_enc) / n;
-  stats.total_ms_per_frame = ms(Clock::now() - wall0) / n;
+  stats.frames = w.n;
+  stats.t_start_s = w.t0;
+  stats.t_end_s = w.at(w.n - 1);
+  stats.render_ms_per_frame = ms(t_render) / w.n;
+  stats.encode_ms_per_frame = ms(t_enc) / w.n;
+  stats.total_ms_per_frame = ms(Clock::now() - wall0) / w.n;
   return stats;
 }
 

@@ -11,6 +11,7 @@
 #pragma once
 
 #include <functional>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -28,7 +29,9 @@ struct Source {
   std::string log_path;
   std::string scene_xml;       ///< default: scene.xml next to the log
   std::string label;           ///< default: the run's name from summary.json next to the log
-  std::string mode = "vhmmt";  ///< console: "vhmmt" shows the preview, "mmt" covers it (default: summary.json)
+  /// console: "vhmmt" shows the preview and its badge, "mmt" covers it; default: summary.json's
+  /// "mode" (a lockstep run has none: no badge)
+  std::string mode;
   double delay_s = -1;         ///< shown in the overlay; < 0: measured from the log
 };
 
@@ -36,14 +39,19 @@ struct VideoSpec {
   Layout layout = Layout::kScene;
   std::string panel = "both";    ///< side-by-side: what each half shows (scene, console, both)
   int width = 1280, height = 720;
-  double t_start_s = -1, t_end_s = -1;  ///< window in run time (s); < 0: the log's span
+  /// Window in run time (s), default the span all runs' logs cover; negative or --from >= --to:
+  /// ConfigError. A start at or past the logs' end is an error; an end past it is clamped to it
+  /// (one stderr line), so every frame shows a time the logs hold.
+  std::optional<double> t_start_s, t_end_s;
   std::string camera = "overview";      ///< preset (scene_view.hpp)
   std::string camera_path;              ///< "T:PRESET,..."; overrides camera
   bool overlay = true;                  ///< time, delay, force, FSM state, label
   bool progress_bar = true;             ///< a timeline bar along the bottom of the video
   EncoderConfig encoder;
-  std::vector<double> png_at_s;         ///< also write the frames nearest these run times as PNG
-  std::string png_dir;                  ///< where (<video stem>_frame_T.png: two videos never share one)
+  /// Also write the video frames nearest these run times as PNG; a time more than half a frame
+  /// period outside the window is a ConfigError naming it and the window.
+  std::vector<double> png_at_s;
+  std::string png_dir;  ///< where: <video stem>_frame_T.png, T the drawn frame's time (%.3f s)
 };
 
 struct VideoStats {
@@ -52,10 +60,20 @@ struct VideoStats {
   double encode_ms_per_frame = 0;   ///< piping to ffmpeg (includes waiting for the encoder)
   double total_ms_per_frame = 0;
   std::vector<std::string> pngs;
+  double t_start_s = 0, t_end_s = 0;  ///< the first and the last frame's run time (s)
+  std::vector<std::string> labels;    ///< per run, as drawn (distinctLabels)
 };
+
+/// The runs' labels made distinct: equal labels (two empty ones too) get the run's folder name
+/// (the log's parent), or, if that is equal too, their position ("#2").
+std::vector<std::string> distinctLabels(std::vector<std::string> labels, const std::vector<std::string>& logs);
 
 /// Progress: fraction of frames done (0..1).
 using VideoProgress = std::function<void(double)>;
+
+/// What can be checked before any log is read: the number of runs, size, panel, times (all >= 0,
+/// --from < --to). @throws vhmmt::ConfigError naming the option.
+void checkSpec(size_t runs, const VideoSpec& spec);
 
 /// Renders `sources` (1, or 2 for side-by-side) into out_mp4. @throws vhmmt::ConfigError for bad
 /// specs, std::runtime_error for unreadable logs/scenes or encoder failures.

@@ -1,6 +1,7 @@
 // vhmmt::video: a frame replayed from a run's LCM log (joint angles only, no simulation)
 // matches the frame the run rendered live through the same camera; the MP4 is H.264 with the
-// requested size and frame count (ffprobe); timeline interpolation; bad specs are refused.
+// requested size and frame count (ffprobe); timeline interpolation; bad specs and times are
+// refused, an end past the log clamped; equal labels made distinct; no mode badge for lockstep.
 #include <gtest/gtest.h>
 
 #include <cstdio>
@@ -116,6 +117,108 @@ TEST_F(Replay, BadSpecsAreRefused) {
   EXPECT_THROW(cameraPreset("fisheye", top), ConfigError);
   EXPECT_THROW(Timeline::load((dir_ / "live.yaml").string()), std::runtime_error);
   EXPECT_FALSE(fs::exists(dir_ / "x.mp4"));
+}
+
+// D12/D13: every frame lies inside the log (a --to past its end is clamped to it), bad times are
+// refused before anything is written, a PNG is the frame nearest its time and named by that frame
+VideoSpec smallSpec() {
+  VideoSpec spec;
+  spec.width = 320;
+  spec.height = 180;
+  spec.encoder.fps = 5;
+  return spec;
+}
+
+TEST_F(Replay, AnEndPastTheLogIsClampedToItAndPngsAreNamedByTheFrameDrawn) {
+  VideoSpec spec = smallSpec();
+  spec.t_end_s = 100.0;  // the log ends at 2 s
+  spec.png_at_s = {0.5};  // halfway between the frames at 0.4 and 0.6 s: the later one
+  spec.png_dir = dir_.string();
+  const VideoStats st = renderVideo({runSource()}, spec, (dir_ / "long.mp4").string());
+  EXPECT_EQ(st.frames, 11);  // 0.0 .. 2.0 s at 5 fps, not 0 .. 100 s
+  EXPECT_NEAR(st.t_end_s, 2.0, 1e-9);
+  const std::string probe = shell("ffprobe -v error -select_streams v:0 -count_frames -show_entries "
+                                  "stream=nb_read_frames -of csv=p=0 '" + (dir_ / "long.mp4").string() + "'");
+  EXPECT_EQ(probe, "11\n") << probe;
+  ASSERT_EQ(st.pngs.size(), 1u);
+  EXPECT_EQ(fs::path(st.pngs[0]).filename(), "long_frame_0.600.png");
+}
+
+TEST_F(Replay, NegativeInvertedOrOutsideTimesAreRefusedNamingTheOption) {
+  auto refusal = [](VideoSpec spec) {
+    try {
+      renderVideo({runSource()}, spec, (dir_ / "bad.mp4").string());
+    } catch (const ConfigError& e) {
+      return std::string(e.what());
+    }
+    return std::string("(accepted)");
+  };
+  VideoSpec spec = smallSpec();
+  spec.t_end_s = -1.0;
+  EXPECT_NE(refusal(spec).find("option --to: -1.000 s is negative"), std::string::npos) << refusal(spec);
+  spec = smallSpec();
+  spec.t_start_s = -0.5;
+  EXPECT_NE(refusal(spec).find("option --from"), std::string::npos) << refusal(spec);
+  spec = smallSpec();
+  spec.t_start_s = 1.5;
+  spec.t_end_s = 1.0;
+  EXPECT_NE(refusal(spec).find("options --from/--to: empty window"), std::string::npos) << refusal(spec);
+  spec = smallSpec();
+  spec.t_start_s = 3.0;
+  EXPECT_NE(refusal(spec).find("option --from: 3.000 s is not before the end of the log"), std::string::npos);
+  for (double t : {-1.0, 99.0}) {
+    spec = smallSpec();
+    spec.png_at_s = {t};
+    EXPECT_NE(refusal(spec).find("option --png-at: " + std::string(t < 0 ? "-1.000" : "99.000") + " s"),
+              std::string::npos) << refusal(spec);
+  }
+  EXPECT_NE(refusal(spec).find("(the log spans [0.0"), std::string::npos) << refusal(spec);
+  EXPECT_NE(refusal(spec).find(", 2.000] s)"), std::string::npos) << refusal(spec);
+  EXPECT_FALSE(fs::exists(dir_ / "bad.mp4"));
+}
+
+// D14: two runs with the same label (two scenario files of one name, or one log twice) are told apart
+TEST(DistinctLabels, EqualLabelsGetTheRunFolderOrThePosition) {
+  using V = std::vector<std::string>;
+  EXPECT_EQ(distinctLabels({"a", "b"}, {"x/run.lcm", "x/run.lcm"}), (V{"a", "b"}));
+  EXPECT_EQ(distinctLabels({"r", "r"}, {"o/run_x/run.lcm", "o/run_x_2/run.lcm"}), (V{"r (run_x)", "r (run_x_2)"}));
+  EXPECT_EQ(distinctLabels({"r", "r"}, {"o/run_x/run.lcm", "o/run_x/run.lcm"}), (V{"r (#1)", "r (#2)"}));
+  EXPECT_EQ(distinctLabels({"", ""}, {"a/run.lcm", "b/run.lcm"}), (V{"a", "b"}));
+  EXPECT_EQ(distinctLabels({"solo"}, {"a/run.lcm"}), (V{"solo"}));
+}
+
+TEST_F(Replay, ASideBySideOfOneLogTwiceLabelsItsHalvesDistinctly) {
+  VideoSpec spec = smallSpec();
+  spec.width = 640;
+  spec.layout = Layout::kSideBySide;
+  spec.panel = "scene";
+  spec.t_end_s = 0.4;
+  const VideoStats st = renderVideo({runSource(), runSource()}, spec, (dir_ / "twice.mp4").string());
+  ASSERT_EQ(st.labels.size(), 2u);
+  EXPECT_EQ(st.labels[0], "live (#1)");
+  EXPECT_EQ(st.labels[1], "live (#2)");
+}
+
+// D18: a lockstep run has no teleop mode, so its replayed console shows no MMT/VH-MMT badge
+TEST_F(Replay, ALockstepConsoleShowsNoModeBadge) {
+  VideoSpec spec = smallSpec();
+  spec.layout = Layout::kConsole;
+  spec.t_end_s = 1.0;
+  spec.png_at_s = {1.0};
+  spec.png_dir = dir_.string();
+  spec.progress_bar = false;
+  const VideoStats st = renderVideo({runSource()}, spec, (dir_ / "console.mp4").string());
+  ASSERT_EQ(st.pngs.size(), 1u);
+  const cv::Mat3b img = cv::imread(st.pngs[0]);
+  ASSERT_FALSE(img.empty());
+  int badge = 0;  // the VH-MMT badge's green (BGR 60, 140, 40) or the MMT blue (40, 90, 170)
+  for (int y = 0; y < 24; ++y)
+    for (int x = 0; x < 110; ++x) {
+      const cv::Vec3b p = img(y, x);
+      badge += (std::abs(p[0] - 60) < 8 && std::abs(p[1] - 140) < 8 && std::abs(p[2] - 40) < 8) ||
+               (std::abs(p[0] - 40) < 8 && std::abs(p[1] - 90) < 8 && std::abs(p[2] - 170) < 8);
+    }
+  EXPECT_EQ(badge, 0);
 }
 
 // the probe preset looks at the phantom of the run's scene, wherever the phantom file puts it
