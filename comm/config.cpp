@@ -334,7 +334,8 @@ void Config::finish() const {
   if (node_.IsMap()) {
     for (const auto& kv : node_) {
       const std::string k = kv.first.IsScalar() ? kv.first.Scalar() : show(kv.first);
-      if (!used_->keys.count(k)) fail(k, "unknown key (misspelt? the keys: scenarios/README.md for a scenario, the commented models/phantom/branched_vessel.yaml for a phantom)");
+      const std::string docs = state_->docs.empty() ? "scenarios/README.md for a scenario, the commented models/phantom/branched_vessel.yaml for a phantom" : state_->docs;
+      if (!used_->keys.count(k)) fail(k, "unknown key (misspelt? the keys: " + docs + ")");
     }
   }
   for (const auto& c : used_->children) c.finish();

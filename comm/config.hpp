@@ -80,6 +80,10 @@ class Config {
   /// A rate (Hz) the scheduler can honour: positive, at most base_hz and dividing it.
   void requireRate(const std::string& key, double rate_hz, double base_hz) const;
 
+  /// Where the keys of this file are documented, for the unknown-key hint of finish() (default:
+  /// scenarios/README.md and the commented phantom file); shared by every child of the file.
+  void documentedIn(const std::string& docs) const { state_->docs = docs; }
+
   const std::string& file() const { return state_->file; }
   /// The nodes' positions are lines of file() (false for a tree built or edited in memory).
   bool filePositions() const { return state_->lines; }
@@ -89,6 +93,7 @@ class Config {
  private:
   struct State {
     std::string file, dir;
+    std::string docs;  // documentedIn(); empty: a scenario or phantom
     bool lines = true;  // positions refer to `file` (false for a tree built or edited in memory)
   };
   Config(YAML::Node node, std::shared_ptr<State> state, std::string path);

@@ -12,6 +12,10 @@
 namespace vhmmt::study {
 namespace fs = std::filesystem;
 
+namespace {
+const char* const kStudyDocs = "scenarios/studies/README.md";  // the unknown-key hint of study files
+}  // namespace
+
 // ---------------------------------------------------------------- small helpers
 
 uint64_t fnv1a64(const std::string& text) {
@@ -49,8 +53,14 @@ uint64_t mixSeed(uint64_t a, uint64_t b) {
   return r.next();
 }
 
-std::string canonicalText(const YAML::Node& n) {
+std::string canonicalText(const YAML::Node& n, bool numeric) {
   if (!n.IsDefined() || n.IsNull()) return "~";
+  double v = 0;
+  if (numeric && n.IsScalar() && YAML::convert<double>::decode(n, v)) {
+    char buf[40];
+    std::snprintf(buf, sizeof(buf), "%.17g", v == 0 ? 0.0 : v);  // -0 = 0
+    return buf;
+  }
   if (n.IsScalar()) {
     std::string out = "\"";
     for (char c : n.Scalar()) {
@@ -62,7 +72,7 @@ std::string canonicalText(const YAML::Node& n) {
   std::string out;
   if (n.IsSequence()) {
     out = "[";
-    for (size_t i = 0; i < n.size(); ++i) out += (i ? "," : "") + canonicalText(n[i]);
+    for (size_t i = 0; i < n.size(); ++i) out += (i ? "," : "") + canonicalText(n[i], numeric);
     return out + "]";
   }
   std::map<std::string, YAML::Node> sorted;
@@ -70,7 +80,7 @@ std::string canonicalText(const YAML::Node& n) {
   out = "{";
   bool first = true;
   for (const auto& [k, v] : sorted) {
-    out += (first ? "" : ",") + canonicalText(YAML::Node(k)) + ":" + canonicalText(v);
+    out += (first ? "" : ",") + canonicalText(YAML::Node(k)) + ":" + canonicalText(v, numeric);
     first = false;
   }
   return out + "}";
@@ -241,8 +251,10 @@ bool hasMeasure(const StudySpec& s, const std::string& n) {
 }
 
 void readAnalysis(const Config& c, StudySpec& s) {
+  std::set<std::string> names;  // "comparison NAME", "table NAME"
   for (const Config& e : c.child("measures", true).elements()) {
     Measure m{e.requireString("name"), e.requireString("path"), ""};
+    if (!validDotted(m.path)) e.fail("path", "'" + m.path + "' is not a dotted summary.json path (letters, digits, _ and .)");
     m.label = e.getString("label", m.name);
     if (hasMeasure(s, m.name)) e.fail("name", "measure '" + m.name + "' is listed twice");
     s.measures.push_back(m);
@@ -255,13 +267,17 @@ void readAnalysis(const Config& c, StudySpec& s) {
       if (!hasCondition(s, v)) e.fail(key, "'" + v + "' is not a condition of this study");
     }
     if (k.a == k.b) e.fail("b", "a comparison needs two different conditions");
+    if (!names.insert("comparison " + k.name).second) e.fail("name", "comparison '" + k.name + "' is listed twice");
     s.comparisons.push_back(k);
   }
   for (const Config& e : c.child("tables").elements()) {
     TableSpec t;
     t.name = e.requireString("name");
     t.title = e.getString("title", t.name);
+    if (!names.insert("table " + t.name).second) e.fail("name", "table '" + t.name + "' is listed twice");
     t.layout = e.getEnum("layout", t.layout, {"conditions", "comparisons"});
+    if (t.layout == "comparisons" && s.comparisons.empty())
+      e.fail("layout", "'comparisons' needs comparisons, and this study has none");
     const YAML::Node ms = e.has("measures") ? e.opaque("measures") : YAML::Node();
     if (!ms.IsSequence() || ms.size() == 0) e.fail("measures", "needs a list of measure names");
     for (const auto& m : ms) {
@@ -297,6 +313,7 @@ nlohmann::json yamlToJson(const YAML::Node& n) {
 /// {comparison, measure, p, p_text}, checked against the study's names.
 nlohmann::json readPaper(const std::string& path, const StudySpec& s) {
   const Config c = Config::load(path);
+  c.documentedIn("scenarios/studies/paper_reference.yaml");
   nlohmann::json j;
   j["source"] = c.getString("source", "");
   j["note"] = c.getString("note", "");
@@ -326,6 +343,7 @@ nlohmann::json readPaper(const std::string& path, const StudySpec& s) {
 
 StudySpec loadStudy(const std::string& path) {
   const Config c = Config::load(path);
+  c.documentedIn(kStudyDocs);
   StudySpec s;
   s.source = path;
   s.name = c.getString("name", s.name);
@@ -375,6 +393,7 @@ std::vector<Subject> makeSubjects(const StudySpec& s) {
   std::vector<Subject> out;
   if (!s.subjects.file.empty()) {
     const Config f = Config::load(s.subjects.file);
+    f.documentedIn(kStudyDocs);
     std::set<std::string> ids;
     for (const Config& e : f.child("subjects", true).elements()) {
       Subject sub;
@@ -431,7 +450,7 @@ Study expandStudy(const StudySpec& spec) {
   const YAML::Node base = loadBaseScenario(spec.source, spec.base);
   const auto subjects = makeSubjects(spec);
   const int nc = static_cast<int>(spec.conditions.size());
-  std::map<std::string, std::string> seen;  // id -> label
+  std::map<std::string, std::string> seen;  // numeric canonical text -> label
   for (size_t si = 0; si < subjects.size(); ++si) {
     const Subject& sub = subjects[si];
     const auto order = conditionOrder(spec.order, nc, static_cast<int>(si), spec.seed);
@@ -460,8 +479,8 @@ Study expandStudy(const StudySpec& spec) {
           for (const auto& kv : sub.params) setDotted(sc, spec.subjects.into + "." + kv.first.as<std::string>(), kv.second);
         if (!spec.order_key.empty()) setDotted(sc, spec.order_key, YAML::Node(std::to_string(pos)));
         c.id = hex16(fnv1a64(canonicalText(sc)));  // the label (`name`) is not part of the id
+        auto [it, fresh] = seen.emplace(canonicalText(sc, true), c.label);
         sc["name"] = spec.name + "_" + c.label;
-        auto [it, fresh] = seen.emplace(c.id, c.label);
         if (!fresh) throw ConfigError(spec.source + ": cases '" + it->second + "' and '" + c.label + "' resolve to the same scenario");
         YAML::Emitter e;
         e << sortedClone(sc);

@@ -109,7 +109,9 @@ std::vector<int> conditionOrder(const std::string& method, int n, int s, uint64_
 uint64_t fnv1a64(const std::string& text);
 std::string hex16(uint64_t v);
 /// Canonical text of a YAML node: maps with sorted keys, flow style; equal trees give equal text.
-std::string canonicalText(const YAML::Node& n);
+/// numeric: a scalar that reads as a number is written as its value, so 1, 1.0 and 1e0 give one
+/// text (finding cases that resolve to the same scenario; the ids keep the written text).
+std::string canonicalText(const YAML::Node& n, bool numeric = false);
 /// Sets `dotted` (a.b.c) in `root` to a copy of `value`, creating maps on the way.
 void setDotted(YAML::Node& root, const std::string& dotted, const YAML::Node& value);
 /// The node at `dotted`, or an undefined node.

@@ -153,6 +153,7 @@ void readPlots(const Config& c, TuneSpec& s) {
 
 TuneSpec loadTune(const std::string& path) {
   const Config c = Config::load(path);
+  c.documentedIn("scenarios/tuning/README.md");
   TuneSpec s;
   s.source = path;
   s.name = c.getString("name", fs::path(path).stem().string());
@@ -262,7 +263,7 @@ void addCases(Tune& t, const TunePoint& p, const YAML::Node& scenario, std::map<
     c.label = s.seeds.empty() ? p.label : p.label + "_s" + std::to_string(seed);
     sc.remove("name");
     c.id = hex16(fnv1a64(canonicalText(sc)));  // the label (`name`) is not part of the id
-    auto [it, fresh] = seen.emplace(c.id, c.label);
+    auto [it, fresh] = seen.emplace(canonicalText(sc, true), c.label);
     if (!fresh) throw ConfigError(s.source + ": cases '" + it->second + "' and '" + c.label + "' resolve to the same scenario");
     sc["name"] = s.name + "_" + c.label;
     YAML::Emitter e;

@@ -232,3 +232,44 @@ TEST(StudySpec, TheDefaultSubjectSeedKeyAppliesToTeleoperationCasesOnly) {
   const std::string given = study + "subjects: {seed_key: robot.subject}\n";
   EXPECT_TRUE(YAML::Load(expand(given).cases.at(0).yaml)["robot"]["subject"].IsDefined());
 }
+
+// #14: a table or comparison name listed twice is an error naming the file, key and line, like a
+// condition; a comparisons-layout table needs comparisons
+TEST(StudySpec, DuplicateTableAndComparisonNamesAndAnEmptyComparisonsTableAreErrors) {
+  const std::string tables = "tables:\n  - {name: t, layout: conditions, measures: [m]}\n  - {name: t, layout: comparisons, measures: [m]}\n";
+  std::string e = errorOf(kStudy + tables);
+  EXPECT_NE(e.find("s.yaml: key 'tables[1].name'"), std::string::npos) << e;
+  EXPECT_NE(e.find("table 't' is listed twice"), std::string::npos) << e;
+  EXPECT_NE(e.find("(line 22)"), std::string::npos) << e;
+  e = errorOf(kStudy + "  - {name: ab, a: a, b: c}\n");
+  EXPECT_NE(e.find("key 'comparisons[1].name'"), std::string::npos) << e;
+  EXPECT_NE(e.find("comparison 'ab' is listed twice"), std::string::npos) << e;
+  std::string none = kStudy.substr(0, kStudy.find("comparisons:"));
+  e = errorOf(none + "tables:\n  - {name: c, layout: comparisons, measures: [m]}\n");
+  EXPECT_NE(e.find("key 'tables[0].layout'"), std::string::npos) << e;
+  EXPECT_NE(e.find("this study has none"), std::string::npos) << e;
+  EXPECT_EQ(errorOf(kStudy + "tables:\n  - {name: ab, layout: comparisons, measures: [m]}\n"), "");  // names per kind
+}
+
+// #15: 1, 1.0 and 1e0 are one value: two conditions that differ only in how it is written are
+// the same scenario (the ids keep the written text: existing output folders resume)
+TEST(StudySpec, NumericallyEqualFactorValuesAreTheSameScenario) {
+  std::string s = kStudy;
+  s.replace(s.find("{teleop.delay_s: 1.0}"), 21, "{controller.otg_limit_scale: 3e-1}");
+  EXPECT_NE(errorOf(s).find("resolve to the same scenario"), std::string::npos) << errorOf(s);
+  EXPECT_EQ(canonicalText(YAML::Load("{a: [1, 1.0]}"), true), canonicalText(YAML::Load("{a: [1e0, 1.00]}"), true));
+  EXPECT_NE(canonicalText(YAML::Load("{a: 1}")), canonicalText(YAML::Load("{a: 1.0}")));
+  EXPECT_NE(canonicalText(YAML::Load("{a: 1}"), true), canonicalText(YAML::Load("{a: 1.5}"), true));
+}
+
+// #17, #20: an empty measure path is an error; an unknown key names the studies README
+TEST(StudySpec, EmptyMeasurePathIsAnErrorAndUnknownKeysPointToTheStudiesReadme) {
+  std::string s = kStudy;
+  s.replace(s.find("path: tracking_rms_m"), 20, "path: ''");
+  std::string e = errorOf(s);
+  EXPECT_NE(e.find("key 'measures[0].path'"), std::string::npos) << e;
+  e = errorOf(kStudy + "plto: {x: seed}\n");
+  EXPECT_NE(e.find("key 'plto': unknown key"), std::string::npos) << e;
+  EXPECT_NE(e.find("scenarios/studies/README.md"), std::string::npos) << e;
+  EXPECT_EQ(e.find("scenarios/README.md"), std::string::npos) << e;
+}

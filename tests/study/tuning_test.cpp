@@ -296,3 +296,15 @@ TEST(TuneTable, AggregatesCaseResultsPerPointWithCountsCiAndPareto) {
   EXPECT_EQ(rows_j[5]["status"], "missing");
   EXPECT_FALSE(fs::exists((out / "table.json").string() + ".tmp." + std::to_string(::getpid())));
 }
+
+// #15, #20: values 1, 1.0 and 1e0 of a grid factor are one point; an unknown key names the
+// tuning README
+TEST(TuneSpecErrors, NumericallyEqualGridValuesAndUnknownKeysPointToTheTuningReadme) {
+  const fs::path d = freshDir("vhmmt_tune_numeq");
+  std::string m = expectError(sweepFile(d, "  - {key: teleop.force_scale, values: [1, 1.0, 1e0]}\n"));
+  EXPECT_NE(m.find("resolve to the same scenario"), std::string::npos) << m;
+  m = expectError(sweepFile(d, "gird: []\n"));
+  EXPECT_NE(m.find("key 'gird': unknown key"), std::string::npos) << m;
+  EXPECT_NE(m.find("scenarios/tuning/README.md"), std::string::npos) << m;
+}
+
