@@ -12,8 +12,12 @@
 
 namespace vhmmt::chain {
 
-/// Writes DIR/cases/ID.yaml of every point's first case and loads it as a scenario.
-/// @throws vhmmt::ConfigError naming the sweep file, the point, the case file and the key.
+/// Writes DIR/cases/ID.yaml of the first case of every condition (a study's) or point (a
+/// sweep's) and loads it as a scenario; the file stays (it is the case file).
+/// @throws vhmmt::ConfigError naming the study or sweep file, the condition or point, the case
+/// file and the key.
+void validateCases(const study::Study& st, const std::string& out_dir);
+/// validateCases of a sweep's cases.
 void validateTune(const study::Tune& t, const std::string& out_dir);
 
 struct TuneRun {
@@ -21,8 +25,9 @@ struct TuneRun {
   nlohmann::json table;   ///< table.json (null when interrupted: nothing aggregated)
 };
 
-/// Validates (unless `validate` is false), runs the unfinished cases with `o` (o.out_dir is the
-/// sweep's output folder) and writes results.csv|json and table.csv|json.
+/// Runs the unfinished cases with `o` (o.out_dir is the sweep's output folder; validated with
+/// validateCases once the folder is checked and locked, unless `validate` is false) and writes
+/// results.csv|json and table.csv|json.
 TuneRun runTune(const study::Tune& t, const study::RunOptions& o, bool validate = true);
 
 }  // namespace vhmmt::chain

@@ -11,6 +11,7 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "comm/config.hpp"
 #include "study/runner.hpp"
 #include "study/stats.hpp"
 
@@ -19,12 +20,6 @@ namespace fs = std::filesystem;
 using Clock = std::chrono::steady_clock;
 
 namespace {
-
-nlohmann::json readJson(const fs::path& p) {
-  std::ifstream f(p);
-  if (!f) return nullptr;
-  return nlohmann::json::parse(f, nullptr, false);
-}
 
 nlohmann::json num(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); }
 
@@ -65,25 +60,46 @@ std::string base64(const std::string& in) {
   return out;
 }
 
+nlohmann::json readStudyManifest(const std::string& dir) {
+  auto m = readManifest(dir);
+  if (m["kind"] != "study")
+    throw ConfigError(dir + ": is the output folder of " + m["kind"].get<std::string>() + " '" + m["name"].get<std::string>() +
+                      "', not of a `vhmmt study` (its tables are table.csv)");
+  return m;
+}
+
+namespace {
+
+/// A warning for every measure that no ok case gives as a number.
+void warnUnmeasured(Collected& c, const std::vector<nlohmann::json>& ok_summaries) {
+  for (const auto& me : c.manifest["measures"]) {
+    const std::string w = unmeasuredWarning(me["name"], me["path"], ok_summaries);
+    if (!w.empty()) c.warnings.push_back(w);
+  }
+}
+
+}  // namespace
+
 Collected collect(const std::string& dir) {
   Collected c;
-  c.manifest = readJson(fs::path(dir) / "study.json");
-  if (!c.manifest.is_object() || !c.manifest.contains("cases"))
-    throw std::runtime_error(dir + ": no study.json (not a `vhmmt study` output folder)");
+  c.manifest = readStudyManifest(dir);
   const auto& measures = c.manifest["measures"];
+  std::vector<nlohmann::json> ok_summaries;
   for (const auto& m : c.manifest["cases"]) {
     CaseRow row;
     row.meta = m;
-    const auto r = readJson(fs::path(dir) / "results" / (m["id"].get<std::string>() + ".json"));
-    row.status = r.is_object() ? r.value("status", "failed") : "missing";
+    const auto r = readResult((fs::path(dir) / "results" / (m["id"].get<std::string>() + ".json")).string());
+    row.status = r.is_object() ? r["status"].get<std::string>() : "missing";
     row.error = r.is_object() ? r.value("error", "") : "";
     const nlohmann::json summary = r.is_object() && r.contains("summary") ? r["summary"] : nlohmann::json(nullptr);
+    if (row.status == "ok") ok_summaries.push_back(summary);
     for (const auto& me : measures)
       row.values.push_back(row.status == "ok" ? jsonPathNumber(summary, me["path"].get<std::string>()) : std::nan(""));
     c.missing += row.status == "missing";
     c.failed += row.status == "failed";
     c.rows.push_back(std::move(row));
   }
+  warnUnmeasured(c, ok_summaries);
   return c;
 }
 
@@ -171,15 +187,22 @@ std::string toCsv(const Table& t) {
   return o;
 }
 
+/// A Markdown table cell: `|` escaped, line breaks as spaces.
+std::string mdCell(const std::string& s) {
+  std::string o;
+  for (char c : s) o += c == '|' ? std::string("\\|") : std::string(1, c == '\n' ? ' ' : c);
+  return o;
+}
+
 std::string toMd(const Table& t) {
   std::string o = "**" + t.title + "**\n\n|";
-  for (const auto& h : t.header) o += " " + h + " |";
+  for (const auto& h : t.header) o += " " + mdCell(h) + " |";
   o += "\n|";
   for (size_t i = 0; i < t.header.size(); ++i) o += "---|";
   o += "\n";
   for (const auto& r : t.rows) {
     o += "|";
-    for (const auto& x : r) o += " " + x + " |";
+    for (const auto& x : r) o += " " + mdCell(x) + " |";
     o += "\n";
   }
   return o + "\n";
@@ -352,6 +375,7 @@ ReportTiming writeReport(const std::string& dir, const std::string& plot_script,
   ReportTiming tm;
   auto t = Clock::now();
   const Collected c = collect(dir);
+  for (const auto& w : c.warnings) std::cerr << "vhmmt report: warning: " << w << "\n";
   tm.missing = c.missing;
   tm.failed = c.failed;
   tm.collect_s = secondsSince(t);
@@ -381,10 +405,9 @@ ReportTiming writeReport(const std::string& dir, const std::string& plot_script,
   }
   tm.tables_s = secondsSince(t);
   t = Clock::now();
-  if (!plot_script.empty()) {
-    const std::string cmd = "/usr/bin/python3 '" + plot_script + "' '" + dir + "'";
-    tm.plots_ok = std::system(cmd.c_str()) == 0;
-    if (!tm.plots_ok && !quiet) std::cerr << "vhmmt report: plotting failed (python3-matplotlib?): " << cmd << "\n";
+  if (!plot_script.empty()) {  // a child that dies with this process
+    tm.plots_ok = runChild({"/usr/bin/python3", plot_script, dir}) == 0;
+    if (!tm.plots_ok && !quiet) std::cerr << "vhmmt report: plotting failed (python3-matplotlib?): python3 " << plot_script << " " << dir << "\n";
   }
   tm.plots_s = secondsSince(t);
   t = Clock::now();

@@ -24,9 +24,14 @@ struct Collected {
   nlohmann::json manifest;
   std::vector<CaseRow> rows;  ///< in case order
   int missing = 0, failed = 0;
+  std::vector<std::string> warnings;  ///< e.g. a measure that is no number in any ok case
 };
 
-/// Reads DIR/study.json and DIR/results/*.json. @throws std::runtime_error without a manifest.
+/// DIR/study.json of a study (readManifest). @throws vhmmt::ConfigError when it is missing,
+/// unreadable or a sweep's (`vhmmt tune`: its tables are table.csv).
+nlohmann::json readStudyManifest(const std::string& dir);
+
+/// Reads DIR/study.json and DIR/results/*.json. @throws vhmmt::ConfigError (readStudyManifest).
 Collected collect(const std::string& dir);
 
 /// Descriptives and paired comparisons (Holm over each measure's comparisons, per test).
@@ -39,7 +44,7 @@ struct ReportTiming {
 };
 
 /// Writes results, stats, tables, plots and the HTML page. `plot_script` = tools/plot_study.py
-/// ("" = no plots).
+/// ("" = no plots). Warnings (Collected::warnings) go to stderr.
 ReportTiming writeReport(const std::string& dir, const std::string& plot_script, bool quiet);
 
 /// Base64 of bytes (RFC 4648), for embedding PNGs.

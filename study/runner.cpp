@@ -8,6 +8,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <cerrno>
 #include <chrono>
 #include <cmath>
 #include <csignal>
@@ -19,6 +20,10 @@
 #include <sstream>
 #include <stdexcept>
 #include <thread>
+#include <utility>
+#include <cstring>
+
+#include "comm/config.hpp"
 
 namespace vhmmt::study {
 namespace fs = std::filesystem;
@@ -36,22 +41,84 @@ void writeAtomic(const std::string& path, const std::string& content) {
   fs::rename(tmp, path);
 }
 
-double jsonPathNumber(const nlohmann::json& j, const std::string& path) {
+namespace {
+
+/// The node at a dotted JSON path, or nullptr.
+const nlohmann::json* jsonPathNode(const nlohmann::json& j, const std::string& path) {
   const nlohmann::json* n = &j;
   std::stringstream ss(path);
   std::string part;
   while (std::getline(ss, part, '.')) {
-    if (!n->is_object() || !n->contains(part)) return std::nan("");
+    if (!n->is_object() || !n->contains(part)) return nullptr;
     n = &(*n)[part];
   }
-  if (n->is_boolean()) return n->get<bool>() ? 1.0 : 0.0;
-  return n->is_number() ? n->get<double>() : std::nan("");
+  return n;
+}
+
+}  // namespace
+
+double jsonPathNumber(const nlohmann::json& j, const std::string& path) {
+  const nlohmann::json* n = jsonPathNode(j, path);
+  if (n && n->is_boolean()) return n->get<bool>() ? 1.0 : 0.0;
+  return n && n->is_number() ? n->get<double>() : std::nan("");
+}
+
+std::string unmeasuredWarning(const std::string& measure, const std::string& path,
+                              const std::vector<nlohmann::json>& summaries) {
+  for (const auto& s : summaries)
+    if (std::isfinite(jsonPathNumber(s, path))) return "";
+  if (summaries.empty()) return "";
+  const nlohmann::json* n = jsonPathNode(summaries.front(), path);
+  const std::string what = !n ? "absent" : n->is_object() ? "an object" : n->is_array() ? "a list"
+                           : n->is_string() ? "a string" : n->is_null() ? "null" : "not a number";
+  return "measure '" + measure + "' (path '" + path + "') is not a number in any case's summary.json (" + what +
+         " in the first): its column is empty";
+}
+
+nlohmann::json readResult(const std::string& path) {
+  std::ifstream f(path);
+  if (!f) return nullptr;
+  const auto j = nlohmann::json::parse(f, nullptr, false);
+  const bool ok = j.is_object() && j.contains("status") && (j["status"] == "ok" || j["status"] == "failed");
+  return ok ? j : nlohmann::json(nullptr);
+}
+
+void checkNotFile(const std::string& dir) {
+  std::error_code ec;
+  if (fs::exists(dir, ec) && !fs::is_directory(dir, ec))
+    throw ConfigError(dir + ": --out names a file, not a folder");
+}
+
+namespace {
+
+/// Folders written before study.json named its kind: a sweep's case files say `# vhmmt tune`.
+std::string legacyKind(const std::string& dir, const nlohmann::json& m) {
+  if (!m["cases"].is_array() || m["cases"].empty() || !m["cases"][0].contains("id")) return "study";
+  std::ifstream f(fs::path(dir) / "cases" / (m["cases"][0]["id"].get<std::string>() + ".yaml"));
+  std::string first;
+  std::getline(f, first);
+  return first.rfind("# vhmmt tune", 0) == 0 ? "tune" : "study";
+}
+
+}  // namespace
+
+nlohmann::json readManifest(const std::string& dir) {
+  const fs::path p = fs::path(dir) / "study.json";
+  std::error_code ec;
+  if (!fs::exists(p, ec)) throw ConfigError(dir + ": no study.json (not a `vhmmt study` or `vhmmt tune` output folder)");
+  std::ifstream f(p);
+  auto j = nlohmann::json::parse(f, nullptr, false);
+  if (!j.is_object() || !j["digest"].is_string() || !j["cases"].is_array() || !j["name"].is_string())
+    throw ConfigError(p.string() + ": unreadable (truncated, or not a vhmmt manifest with name, digest and cases)");
+  if (!j.contains("kind")) j["kind"] = legacyKind(dir, j);
+  return j;
 }
 
 nlohmann::json manifest(const Study& st) {
   const StudySpec& s = st.spec;
   nlohmann::json j;
   j["format"] = "vhmmt-study-1";
+  j["kind"] = s.kind;
   j["name"] = s.name;
   j["source"] = s.source;
   j["base"] = s.base;
@@ -94,9 +161,8 @@ std::string tail(const std::string& path, size_t max_chars) {
   return s.size() > max_chars ? "..." + s.substr(s.size() - max_chars) : s;
 }
 
-pid_t spawnCase(const RunOptions& o, const std::string& yaml, const std::string& tmp) {
-  fs::create_directories(tmp);
-  const std::string log = tmp + "/study_case.log";
+/// fork() whose child gets SIGTERM when this process dies (cases, plot scripts); 0 in the child.
+pid_t forkDying() {
   const pid_t parent = ::getpid();
   std::cout.flush();  // nothing buffered here may be written again by the child
   std::cerr.flush();
@@ -104,8 +170,17 @@ pid_t spawnCase(const RunOptions& o, const std::string& yaml, const std::string&
   const pid_t pid = ::fork();
   if (pid < 0) throw std::runtime_error("fork failed");
   if (pid == 0) {
-    ::prctl(PR_SET_PDEATHSIG, SIGTERM);  // a killed study takes its cases with it
+    ::prctl(PR_SET_PDEATHSIG, SIGTERM);  // a killed parent takes its child with it
     if (::getppid() != parent) ::_exit(127);
+  }
+  return pid;
+}
+
+pid_t spawnCase(const RunOptions& o, const std::string& yaml, const std::string& tmp) {
+  fs::create_directories(tmp);
+  const std::string log = tmp + "/study_case.log";
+  const pid_t pid = forkDying();
+  if (pid == 0) {
     const int fd = ::open(log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
     if (fd >= 0) {
       ::dup2(fd, 1);
@@ -136,6 +211,19 @@ pid_t spawnCase(const RunOptions& o, const std::string& yaml, const std::string&
   return pid;
 }
 
+void writeResult(const RunOptions& o, const Case& c, const nlohmann::json& r) {
+  writeAtomic((fs::path(o.out_dir) / "results" / (c.id + ".json")).string(), r.dump(1) + "\n");
+}
+
+/// ID.tmp becomes runs/ID (or goes); "" or the folder error, which fails the case, not the study.
+std::string keepRun(const RunOptions& o, const fs::path& tmp, const fs::path& final_dir) {
+  std::error_code ec;
+  fs::remove_all(final_dir, ec);
+  if (!o.keep_runs) fs::remove_all(tmp, ec);
+  else fs::rename(tmp, final_dir, ec);
+  return ec ? "cannot move " + tmp.string() + " to " + final_dir.string() + ": " + ec.message() : "";
+}
+
 /// Turns a finished case process into DIR/runs/ID and the atomic DIR/results/ID.json.
 bool recordCase(const RunOptions& o, const Case& c, int status, double wall_s) {
   const fs::path dir(o.out_dir), tmp = dir / "runs" / (c.id + ".tmp"), final_dir = dir / "runs" / c.id;
@@ -146,22 +234,23 @@ bool recordCase(const RunOptions& o, const Case& c, int status, double wall_s) {
   const bool exited = WIFEXITED(status);
   const int code = exited ? WEXITSTATUS(status) : -1;
   r["exit_code"] = code;
-  const bool ok = exited && code == 0 && summary.is_object();
-  r["status"] = ok ? "ok" : "failed";
-  if (!ok) {
-    std::string why = exited ? "exit code " + std::to_string(code) : "killed by signal " + std::to_string(WTERMSIG(status));
-    if (exited && code == 0) why = "no readable summary.json";
-    r["error"] = why + ": " + tail((tmp / "study_case.log").string(), 1500);
-  } else {
-    r["error"] = "";
-  }
+  std::string why = exited ? "exit code " + std::to_string(code) : "killed by signal " + std::to_string(WTERMSIG(status));
+  if (exited && code == 0) why = "no readable summary.json";
+  if (exited && code == 0 && summary.is_object()) why = "";
+  if (!why.empty()) why += ": " + tail((tmp / "study_case.log").string(), 1500);
+  const std::string moved = keepRun(o, tmp, final_dir);
+  if (why.empty()) why = moved;
+  r["status"] = why.empty() ? "ok" : "failed";
+  r["error"] = why;
   r["summary"] = summary.is_object() ? summary : nlohmann::json(nullptr);
-  std::error_code ec;
-  fs::remove_all(final_dir, ec);
-  if (o.keep_runs) fs::rename(tmp, final_dir);
-  else fs::remove_all(tmp, ec);
-  writeAtomic((dir / "results" / (c.id + ".json")).string(), r.dump(1) + "\n");
-  return ok;
+  writeResult(o, c, r);
+  return why.empty();
+}
+
+/// A case whose process could not be started (its folder, fork) is recorded as failed.
+void recordStartFailure(const RunOptions& o, const Case& c, const std::string& why) {
+  writeResult(o, c, {{"id", c.id}, {"label", c.label}, {"wall_s", 0.0}, {"exit_code", -1}, {"status", "failed"},
+                     {"error", "cannot start the case: " + why}, {"summary", nullptr}});
 }
 
 std::string mmss(double s) {
@@ -200,11 +289,25 @@ std::string selfExe() {
 
 namespace {
 
-/// Manifest and case files (identical content from every shard; written atomically).
+/// The status recorded in results/ID.json ("" for none). An unreadable file is moved aside
+/// (ID.json.corrupt, .corrupt.2, ...: nothing is lost) with a warning, and its case runs again.
+std::string recordedStatus(const fs::path& res, const Case& c) {
+  std::error_code ec;
+  if (!fs::exists(res, ec)) return "";
+  const auto j = readResult(res.string());
+  if (!j.is_null()) return j["status"];
+  fs::path aside = res.string() + ".corrupt";
+  for (int k = 2; fs::exists(aside, ec); ++k) aside = res.string() + ".corrupt." + std::to_string(k);
+  fs::rename(res, aside);
+  std::cerr << "vhmmt: warning: " << res.string() << " (case " << c.label << ") is unreadable: moved to "
+            << aside.filename().string() << "; the case runs again\n";
+  return "";
+}
+
+/// Case files of this shard (identical content from every shard; written atomically).
 std::vector<const Case*> prepare(const Study& st, const RunOptions& o, RunStats& r) {
   const fs::path dir(o.out_dir);
   for (const char* sub : {"cases", "results", "runs"}) fs::create_directories(dir / sub);
-  writeAtomic((dir / "study.json").string(), manifest(st).dump(1) + "\n");
   std::vector<const Case*> todo;
   for (const auto& c : st.cases) {
     if (c.index % o.shards != o.shard - 1) continue;
@@ -213,27 +316,90 @@ std::vector<const Case*> prepare(const Study& st, const RunOptions& o, RunStats&
     if (!fs::exists(yaml)) writeAtomic(yaml.string(), c.yaml);
     std::error_code ec;
     fs::remove_all(dir / "runs" / (c.id + ".tmp"), ec);  // a case in flight when a study was killed
-    const fs::path res = dir / "results" / (c.id + ".json");
-    bool finished = fs::exists(res);
-    if (finished && o.retry_failed) {
-      std::ifstream f(res);
-      const auto j = nlohmann::json::parse(f, nullptr, false);
-      finished = j.is_object() && j.value("status", "") == "ok";
-    }
+    const std::string status = recordedStatus(dir / "results" / (c.id + ".json"), c);
+    const bool finished = status == "ok" || (status == "failed" && !o.retry_failed);
     if (finished) ++r.skipped;
     else todo.push_back(&c);
   }
   return todo;
 }
 
-/// One lock per shard: two processes never run the same shard in the same folder.
-int lockShard(const RunOptions& o) {
-  const std::string p = o.out_dir + "/.lock-shard-" + std::to_string(o.shard) + "-of-" + std::to_string(o.shards);
-  const int fd = ::open(p.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);  // not inherited by cases
-  if (fd < 0 || ::flock(fd, LOCK_EX | LOCK_NB) != 0)
-    throw std::runtime_error(o.out_dir + ": shard " + std::to_string(o.shard) + "/" + std::to_string(o.shards) +
-                             " is being run by another process");
-  return fd;
+/// An open lock file, closed when it goes out of scope unless released.
+struct LockFd {
+  int fd;
+  explicit LockFd(const std::string& path) : fd(::open(path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644)) {}
+  explicit LockFd(int f) : fd(f) {}
+  LockFd(const LockFd&) = delete;
+  LockFd& operator=(const LockFd&) = delete;
+  ~LockFd() { if (fd >= 0) ::close(fd); }
+  int release() { return std::exchange(fd, -1); }
+  std::string owner() const {  // the PID its holder wrote
+    char buf[32] = {};
+    return fd >= 0 && ::pread(fd, buf, sizeof(buf) - 1, 0) > 0 ? std::string(buf, std::strcspn(buf, "\n")) : "?";
+  }
+};
+
+std::string busyText(const RunOptions& o, int i, int n, const std::string& pid) {
+  const std::string theirs = std::to_string(i) + "/" + std::to_string(n), ours = std::to_string(o.shard) + "/" + std::to_string(o.shards);
+  return o.out_dir + ": process " + pid + " is running shard " + theirs + " in this folder" +
+         (theirs == ours ? "" : ", whose cases overlap shard " + ours) + ": wait for it to end, or give another --out";
+}
+
+/// Some case index < n_cases is in both shard i/n and this one.
+bool overlaps(const RunOptions& o, int i, int n, size_t n_cases) {
+  for (size_t k = 0; k < n_cases; ++k)
+    if (static_cast<int>(k % o.shards) == o.shard - 1 && static_cast<int>(k % n) == i - 1) return true;
+  return false;
+}
+
+/// Refuses while another live scheduler (its .lock-shard-I-of-N held) runs cases of this shard.
+void refuseOverlap(const RunOptions& o, size_t n_cases) {
+  for (const auto& e : fs::directory_iterator(o.out_dir)) {
+    int i = 0, n = 0;
+    char extra = 0;
+    if (std::sscanf(e.path().filename().c_str(), ".lock-shard-%d-of-%d%c", &i, &n, &extra) != 2 || n < 1) continue;
+    if ((i == o.shard && n == o.shards) || !overlaps(o, i, n, n_cases)) continue;
+    LockFd other(e.path().string());
+    if (other.fd >= 0 && ::flock(other.fd, LOCK_SH | LOCK_NB) != 0) throw ConfigError(busyText(o, i, n, other.owner()));
+  }
+}
+
+/// One lock per shard, taken under the folder lock DIR/.lock: two processes never run the same
+/// case in one folder (the same shard, or overlapping shardings such as 1/1 and 1/2).
+int lockShard(const RunOptions& o, size_t n_cases) {
+  LockFd mine(o.out_dir + "/.lock-shard-" + std::to_string(o.shard) + "-of-" + std::to_string(o.shards));
+  if (mine.fd < 0) throw std::runtime_error(o.out_dir + ": cannot create a lock file");
+  if (::flock(mine.fd, LOCK_EX | LOCK_NB) != 0) throw ConfigError(busyText(o, o.shard, o.shards, mine.owner()));
+  refuseOverlap(o, n_cases);
+  const std::string pid = std::to_string(::getpid()) + "\n";
+  if (::ftruncate(mine.fd, 0) != 0 || ::pwrite(mine.fd, pid.data(), pid.size(), 0) < 0) { /* the PID is informative */ }
+  return mine.release();
+}
+
+/// DIR/study.json, when present, must be this study's or sweep's (same kind and name: a resume,
+/// or the same study with cases added); else nothing may be written into DIR.
+void checkOwner(const Study& st, const std::string& dir) {
+  std::error_code ec;
+  if (!fs::exists(fs::path(dir) / "study.json", ec)) return;
+  const auto m = readManifest(dir);
+  if (m["kind"] == st.spec.kind && m["name"] == st.spec.name) return;
+  throw ConfigError(dir + ": belongs to " + m["kind"].get<std::string>() + " '" + m["name"].get<std::string>() +
+                    "' (its study.json), not to " + st.spec.kind + " '" + st.spec.name +
+                    "': give another --out (nothing was written)");
+}
+
+/// Checks DIR, takes its locks, validates and writes the manifest; returns the shard lock.
+int claimFolder(const Study& st, const RunOptions& o) {
+  checkNotFile(o.out_dir);
+  checkOwner(st, o.out_dir);  // before anything is created in another study's folder
+  fs::create_directories(o.out_dir);
+  LockFd folder(o.out_dir + "/.lock");  // held while checking and writing the manifest
+  if (folder.fd < 0 || ::flock(folder.fd, LOCK_EX) != 0) throw std::runtime_error(o.out_dir + ": cannot lock the folder");
+  checkOwner(st, o.out_dir);  // again: another study may have started meanwhile
+  LockFd shard(lockShard(o, st.cases.size()));
+  if (o.validate) o.validate(st, o.out_dir);
+  writeAtomic(o.out_dir + "/study.json", manifest(st).dump(1) + "\n");
+  return shard.release();
 }
 
 void stopAll(std::deque<Running>& running, const RunOptions& o) {
@@ -256,8 +422,7 @@ RunStats runStudy(const Study& st, const RunOptions& opt) {
   if (o.shards < 1 || o.shard < 1 || o.shard > o.shards) throw std::runtime_error("shard must be i/N with 1 <= i <= N");
   RunStats r;
   const auto t0 = Clock::now();
-  fs::create_directories(o.out_dir);
-  const int lock_fd = lockShard(o);
+  const int lock_fd = claimFolder(st, o);
   auto todo = prepare(st, o, r);
   r.setup_s = std::chrono::duration<double>(Clock::now() - t0).count();
   const bool tty = ::isatty(2);
@@ -287,9 +452,15 @@ RunStats runStudy(const Study& st, const RunOptions& opt) {
     }
     while (running.size() < static_cast<size_t>(o.jobs) && next < todo.size()) {
       const Case* c = todo[next++];
-      if (running.empty()) busy_since = Clock::now();
       const std::string tmp = o.out_dir + "/runs/" + c->id + ".tmp";
-      running.push_back({spawnCase(o, o.out_dir + "/cases/" + c->id + ".yaml", tmp), c, Clock::now()});
+      try {
+        const pid_t pid = spawnCase(o, o.out_dir + "/cases/" + c->id + ".yaml", tmp);
+        if (running.empty()) busy_since = Clock::now();
+        running.push_back({pid, c, Clock::now()});
+      } catch (const std::exception& e) {  // this case's folder (or fork): the case fails, the study goes on
+        recordStartFailure(o, *c, e.what());
+        ++r.ran, ++r.failed, changed = true;
+      }
     }
     const bool tick = Clock::now() - last_print > std::chrono::seconds(tty ? 1 : 30);
     if (!o.quiet && (changed || tick)) {
@@ -310,6 +481,28 @@ RunStats runStudy(const Study& st, const RunOptions& opt) {
   ::close(lock_fd);
   r.wall_s = std::chrono::duration<double>(Clock::now() - t0).count();
   return r;
+}
+
+
+int runChild(const std::vector<std::string>& argv) {
+  pid_t pid = -1;
+  try {
+    pid = forkDying();
+  } catch (const std::exception&) {
+    return -1;
+  }
+  if (pid == 0) {
+    std::vector<char*> args;
+    for (const auto& a : argv) args.push_back(const_cast<char*>(a.c_str()));
+    args.push_back(nullptr);
+    ::execv(args[0], args.data());
+    std::perror("exec");
+    ::_exit(127);
+  }
+  int status = 0;
+  while (::waitpid(pid, &status, 0) < 0)
+    if (errno != EINTR) return -1;
+  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
 }
 
 }  // namespace vhmmt::study

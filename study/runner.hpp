@@ -29,6 +29,9 @@ struct RunOptions {
   bool retry_failed = false;  ///< run again cases recorded as failed
   bool quiet = false;
   bool keep_runs = true;  ///< keep DIR/runs/ID (frames, state.csv); false: only results/
+  /// Called with the folder checked and locked, before the manifest is written (e.g. loading
+  /// each condition's first case as a scenario); throws vhmmt::ConfigError to refuse the run.
+  std::function<void(const Study& st, const std::string& out_dir)> validate;
 };
 
 struct RunStats {
@@ -43,15 +46,33 @@ struct RunStats {
   bool interrupted = false;   ///< SIGINT/SIGTERM: in-flight cases stopped, not recorded
 };
 
-/// Writes the manifest and case files, then runs this shard's unfinished cases.
-/// @throws std::runtime_error when DIR cannot be written or is in use by the same shard.
+/// Checks and locks DIR, writes the manifest and case files, then runs this shard's unfinished
+/// cases. A result file that cannot be read is moved aside (ID.json.corrupt) and its case runs.
+/// @throws vhmmt::ConfigError (exit 2) when DIR is a file, belongs to another study or sweep
+/// (study.json: kind and name), or another process runs cases of this shard in it;
+/// std::runtime_error when DIR cannot be written.
 RunStats runStudy(const Study& st, const RunOptions& o);
 
 /// The manifest (study.json) of a study.
 nlohmann::json manifest(const Study& st);
+/// DIR/study.json, with "kind" (study | tune) also for folders written before it was recorded.
+/// @throws vhmmt::ConfigError when it is missing ("no study.json") or unreadable.
+nlohmann::json readManifest(const std::string& dir);
+/// --out must be a folder or absent. @throws vhmmt::ConfigError when it names a file.
+void checkNotFile(const std::string& dir);
+/// A case's result record (an object with status ok|failed), or null when absent or unreadable.
+nlohmann::json readResult(const std::string& path);
 
 /// The value at a dotted JSON path ("task.time_total_s"); NaN when absent, null or not a number.
 double jsonPathNumber(const nlohmann::json& j, const std::string& path);
+/// "" when `path` is a number in one of `summaries` (or there are none); else a warning naming
+/// the measure and what its path holds in the first summary (absent, an object, a string ...).
+std::string unmeasuredWarning(const std::string& measure, const std::string& path,
+                              const std::vector<nlohmann::json>& summaries);
+
+/// Runs argv (argv[0] a path) as a child that dies with this process (PR_SET_PDEATHSIG) and
+/// waits for it. @return its exit code, or -1 when it could not start or was killed.
+int runChild(const std::vector<std::string>& argv);
 
 /// Writes `content` to `path` through path.tmp.PID + rename.
 void writeAtomic(const std::string& path, const std::string& content);

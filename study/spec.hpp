@@ -60,6 +60,7 @@ struct TableSpec {
 };
 
 struct StudySpec {
+  std::string kind = "study";  ///< study | tune (a sweep's cases, study/tune.hpp); in study.json
   std::string source;  ///< the study file
   std::string name = "study";
   std::string base;  ///< base scenario path (resolved)

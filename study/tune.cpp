@@ -231,6 +231,7 @@ std::vector<std::vector<size_t>> gridCombinations(const std::vector<TuneFactor>&
 /// The study-side description of a sweep: one "condition" per point, the metrics as measures.
 StudySpec studySpecOf(const TuneSpec& s, const std::vector<TunePoint>& points) {
   StudySpec st;
+  st.kind = "tune";
   st.source = s.source;
   st.name = s.name;
   st.base = s.base;

@@ -90,7 +90,8 @@ std::vector<bool> paretoFront(const std::vector<std::pair<double, double>>& pts,
 /// Reads DIR/results/ID.json of every case and writes, atomically, DIR/results.csv and
 /// DIR/results.json (one row per case) and DIR/table.csv and DIR/table.json (one row per point:
 /// counts, per metric mean, CI low/high, SD, n; the Pareto flag). Cases that stopped by a reflex
-/// (exit code 3, summary written) count as data; failed and missing cases do not.
+/// (exit code 3, summary written) count as data; failed and missing cases do not. A metric that
+/// is no number in any case is warned about (stderr, and table.json "warnings").
 /// @return table.json's content.
 nlohmann::json aggregateTune(const Tune& t, const std::string& out_dir);
 

@@ -3,6 +3,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <iostream>
 #include <sstream>
 
 #include "study/runner.hpp"
@@ -156,6 +157,21 @@ std::string tableCsv(const TuneSpec& s, const nlohmann::json& rows) {
   return csv.str();
 }
 
+/// A warning (on stderr, and in table.json) for every metric no case gives as a number.
+nlohmann::json unmeasuredMetrics(const Tune& t, const std::vector<CaseResult>& res) {
+  std::vector<nlohmann::json> summaries;
+  for (const auto& r : res)
+    if (r.summary.is_object()) summaries.push_back(r.summary);
+  nlohmann::json out = nlohmann::json::array();
+  for (const auto& m : t.spec.metrics) {
+    const std::string w = unmeasuredWarning(m.name, m.path, summaries);
+    if (w.empty()) continue;
+    std::cerr << "vhmmt tune: warning: " << w << "\n";
+    out.push_back(w);
+  }
+  return out;
+}
+
 }  // namespace
 
 nlohmann::json aggregateTune(const Tune& t, const std::string& out_dir) {
@@ -181,6 +197,7 @@ nlohmann::json aggregateTune(const Tune& t, const std::string& out_dir) {
   j["heatmap"] = {{"x", s.heat_x}, {"y", s.heat_y}};
   j["pareto"] = {{"x", s.pareto_x}, {"y", s.pareto_y}};
   j["points"] = rows;
+  j["warnings"] = unmeasuredMetrics(t, res);
   writeAtomic((fs::path(out_dir) / "table.csv").string(), tableCsv(s, rows));
   writeAtomic((fs::path(out_dir) / "table.json").string(), j.dump(2) + "\n");
   return j;

@@ -1,18 +1,20 @@
 // vhmmt study STUDY.yaml --out DIR: a batch simulated user study (conditions x subjects x
 // repetitions), each case a `vhmmt run` subprocess; resumable, parallel, sharded; then the report.
 // vhmmt study merge --out DIR SHARD_DIR...: combines shard outputs and writes the report.
+#include <algorithm>
 #include <chrono>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
-#include <set>
+#include <cmath>
+#include <map>
 
 #include "comm/config.hpp"
 #include "study/report.hpp"
 #include "study/runner.hpp"
 #include "study/spec.hpp"
 #include "tools/command.hpp"
-#include "chain/spec.hpp"
+#include "chain/tuning.hpp"
 
 namespace {
 namespace fs = std::filesystem;
@@ -28,33 +30,17 @@ struct StudyOptions {
 
 std::string plotScript(bool no_plot) { return no_plot ? "" : std::string(VHMMT_SOURCE_DIR) + "/tools/plot_study.py"; }
 
-/// The first case of every condition must load as a scenario (names study file and condition).
-void validateCases(const Study& st, const std::string& out) {
-  std::set<std::string> seen;
-  fs::create_directories(out);
-  for (const auto& c : st.cases) {
-    if (!seen.insert(c.condition).second) continue;
-    const std::string tmp = out + "/.validate_" + c.id + ".yaml";
-    writeAtomic(tmp, c.yaml);
-    try {
-      vhmmt::chain::loadScenario(tmp);
-    } catch (const vhmmt::ConfigError& e) {
-      fs::remove(tmp);
-      throw vhmmt::ConfigError(st.spec.source + ": condition '" + c.condition + "' (case " + c.label + ") is not a valid scenario: " + e.what());
-    }
-    fs::remove(tmp);
-  }
+/// A whole number of 1 to 6 digits (no sign, no spaces, nothing after it).
+bool isCount(const std::string& s) {
+  return !s.empty() && s.size() <= 6 && std::all_of(s.begin(), s.end(), [](char c) { return c >= '0' && c <= '9'; });
 }
 
 void parseShard(const std::string& s, RunOptions& o) {
   const auto slash = s.find('/');
-  try {
-    if (slash == std::string::npos) throw std::invalid_argument(s);
-    o.shard = std::stoi(s.substr(0, slash));
-    o.shards = std::stoi(s.substr(slash + 1));
-  } catch (const std::exception&) {
-    throw vhmmt::ConfigError("--shard: '" + s + "' is not i/N");
-  }
+  const std::string i = s.substr(0, slash), n = slash == std::string::npos ? "" : s.substr(slash + 1);
+  if (!isCount(i) || !isCount(n)) throw vhmmt::ConfigError("--shard: '" + s + "' is not i/N (two whole numbers)");
+  o.shard = std::stoi(i);
+  o.shards = std::stoi(n);
   if (o.shards < 1 || o.shard < 1 || o.shard > o.shards) throw vhmmt::ConfigError("--shard: '" + s + "' needs 1 <= i <= N");
 }
 
@@ -73,16 +59,17 @@ int runCommand(const StudyOptions& o) {
   const auto t0 = std::chrono::steady_clock::now();
   if (o.study.empty()) throw vhmmt::ConfigError("vhmmt study: give a study file (or `vhmmt study merge`)");
   const Study st = expandStudy(loadStudy(o.study));
+  RunOptions ro;
+  parseShard(o.shard, ro);
   if (o.list) {
-    for (const auto& c : st.cases) std::cout << c.index << " " << c.id << " " << c.label << "\n";
+    for (const auto& c : st.cases)
+      if (c.index % ro.shards == ro.shard - 1) std::cout << c.index << " " << c.id << " " << c.label << "\n";
     return 0;
   }
-  if (!o.no_validate) validateCases(st, o.out);
-  RunOptions ro;
   ro.out_dir = o.out, ro.jobs = o.jobs, ro.vhmmt_exe = o.runner, ro.retry_failed = o.retry_failed, ro.quiet = o.quiet;
   ro.run_in_process = vhmmt::tools::runCaseInProcess;  // used when no --runner is given
   ro.keep_runs = !o.no_runs;
-  parseShard(o.shard, ro);
+  if (!o.no_validate) ro.validate = vhmmt::chain::validateCases;
   if (!o.quiet)
     std::cerr << "vhmmt study: " << st.spec.name << ": " << st.cases.size() << " cases (" << st.spec.conditions.size()
               << " conditions) -> " << o.out << (ro.shards > 1 ? ", shard " + o.shard : "") << ", " << o.jobs << " jobs\n";
@@ -105,25 +92,85 @@ int runCommand(const StudyOptions& o) {
   return r.failed > 0 || (report && rt.failed > 0) ? 1 : 0;
 }
 
-nlohmann::json readManifest(const std::string& dir) {
-  std::ifstream f(dir + "/study.json");
-  const auto j = f ? nlohmann::json::parse(f, nullptr, false) : nlohmann::json(nullptr);
-  if (!j.is_object() || !j.contains("digest")) throw vhmmt::ConfigError(dir + ": no study.json (not a `vhmmt study` output folder)");
-  return j;
+/// A folder's results: id -> record. @throws vhmmt::ConfigError naming an unreadable one.
+std::map<std::string, nlohmann::json> resultsOf(const std::string& dir) {
+  std::map<std::string, nlohmann::json> out;
+  std::error_code ec;
+  for (const auto& e : fs::directory_iterator(fs::path(dir) / "results", ec)) {
+    if (e.path().extension() != ".json") continue;  // ID.json.tmp.PID, ID.json.corrupt
+    const auto r = readResult(e.path().string());
+    if (r.is_null())
+      throw vhmmt::ConfigError(e.path().string() + ": unreadable result (run that shard again: the case runs again)");
+    out[e.path().stem().string()] = r;
+  }
+  return out;
 }
 
-/// Copies what `from` has and `to` lacks (cases, results, runs); same-study check by digest.
-void mergeInto(const std::string& from, const std::string& to, const std::string& digest) {
-  const auto m = readManifest(from);
-  if (m["digest"] != digest)
-    throw vhmmt::ConfigError(from + ": key 'digest': '" + m["digest"].get<std::string>() + "' is another study than " + to + " ('" + digest + "')");
+/// Two results of one case agree when their status and every measure agree (n/a = n/a).
+bool sameResult(const nlohmann::json& a, const nlohmann::json& b, const nlohmann::json& measures) {
+  if (a["status"] != b["status"]) return false;
+  for (const auto& m : measures) {
+    const double x = jsonPathNumber(a.value("summary", nlohmann::json()), m["path"]);
+    const double y = jsonPathNumber(b.value("summary", nlohmann::json()), m["path"]);
+    if (!(x == y || (std::isnan(x) && std::isnan(y)))) return false;
+  }
+  return true;
+}
+
+struct MergeSource {
+  std::string dir;
+  std::map<std::string, nlohmann::json> results;
+};
+
+/// Refuses two folders holding different results for one case (whatever the argument order).
+void checkConflicts(const std::vector<MergeSource>& src, const nlohmann::json& man) {
+  std::map<std::string, std::string> label;
+  for (const auto& c : man["cases"]) label[c["id"]] = c["label"];
+  std::map<std::string, const MergeSource*> first;
+  for (const auto& s : src)
+    for (const auto& [id, r] : s.results) {
+      const auto [it, fresh] = first.emplace(id, &s);
+      const nlohmann::json& q = it->second->results.at(id);
+      if (fresh || sameResult(q, r, man["measures"])) continue;
+      throw vhmmt::ConfigError("case " + (label.count(id) ? label[id] : std::string("?")) + " (" + id + ") has different results in " +
+                               it->second->dir + " (" + q["status"].get<std::string>() + ") and " + s.dir + " (" +
+                               r["status"].get<std::string>() + "): remove the wrong results/" + id + ".json, then merge again");
+    }
+}
+
+/// Every input checked before anything is written: this study's manifests, readable results
+/// that agree. --out itself comes first when it already holds the study.
+std::vector<MergeSource> checkShards(const StudyOptions& o, const nlohmann::json& man, bool out_has_study) {
+  std::vector<MergeSource> src;
+  if (out_has_study) src.push_back({o.out, resultsOf(o.out)});
+  for (const auto& d : o.merge_dirs) {
+    if (fs::weakly_canonical(d) == fs::weakly_canonical(o.out)) continue;
+    const auto m = readStudyManifest(d);
+    if (m["digest"] != man["digest"])
+      throw vhmmt::ConfigError(d + ": key 'digest': '" + m["digest"].get<std::string>() + "' is another study than " + o.out +
+                               " ('" + man["digest"].get<std::string>() + "')");
+    src.push_back({d, resultsOf(d)});
+  }
+  checkConflicts(src, man);
+  return src;
+}
+
+/// DIR/cases/ID.yaml, DIR/results/ID.json, DIR/runs/ID (ID: 16 hex digits; no .tmp, .part).
+bool isCaseEntry(const std::string& sub, const std::string& name) {
+  const std::string ext = sub == "cases" ? ".yaml" : sub == "results" ? ".json" : "";
+  if (name.size() != 16 + ext.size() || name.compare(16, std::string::npos, ext) != 0) return false;
+  return std::all_of(name.begin(), name.begin() + 16, [](char c) { return std::isxdigit(static_cast<unsigned char>(c)); });
+}
+
+/// Copies what `from` has and `to` lacks (cases, results, runs), each through NAME.part + rename.
+void copyMissing(const std::string& from, const std::string& to) {
   for (const char* sub : {"cases", "results", "runs"}) {
     const fs::path src = fs::path(from) / sub, dst = fs::path(to) / sub;
     if (!fs::exists(src)) continue;
     fs::create_directories(dst);
     for (const auto& e : fs::directory_iterator(src)) {
       const std::string name = e.path().filename().string();
-      if (name.find(".tmp") != std::string::npos || fs::exists(dst / name)) continue;
+      if (!isCaseEntry(sub, name) || fs::exists(dst / name)) continue;
       const fs::path part = dst / (name + ".part");
       fs::remove_all(part);
       fs::copy(e.path(), part, fs::copy_options::recursive);
@@ -134,14 +181,16 @@ void mergeInto(const std::string& from, const std::string& to, const std::string
 
 int mergeCommand(const StudyOptions& o) {
   const auto t0 = std::chrono::steady_clock::now();
-  nlohmann::json man;
-  if (fs::exists(o.out + "/study.json")) man = readManifest(o.out);
-  else if (!o.merge_dirs.empty()) man = readManifest(o.merge_dirs.front());
-  else throw vhmmt::ConfigError("vhmmt study merge: " + o.out + " has no study.json and no shard folders were given");
+  checkNotFile(o.out);
+  const bool own = fs::exists(o.out + "/study.json");
+  if (!own && o.merge_dirs.empty())
+    throw vhmmt::ConfigError("vhmmt study merge: " + o.out + " has no study.json and no shard folders were given");
+  const nlohmann::json man = readStudyManifest(own ? o.out : o.merge_dirs.front());
+  const auto sources = checkShards(o, man, own);  // nothing is written before this
   fs::create_directories(o.out);
-  if (!fs::exists(o.out + "/study.json")) writeAtomic(o.out + "/study.json", man.dump(1) + "\n");
-  for (const auto& d : o.merge_dirs)
-    if (fs::weakly_canonical(d) != fs::weakly_canonical(o.out)) mergeInto(d, o.out, man["digest"]);
+  if (!own) writeAtomic(o.out + "/study.json", man.dump(1) + "\n");
+  for (const auto& s : sources)
+    if (s.dir != o.out) copyMissing(s.dir, o.out);
   const auto rt = writeReport(o.out, plotScript(o.no_plot), o.quiet);
   const double total = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   if (!o.quiet)
@@ -168,7 +217,7 @@ std::function<int()> setupStudy(CLI::App& app) {
   app.add_flag("--no-report", o->no_report, "skip the report at the end");
   app.add_flag("--no-plot", o->no_plot, "report without PNG plots (python3-matplotlib)");
   app.add_flag("--no-validate", o->no_validate, "do not load each condition's first case as a scenario before running");
-  app.add_flag("--list", o->list, "print the cases (index, id, label) and exit");
+  app.add_flag("--list", o->list, "print the cases (index, id, label) of --shard and exit");
   app.add_flag("--quiet,-q", o->quiet, "no progress output");
   CLI::App* merge = app.add_subcommand("merge", "combine shard output folders into --out and write the report");
   merge->add_option("shards", o->merge_dirs, "shard output folders (none: the shards wrote into --out itself)");

@@ -70,9 +70,10 @@ int runTuneCommand(const TuneOptions& o) {
     return 130;
   }
   const nlohmann::json& table = run.table;
-  if (!o.no_plot) {
-    const std::string cmd = "/usr/bin/python3 '" + std::string(VHMMT_SOURCE_DIR) + "/tools/plot_tune.py' '" + o.out + "'";
-    if (std::system(cmd.c_str()) != 0) std::cerr << "vhmmt tune: plotting failed (python3-matplotlib?): " << cmd << "\n";
+  if (!o.no_plot) {  // a child that dies with this process
+    const std::string script = std::string(VHMMT_SOURCE_DIR) + "/tools/plot_tune.py";
+    if (runChild({"/usr/bin/python3", script, o.out}) != 0)
+      std::cerr << "vhmmt tune: plotting failed (python3-matplotlib?): python3 " << script << " " << o.out << "\n";
   }
   const double total = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   writeTiming(o.out, r, o.jobs, total);

@@ -7,8 +7,10 @@
 
 #include <filesystem>
 #include <fstream>
+#include <set>
 #include <sstream>
 
+#include "comm/config.hpp"
 #include "study/report.hpp"
 #include "study/runner.hpp"
 #include "study/spec.hpp"
@@ -131,4 +133,59 @@ TEST(StudyReport, Base64) {
   EXPECT_EQ(base64("fo"), "Zm8=");
   EXPECT_EQ(base64("foo"), "Zm9v");
   EXPECT_EQ(base64("foobar"), "Zm9vYmFy");
+}
+
+// #17: a measure no ok case gives as a number is named in a warning (time_finding_s is null in
+// every summary here); #21: Markdown cells escape `|` (HTML escapes <, >, &; CSV quotes)
+TEST(StudyReport, WarnsAboutUnmeasuredMeasuresAndEscapesPipesInMarkdown) {
+  PaperFolder f;
+  const fs::path out = f.dir / "out";
+  auto man = nlohmann::json::parse(slurp(out / "study.json"));
+  for (auto& m : man["measures"])
+    if (m["name"] == "time_total_s") m["label"] = "Total | (s)";
+  writeAtomic((out / "study.json").string(), man.dump());
+  const Collected c = collect(out.string());
+  bool finding = false;
+  for (const auto& w : c.warnings) {
+    finding |= w.find("measure 'time_finding_s' (path 'task.time_finding_s')") != std::string::npos;
+    EXPECT_EQ(w.find("'time_total_s'"), std::string::npos) << w;
+  }
+  EXPECT_TRUE(finding) << "no warning names time_finding_s";
+  writeReport(out.string(), "", true);
+  const std::string md = slurp(out / "report" / "table1_completion.md");
+  EXPECT_NE(md.find("| Total \\| (s) |"), std::string::npos) << md;
+  std::istringstream lines(md);
+  std::string line;
+  std::set<long> cells;  // unescaped pipes per table line
+  while (std::getline(lines, line)) {
+    if (line.empty() || line[0] != '|') continue;
+    long n = 0;
+    for (size_t i = 0; i < line.size(); ++i) n += line[i] == '|' && (i == 0 || line[i - 1] != '\\');
+    cells.insert(n);
+  }
+  EXPECT_EQ(cells.size(), 1u) << md;
+}
+
+// #3, #18: the report reads study folders only; a missing, truncated or sweep manifest is bad
+// input (vhmmt::ConfigError: exit 2) that says which
+TEST(StudyReport, RefusesMissingUnreadableAndSweepManifests) {
+  PaperFolder f;
+  const fs::path out = f.dir / "out";
+  auto what = [&](const fs::path& d) -> std::string {
+    try {
+      collect(d.string());
+    } catch (const vhmmt::ConfigError& e) {
+      return e.what();
+    }
+    return "";
+  };
+  fs::create_directories(f.dir / "empty");
+  EXPECT_NE(what(f.dir / "empty").find("no study.json"), std::string::npos);
+  const std::string full = slurp(out / "study.json");
+  writeAtomic((out / "study.json").string(), full.substr(0, 200));
+  EXPECT_NE(what(out).find("study.json: unreadable"), std::string::npos) << what(out);
+  auto man = nlohmann::json::parse(full);
+  man["kind"] = "tune";
+  writeAtomic((out / "study.json").string(), man.dump());
+  EXPECT_NE(what(out).find("is the output folder of tune 'paper'"), std::string::npos) << what(out);
 }

@@ -308,3 +308,19 @@ TEST(TuneSpecErrors, NumericallyEqualGridValuesAndUnknownKeysPointToTheTuningRea
   EXPECT_NE(m.find("scenarios/tuning/README.md"), std::string::npos) << m;
 }
 
+// #17: a metric no case gives as a number is named in a warning (stderr and table.json)
+TEST(TuneTable, AMetricThatIsNoNumberInAnyCaseIsWarnedAbout) {
+  const fs::path d = freshDir("vhmmt_tune_unmeasured");
+  write(d / "base.yaml", kTeleopBase);
+  const std::string sweep = write(d / "sweep.yaml",
+                                  "base: base.yaml\ngrid:\n  - {key: teleop.delay_s, values: [0.1, 0.5]}\n"
+                                  "metrics:\n  - {name: rms, path: command_tracking_rms_m}\n  - {name: nosuch}\n"
+                                  "  - {name: obj, path: safety}\n");
+  const Tune t = expandTune(loadTune(sweep));
+  const fs::path out = d / "out";
+  for (const auto& c : t.study.cases) fakeResult(out, c, "ok", 0, "{\"command_tracking_rms_m\": 0.01, \"safety\": {\"a\": 1}}");
+  const auto j = aggregateTune(t, out.string());
+  ASSERT_EQ(j["warnings"].size(), 2u) << j["warnings"];
+  EXPECT_NE(j["warnings"][0].get<std::string>().find("measure 'nosuch' (path 'nosuch') is not a number in any case's summary.json (absent"), std::string::npos) << j["warnings"];
+  EXPECT_NE(j["warnings"][1].get<std::string>().find("(an object in the first)"), std::string::npos) << j["warnings"];
+}
