@@ -113,7 +113,7 @@ void FollowerStation::publishState(utime_t tn) {
 }
 
 void FollowerStation::publishUs(utime_t tn) {
-  us_->simulate(sim::ultrasoundInputFromWorld(rig_.world(), static_cast<uint64_t>(us_seq_)), &usf_);
+  us_->simulate(sim::ultrasoundInputFromWorld(rig_.world(), sim::frameNoiseSeed(cfg_.seed, static_cast<uint64_t>(us_seq_))), &usf_);
   fillUsFrame(usm_, usf_, rig_.robot().lastState().sTf() * rig_.kinematics().fTu(), tn, ++us_seq_);
   bus_.publish(comm::ch::kUsFrame, usm_);
   ++fig_.ultrasound_frames;

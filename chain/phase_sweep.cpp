@@ -103,16 +103,31 @@ class SweepRun {
       step(now, now < stop, now + dt >= stop && now < stop);
       link_.pump();
     }
-    if (result_.frames.size() < 10)
-      throw std::runtime_error("the autonomous sweep recorded only " + std::to_string(result_.frames.size()) +
-                               " frames (a frame needs the whole probe face on the gel and a press force: see "
-                               "teleop.sweep.force_n, lines_y_m and x_range_m; the follower's log lines above say "
-                               "which goals it did not follow)");
+    if (result_.frames.size() < 10) throw std::runtime_error(shortfall());
     rig_.world().q(result_.q_end.data());
     return std::move(result_);
   }
 
  private:
+  // why the sweep has too few frames: lost on the link, or never taken
+  std::string shortfall() const {
+    std::ostringstream o;
+    o << "the autonomous sweep recorded only " << result_.frames.size() << " frames of the " << sent_
+      << " the follower sent";
+    const LinkSpec& l = s_.teleop.link;
+    if (sent_ >= 10)
+      o << ": the others were lost on the link (teleop.loss " << l.loss << ", burst " << l.burst << ", outages at "
+        << l.outage_rate_hz << " Hz, jitter " << l.jitter_s << " s against a freshness margin of "
+        << l.freshness_margin_s << " s); the sweep crosses the link as the live images do";
+    else
+      o << " (a frame needs the whole probe face on the gel and a press force: see teleop.sweep.force_n, lines_y_m "
+           "and x_range_m; the follower's log lines above say which goals it did not follow)";
+    if (s_.safety.force_limit_n < s_.teleop.sweep.force_n)
+      o << "; safety.force_limit_n (" << s_.safety.force_limit_n << " N) is below teleop.sweep.force_n ("
+        << s_.teleop.sweep.force_n << " N)";
+    return o.str();
+  }
+
   static Scenario withPath(const Scenario& s, const std::vector<Waypoint>& path) {
     Scenario x = s;
     x.waypoints = path;
@@ -133,7 +148,7 @@ class SweepRun {
 
   void publish(utime_t tn, bool last) {
     if (!last) {
-      us_.simulate(sim::ultrasoundInputFromWorld(rig_.world(), static_cast<uint64_t>(sent_)), &usf_);
+      us_.simulate(sim::ultrasoundInputFromWorld(rig_.world(), sim::frameNoiseSeed(s_.seed, static_cast<uint64_t>(sent_))), &usf_);
       fillUsFrame(msg_.frame, usf_, rig_.robot().lastState().sTf() * rig_.kinematics().fTu(), tn,
                   sent_ + 1);
     }

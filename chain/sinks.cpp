@@ -100,7 +100,7 @@ void ScriptedSinks::stateRow(utime_t tn, Follower& f, const Eigen::Vector3d& goa
 }
 
 void ScriptedSinks::ultrasound(utime_t tn, Follower& f) {
-  sim::UltrasoundInput in = sim::ultrasoundInputFromWorld(f.world(), us_frames_);
+  sim::UltrasoundInput in = sim::ultrasoundInputFromWorld(f.world(), sim::frameNoiseSeed(s_.seed, us_frames_));
   in.time_us = tn;
   us_->simulate(in, &us_frame_);
   if (s_.output.frames) sim::saveUltrasoundFrame(framePath(frames_dir_, "us", us_frames_, "png"), us_frame_);
@@ -127,7 +127,7 @@ void ScriptedSinks::video(utime_t tn, Follower& f, bool us_fresh) {
   // the follower scene beside the live B-mode image, with a status line
   sim::World& w = f.world();
   video_cam_->capture(w.model(), w.data(), tn, &vframe_, true, false);
-  if (!us_fresh) us_->simulate(sim::ultrasoundInputFromWorld(w, static_cast<uint64_t>(tn)), &us_frame_);
+  if (!us_fresh) us_->simulate(sim::ultrasoundInputFromWorld(w, sim::frameNoiseSeed(s_.seed, static_cast<uint64_t>(tn))), &us_frame_);
   const int H = 2 * s_.output.camera_height;
   cv::Mat scene, usimg, usbgr, canvas;
   cv::resize(vframe_.rgb, scene, cv::Size(2 * s_.output.camera_width, H));

@@ -1,5 +1,7 @@
 #include "regress/runner.hpp"
 
+#include "comm/process.hpp"
+
 #include <fcntl.h>
 #include <signal.h>
 #include <sys/prctl.h>
@@ -24,34 +26,14 @@ struct Child {
   Clock::time_point start;
 };
 
-/// In the forked child: dies with the parent, default signal handling, log as stdout/stderr, exec.
-[[noreturn]] void execChild(const Command& c, pid_t parent) {
-  ::prctl(PR_SET_PDEATHSIG, SIGTERM);       // a killed check takes its cases with it
-  if (::getppid() != parent) ::_exit(127);  // the parent died before the prctl
-  ::signal(SIGINT, SIG_DFL);                // not inherited as ignored (exec keeps SIG_IGN)
-  ::signal(SIGTERM, SIG_DFL);
-  sigset_t none;
-  sigemptyset(&none);
-  ::sigprocmask(SIG_SETMASK, &none, nullptr);
-  const int fd = ::open(c.log.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
-  if (fd >= 0) {
-    ::dup2(fd, 1);
-    ::dup2(fd, 2);
-  }
-  std::vector<char*> argv;
-  for (const auto& a : c.argv) argv.push_back(const_cast<char*>(a.c_str()));
-  argv.push_back(nullptr);
-  ::execv(argv[0], argv.data());
-  std::fprintf(stderr, "exec %s: %s\n", argv[0], std::strerror(errno));
-  ::_exit(127);
-}
-
 pid_t spawn(const Command& c) {
   if (c.argv.empty()) throw std::runtime_error("runCommands: empty command");
-  const pid_t parent = ::getpid();
-  const pid_t pid = ::fork();
-  if (pid < 0) throw std::runtime_error(std::string("fork failed: ") + std::strerror(errno));
-  if (pid == 0) execChild(c, parent);
+  const pid_t pid = comm::forkDying();  // a killed check takes its cases with it
+  if (pid == 0) {
+    comm::defaultSignals();
+    comm::redirectOutput(c.log);
+    comm::execOrDie(c.argv);
+  }
   return pid;
 }
 
@@ -76,7 +58,7 @@ bool reap(std::vector<Child>& running, const std::atomic<bool>& stop,
       ++it;
       continue;
     }
-    if (!stop) done(it->index, exitCode(st), std::chrono::duration<double>(Clock::now() - it->start).count());
+    if (!stop) done(it->index, comm::exitCode(st), std::chrono::duration<double>(Clock::now() - it->start).count());
     it = running.erase(it);
     any = true;
   }
@@ -84,8 +66,6 @@ bool reap(std::vector<Child>& running, const std::atomic<bool>& stop,
 }
 
 }  // namespace
-
-int exitCode(int st) { return WIFEXITED(st) ? WEXITSTATUS(st) : WIFSIGNALED(st) ? 128 + WTERMSIG(st) : 128; }
 
 bool runCommands(const std::vector<Command>& cmds, int jobs, const std::atomic<bool>& stop,
                  const std::function<void(size_t, int, double)>& done) {

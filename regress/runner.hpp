@@ -17,9 +17,6 @@ struct Command {
   std::string log;                ///< the process's stdout and stderr (truncated first)
 };
 
-/// The exit code of a wait status: the process's code, or 128 + the signal that killed it.
-int exitCode(int wait_status);
-
 /// Runs `cmds` in order, at most `jobs` at once, and calls done(index, exit code, wall seconds)
 /// as each one ends. Once `stop` is true: no further command starts, the running ones get
 /// SIGTERM and are waited for, done() is not called for them (nor for one that ended after the

@@ -183,6 +183,10 @@ class UltrasoundSimulator {
   std::vector<float> col_att_, col_cpl_;    // per-column amplitude factor / coupling
 };
 
+/// The electronic-noise realisation (UltrasoundInput::noise_seed) of frame `index` of a run
+/// seeded `run_seed`: the frames of a feed differ, and so do the feeds of two run seeds.
+inline uint64_t frameNoiseSeed(uint64_t run_seed, uint64_t index) { return index ^ (run_seed * 0xD6E8FEB86659FD93ull); }
+
 /// The simulator's input from the scene's current state (World::forward or step done):
 /// phantom pose, probe pose, contact and simulated time.
 inline UltrasoundInput ultrasoundInputFromWorld(const World& world, uint64_t noise_seed = 0) {

@@ -24,6 +24,7 @@
 #include <cstring>
 
 #include "comm/config.hpp"
+#include "comm/process.hpp"
 
 namespace vhmmt::study {
 namespace fs = std::filesystem;
@@ -161,32 +162,12 @@ std::string tail(const std::string& path, size_t max_chars) {
   return s.size() > max_chars ? "..." + s.substr(s.size() - max_chars) : s;
 }
 
-/// fork() whose child gets SIGTERM when this process dies (cases, plot scripts); 0 in the child.
-pid_t forkDying() {
-  const pid_t parent = ::getpid();
-  std::cout.flush();  // nothing buffered here may be written again by the child
-  std::cerr.flush();
-  std::fflush(nullptr);
-  const pid_t pid = ::fork();
-  if (pid < 0) throw std::runtime_error("fork failed");
-  if (pid == 0) {
-    ::prctl(PR_SET_PDEATHSIG, SIGTERM);  // a killed parent takes its child with it
-    if (::getppid() != parent) ::_exit(127);
-  }
-  return pid;
-}
-
 pid_t spawnCase(const RunOptions& o, const std::string& yaml, const std::string& tmp) {
   fs::create_directories(tmp);
   const std::string log = tmp + "/study_case.log";
-  const pid_t pid = forkDying();
+  const pid_t pid = comm::forkDying();
   if (pid == 0) {
-    const int fd = ::open(log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    if (fd >= 0) {
-      ::dup2(fd, 1);
-      ::dup2(fd, 2);
-      ::close(fd);
-    }
+    comm::redirectOutput(log);
     if (o.run_in_process) {
       ::prctl(PR_SET_NAME, "vhmmt-case");  // what ps and top show for it
       // the study's signal handlers are not the case's (exec would have reset them)
@@ -203,10 +184,7 @@ pid_t spawnCase(const RunOptions& o, const std::string& yaml, const std::string&
       std::fflush(nullptr);
       ::_exit(rc);
     }
-    ::execl(o.vhmmt_exe.c_str(), o.vhmmt_exe.c_str(), "run", yaml.c_str(), "--out", tmp.c_str(), "--quiet",
-            static_cast<char*>(nullptr));
-    std::perror("exec");
-    ::_exit(127);
+    comm::execOrDie({o.vhmmt_exe, "run", yaml, "--out", tmp, "--quiet"});
   }
   return pid;
 }
@@ -487,18 +465,11 @@ RunStats runStudy(const Study& st, const RunOptions& opt) {
 int runChild(const std::vector<std::string>& argv) {
   pid_t pid = -1;
   try {
-    pid = forkDying();
+    pid = comm::forkDying();
   } catch (const std::exception&) {
     return -1;
   }
-  if (pid == 0) {
-    std::vector<char*> args;
-    for (const auto& a : argv) args.push_back(const_cast<char*>(a.c_str()));
-    args.push_back(nullptr);
-    ::execv(args[0], args.data());
-    std::perror("exec");
-    ::_exit(127);
-  }
+  if (pid == 0) comm::execOrDie(argv);
   int status = 0;
   while (::waitpid(pid, &status, 0) < 0)
     if (errno != EINTR) return -1;

@@ -33,3 +33,19 @@ TEST(SweepCheck, AFaceOverTheBlocksEdgeIsRefusedBeforeSweeping) {
   EXPECT_NE(x.find("teleop.sweep.x_range_m"), std::string::npos) << x;
   EXPECT_NE(x.find("<= 0.07 m"), std::string::npos) << x;
 }
+
+// A sweep whose frames are lost on the link used to be blamed on the sweep's geometry and force.
+TEST(SweepCheck, FramesLostOnTheLinkAreBlamedOnTheLink) {
+  chain::Scenario s = chain::loadScenario("scenarios/teleop_demo.yaml");
+  s.teleop.sweep.lines_y_m = {0.0};
+  s.teleop.link.loss = 0.97;
+  std::string why;
+  try {
+    chain::sweepPhase(s, chain::Models::load(s), "", chain::PhaseCache(""));
+  } catch (const std::runtime_error& e) {
+    why = e.what();
+  }
+  EXPECT_NE(why.find("lost on the link"), std::string::npos) << why;
+  EXPECT_NE(why.find("teleop.loss 0.97"), std::string::npos) << why;
+  EXPECT_EQ(why.find("lines_y_m"), std::string::npos) << why;
+}

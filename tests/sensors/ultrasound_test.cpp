@@ -145,6 +145,26 @@ TEST_F(UltrasoundTest, SamePoseAndTissueGiveIdenticalImages) {
   EXPECT_GT(cv::norm(f1.image, f4.image, cv::NORM_L1) / f1.image.total(), 5.0);
 }
 
+// The run seed reaches the electronic noise (a study's subjects that differ only in their seed
+// used to see bit-identical live images): same seed and frame -> same image; another seed -> other
+// noise; without electronic noise the seed changes nothing (the speckle is the tissue's).
+TEST_F(UltrasoundTest, TheRunSeedDrawsTheElectronicNoiseNotTheSpeckle) {
+  const ContactState c = fullContact(5.0, k());
+  auto frame = [&](bool noise, uint64_t run_seed) {
+    UltrasoundConfig cfg;
+    cfg.electronic_noise = noise;
+    cfg.gain_db = 10.0;  // the noise floor shows at depth
+    UltrasoundSimulator us(ph_, cfg);
+    UltrasoundInput in = input(probeOnTop(0.01, 0.0, c.indentation_m, false), c);
+    in.noise_seed = frameNoiseSeed(run_seed, 7);
+    return us.simulate(in).image.clone();
+  };
+  EXPECT_EQ(cv::norm(frame(true, 1), frame(true, 1), cv::NORM_INF), 0.0);
+  EXPECT_GT(cv::norm(frame(true, 1), frame(true, 2), cv::NORM_L1), 0.0);
+  EXPECT_EQ(cv::norm(frame(false, 1), frame(false, 2), cv::NORM_INF), 0.0);
+  EXPECT_NE(frameNoiseSeed(1, 7), frameNoiseSeed(1, 8));
+}
+
 TEST_F(UltrasoundTest, SpeckleIsFixedToTheTissue) {
   UltrasoundSimulator us(ph_);
   const ContactState c = fullContact(0.0, k());
