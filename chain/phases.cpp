@@ -163,7 +163,7 @@ std::string ultrasoundInputs(const sim::UltrasoundConfig& u) {
   o << "us " << u.lateral_px << " " << u.axial_px << " " << u.depth_m << " " << u.center_frequency_hz << " "
     << u.gain_db << " " << u.dynamic_range_db << " " << u.tgc_compensation << " " << u.electronic_noise << " "
     << u.noise_floor_db << " " << u.elevation_profile << " " << u.focal_gain << " " << u.reverberation << " "
-    << u.edge_shadow << " " << u.lattice_spacing_m << " " << u.speckle_seed << " tgc";
+    << u.edge_shadow << " " << u.lattice_spacing_m << " " << u.speckle_seed << " " << u.tgc_max_db << " tgc";
   for (double v : u.tgc_slider_db) o << " " << v;
   return o.str();
 }

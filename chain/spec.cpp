@@ -333,6 +333,7 @@ void readUltrasound(const Config& u, sim::UltrasoundConfig& x) {
     for (double v : x.tgc_slider_db)
       if (!(std::abs(v) <= 60.0)) u.fail("tgc_slider_db", "each slider must be within +-60 dB (got " + std::to_string(v) + ")");
   }
+  x.tgc_max_db = u.getDouble("tgc_max_db", x.tgc_max_db, 0.0, 150.0);
   x.electronic_noise = u.getBool("electronic_noise", x.electronic_noise);
   x.noise_floor_db = u.getDouble("noise_floor_db", x.noise_floor_db, -200.0, 0.0);
   x.elevation_profile = u.getBool("elevation_profile", x.elevation_profile);

@@ -761,7 +761,7 @@ void UltrasoundSimulator::buildTgc() {
       const size_t k0 = std::min(sl.size() - 2, static_cast<size_t>(s));
       tgc_db += sl[k0] + (s - k0) * (sl[k0 + 1] - sl[k0]);
     }
-    tgc_[i] = float(std::pow(10.0, tgc_db / 20.0));
+    tgc_[i] = float(std::pow(10.0, std::min(tgc_db, cfg_.tgc_max_db) / 20.0));
   }
 }
 

@@ -47,6 +47,10 @@ struct UltrasoundConfig {
   /// Extra TGC gain (dB) at equally spaced depths from 0 to depth_m (the scanner's sliders,
   /// linearly interpolated); empty = none.
   std::vector<double> tgc_slider_db;
+  /// The TGC's range: compensation plus sliders give at most this much gain (dB). Below the
+  /// tissue (a deep image, strong attenuation, a high frequency) the TGC would otherwise raise
+  /// the electronic noise without bound into a white image; a scanner's TGC spans ~40-60 dB.
+  double tgc_max_db = 60.0;
   bool electronic_noise = true;
   double noise_floor_db = -70.0;  ///< electronic noise power before TGC, re. gel background
   double blood_attenuation_db_per_cm_mhz = 0.15;

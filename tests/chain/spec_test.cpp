@@ -108,6 +108,7 @@ std::map<std::string, std::string> structDefaults() {
       {"ultrasound.dynamic_range_db", num(d.ultrasound.dynamic_range_db)},
       {"ultrasound.tgc_compensation", num(d.ultrasound.tgc_compensation)},
       {"ultrasound.tgc_slider_db", d.ultrasound.tgc_slider_db.empty() ? "none" : "?"},
+      {"ultrasound.tgc_max_db", num(d.ultrasound.tgc_max_db)},
       {"ultrasound.electronic_noise", d.ultrasound.electronic_noise ? "true" : "false"},
       {"ultrasound.noise_floor_db", num(d.ultrasound.noise_floor_db)},
       {"ultrasound.elevation_profile", d.ultrasound.elevation_profile ? "true" : "false"},
@@ -333,7 +334,7 @@ TEST(Spec, TheUltrasoundModelIsReadAndEveryPhaseThatImagesDependsOnIt) {
                           "electronic_noise: false", "elevation_profile: false", "lattice_spacing_m: 0.0003",
                           "speckle_seed: 7", "center_frequency_hz: 7e6", "axial_px: 192", "dynamic_range_db: 60",
                           "tgc_compensation: 0.5", "noise_floor_db: -60", "focal_gain: false", "reverberation: false",
-                          "edge_shadow: false"}) {
+                          "edge_shadow: false", "tgc_max_db: 40"}) {
     const chain::Scenario v = chain::parseScenario(std::string(kMinimal) + "ultrasound: {" + one + "}\n", "v.yaml");
     EXPECT_NE(chain::phaseKey("sweep", v, ""), chain::phaseKey("sweep", d, "")) << one;
   }

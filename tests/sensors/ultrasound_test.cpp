@@ -165,6 +165,27 @@ TEST_F(UltrasoundTest, TheRunSeedDrawsTheElectronicNoiseNotTheSpeckle) {
   EXPECT_NE(frameNoiseSeed(1, 7), frameNoiseSeed(1, 8));
 }
 
+// Below the block (60 mm deep) there is no echo, only the electronic noise times the TGC. With
+// the TGC's range capped the noise stays grey; uncapped (150 dB) the deep rows saturate white, as
+// they did before tgc_max_db existed (D8 of the outside checks: a 0.15 m image).
+TEST_F(UltrasoundTest, TheTgcRangeKeepsTheNoiseBelowTheTissueFromSaturating) {
+  const ContactState c = fullContact(5.0, k());
+  auto deepMean = [&](double tgc_max_db) {
+    UltrasoundConfig cfg;
+    cfg.depth_m = 0.12;
+    cfg.tgc_max_db = tgc_max_db;
+    UltrasoundSimulator us(ph_, cfg);
+    const UltrasoundFrame f = us.simulate(input(probeOnTop(0.01, 0.0, c.indentation_m, false), c));
+    const int r0 = int(0.09 / 0.12 * f.image.rows);  // 90-120 mm: below the block
+    return cv::mean(f.image.rowRange(r0, f.image.rows))[0];
+  };
+  const double capped = deepMean(UltrasoundConfig{}.tgc_max_db), uncapped = deepMean(150.0);
+  std::printf("grey below the block: %.1f with the 60 dB TGC range, %.1f uncapped\n", capped, uncapped);
+  EXPECT_GT(uncapped, 240.0);
+  EXPECT_LT(capped, 200.0);
+  EXPECT_GT(capped, 5.0);  // the noise still shows at the TGC's full gain
+}
+
 TEST_F(UltrasoundTest, SpeckleIsFixedToTheTissue) {
   UltrasoundSimulator us(ph_);
   const ContactState c = fullContact(0.0, k());
