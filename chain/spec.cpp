@@ -136,6 +136,8 @@ void readRobot(const Config& c, Scenario& s) {
   s.limit_rate = rb.getBool("limit_rate", s.limit_rate);
   const Config ph = c.child("phantom");
   s.contact_stiffness_n_per_m = ph.getDouble("contact_stiffness_n_per_m", s.contact_stiffness_n_per_m, 0.0, 1e6);
+  if (s.contact_stiffness_n_per_m > 0 && s.contact_stiffness_n_per_m < 10.0)  // the phantom file's own range
+    ph.fail("contact_stiffness_n_per_m", "must be 0 (the phantom file's) or in [10, 1e6] N/m, as in a phantom file");
 }
 
 void readController(const Config& ct, Scenario& s) {

@@ -98,8 +98,10 @@ std::function<int()> setup(CLI::App& app) {
   rec->add_option("--url", o->url, "LCM URL")->capture_default_str();
   rec->add_option("--out", o->out, "log file (written as FILE.part, renamed at the end)")->required();
   rec->add_option("--channels", o->channels, "channel regex")->capture_default_str();
-  rec->add_option("--duration-s", o->duration_s, "stop after this long (0: until a signal)");
-  rec->add_option("--max-events", o->max_events, "stop after this many events (0: no limit)");
+  rec->add_option("--duration-s", o->duration_s, "stop after this long (0: until a signal)")
+      ->check(CLI::Range(0.0, 1e7));
+  rec->add_option("--max-events", o->max_events, "stop after this many events (0: no limit)")
+      ->check(CLI::Range(int64_t(0), int64_t(1e15)));
   rec->add_option("--ready-file", o->ready_file, "write this file once subscribed");
   CLI::App* info = app.add_subcommand("info", "per-channel summary of a log");
   info->add_option("log", o->in, "log file")->required()->check(CLI::ExistingFile);

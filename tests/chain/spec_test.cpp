@@ -247,6 +247,18 @@ TEST(Spec, RatesTheSchedulerCannotHonourAreRejected) {
   }
 }
 
+TEST(Spec, TheStiffnessOverrideHasThePhantomFilesRange) {
+  // 0.5 N/m used to be accepted here while a phantom file requires >= 10 N/m
+  try {
+    chain::parseScenario(std::string(kMinimal) + "phantom: {contact_stiffness_n_per_m: 0.5}\n", "soft.yaml");
+    FAIL() << "accepted 0.5 N/m";
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("contact_stiffness_n_per_m"), std::string::npos) << e.what();
+  }
+  EXPECT_NO_THROW(chain::parseScenario(std::string(kMinimal) + "phantom: {contact_stiffness_n_per_m: 0}\n", "file.yaml"));
+  EXPECT_NO_THROW(chain::parseScenario(std::string(kMinimal) + "phantom: {contact_stiffness_n_per_m: 10}\n", "ok.yaml"));
+}
+
 TEST(Spec, AControlRateTooLowForTheControllerIsRejected) {
   // 125 Hz used to be accepted: Algorithm 1's default gains were unstable there (0.3 m RMS)
   for (const char* hz : {"125", "199"}) {

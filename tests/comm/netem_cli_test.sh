@@ -62,5 +62,11 @@ grep -q "not an LCM event log" "$W/err" || fail "lcmlog info message: $(cat "$W/
 grep -q "unknown command 'frobnicate'" "$W/err" || fail "the unknown command is not named: $(cat "$W/err")"
 "$V" netem --from memq:// --to memq:// --no-such-option > /dev/null 2>&1; rc=$?
 [ $rc -eq 2 ] || fail "unknown option: rc $rc"
+# a negative recording length or event count is bad input (it used to record until killed)
+for a in "--duration-s -1" "--max-events -5"; do
+  timeout 10 "$V" lcmlog record --url memq:// --out "$W/neg.lcm" $a > /dev/null 2> "$W/err"; rc=$?
+  [ $rc -eq 2 ] || fail "lcmlog record $a: rc $rc"
+  grep -q "not in range" "$W/err" || fail "lcmlog record $a message: $(cat "$W/err")"
+done
 set -e
 echo "netem CLI checks passed"
