@@ -1041,8 +1041,12 @@ void UltrasoundSimulator::splatScatterers(const Eigen::Isometry3d& pTu, const Ba
   const double jz = jitterReachZ(pTu);
   const double zb_lo = std::max(zlo - jz, band.z_lo), zb_hi = std::min(zhi + jz, band.z_hi);  // centres
   if (zb_lo > zb_hi) return;
-  // u coordinates of cell centres: U0 + ia Ua + ib Ub + ik Uk
-  const Eigen::Vector3d U0 = R.transpose() * (Eigen::Vector3d::Constant(0.5 * h) - o);
+  // u coordinates of cell centres: U0 + ia Ua + ib Ub + ik Uk. A one-cell-thick slice (profile
+  // off) takes the cells whose centre lies within h/2 of the plane, so a plane along the lattice
+  // holds exactly one cell per column; its selection plane sits 1e-3 h off the image plane, so
+  // that a plane on a cell boundary does not take both layers or neither by rounding
+  const Eigen::Vector3d o_sel = cfg_.elevation_profile ? o : Eigen::Vector3d(o + 1e-3 * h * ey);
+  const Eigen::Vector3d U0 = R.transpose() * (Eigen::Vector3d::Constant(0.5 * h) - o_sel);
   const Eigen::Vector3d Ua = h * R.row(a).transpose(), Ub = h * R.row(b).transpose(), Uk = h * R.row(k).transpose();
   const Eigen::Vector3d jm = 0.5 * jit * (Ua.cwiseAbs() + Ub.cwiseAbs() + Uk.cwiseAbs());  // jitter reach
   LatticeLines lines;
@@ -1091,6 +1095,7 @@ void UltrasoundSimulator::splatScatterers(const Eigen::Isometry3d& pTu, const Ba
     run.jb[q] = float(jit * Ub[q]);
     run.jk[q] = float(jit * Uk[q]);
   }
+  if (!cfg_.elevation_profile) run.ja[1] = run.jb[1] = run.jk[1] = 0.0f;  // select on the cell centre
   lines.x_reach = xr + jm.x(), lines.z_mid = zmid, lines.z_half = zhalf + jm.z(), lines.y_jitter = jm.y();
   lines.band_lo = band.z_lo, lines.band_hi = band.z_hi;
   lines.t_lo = int(std::floor(lo[b] / h)) - 1, lines.t_hi = int(std::floor(hi[b] / h)) + 1;

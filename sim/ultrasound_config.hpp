@@ -27,7 +27,7 @@ struct UltrasoundConfig {
   /// scanner low-passes the envelope before decimating to display pixels.
   double display_sigma_px = 0.5;
   // elevational beam (acoustic lens): the slice has a thickness
-  bool elevation_profile = true;  ///< off: the slice is one scatterer cell thick, uniform weight
+  bool elevation_profile = true;  ///< off: the slice is one cell thick (cell centres within h/2), uniform weight
   double elevation_aperture_m = 0.0028;  ///< element height
   double elevation_focus_m = 0.020;     ///< lens focus
   double elevation_extent_sigmas = 2.0;  ///< scatterers beyond this many two-way sigmas are skipped

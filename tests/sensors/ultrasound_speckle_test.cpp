@@ -243,6 +243,40 @@ TEST_F(SpeckleTest, MeanSpecklePowerDoesNotDependOnTheSliceThickness) {
   EXPECT_NEAR(thin, 0.0, 1.0);
 }
 
+TEST_F(SpeckleTest, AOneCellThickSliceHasNoHoles) {
+  // elevation_profile off: the slice takes the cells whose centre lies within half a cell of the
+  // plane, so a plane along the lattice holds exactly one scatterer per column of cells and the
+  // echo power, averaged over ~1 mm^2 (~16 cells), never drops out. It used to take the cells
+  // whose jittered position did, and the jitters of two elevational layers are tied by the
+  // lattice hash: where the plane met such a pair, half the columns had no scatterer (a grid of
+  // black holes). Planes on a cell boundary, inside a cell, turned and tilted.
+  UltrasoundConfig cfg;
+  cfg.elevation_profile = false;
+  cfg.electronic_noise = false;
+  cfg.reverberation = false;
+  cfg.focal_gain = false;
+  cfg.tgc_compensation = 1.0;
+  cfg.keep_envelope = true;
+  UltrasoundSimulator us(ph_, cfg);
+  const ContactState c = fullContact(0.0, ph_.contact.stiffness_n_per_m);
+  const double h = cfg.lattice_spacing_m;
+  const std::vector<Eigen::Isometry3d> planes = {
+      probe(-0.045, -0.030, 0.0, 0, 0), probe(-0.045, -0.030, 0.0, 0, 0.4 * h), probe(-0.045, -0.030, 0.0, 0, 0.93 * h),
+      probe(-0.045, -0.030, M_PI / 2, 0, 0), probe(-0.045, -0.030, 0.3, 0, 0), probe(-0.045, -0.030, 0.0, 0, 0, 0.05)};
+  for (size_t k = 0; k < planes.size(); ++k) {
+    const UltrasoundFrame f = frame(us, planes[k], c);
+    const int r0 = int(5e-3 / f.pixel_spacing_axial_m), r1 = int(45e-3 / f.pixel_spacing_axial_m);
+    cv::Mat e2, local;
+    cv::pow(f.envelope.rowRange(r0, r1).colRange(24, f.envelope.cols - 24), 2.0, e2);
+    cv::blur(e2, local, cv::Size(7, 8));  // ~1.0 x 1.0 mm
+    double lo = 0.0, hi = 0.0;
+    cv::minMaxLoc(local.rowRange(8, local.rows - 8).colRange(8, local.cols - 8), &lo, &hi);
+    const double mean = cv::mean(e2)[0];
+    std::printf("one-cell slice, plane %zu: local power min %.3f, max %.2f of the mean\n", k, lo / mean, hi / mean);
+    EXPECT_GT(lo / mean, 0.1) << "plane " << k;
+  }
+}
+
 TEST_F(SpeckleTest, NoiseFloorShowsAtDepthWhenThereIsNoEcho) {
   ContactState off;  // uncoupled: no tissue echo
   UltrasoundSimulator us(ph_);
