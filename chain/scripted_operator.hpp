@@ -15,16 +15,30 @@ namespace vhmmt::chain {
 
 class ScriptedOperator : public Operator {
  public:
+  /// The hand's move from where it holds the stylus at the end of alignment to the first
+  /// waypoint: a smoothstep at these mean speeds (a person repositions a stylus at ~0.1-0.2 m/s;
+  /// the move took the device's own slew before, ~10 cm in 60 ms). The script's clock starts
+  /// when the hand arrives, so every waypoint keeps its spacing.
+  static constexpr double kLeadInSpeedMps = 0.15;
+  static constexpr double kLeadInRateRadps = 1.0;
+
   ScriptedOperator(std::vector<Waypoint> waypoints, const Eigen::Isometry3d& sTp_script, double align_time_s,
                    double press_depth_m);
   Action act(const Percept& p) override;
   bool looksAtPreview() const override { return false; }  ///< a script never looks at images
 
  private:
+  /// The stylus target of the script at script time t (s), through the mapping sTm.
+  Eigen::Isometry3d scriptHand(const Eigen::Isometry3d& sTm, double t) const;
+  /// The hand target at time t since teleoperation began: lead-in, then the script.
+  Eigen::Isometry3d handAt(const Percept& p, double t);
+
   std::vector<Waypoint> wps_;
   Eigen::Isometry3d sTp_;
   double align_s_, press_m_;
   utime_t start_ = -1;
+  Eigen::Isometry3d lead_from_ = Eigen::Isometry3d::Identity();  ///< stylus at teleop start (m)
+  double lead_s_ = -1.0;  ///< lead-in duration; < 0 until teleoperation begins
 };
 
 /// The paper's alignment phase as the person at the console performs it, for any operator: while

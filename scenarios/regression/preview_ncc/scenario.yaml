@@ -1,5 +1,5 @@
 # The visual model: the re-sliced preview against the simulator's true image at the commanded
-# pose (NCC blurred to anatomy scale, raw NCC, coverage), 1 s each way, 8 s of teleoperation
+# pose (NCC blurred to anatomy scale, raw NCC, coverage), 1 s each way, 9 s of teleoperation
 # along the large vessel to the bifurcation.
 name: preview_ncc
 seed: 2
@@ -8,7 +8,7 @@ output: {frames: false, video: false, lcm_log: false, preview_eval_hz: 1000}
 teleop:
   mode: vhmmt
   delay_s: 1.0
-  duration_s: 8.0
+  duration_s: 9.0
   sweep: {lines_y_m: [-0.012, 0.012], x_range_m: [-0.065, 0.065], pass_duration_s: 3.0, force_n: 6.0, frame_hz: 30}
   rates: {goal_hz: 200, state_hz: 100, live_us_hz: 10, rgb_hz: 2, console_hz: 10}
   cloud_frames: 4
