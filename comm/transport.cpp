@@ -5,16 +5,31 @@
 #include <algorithm>
 #include <cerrno>
 
+#include "comm/config.hpp"
+
 namespace vhmmt::comm {
+
+namespace {
+/// A udpm URL must keep its multicast on this host: ttl absent (LCM's default, 0) or 0.
+void checkUrl(const std::string& url) {
+  if (url.rfind("udpm://", 0) != 0) return;
+  const size_t q = url.find('?');
+  for (size_t at = q; at != std::string::npos && at + 1 < url.size(); at = url.find('&', at + 1)) {
+    const std::string kv = url.substr(at + 1, url.find('&', at + 1) - at - 1);
+    if (kv.rfind("ttl=", 0) == 0 && kv != "ttl=0")
+      throw ConfigError("LCM URL '" + url + "': " + kv + " would send multicast beyond this host; use ttl=0");
+  }
+}
+}  // namespace
 
 struct Transport::Sub {
   RawHandler handler;
   lcm_subscription_t* lcm_sub = nullptr;
 };
 
-Transport::Transport(const std::string& url) : url_(url), lcm_(std::make_unique<lcm::LCM>(url)) {
+Transport::Transport(const std::string& url) : url_(url), lcm_((checkUrl(url), std::make_unique<lcm::LCM>(url))) {
   if (!lcm_->good())
-    throw std::runtime_error("LCM: cannot open URL '" + url +
+    throw ConfigError("LCM: cannot open URL '" + url +
                              "' (for udpm: is there a route for 224.0.0.0/4, e.g. on lo?)");
 }
 
@@ -41,7 +56,8 @@ Transport::SubId Transport::subscribeRaw(const std::string& regex, RawHandler ha
   auto s = std::make_unique<Sub>();
   s->handler = std::move(handler);
   s->lcm_sub = lcm_subscribe(lcm_->getUnderlyingLCM(), regex.c_str(), &Transport::onMessage, s.get());
-  if (!s->lcm_sub) throw std::runtime_error("LCM: cannot subscribe to '" + regex + "' on " + url_);
+  if (!s->lcm_sub)
+    throw ConfigError("LCM: cannot subscribe to '" + regex + "' on " + url_ + " (not a valid channel regular expression?)");
   if (queue_capacity > 0) lcm_subscription_set_queue_capacity(s->lcm_sub, queue_capacity);
   const SubId id = next_id_++;
   subs_[id] = std::move(s);

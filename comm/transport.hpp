@@ -89,7 +89,8 @@ class Transport {
  public:
   using SubId = int;
 
-  /// Opens `url`. @throws std::runtime_error naming the URL if LCM cannot open it.
+  /// Opens `url`. @throws vhmmt::ConfigError naming the URL if LCM cannot open it, or if a udpm URL
+  /// sets a ttl other than 0 (multicast must stay on this host).
   explicit Transport(const std::string& url);
   ~Transport();
   Transport(const Transport&) = delete;

@@ -60,6 +60,37 @@ PhantomSpec PhantomSpec::parse(const std::string& text, const std::string& name)
   return s;
 }
 
+namespace {
+
+/// One vessel of the phantom file: a tube (radius, wall) along a polyline inside the block that
+/// stays below the scanning surface (the contact model has no opening in it).
+VesselSpec vesselFromConfig(const Config& v, const PhantomSpec& s) {
+  VesselSpec vs;
+  vs.name = v.requireString("name");
+  vs.radius_m = v.requireDouble("radius_m", 1e-4, 0.03);
+  vs.wall_thickness_m = v.getDouble("wall_thickness_m", 0.0006, 0.0, 0.005);
+  vs.compliance = v.getDouble("compliance", 1.0, 0.0, 1.0);
+  const double outer = vs.radius_m + vs.wall_thickness_m;
+  const Config cl = v.child("centerline", true);
+  for (const Config& pt : cl.elements()) {
+    if (pt.size() != 3) pt.fail("", "a centreline point needs 3 coordinates");
+    std::vector<double> xyzv;
+    for (const Config& e : pt.elements()) xyzv.push_back(e.asDouble());
+    const Eigen::Vector3d p(xyzv[0], xyzv[1], xyzv[2]);
+    if (!s.inside(p)) pt.fail("", "centreline point lies outside the block");
+    if (p.z() + outer > 0.0)
+      pt.fail("", "the vessel breaks through the top surface here: centreline " + fixed(-1e3 * p.z(), 2) +
+                      " mm deep, radius + wall " + fixed(1e3 * outer, 2) + " mm (the scanning surface has no opening)");
+    if (!vs.centerline.empty() && (p - vs.centerline.back()).norm() < 1e-4)
+      pt.fail("", "centreline point within 0.1 mm of the one before it (a segment needs a length)");
+    vs.centerline.push_back(p);
+  }
+  if (vs.centerline.size() < 2) v.fail("centerline", "needs at least 2 points");
+  return vs;
+}
+
+}  // namespace
+
 PhantomSpec PhantomSpec::fromConfig(const Config& c) {
   PhantomSpec s;
   s.source = c.file();
@@ -77,24 +108,10 @@ PhantomSpec PhantomSpec::fromConfig(const Config& c) {
 
   const Config vs = c.child("vessels", true);
   for (const Config& v : vs.elements()) {
-    VesselSpec vs_;
-    vs_.name = v.requireString("name");
-    vs_.radius_m = v.requireDouble("radius_m", 1e-4, 0.03);
-    vs_.wall_thickness_m = v.getDouble("wall_thickness_m", 0.0006, 0.0, 0.005);
-    vs_.compliance = v.getDouble("compliance", 1.0, 0.0, 1.0);
-    const Config cl = v.child("centerline", true);
-    for (const Config& pt : cl.elements()) {
-      if (pt.size() != 3) pt.fail("", "a centreline point needs 3 coordinates");
-      std::vector<double> xyzv;
-      for (const Config& e : pt.elements()) xyzv.push_back(e.asDouble());
-      const Eigen::Vector3d p(xyzv[0], xyzv[1], xyzv[2]);
-      if (!s.inside(p)) pt.fail("", "centreline point lies outside the block");
-      if (!vs_.centerline.empty() && (p - vs_.centerline.back()).norm() < 1e-4)
-        pt.fail("", "centreline point within 0.1 mm of the one before it (a segment needs a length)");
-      vs_.centerline.push_back(p);
-    }
-    if (vs_.centerline.size() < 2) v.fail("centerline", "needs at least 2 points");
-    s.vessels.push_back(vs_);
+    s.vessels.push_back(vesselFromConfig(v, s));
+    for (size_t i = 0; i + 1 < s.vessels.size(); ++i)
+      if (s.vessels[i].name == s.vessels.back().name)
+        v.fail("name", "'" + s.vessels.back().name + "' names two vessels (names must be unique)");
   }
   const Config t = c.child("tissue");
   const TissueSpec td{};  // the defaults: the struct's

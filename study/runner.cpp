@@ -24,6 +24,7 @@
 #include <cstring>
 
 #include "comm/config.hpp"
+#include "comm/out_folder.hpp"
 #include "comm/process.hpp"
 
 namespace vhmmt::study {
@@ -82,12 +83,6 @@ nlohmann::json readResult(const std::string& path) {
   const auto j = nlohmann::json::parse(f, nullptr, false);
   const bool ok = j.is_object() && j.contains("status") && (j["status"] == "ok" || j["status"] == "failed");
   return ok ? j : nlohmann::json(nullptr);
-}
-
-void checkNotFile(const std::string& dir) {
-  std::error_code ec;
-  if (fs::exists(dir, ec) && !fs::is_directory(dir, ec))
-    throw ConfigError(dir + ": --out names a file, not a folder");
 }
 
 namespace {
@@ -368,7 +363,7 @@ void checkOwner(const Study& st, const std::string& dir) {
 
 /// Checks DIR, takes its locks, validates and writes the manifest; returns the shard lock.
 int claimFolder(const Study& st, const RunOptions& o) {
-  checkNotFile(o.out_dir);
+  vhmmt::comm::checkOutFolder(o.out_dir);
   checkOwner(st, o.out_dir);  // before anything is created in another study's folder
   fs::create_directories(o.out_dir);
   LockFd folder(o.out_dir + "/.lock");  // held while checking and writing the manifest

@@ -58,8 +58,6 @@ nlohmann::json manifest(const Study& st);
 /// DIR/study.json, with "kind" (study | tune) also for folders written before it was recorded.
 /// @throws vhmmt::ConfigError when it is missing ("no study.json") or unreadable.
 nlohmann::json readManifest(const std::string& dir);
-/// --out must be a folder or absent. @throws vhmmt::ConfigError when it names a file.
-void checkNotFile(const std::string& dir);
 /// A case's result record (an object with status ok|failed), or null when absent or unreadable.
 nlohmann::json readResult(const std::string& path);
 

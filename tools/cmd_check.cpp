@@ -5,6 +5,7 @@
 #include <fstream>
 
 #include "comm/config.hpp"
+#include "comm/out_folder.hpp"
 #include "regress/golden.hpp"
 #include "regress/overrides.hpp"
 #include "regress/runner.hpp"
@@ -180,6 +181,7 @@ std::vector<Override> validated(const CheckOptions& o, const std::vector<Regress
   for (const auto& s : o.sets) sets.push_back(parseOverride(s));
   if (o.update && !sets.empty())
     throw vhmmt::ConfigError("options --update and --set: goldens come from the committed scenarios only");
+  vhmmt::comm::checkOutFolder(o.out);
   refuseOverlap(o, cases);
   for (const auto& c : cases) validateOverridden(c.scenario_path, sets);
   return sets;

@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "comm/channels.hpp"
+#include "comm/out_folder.hpp"
 #include "comm/transport.hpp"
 #include "comm/validate.hpp"
 #include "chain/output.hpp"
@@ -124,6 +125,7 @@ int run(const Options& o) {
 
 /// The expert station in real time (a scenario with a teleop: section).
 int runStation(const Options& o) {
+  vhmmt::comm::checkOutFolder(o.out);
   const auto s = vhmmt::chain::loadScenario(o.scenario);
   if (!s.teleop.enabled) throw vhmmt::ConfigError(o.scenario + ": the expert station needs a 'teleop' section");
   vhmmt::chain::RealtimeOptions ro;

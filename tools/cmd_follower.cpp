@@ -14,6 +14,7 @@
 #include <thread>
 
 #include "comm/channels.hpp"
+#include "comm/out_folder.hpp"
 #include "comm/transport.hpp"
 #include "comm/validate.hpp"
 #include "tools/command.hpp"
@@ -206,6 +207,7 @@ ControlStats controlLoop(const Options& o, const vhmmt::chain::Scenario& s, vhmm
 
 int run(const Options& o) {
   using namespace vhmmt;
+  comm::checkOutFolder(o.out);
   const auto s = chain::loadScenario(o.scenario);
   if (s.teleop.enabled) return runStation(s, o);
   std::filesystem::create_directories(o.out);

@@ -5,6 +5,7 @@
 #include "regress/probes.hpp"
 #include "tools/command.hpp"
 #include "chain/output.hpp"
+#include "comm/out_folder.hpp"
 
 namespace {
 
@@ -25,6 +26,7 @@ std::function<int()> setupProbe(CLI::App& app) {
       "stiffness. eccentricity_force: vessel eccentricity at 0/5/15/25 N. link_delay: delay and "
       "loss over 10,000 messages through the link model. Used by `vhmmt check`.");
   return [o]() {
+    vhmmt::comm::checkOutFolder(o->out);
     const auto s = vhmmt::chain::loadScenario(o->scenario);
     nlohmann::json j = vhmmt::regress::runProbe(o->name, s);
     j["probe"] = o->name;

@@ -13,6 +13,7 @@
 #include "tools/command.hpp"
 #include "tools/operators.hpp"
 #include "tools/stop_signal.hpp"
+#include "comm/out_folder.hpp"
 
 namespace {
 
@@ -72,6 +73,7 @@ std::function<int()> setupRun(CLI::App& app) {
   return [o]() {
     vhmmt::tools::installStopHandlers();
     limitThreads(o->threads);
+    vhmmt::comm::checkOutFolder(o->out);
     const auto s = vhmmt::chain::loadScenario(o->scenario);
     if (!o->quiet)
       std::cerr << "vhmmt run: " << s.source << " (" << (s.teleop.enabled ? s.teleop.duration_s : s.duration_s)

@@ -10,6 +10,7 @@
 #include <map>
 
 #include "comm/config.hpp"
+#include "comm/out_folder.hpp"
 #include "study/report.hpp"
 #include "study/runner.hpp"
 #include "study/spec.hpp"
@@ -181,7 +182,7 @@ void copyMissing(const std::string& from, const std::string& to) {
 
 int mergeCommand(const StudyOptions& o) {
   const auto t0 = std::chrono::steady_clock::now();
-  checkNotFile(o.out);
+  vhmmt::comm::checkOutFolder(o.out);
   const bool own = fs::exists(o.out + "/study.json");
   if (!own && o.merge_dirs.empty())
     throw vhmmt::ConfigError("vhmmt study merge: " + o.out + " has no study.json and no shard folders were given");

@@ -13,6 +13,8 @@ size_m: [0.150, 0.100, 0.060]          # x, y, z extent of the block
 pose_in_world:                           # wTp: where the top surface centre sits
   xyz: [0.50, 0.00, 0.060]               # the block rests on the board (z = 0)
   rpy: [0.0, 0.0, 0.0]
+# vessels: unique names; each stays below the top surface (centreline depth > radius + wall: the
+# scanning surface has no opening) and its centreline inside the block (it may leave by a side)
 vessels:
   - name: large
     radius_m: 0.0040                     # ~8 mm across

@@ -18,7 +18,7 @@ namespace fs = std::filesystem;
 
 TEST(TeleopDemo, DelayedChainWorksEndToEndAndTheCacheChangesNothing) {
   auto s = chain::loadScenario("scenarios/teleop_demo.yaml");
-  s.teleop.duration_s = 8.0;  // alignment, descent onto the vessel, part of the sweep along it
+  s.teleop.duration_s = 9.0;  // alignment, lead-in, descent onto the vessel, part of the sweep along it
   s.teleop.sweep.lines_y_m = {0.0};
   s.teleop.sweep.pass_duration_s = 4.0;
   s.output.video = false;

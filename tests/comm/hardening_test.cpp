@@ -9,6 +9,7 @@
 
 #include "comm/config.hpp"
 #include "comm/delay_line.hpp"
+#include "comm/transport.hpp"
 #include "comm/validate.hpp"
 
 using namespace vhmmt;
@@ -362,4 +363,20 @@ TEST(StrictConfig, ListOrMapAsAKeyIsAConfigError) {
       EXPECT_NE(std::string(e.what()).find("plain name"), std::string::npos) << e.what();
     }
   }
+}
+
+TEST(TransportUrl, MulticastBeyondThisHostAndBadRegexesAreConfigErrors) {
+  // ttl > 0 would let udpm traffic leave the machine: refused before LCM opens a socket
+  for (const char* url : {"udpm://239.255.76.67:7667?ttl=1", "udpm://239.255.76.67:7667?recv_buf_size=4096&ttl=3"}) {
+    try {
+      comm::Transport t(url);
+      FAIL() << "accepted " << url;
+    } catch (const ConfigError& e) {
+      EXPECT_NE(std::string(e.what()).find(url), std::string::npos) << e.what();
+      EXPECT_NE(std::string(e.what()).find("use ttl=0"), std::string::npos) << e.what();
+    }
+  }
+  EXPECT_THROW(comm::Transport("bogus://nowhere"), ConfigError);
+  comm::Transport ok("memq://");
+  EXPECT_THROW(ok.subscribeRaw("(", [](const std::string&, const uint8_t*, size_t, utime_t) {}, 10), ConfigError);
 }

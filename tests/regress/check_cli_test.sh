@@ -28,6 +28,13 @@ expect_rc() {  # expect_rc RC NEEDLE CMD...: exit code RC and NEEDLE in stderr
 newcase mixed/a; newcase mixed/gh
 printf 'name: gh\nduration_s: 3.0\nfoo: [1,\n' > mixed/gh/scenario.yaml
 expect_rc 2 "mixed/gh/scenario.yaml: not valid YAML" check mixed --out o/mixed
+# an --out that names a file: exit 2 before any work, for every command with an output folder
+touch afile
+for cmd in "check mixed" "run $SRC/scenarios/demo.yaml" "probe stiffness_curve $SRC/scenarios/regression/stiffness_curve/scenario.yaml" \
+           "follower --scenario $SRC/scenarios/demo.yaml --url memq://" "expert --scenario $SRC/scenarios/teleop_demo.yaml --url memq://"; do
+  # shellcheck disable=SC2086
+  expect_rc 2 "afile: --out names a file, not a folder" "$BIN/vhmmt" $cmd --out afile
+done
 [ ! -e o/mixed/a/run ] || fail "a case ran although another case's scenario is bad"
 
 # unknown top-level key in golden.json

@@ -117,6 +117,30 @@ TEST(PhantomFile, CoincidentCentrelinePointsAreALoadErrorNamingThePoint) {
   }
 }
 
+TEST(PhantomFile, AVesselThroughTheTopSurfaceOrATwiceUsedNameIsALoadError) {
+  const std::string text = referencePhantomText();
+  ASSERT_FALSE(text.empty()) << "run from the source root";
+  // the branch (radius 2.2 + wall 0.5 mm) raised to 2 mm deep at its end: it breaks the surface
+  std::string shallow = text;
+  const std::string end = "[0.075, -0.025, -0.024]";
+  ASSERT_NE(shallow.find(end), std::string::npos);
+  shallow.replace(shallow.find(end), end.size(), "[0.075, -0.025, -0.002]");
+  const std::string e1 = phantomLoadError(shallow, "shallow.yaml");
+  EXPECT_NE(e1.find("vessels[1].centerline[1]"), std::string::npos) << e1;
+  EXPECT_NE(e1.find("top surface"), std::string::npos) << e1;
+  // 3 mm deep clears it (2.7 mm of radius and wall)
+  shallow.replace(shallow.find("[0.075, -0.025, -0.002]"), end.size(), "[0.075, -0.025, -0.003]");
+  EXPECT_EQ(phantomLoadError(shallow, "ok.yaml"), "");
+  std::string twice = text;
+  const std::string branch = "- name: branch\n";
+  ASSERT_NE(twice.find(branch), std::string::npos);
+  twice.replace(twice.find(branch), branch.size(), "- name: large\n");
+  const std::string e2 = phantomLoadError(twice, "twice.yaml");
+  std::printf("%s\n%s\n", e1.c_str(), e2.c_str());
+  EXPECT_NE(e2.find("vessels[1].name"), std::string::npos) << e2;
+  EXPECT_NE(e2.find("'large' names two vessels"), std::string::npos) << e2;
+}
+
 TEST(PhantomFile, AReversedSweepLandmarkIsALoadError) {
   std::string text = referencePhantomText();
   const std::string fwd = "sweep_min_x_m: [-0.060, 0.060]";

@@ -57,7 +57,8 @@ FAKE_RUN_LOG="$T/log2" "$V" tune "$T/sweep.yaml" --out "$T/tu" "${A[@]}" 2> "$T/
 [ -e "$T/tu/results/$tid.json.corrupt" ] && grep -q "$tid.json" "$T/err" || fail "tune: bad result not moved aside"
 
 # #2 overlapping schedulers in one folder: refused (exit 2, folder and PID); other shards run
-FAKE_RUN_SLEEP=0.5 "$V" study "$S" --out "$T/c" --shard 1/2 --jobs 1 "${A[@]}" & PIDS+=($!)
+# 2 s per case: the checks below must run while shard 1/2 still holds its lock, also on a loaded machine
+FAKE_RUN_SLEEP=2 "$V" study "$S" --out "$T/c" --shard 1/2 --jobs 1 "${A[@]}" & PIDS+=($!)
 for _ in $(seq 1 100); do [ -s "$T/c/.lock-shard-1-of-2" ] && break; sleep 0.05; done
 expect 2 "$T/c: process ${PIDS[0]} is running shard 1/2 in this folder, whose cases overlap shard 1/1" \
   "$V" study "$S" --out "$T/c" "${A[@]}"
