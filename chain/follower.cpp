@@ -1,6 +1,7 @@
 #include "chain/follower.hpp"
 
 #include <filesystem>
+#include <limits>
 #include <memory>
 #include <sstream>
 
@@ -89,22 +90,15 @@ Follower::Follower(const Scenario& s, const Models& m, const RigOptions& opt) : 
   rc.force_reflex_n = forceReflexThreshold(s.safety.force_limit_n);
   robot_ = std::make_unique<sim::Robot>(*world_, rc);
   const SurfaceGuard g = surfaceGuard(*m.phantom, wc.wTs);
-  auto guarded = [&g](ctrl::SafetyConfig& sc) {
-    sc.surface_plane = true;
-    sc.surface_point = g.point_s;
-    sc.surface_normal = g.normal_s;
-    sc.surface_half_extent = g.half_extent;
-    sc.surface_stiffness_n_per_m = g.stiffness_n_per_m;
-  };
+  // the same motion guards and force cap for both controllers; the normal spring sets the depth
   if (s.controller == "cartesian_impedance") {
     cart_cfg_ = s.cartesianConfig();
-    guarded(cart_cfg_->safety);  // the same motion guards and force cap as Algorithm 1
     cart_cfg_->surface_normal = (wc.wTs.inverse().linear() * m.phantom->wTp.linear()).col(2);
     for (int i = 0; i < 7; ++i) cart_cfg_->q_rest[i] = wc.initial_q[i];
   } else {
     alg1_cfg_ = s.algorithm1Config();
-    guarded(alg1_cfg_->safety);
   }
+  guardSurface(g, normalStiffness(), cart_cfg_ ? cart_cfg_->safety : alg1_cfg_->safety);
   makeController();
 }
 
@@ -141,6 +135,17 @@ void accumulateContact(const sim::ContactState& c, FollowerFigures& f) {
 
 double forceReflexThreshold(double force_limit_n) {
   return force_limit_n + 0.5 * std::max(0.1 * force_limit_n, 1.0);
+}
+
+void guardSurface(const SurfaceGuard& g, double k_normal_n_per_m, ctrl::SafetyConfig& sc) {
+  sc.surface_plane = true;
+  sc.surface_point = g.point_s;
+  sc.surface_normal = g.normal_s;
+  sc.surface_half_extent = g.half_extent;
+  sc.surface_stiffness_n_per_m = g.stiffness_n_per_m;
+  // goals down to where the spring reaches the force limit ask for no more than the limit
+  sc.max_penetration_m = std::max(
+      sc.max_penetration_m, ctrl::pressDepthAtLimit(sc.force_limit_n, k_normal_n_per_m, g.stiffness_n_per_m));
 }
 
 SurfaceGuard surfaceGuard(const sim::PhantomSpec& ph, const Eigen::Isometry3d& wTs) {
@@ -193,6 +198,10 @@ void Follower::logBranchSwitch() {
 
 const ctrl::SafetyConfig& Follower::safetyConfig() const {
   return alg1_cfg_ ? alg1_cfg_->safety : cart_cfg_->safety;
+}
+
+double Follower::normalStiffness() const {
+  return cart_cfg_ ? cart_cfg_->k_trans_normal : std::numeric_limits<double>::infinity();
 }
 
 bool Follower::recoverFrom(const std::string& why) {

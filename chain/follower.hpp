@@ -63,6 +63,14 @@ class Follower {
   /// The controller's counters, those of controllers replaced by recoveries included.
   ctrl::SafetyCounters counters() const;
   const ctrl::SafetyConfig& safetyConfig() const;
+  /// The controller's stiffness along the surface normal (N/m): the Cartesian impedance's
+  /// k_trans_normal; +inf for Algorithm 1 (stiff: its drift compensation holds the goal).
+  double normalStiffness() const;
+  /// How far a probe-face goal sTu (base frame) may still move inward along the surface normal
+  /// before the controller's motion guard rejects it (m; ctrl::guardRoom).
+  double guardRoom(const Eigen::Isometry3d& sTu) const {
+    return ctrl::guardRoom(safetyConfig(), sTu.translation());
+  }
   const std::string& reflex() const { return reflex_; }
   /// The last reflex the rig recovered from ("" if none).
   const std::string& lastRecoveredReflex() const { return last_reflex_; }
@@ -117,15 +125,34 @@ struct SurfaceGuard {
 };
 SurfaceGuard surfaceGuard(const sim::PhantomSpec& ph, const Eigen::Isometry3d& wTs);
 
+/// Configures the controller's motion guard on the surface g for a controller of normal
+/// stiffness k_normal_n_per_m (N/m; +inf: stiff). The allowed goal penetration is the larger of
+/// sc.max_penetration_m (the floor) and the depth at which that controller presses
+/// sc.force_limit_n on the surface (ctrl::pressDepthAtLimit): deeper goals ask for more than
+/// the limit and are rejected.
+void guardSurface(const SurfaceGuard& g, double k_normal_n_per_m, ctrl::SafetyConfig& sc);
+
 /// The force-pressing admittance of scripted follower motion: moves the goal along -z_p until
-/// the measured normal force equals the target.
+/// the measured normal force equals the target, at most max_depth below the scripted path (< 0:
+/// no cap of its own, Scenario::max_press_depth_m) and never into the region the motion guard
+/// rejects: `room` is how far the path's goal may move inward before the guard rejects it
+/// (Follower::guardRoom of the path's probe-face goal), so the loop never asks for more than the
+/// force limit. Its time constant is 1 / (gain k), k the series stiffness of the controller
+/// along the normal and the surface (Algorithm 1: the surface's; docs/safety.md).
 struct ForceLoop {
+  static constexpr double kMaxLift = 0.01;      ///< at most this far above the path (m)
+  static constexpr double kRelax = 0.02;        ///< back to the path without a target (m/s)
+  static constexpr double kGuardMargin = 1e-5;  ///< stays this far inside the guard (m, rounding)
   double gain, max_depth, offset = 0.0;
-  double update(double target_n, double measured_n, double dt) {
-    if (target_n > 0.0)
-      offset = std::clamp(offset + dt * gain * (target_n - measured_n), -0.01, max_depth);
-    else
-      offset -= std::clamp(offset, -0.02 * dt, 0.02 * dt);
+  double update(double target_n, double measured_n, double dt, double room) {
+    double deepest = room - kGuardMargin;
+    if (max_depth >= 0) deepest = std::min(deepest, max_depth);
+    if (target_n > 0.0) {
+      offset += dt * gain * (target_n - measured_n);
+      offset = std::clamp(offset, -kMaxLift, std::max(deepest, -kMaxLift));
+    } else {  // relaxing back to the path (never lifted above it for the guard's sake)
+      offset = std::min(offset - std::clamp(offset, -kRelax * dt, kRelax * dt), std::max(deepest, 0.0));
+    }
     return offset;
   }
 };

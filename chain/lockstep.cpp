@@ -91,7 +91,8 @@ class ScriptedRun {
     // scripted goal, with the force loop moving it along the normal
     sim::World& w = f_.world();
     Eigen::Isometry3d pTu = scriptedProbePose(s_.waypoints, toSeconds(t), &force_target_);
-    pTu.translation().z() -= force_loop_.update(force_target_, w.contact().normal_force_n, 1.0 / s_.rates.goal_hz);
+    const double room = f_.guardRoom(f_.sTw() * w.phantomPose() * pTu);
+    pTu.translation().z() -= force_loop_.update(force_target_, w.contact().normal_force_n, 1.0 / s_.rates.goal_hz, room);
     const Eigen::Isometry3d wTu_goal = w.phantomPose() * pTu;
     goal_w_ = wTu_goal.translation();
     f_.submitGoal(t, f_.sTw() * wTu_goal * f_.kinematics().fTu().inverse());

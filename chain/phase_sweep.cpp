@@ -137,7 +137,8 @@ class SweepRun {
     sim::World& w = rig_.world();
     if (goal_timer_.due(now)) {
       Iso pTu = scriptedProbePose(path_, toSeconds(now), &force_target_);
-      pTu.translation().z() -= force_loop_.update(force_target_, w.contact().normal_force_n, 1.0 / s_.rates.goal_hz);
+      const double room = rig_.guardRoom(rig_.sTw() * w.phantomPose() * pTu);
+      pTu.translation().z() -= force_loop_.update(force_target_, w.contact().normal_force_n, 1.0 / s_.rates.goal_hz, room);
       rig_.submitGoal(now, rig_.sTw() * w.phantomPose() * pTu * rig_.kinematics().fTu().inverse());
     }
     if (!rig_.step()) throw std::runtime_error("sweep stopped by a reflex: " + rig_.reflex());

@@ -363,7 +363,9 @@ Scenario read(const Config& c, const std::string& source) {
   const Config g = c.child("goal");
   g.getEnum("type", "probe_waypoints", {"probe_waypoints"});
   s.force_gain_m_per_ns = g.getDouble("force_gain_m_per_ns", s.force_gain_m_per_ns, 0.0, 0.01);
-  s.max_press_depth_m = g.getDouble("max_press_depth_m", s.max_press_depth_m, 0.0, 0.2);
+  s.max_press_depth_m = g.getDouble("max_press_depth_m", s.max_press_depth_m, -1.0, 0.2);
+  if (s.max_press_depth_m < 0 && s.max_press_depth_m != -1.0)
+    g.fail("max_press_depth_m", "must be -1 (no cap but the motion guard's) or in [0, 0.2]");
   const bool need_waypoints = !c.has("teleop");
   s.waypoints = readWaypoints(g.child("waypoints", need_waypoints), true);
   if (s.waypoints.empty() && need_waypoints) g.fail("waypoints", "needs at least one waypoint");

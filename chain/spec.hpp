@@ -181,7 +181,9 @@ struct Scenario {
   ctrl::SafetyConfig safety;               ///< applied to whichever controller runs
   std::vector<Waypoint> waypoints;
   double force_gain_m_per_ns = 2e-3;  ///< admittance of the force-pressing loop (m/s per N)
-  double max_press_depth_m = 0.03;    ///< the force loop moves the goal at most this far below the path
+  /// The force loop moves the goal at most this far below the path (m); -1: no cap of its own.
+  /// Either way never deeper than the motion guard allows (chain::ForceLoop).
+  double max_press_depth_m = -1.0;
   TeleopSpec teleop;
   OutputSpec output;
   /// The B-mode model of every ultrasound image of the run (sweep, live, lockstep frames, the

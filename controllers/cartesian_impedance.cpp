@@ -16,6 +16,15 @@ Eigen::Matrix3d alongNormal(const Eigen::Vector3d& n, double a, double b) {
   const Eigen::Matrix3d P = n * n.transpose();
   return a * (Eigen::Matrix3d::Identity() - P) + b * P;
 }
+
+/// Scales the translation error e_p (direction kept) into the ellipsoid of semi-axes max_m in
+/// the plane normal to n and max_n_m >= max_m along n (max_n_m = max_m: the ball of radius max_m).
+void saturateTranslation(Eigen::Vector3d& e_p, const Eigen::Vector3d& n, double max_m, double max_n_m) {
+  const double e_n = n.dot(e_p);
+  const double r = max_n_m > 0 ? max_m / max_n_m : 1.0;  // max_n_m = +inf: r = 0, n unbounded
+  const double w = std::sqrt((e_p - e_n * n).squaredNorm() + r * r * e_n * e_n);
+  if (w > max_m) e_p *= max_m / w;
+}
 }  // namespace
 
 CartesianImpedanceController::CartesianImpedanceController(Kinematics kin,
@@ -150,10 +159,14 @@ Torques CartesianImpedanceController::update(const RobotState& s, double period_
 
   // ---- task-space impedance ----
   Vec6 e = poseError(target, sTf);
-  const double ep = e.head<3>().norm(), er = e.tail<3>().norm();
-  if (ep > cfg_.max_error_m) e.head<3>() *= cfg_.max_error_m / ep;
-  if (er > cfg_.max_error_rad) e.tail<3>() *= cfg_.max_error_rad / er;
   const Eigen::Vector3d& n = cfg_.surface_normal;
+  // along n up to the stretch at which the spring presses the force limit
+  const double max_n = std::max(cfg_.max_error_m, pressDepthAtLimit(sc.force_limit_n, cfg_.k_trans_normal, 0.0));
+  Eigen::Vector3d e_p = e.head<3>();
+  saturateTranslation(e_p, n, cfg_.max_error_m, max_n);
+  e.head<3>() = e_p;
+  const double er = e.tail<3>().norm();
+  if (er > cfg_.max_error_rad) e.tail<3>() *= cfg_.max_error_rad / er;
   const double ks = tel_.holding ? sc.hold_stiffness_scale : 1.0;
   const double z2 = 2 * cfg_.damping_ratio;
   const Eigen::Matrix3d Kt = alongNormal(n, ks * cfg_.k_trans, ks * cfg_.k_trans_normal);

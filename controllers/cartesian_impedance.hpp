@@ -31,7 +31,10 @@ struct CartesianImpedanceConfig {
   Vec7 q_rest = (Vec7() << 0, 0, 0, -1.5708, 0, 1.5708, -0.7854).finished();  ///< rad
   double k_null = 10.0;  ///< Nm/rad
   double d_null = 6.3;   ///< Nm s/rad (2 sqrt(k_null))
-  /// Task-space error saturation (m, rad): bounds the spring force after big goal jumps.
+  /// Task-space error saturation (m, rad): bounds the spring force after big goal jumps. Along
+  /// the surface normal the translation error may reach max(max_error_m, safety.force_limit_n /
+  /// k_trans_normal) (an ellipsoid; the direction is kept): the normal spring can press up to the
+  /// force limit, as deep as the motion guard lets a goal go (docs/safety.md), and no further.
   double max_error_m = 0.05;
   double max_error_rad = 0.5;
   /// First-order filter of the goal pose (time constant, s); 0 = none.

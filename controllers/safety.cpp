@@ -2,6 +2,7 @@
 
 #include <Eigen/Cholesky>
 #include <cmath>
+#include <limits>
 #include <sstream>
 #include <utility>
 
@@ -181,6 +182,25 @@ Vec7 Safety::limitTorque(const Vec7& tau_in, double dt, SafetyCounters& c) {
   return tau;
 }
 
+double pressDepthAtLimit(double force_n, double k_controller_n_per_m, double k_surface_n_per_m) {
+  if (!(k_controller_n_per_m > 0)) return std::numeric_limits<double>::infinity();
+  const double stretch = force_n / k_controller_n_per_m;  // 0 for an infinitely stiff controller
+  const double compression = k_surface_n_per_m > 0 ? force_n / k_surface_n_per_m : 0.0;
+  return stretch + compression;
+}
+
+double allowedPenetration(const SafetyConfig& c, const Eigen::Vector3d& p_u) {
+  const Eigen::Vector3d d = p_u - c.surface_point;
+  const bool over = (d.head<2>().cwiseAbs() - c.surface_half_extent).maxCoeff() <= 0;
+  return over ? c.max_penetration_m : 0.0;
+}
+
+double guardRoom(const SafetyConfig& c, const Eigen::Vector3d& p_u) {
+  if (!c.surface_plane) return std::numeric_limits<double>::infinity();
+  const double h = c.surface_normal.normalized().dot(p_u - c.surface_point);
+  return h + allowedPenetration(c, p_u);
+}
+
 bool Safety::guardGoal(const Eigen::Isometry3d& g, const Eigen::Isometry3d& fTu,
                        std::string* why) const {
   const Eigen::Vector3d pf = g.translation(), pu = (g * fTu).translation();
@@ -188,14 +208,11 @@ bool Safety::guardGoal(const Eigen::Isometry3d& g, const Eigen::Isometry3d& fTu,
   auto inKeepout = [&](const Eigen::Vector3d& p) {
     return p.head<2>().norm() < cfg_.base_keepout_radius_m && p.z() < cfg_.base_keepout_top_m;
   };
-  if (cfg_.surface_plane) {
-    const Eigen::Vector3d d = pu - cfg_.surface_point;
-    const double h = cfg_.surface_normal.normalized().dot(d);
-    const bool over = (d.head<2>().cwiseAbs() - cfg_.surface_half_extent).maxCoeff() <= 0;
-    const double allowed = over ? cfg_.max_penetration_m : 0.0;
-    if (h < -allowed)
-      os << "probe face " << -h << " m below the surface (max " << allowed << " m"
-         << (over ? "" : " beside the footprint") << ")";
+  if (cfg_.surface_plane && guardRoom(cfg_, pu) < 0) {
+    const double h = cfg_.surface_normal.normalized().dot(pu - cfg_.surface_point);
+    const double allowed = allowedPenetration(cfg_, pu);
+    os << "probe face " << -h << " m below the surface (max " << allowed << " m"
+       << (allowed > 0 || cfg_.max_penetration_m <= 0 ? "" : " beside the footprint") << ")";
   }
   if (os.tellp() == 0 && pu.z() < cfg_.floor_z_m)
     os << "probe face at z=" << pu.z() << " m below the floor (" << cfg_.floor_z_m << " m)";

@@ -80,7 +80,10 @@ struct SafetyConfig {
   /// The surface the probe presses on (phantom top), a plane through surface_point with
   /// outward normal surface_normal; disabled unless surface_plane. Goals whose probe face is
   /// more than max_penetration_m below it are rejected; within approach_zone_m above it the
-  /// inward speed is limited as in contact.
+  /// inward speed is limited as in contact. chain::Follower raises max_penetration_m (here: the
+  /// floor) to the depth at which the controller's spring presses force_limit_n on the surface,
+  /// its stretch plus the surface's compression (pressDepthAtLimit): a compliant controller may
+  /// press up to the limit, not beyond.
   bool surface_plane = false;
   Eigen::Vector3d surface_point = Eigen::Vector3d::Zero();
   Eigen::Vector3d surface_normal = Eigen::Vector3d::UnitZ();
@@ -173,9 +176,32 @@ struct SafetyCounters {
   uint64_t goals_dropped_recovering = 0;  ///< goals ignored while recovering from a reflex
   uint64_t rejected_ik_branch = 0;    ///< IK solution switched arm branches (robot held)
   std::string summary() const;
+  /// Goals the controller did not use: invalid, stale, jump, motion guard, IK failure, IK
+  /// branch switch. Not counted: goals that arrived before the first control cycle
+  /// (rejected_no_state, the chain's own start-up) and goals dropped while recovering from a reflex.
+  uint64_t goalsRejected() const {
+    return rejected_invalid + (rejected_stale - rejected_no_state) + rejected_jump + rejected_guard + rejected_ik +
+           rejected_ik_branch;
+  }
   /// Adds every counter of `o` (the counters of a controller that was replaced).
   SafetyCounters& operator+=(const SafetyCounters& o);
 };
+
+/// The goal depth below the surface plane (m) at which a controller of normal stiffness
+/// k_controller_n_per_m (N/m; +inf: stiff, it holds its goal exactly) presses force_n on a
+/// surface of stiffness k_surface_n_per_m (N/m; <= 0: unknown, no compression counted): the
+/// spring's stretch force_n / k_controller plus the surface's compression force_n / k_surface.
+/// k_controller <= 0 never reaches force_n: +inf.
+double pressDepthAtLimit(double force_n, double k_controller_n_per_m, double k_surface_n_per_m);
+
+/// The penetration below the surface plane the motion guard allows for a probe face at p_u
+/// (base frame): max_penetration_m over the footprint (surface_half_extent), 0 beside it.
+double allowedPenetration(const SafetyConfig& c, const Eigen::Vector3d& p_u);
+
+/// How far a probe-face goal at p_u (base frame) may still move inward along the surface normal
+/// before the surface guard rejects it (m): its height above the plane plus
+/// allowedPenetration (< 0: rejected already; +inf without a surface plane).
+double guardRoom(const SafetyConfig& c, const Eigen::Vector3d& p_u);
 
 /// True if pose a is farther than max_m (m) or max_rad (rad) from b (a bound <= 0 is off); the
 /// distances go to dp, dr when given.

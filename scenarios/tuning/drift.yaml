@@ -8,7 +8,8 @@ variants:
       controller:
         type: cartesian_impedance
         friction_compensation_scale: 0.8     # the controller under-estimates friction by 20 %
-        # normal stiffness: 15 N within the 2 cm goal penetration the motion guards allow
+        # normal stiffness: 15 N at 1.5 cm of goal depth (the default 300 N/m needs 5 cm; the guard
+        # allows force_limit_n / k_trans_normal + the gel's compression, docs/safety.md)
         cartesian: {k_trans: 1000, k_trans_normal: 1000, k_rot: 50, k_rot_normal: 30}
       goal: {max_press_depth_m: 0.05}
   - name: alg1_Ke10

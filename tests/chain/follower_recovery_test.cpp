@@ -22,8 +22,9 @@ using namespace vhmmt;
 namespace {
 double forceBound(double limit_n) { return limit_n + std::max(0.1 * limit_n, 1.0); }
 
-chain::Scenario pressScenario(const std::string& safety) {
-  return chain::parseScenario("safety: {force_limit_n: 10" + safety + "}\n"
+chain::Scenario pressScenario(const std::string& safety, const std::string& controller = "algorithm1") {
+  return chain::parseScenario("controller: {type: " + controller + "}\n"
+                              "safety: {force_limit_n: 10" + safety + "}\n"
                               "goal:\n"
                               "  waypoints:\n"
                               "    - {t: 0, xyz: [0, 0, 0.01]}\n",
@@ -66,7 +67,8 @@ PressRun press(const chain::Scenario& s, double t_s, const std::vector<double>& 
     if (k % 10 == 0) {
       Eigen::Isometry3d pTu = Eigen::Isometry3d::Identity();
       pTu.linear() = chain::probeOrientation(Eigen::Vector3d::Zero());
-      pTu.translation().z() = 0.01 - loop.update(6.0, f.world().contact().normal_force_n, 0.01);
+      pTu.translation().z() = 0.01;
+      pTu.translation().z() -= loop.update(6.0, f.world().contact().normal_force_n, 0.01, f.guardRoom(sTp * pTu));
       f.submitGoal(f.now(), sTp * pTu * f.kinematics().fTu().inverse(), k);
     }
     if (!f.step()) {
@@ -104,6 +106,24 @@ TEST(FollowerRecovery, AReflexIsRecoveredAndThePressGoesOnWithinTheLimit) {
   EXPECT_GT(r.tags_after_bump, 50);  // ... and the robot took goals again afterwards
   EXPECT_LE(r.max_force_rearmed_n, forceBound(s.safety.force_limit_n));
   EXPECT_GT(r.max_force_rearmed_n, 3.0);  // pressing again
+}
+
+// The same with the Cartesian impedance controller (its guard depth at 10 N is 3.5 cm, the force
+// loop may press that deep): the bump trips the reflex, the rig recovers, and the press goes on
+// within the bound.
+TEST(FollowerRecovery, ACartesianReflexIsRecoveredAndThePressGoesOnWithinTheLimit) {
+  const chain::Scenario s = pressScenario("", "cartesian_impedance");
+  ASSERT_EQ(s.controller, "cartesian_impedance");
+  const PressRun r = press(s, 6.0, {2.5});
+  std::printf("cartesian bump: |F| %.1f N after it, max %.1f N, %.1f N once re-armed; %s\n", r.first_bump_force_n,
+              r.max_force_n, r.max_force_rearmed_n, r.counters.summary().c_str());
+  EXPECT_FALSE(r.stopped) << "stopped at " << r.stop_t_s << " s: " << r.reflex;
+  EXPECT_EQ(r.counters.reflex_recoveries, 1u);
+  EXPECT_GT(r.counters.goals_dropped_recovering, 0u);
+  EXPECT_GT(r.tags_after_bump, 50);
+  EXPECT_LE(r.max_force_rearmed_n, forceBound(s.safety.force_limit_n));
+  EXPECT_GT(r.max_force_rearmed_n, 3.0);
+  EXPECT_EQ(r.counters.rejected_guard, 0u);
 }
 
 // Each recovered reflex is recorded (time, the robot's message, the force it stopped at, the

@@ -3,6 +3,8 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <limits>
+#include <string>
 
 using namespace vhmmt::ctrl;
 
@@ -99,4 +101,38 @@ TEST(Safety, ForceBackoffMovesAlongTheForceAndRelaxes) {
   EXPECT_LE(off.norm(), s.config().backoff_max_m + 1e-12);
   for (int k = 0; k < 5000; ++k) off = s.updateBackoff(Eigen::Vector3d::Zero(), 0.001, c);
   EXPECT_LT(off.norm(), 1e-3);
+}
+
+// The depth below the surface at which a controller presses the force limit: its spring's
+// stretch F / k_c plus the surface's compression F / k_s (two springs in series).
+TEST(Safety, PressDepthAtLimitIsTheSpringStretchPlusTheSurfaceCompression) {
+  const double inf = std::numeric_limits<double>::infinity();
+  EXPECT_DOUBLE_EQ(pressDepthAtLimit(30.0, 300.0, 6000.0), 0.1 + 0.005);  // Cartesian default, gel
+  EXPECT_DOUBLE_EQ(pressDepthAtLimit(30.0, inf, 6000.0), 0.005);          // stiff: the gel only
+  EXPECT_DOUBLE_EQ(pressDepthAtLimit(30.0, 300.0, 0.0), 0.1);             // surface unknown
+  EXPECT_TRUE(std::isinf(pressDepthAtLimit(30.0, 0.0, 6000.0)));          // no spring: never
+}
+
+// guardRoom is the surface guard's own boundary: a goal just inside it is accepted, one just
+// past it rejected; beside the footprint no penetration is allowed.
+TEST(Safety, TheGuardRoomIsWhereTheSurfaceGuardRejects) {
+  SafetyConfig c;
+  c.surface_plane = true;
+  c.surface_point = Eigen::Vector3d(0.5, 0.0, 0.06);
+  c.surface_half_extent = Eigen::Vector2d(0.07, 0.045);
+  c.max_penetration_m = 0.035;
+  const Safety s(c);
+  const Eigen::Isometry3d fTu = Eigen::Isometry3d::Identity();  // the flange is the probe face
+  EXPECT_DOUBLE_EQ(allowedPenetration(c, Eigen::Vector3d(0.5, 0.0, 0.0)), 0.035);
+  EXPECT_DOUBLE_EQ(allowedPenetration(c, Eigen::Vector3d(0.6, 0.0, 0.0)), 0.0);  // beside it
+  EXPECT_NEAR(guardRoom(c, Eigen::Vector3d(0.5, 0.0, 0.07)), 0.045, 1e-12);
+  for (const Eigen::Vector2d& xy : {Eigen::Vector2d(0.5, 0.0), Eigen::Vector2d(0.6, 0.0)}) {
+    const double room = guardRoom(c, Eigen::Vector3d(xy.x(), xy.y(), 0.06));
+    std::string why;
+    EXPECT_TRUE(s.guardGoal(at(xy.x(), xy.y(), 0.06 - room + 1e-6), fTu, &why)) << why;
+    EXPECT_FALSE(s.guardGoal(at(xy.x(), xy.y(), 0.06 - room - 1e-6), fTu, &why));
+    EXPECT_NE(why.find("below the surface"), std::string::npos) << why;
+  }
+  c.surface_plane = false;
+  EXPECT_TRUE(std::isinf(guardRoom(c, Eigen::Vector3d(0.5, 0.0, 0.0))));
 }
