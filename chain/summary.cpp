@@ -21,7 +21,7 @@ nlohmann::json safetyJson(const ctrl::SafetyCounters& sc) {
           {"reapproaches", sc.reapproaches}, {"tracking_reapproaches", sc.tracking_reapproaches},
           {"reflex_recoveries", sc.reflex_recoveries},
           {"goals_dropped_recovering", sc.goals_dropped_recovering},
-          {"rejected_ik_branch", sc.rejected_ik_branch}};
+          {"rejected_ik_branch", sc.rejected_ik_branch}, {"goals_rejected", sc.goalsRejected()}};
 }
 
 // a figure, or null where it was not measured (NaN)

@@ -35,6 +35,22 @@ void limitThreads(int threads) {
   ::setenv("LP_NUM_THREADS", lp.c_str(), 0);  // 0: llvmpipe rasterises on the calling thread
 }
 
+/// A run whose goals the follower rejected did not do what it was asked: say so (the exit code
+/// stays 0; summary.json: safety.goals_rejected and its reasons, safety.link_goal_rejections).
+void warnRejections(const vhmmt::chain::RunSummary& r) {
+  const vhmmt::ctrl::SafetyCounters& c = r.follower.safety;
+  uint64_t link = 0;
+  for (const auto& kv : r.follower.goal_rejections) link += kv.second;
+  if (c.goalsRejected() == 0 && link == 0) return;
+  std::cerr << "WARNING: the follower rejected " << c.goalsRejected() << " of " << c.goals_received
+            << " goals (motion guard " << c.rejected_guard << ", stale " << c.rejected_stale - c.rejected_no_state << ", jump "
+            << c.rejected_jump << ", invalid " << c.rejected_invalid << ", IK " << c.rejected_ik << ", IK branch "
+            << c.rejected_ik_branch << ")";
+  if (r.teleop) std::cerr << " and the link validator " << link;
+  std::cerr << ": the robot held its last accepted goal instead of following "
+            << (r.teleop ? "the expert" : "the script") << " (summary.json: safety)\n";
+}
+
 void report(const vhmmt::chain::RunSummary& r) {
   std::cerr << "done: " << r.sim_duration_s << " s simulated in " << r.wall_time_s << " s (" << r.realtime_factor
             << "x real time), max force " << r.follower.max_contact_force_n << " N";
@@ -91,6 +107,7 @@ std::function<int()> setupRun(CLI::App& app) {
       r = vhmmt::chain::runLockstep(s, o->out, ctl);
     }
     if (!o->quiet) report(r);
+    warnRejections(r);  // also with --quiet: not progress
     if (r.interrupted) return 130;
     if (!r.follower.reflex.empty()) {
       std::cerr << "vhmmt run: the robot stopped: " << r.follower.reflex << "\n";

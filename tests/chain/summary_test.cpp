@@ -63,3 +63,22 @@ TEST(Summary, FiguresOfNothingMeasuredAreNull) {
   EXPECT_DOUBLE_EQ(some["preview_coverage_mean"].get<double>(), 0.8);
   EXPECT_TRUE(some["preview_ncc_raw_mean"].is_null());
 }
+
+// A run whose goals the controller rejected says how many (safety.goals_rejected, the sum of the
+// rejection counters), not counting goals that arrived before the first control cycle.
+TEST(Summary, TheControllersRejectedGoalsAreSummed) {
+  chain::RunSummary s;
+  ctrl::SafetyCounters& c = s.follower.safety;
+  c.rejected_guard = 461;
+  c.rejected_stale = 3;
+  c.rejected_no_state = 2;  // included in rejected_stale: start-up, not a rejection
+  c.rejected_jump = 1;
+  c.rejected_ik = 4;
+  c.rejected_ik_branch = 5;
+  c.rejected_invalid = 6;
+  c.goals_dropped_recovering = 7;  // dropped while recovering: not a rejection either
+  const nlohmann::json j = chain::toJson(s);
+  EXPECT_EQ(j["safety"]["goals_rejected"].get<uint64_t>(), 461u + 1 + 1 + 4 + 5 + 6);
+  EXPECT_EQ(j["safety"]["rejected_guard"].get<uint64_t>(), 461u);
+  EXPECT_EQ(chain::toJson(chain::RunSummary{})["safety"]["goals_rejected"].get<uint64_t>(), 0u);
+}
