@@ -1,6 +1,7 @@
 # Safety stress: the script asks for 40 N (above the 20 N force limit) and lets the force loop
-# push up to 5 cm below the surface; the force limit must back the goal off (force-limit
-# cycles > 0, peak force bounded), and the robot must not stop.
+# push up to 5 cm below the path; the motion guard's depth (2 cm for Algorithm 1, docs/safety.md)
+# stops it first, so no goal is rejected; the torque-level cap holds the force near 0.8 x the
+# limit, the peak stays within it, and the robot must not stop.
 name: safety_stress
 duration_s: 6.0
 seed: 1
