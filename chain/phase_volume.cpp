@@ -73,6 +73,7 @@ std::string encode(const SweepResult& sw, const SweepVolumeResult& r) {
   for (double q : sw.q_end) b.put(q);
   b.put(sw.frame_count);
   for (int k = 0; k < 3; ++k) b.put(r.scan_centre_s[k]);
+  for (int k = 0; k < 3; ++k) b.put(r.scan_normal_s[k]);
   putGrid(b, v.grid());
   putConfig(b, v.config());
   b.put(v.frameId());
@@ -94,6 +95,7 @@ SweepVolumeResult decode(std::string_view bytes, SweepResult* sw) {
   s.cached = true;
   SweepVolumeResult r;
   for (int k = 0; k < 3; ++k) r.scan_centre_s[k] = b.get<double>();
+  for (int k = 0; k < 3; ++k) r.scan_normal_s[k] = b.get<double>();
   expert::SweepVolumeState st;
   st.grid = getGrid(b);
   st.config = getConfig(b);
@@ -132,6 +134,12 @@ Eigen::Vector3d scanCentre(const std::vector<expert::PosedImage>& frames) {
   Eigen::Vector3d c = Eigen::Vector3d::Zero();
   for (const auto& f : frames) c += f.sTu.translation() / static_cast<double>(frames.size());
   return c;
+}
+
+Eigen::Vector3d scanNormal(const std::vector<expert::PosedImage>& frames) {
+  Eigen::Vector3d beam = Eigen::Vector3d::Zero();
+  for (const auto& f : frames) beam += f.sTu.linear().col(2);
+  return beam.norm() > 1e-9 ? Eigen::Vector3d(-beam.normalized()) : Eigen::Vector3d::UnitZ();
 }
 
 std::string sweepVolumeKey(const Scenario& s, const CalibrationResult& calib, const Eigen::Isometry3d& expert_sTr) {
@@ -173,6 +181,7 @@ SweepVolumeResult compoundSweepVolume(const Scenario& s, const SweepResult& sw, 
   r.volume = std::make_shared<expert::SweepVolume>(
       expert::SweepVolume::fromSweep(frames, spec.volume_spacing_m, spec.volume_margin_m, cfg, spec.volume_spacing_z_m));
   r.scan_centre_s = scanCentre(sw.frames);
+  r.scan_normal_s = scanNormal(sw.frames);
   if (cache.enabled()) cache.put(key, encode(sw, r));
   return r;
 }

@@ -4,7 +4,8 @@
 // recorded its sweep once:
 //   calibrationPhase   ArUco hand-eye calibration sTr from rendered views of the robot
 //   sweepPhase         the follower's autonomous sweep; frames cross the link as SWEEP_FRAME
-//   patientModelPhase  averaged depth frames -> compounded point cloud in s (through sTr)
+//   patientModelPhase  averaged depth frames -> compounded point cloud in s (through sTr), the arm
+//                      out of the camera's view of the scan area
 #pragma once
 
 #include <array>
@@ -100,8 +101,10 @@ std::vector<vhmmt_msgs::sweep_frame_t> sweepFrameMessages(const std::vector<expe
 
 struct SweepVolumeResult {
   std::shared_ptr<expert::SweepVolume> volume;  ///< the compounded sweep (expert side, s)
-  /// The scan area's surface: the mean probe-face position over the sweep (s, m).
+  /// The scan area's surface: the mean probe-face position over the sweep (s, m) ...
   Eigen::Vector3d scan_centre_s = Eigen::Vector3d::Zero();
+  /// ... and its outward normal, against the mean beam direction of the sweep (s, unit).
+  Eigen::Vector3d scan_normal_s = Eigen::Vector3d::UnitZ();
   bool cached = false;
 };
 /// Key of the compounded volume: the sweep's key plus the volume's settings and the station's
@@ -114,6 +117,12 @@ std::string sweepVolumeKey(const Scenario& s, const CalibrationResult& calib, co
 SweepVolumeResult cachedSweepVolume(const std::string& key, const PhaseCache& cache, SweepResult* sweep);
 /// The scan area's surface point the patient model is cropped around: the mean probe-face position.
 Eigen::Vector3d scanCentre(const std::vector<expert::PosedImage>& frames);
+/// The scan area's outward surface normal: minus the frames' mean beam direction u z, normalised
+/// (the probe is held on the surface along its normal; s z for no frames).
+Eigen::Vector3d scanNormal(const std::vector<expert::PosedImage>& frames);
+/// The scan area's frame sTa: origin `centre_s`, z the unit `normal_s`, x s x turned into the
+/// plane normal to it (s y if the normal lies along s x). A level surface: the axes of s.
+Eigen::Isometry3d scanAreaFrame(const Eigen::Vector3d& centre_s, const Eigen::Vector3d& normal_s);
 /// Compounds the sweep's frames (SweepSpec's grid and slice; with the compression model on, each
 /// frame by its indentation below `surface`, which must then be given) and stores the volume.
 /// @throws std::runtime_error if the compression model is on and `surface` is null.
@@ -127,10 +136,14 @@ struct PatientModelResult {
 /// What the patient model depends on besides the sweep (which sets the crop centre and the
 /// robot's pose): its spec, the camera resolution and the station's sTr. Part of its cache key.
 std::string patientModelInputs(const Scenario& s, const Eigen::Isometry3d& sTr);
-/// Renders the depth camera in `rig`'s world (robot at its start pose) and compounds the cloud
-/// through the station's sTr, cropped around `scan_centre_s`.
+/// Renders the depth camera in `rig`'s world and compounds the cloud through the station's sTr,
+/// cropped to the box of PatientModelSpec in scanAreaFrame(scan_centre_s, scan_normal_s). For the
+/// capture the arm is set to a pose that hides none of the scan area from the camera (at sTr): its
+/// current one if that hides nothing, else the probe lifted and set aside (PatientModelSpec's
+/// capture_*); the rig's state is restored afterwards.
 PatientModelResult patientModelPhase(const Scenario& s, Follower& rig, const Eigen::Isometry3d& sTr,
-                                     const Eigen::Vector3d& scan_centre_s, const PhaseCache& cache);
+                                     const Eigen::Vector3d& scan_centre_s, const Eigen::Vector3d& scan_normal_s,
+                                     const PhaseCache& cache);
 
 /// The rig options every teleoperation rig uses: the calibration markers on the robot (fTai).
 RigOptions markerRig(const std::string& out_dir, const std::string& scene_name);

@@ -42,6 +42,7 @@ PreparedChain prepareChain(const Scenario& s, const std::string& out_dir, const 
   if (!vol.volume) {
     p.sweep = sweepPhase(setup, p.models, out_dir, cache);
     vol.scan_centre_s = scanCentre(p.sweep.frames);
+    vol.scan_normal_s = scanNormal(p.sweep.frames);
   }
   p.volume_cached = vol.cached;
   lap("sweep");
@@ -55,8 +56,8 @@ PreparedChain prepareChain(const Scenario& s, const std::string& out_dir, const 
   p.sTr_true = p.rig->sTw() * sim::cameraWTr(w.data(), cam);  // the pose only: no renderer
   lap("teleop_rig");
   if (!expert_side) return p;
-  // the scan area's surface: the mean probe-face position over the sweep (expert-side data)
-  p.patient = patientModelPhase(setup, *p.rig, p.expert.cal.sTr, vol.scan_centre_s, cache);
+  // the scan area's surface: the mean probe-face pose over the sweep (expert-side data)
+  p.patient = patientModelPhase(setup, *p.rig, p.expert.cal.sTr, vol.scan_centre_s, vol.scan_normal_s, cache);
   p.expert.pcm = std::make_shared<expert::PointCloudModel>();
   p.expert.pcm->build(p.patient.cloud_s);
   lap("patient_model");

@@ -239,6 +239,8 @@ void readPatient(const Config& tp, PatientModelSpec& x) {
   const Config pm = tp.child("patient_model");
   x.crop_below_m = readVec3(pm, "crop_below_m", x.crop_below_m, 0.0, 2.0);
   x.crop_above_m = readVec3(pm, "crop_above_m", x.crop_above_m, 0.0, 2.0);
+  x.capture_clearance_m = pm.getDouble("capture_clearance_m", x.capture_clearance_m, 0.0, 1.0);
+  x.capture_height_m = pm.getDouble("capture_height_m", x.capture_height_m, 0.0, 1.0);
   x.voxel_size_m = pm.getDouble("voxel_size_m", x.voxel_size_m, 2e-4, 0.05);
   x.fixture_neighbors = static_cast<int>(pm.getInt("fixture_neighbors", x.fixture_neighbors, 3, 1000));
   x.fixture_search_radius_m = pm.getDouble("fixture_search_radius_m", x.fixture_search_radius_m, 1e-3, 0.1);

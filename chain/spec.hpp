@@ -97,10 +97,17 @@ struct CalibrationSpec {
 /// The patient model: averaged depth frames -> compounded cloud -> octree fixture.
 struct PatientModelSpec {
   int cloud_frames = 5;
-  /// Crop box around the phantom as the camera sees it (m, s frame, relative to the centroid of
-  /// the expected scan area = the sweep volume's centre).
+  /// Crop box around the phantom as the camera sees it (m), in the scan area's frame: origin the
+  /// mean probe-face position of the sweep, z its mean surface normal (against the beam), x s x
+  /// turned into that plane (a level phantom: the axes of s).
   Eigen::Vector3d crop_below_m{0.12, 0.10, 0.07};
   Eigen::Vector3d crop_above_m{0.12, 0.10, 0.02};
+  /// While the camera captures, the probe waits this far beyond the crop box (horizontally, on the
+  /// side away from the camera or, if the arm would still hide the scan area, around it) ...
+  double capture_clearance_m = 0.08;
+  /// ... and this far above the scan area (m); the arm's pose at the end of the sweep is kept if it
+  /// hides nothing of the scan area.
+  double capture_height_m = 0.25;
   double voxel_size_m = 0.002;
   int fixture_neighbors = 32;       ///< camera clouds are sparse at this range
   double fixture_search_radius_m = 0.012;

@@ -54,7 +54,9 @@ chain::Scenario soakScenario(double soak_s, double limit_n) {
   s.safety.force_limit_n = limit_n;
   chain::TeleopSpec& t = s.teleop;
   t.duration_s = soak_s;
-  t.expert.press_depth_m = 0.01;  // the hand aims 1 cm into the gel: ~60 N uncapped
+  // the hand aims 3 cm into the gel; the fixture (600 N/m against the hand's 300 N/m) holds it ~1 cm
+  // below the cloud: ~60 N uncapped (1 cm used to do, where the cloud had a hole: no fixture)
+  t.expert.press_depth_m = 0.03;
   t.operator_waypoints = scanScript(soak_s, s.seed);
   chain::LinkSpec& l = t.link;
   l.delay_e2f_s = l.delay_f2e_s = 0.5;

@@ -91,6 +91,8 @@ std::map<std::string, std::string> structDefaults() {
       {"teleop.cloud_frames", num(t.patient.cloud_frames)},
       {"teleop.patient_model.crop_below_m", list({t.patient.crop_below_m[0], t.patient.crop_below_m[1], t.patient.crop_below_m[2]})},
       {"teleop.patient_model.crop_above_m", list({t.patient.crop_above_m[0], t.patient.crop_above_m[1], t.patient.crop_above_m[2]})},
+      {"teleop.patient_model.capture_clearance_m", num(t.patient.capture_clearance_m)},
+      {"teleop.patient_model.capture_height_m", num(t.patient.capture_height_m)},
       {"teleop.patient_model.voxel_size_m", num(t.patient.voxel_size_m)},
       {"teleop.patient_model.fixture_neighbors", num(t.patient.fixture_neighbors)},
       {"teleop.patient_model.fixture_search_radius_m", num(t.patient.fixture_search_radius_m)},
