@@ -115,10 +115,15 @@ void ExpertStation::sendGoal(utime_t now) {
   if (on_goal) on_goal(now, to.sTf_goal);
 }
 
+Iso ExpertStation::commandedProbe() const {
+  // indexing holds the follower at the goal of the press; the stylus moves freely meanwhile
+  if (fsm_.state() == expert::TeleopState::Indexing) return fsm_.lastGoal() * fsm_.mapping().fTu();
+  return fsm_.mapping().commandedProbe(dev_.state().mTh);  // T_off changes at alignment and indexing
+}
+
 void ExpertStation::notePreviewPose(utime_t now) {
   if (preview_pose_time_ == now) return;
-  // the FSM's mapping (T_off changes at alignment and indexing)
-  preview_sTu_ = fsm_.mapping().commandedProbe(dev_.state().mTh);
+  preview_sTu_ = commandedProbe();
   preview_pose_time_ = now;
 }
 
@@ -165,7 +170,7 @@ Percept ExpertStation::percept(utime_t now) {
   p.measured_force_n = force_meas_;
   p.points_s = &m_.pcm->points();
   const expert::TeleopMapping& map = fsm_.mapping();
-  p.sTu_commanded = map.commandedProbe(dev_.state().mTh);
+  p.sTu_commanded = commandedProbe();
   p.sTu_measured = sTf_meas_ * m_.cal.fTu;
   p.sTm = map.T_off() * map.sTr();
   if (have_state_) {
@@ -190,7 +195,7 @@ void ExpertStation::decide(utime_t now) {
 
 void ExpertStation::console(utime_t now) {
   if (visual_model_) updatePreview(now);
-  const Iso sTu_cmd = fsm_.mapping().commandedProbe(dev_.state().mTh);
+  const Iso sTu_cmd = commandedProbe();
   const bool teleop = fsm_.state() == expert::TeleopState::Teleoperation;
   if (hook_) hook_(now, sTu_cmd, preview_.image, preview_.mask, preview_cov_, teleop);
   fig_.fsm_state = expert::toString(fsm_.state());

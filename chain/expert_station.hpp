@@ -80,6 +80,11 @@ class ExpertStation {
   void decide(utime_t now);
   void sendGoal(utime_t now);
   void console(utime_t now);
+  /// The probe pose the station commands (s): through the mapping from the stylus, and while
+  /// indexing the goal held since the button went down (the console, the preview and the
+  /// operator's percept show the probe where the follower is held, not where the free stylus
+  /// would put it).
+  Eigen::Isometry3d commandedProbe() const;
   /// The preview of tick `now` is resliced at the commanded pose as it was when first asked for
   /// in that tick (the operator perceives before the haptic step; the console shows the same).
   void notePreviewPose(utime_t now);

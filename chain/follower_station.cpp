@@ -71,7 +71,9 @@ void FollowerStation::onGoal(const vhmmt_msgs::goal_pose_t& g, utime_t now) {
   if (gv_.check(g, now) != comm::Reject::None) return;
   has_goal_ = true;
   goal_age_.add(toSeconds(now - g.utime));
-  if (g.clutch) return;  // indexing: the follower stays where it is
+  // indexing: the goal is the pose held since the button went down, and it keeps coming (dropped,
+  // the silence tripped the controller's watchdog after goal_timeout_s: a compliant hold at half
+  // stiffness, then a slow re-approach)
   // accepted goals enter the controller stamped with their arrival on the robot's clock: the
   // link validator owns the link's freshness window, the controller's own age check then guards
   // the follower's queue

@@ -1,7 +1,9 @@
 // The scripted operator's hand: at teleoperation start it moves from where the stylus is to the
 // first waypoint at a person's speed (it used to hand the device a target ~10 cm away at once,
 // which the device slewed in ~60 ms: the goals then jumped past the link's guard), and then
-// follows the script with the waypoints' own spacing.
+// follows the script with the waypoints' own spacing. Where a target lies outside the device's
+// workspace it indexes (the follower held, the stylus moved back) instead of handing the device a
+// point beyond its end stops.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -100,6 +102,64 @@ TEST(ScriptedOperator, TheScriptStartsOnArrivalWithItsOwnSpacing) {
   ScriptedOperator at(script(), Eigen::Isometry3d::Identity(), 0.0, 0.004);
   EXPECT_EQ(at.act(teleopPercept(0.0, scriptTarget(0.0))).step, "script");
   EXPECT_LT((handAt(at, 1.0, scriptTarget(0.0)).translation() - scriptTarget(1.0).translation()).norm(), 1e-9);
+}
+
+/// The station's side of indexing, kinematically: the handle is where the hand puts it; while the
+/// index button is held the probe stays at the pose of the press, and on release the mapping is
+/// re-offset so that the handle commands that pose (the paper's T_off update, translation only).
+struct KinematicStation {
+  Eigen::Isometry3d sTm = teleopPercept(0.0, {}).sTm;
+  Eigen::Isometry3d mTh = Eigen::Isometry3d::Identity();
+  Eigen::Isometry3d held_sTu = Eigen::Isometry3d::Identity();
+  bool indexing = false;
+  int indexings = 0;
+  Percept percept(double t) const {
+    Percept p = teleopPercept(t, mTh);
+    p.sTm = sTm;
+    p.fsm_state = indexing ? expert::TeleopState::Indexing : expert::TeleopState::Teleoperation;
+    p.workspace_half_extent_m = Eigen::Vector3d(0.080, 0.060, 0.060);
+    return p;
+  }
+  Eigen::Isometry3d commanded() const { return indexing ? held_sTu : sTm * mTh; }
+  void apply(const Action& a) {
+    const bool press = (a.hand.buttons & expert::kButtonIndex) != 0;
+    if (press && !indexing) held_sTu = sTm * mTh, ++indexings;
+    mTh.translation() = a.hand.position_m;
+    mTh.linear() = a.hand.orientation.toRotationMatrix();
+    if (!press && indexing) sTm = held_sTu * mTh.inverse();
+    indexing = press;
+  }
+};
+
+TEST(ScriptedOperator, IndexesInsteadOfLeavingTheWorkspace) {
+  // a first waypoint 12 cm away and a second 20 mm on: the lead-in alone leaves the 120 mm box
+  KinematicStation st;
+  Eigen::Isometry3d start = scriptTarget(0.0);
+  start.translation() += Eigen::Vector3d(0.10, 0.04, 0.05);
+  st.mTh = start;
+  st.mTh.translation() = Eigen::Vector3d::Zero();  // the stylus at the workspace centre
+  st.sTm.translation() += start.translation();      // commanding the probe 12 cm from the waypoint
+  ScriptedOperator op(script(), Eigen::Isometry3d::Identity(), 0.0, 0.004);
+  const double dt = 1.0 / 30.0;
+  Eigen::Vector3d prev = st.commanded().translation();
+  double worst_step = 0.0, worst_out = -1.0;
+  for (double t = 0.0; t < 8.0; t += dt) {
+    const Action a = op.act(st.percept(t));
+    const Eigen::Vector3d over = a.hand.position_m.cwiseAbs() - Eigen::Vector3d(0.080, 0.060, 0.060);
+    worst_out = std::max(worst_out, over.maxCoeff());
+    st.apply(a);
+    worst_step = std::max(worst_step, (st.commanded().translation() - prev).norm());
+    prev = st.commanded().translation();
+  }
+  std::printf("indexings %d, largest probe step %.2f mm per %.0f ms, stylus at most %.1f mm inside the end stops\n",
+              st.indexings, 1e3 * worst_step, 1e3 * dt, -1e3 * worst_out);
+  EXPECT_GE(st.indexings, 1);
+  EXPECT_LT(worst_out, 0.0) << "a stylus target beyond the end stops";
+  // no jump at a release: the probe never moves faster than the lead-in's smoothstep peak
+  EXPECT_LT(worst_step, 1.5 * ScriptedOperator::kLeadInSpeedMps * dt * 1.05);
+  // and the script is carried out: the probe ends at the last waypoint
+  const Eigen::Isometry3d last_s = teleopPercept(0.0, {}).sTm * scriptTarget(10.0);
+  EXPECT_LT((st.commanded().translation() - last_s.translation()).norm(), 1e-6);
 }
 
 }  // namespace
