@@ -92,11 +92,17 @@ struct Shared {
 vhmmt::comm::GoalValidator makeValidator(const Options& o, vhmmt::chain::Follower& f) {
   using namespace vhmmt;
   comm::GoalLimits limits;
+  // the surface's allowed goal depth is the controller's unless the file sets one: the
+  // controller's guard follows its stiffness and the force limit (chain::guardSurface), and a
+  // shallower link check would reject the goals of a compliant press the controller accepts
+  bool own_depth = false;
   if (!o.goal_limits.empty()) {
     auto c = Config::load(o.goal_limits);
     limits = comm::GoalLimits::fromConfig(c);
+    own_depth = c.has("max_penetration_m");
     c.finish();
   }
+  if (!own_depth) limits.max_penetration_m = f.safetyConfig().max_penetration_m;
   limits.fresh.expected_delay_us = fromSeconds(o.expected_delay_ms * 1e-3);
   limits.fresh.max_age_us = fromSeconds(o.max_age_ms * 1e-3);
   comm::GoalValidator validator(limits);
