@@ -142,6 +142,7 @@ void guardSurface(const SurfaceGuard& g, double k_normal_n_per_m, ctrl::SafetyCo
   sc.surface_point = g.point_s;
   sc.surface_normal = g.normal_s;
   sc.surface_half_extent = g.half_extent;
+  sc.surface_x_axis = g.x_axis_s;
   sc.surface_stiffness_n_per_m = g.stiffness_n_per_m;
   // goals down to where the spring reaches the force limit ask for no more than the limit
   sc.max_penetration_m = std::max(
@@ -153,6 +154,7 @@ SurfaceGuard surfaceGuard(const sim::PhantomSpec& ph, const Eigen::Isometry3d& w
   const Eigen::Isometry3d sTp = wTs.inverse() * ph.wTp;
   g.point_s = sTp.translation();
   g.normal_s = sTp.linear().col(2);
+  g.x_axis_s = sTp.linear().col(0);
   g.half_extent = (0.5 * ph.size_m.head<2>() - Eigen::Vector2d::Constant(0.005)).cwiseMax(0.0);
   g.stiffness_n_per_m = ph.contact.stiffness_n_per_m;
   return g;

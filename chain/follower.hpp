@@ -121,6 +121,7 @@ double forceReflexThreshold(double force_limit_n);
 struct SurfaceGuard {
   Eigen::Vector3d point_s = Eigen::Vector3d::Zero(), normal_s = Eigen::Vector3d::UnitZ();
   Eigen::Vector2d half_extent = Eigen::Vector2d::Zero();
+  Eigen::Vector3d x_axis_s = Eigen::Vector3d::UnitX();  ///< the block's long axis (the footprint's x)
   double stiffness_n_per_m = 0.0;  ///< the surface's full-face contact stiffness
 };
 SurfaceGuard surfaceGuard(const sim::PhantomSpec& ph, const Eigen::Isometry3d& wTs);

@@ -20,6 +20,7 @@ comm::GoalLimits goalLimits(const Follower& rig, const FollowerStationConfig& cf
   gl.surface_point = g.point_s;
   gl.surface_normal = g.normal_s;
   gl.surface_half_extent = g.half_extent;
+  gl.surface_x_axis = g.x_axis_s;
   gl.max_penetration_m = rig.safetyConfig().max_penetration_m;  // the controller's (chain::guardSurface)
   return gl;
 }

@@ -174,18 +174,34 @@ GoalLimits GoalLimits::fromConfig(const Config& c) {
     if (!(e[0] > 0 && e[1] > 0)) c.fail("surface_half_extent", "half extents must be > 0");
     l.surface_half_extent = Eigen::Vector2d(e[0], e[1]);
   }
+  l.surface_x_axis = v3("surface_x_axis", l.surface_x_axis);
+  if ((l.surface_x_axis - l.surface_normal.dot(l.surface_x_axis) * l.surface_normal).norm() < 1e-6)
+    c.fail("surface_x_axis", "must not be parallel to surface_normal");
   l.floor_z_m = c.getDouble("floor_z_m", l.floor_z_m, -10.0, 10.0);
   l.base_keepout_radius_m = c.getDouble("base_keepout_radius_m", l.base_keepout_radius_m, -1.0, 2.0);
   l.base_keepout_top_m = c.getDouble("base_keepout_top_m", l.base_keepout_top_m, -10.0, 10.0);
   return l;
 }
 
+namespace {
+
+/// d's coordinates along the footprint's axes: x_axis taken into the plane of the unit normal n,
+/// and n x x (the controller's motion guard does the same: ctrl::footprintCoordinates).
+Eigen::Vector2d footprint(const Eigen::Vector3d& d, const Eigen::Vector3d& n, const Eigen::Vector3d& x_axis) {
+  Eigen::Vector3d x = x_axis - n.dot(x_axis) * n;
+  if (x.norm() < 1e-9) return d.head<2>();
+  x.normalize();
+  return {x.dot(d), n.cross(x).dot(d)};
+}
+
+}  // namespace
+
 std::string GoalLimits::guard(const Eigen::Vector3d& p, const Eigen::Matrix3d& R) const {
   const Eigen::Vector3d pu = p + R * fTu.translation();
   if (surface_plane) {
     const Eigen::Vector3d d = pu - surface_point;
     const double h = surface_normal.dot(d);
-    const bool over = (d.head<2>().cwiseAbs() - surface_half_extent).maxCoeff() <= 0;
+    const bool over = (footprint(d, surface_normal, surface_x_axis).cwiseAbs() - surface_half_extent).maxCoeff() <= 0;
     const double allowed = over ? max_penetration_m : 0.0;
     if (h < -allowed)
       return "probe face " + fmt(-h * 1000.0) + " mm below the surface (max " +

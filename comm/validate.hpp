@@ -143,15 +143,17 @@ struct GoalLimits {
   Eigen::Vector3d surface_normal{0.0, 0.0, 1.0};
   double max_penetration_m = 0.02;
   /// Penetration is allowed only with the probe face within these half extents (x, y from
-  /// surface_point, m); beside the footprint the face must stay above the plane.
+  /// surface_point, m; x along surface_x_axis taken into the plane, y = normal x x: the block's
+  /// own footprint, turned or tilted); beside the footprint the face must stay above the plane.
   Eigen::Vector2d surface_half_extent = Eigen::Vector2d::Constant(1e9);
+  Eigen::Vector3d surface_x_axis{1.0, 0.0, 0.0};
   double floor_z_m = -0.05;
   double base_keepout_radius_m = 0.15;
   double base_keepout_top_m = 0.45;
   /// Keys: the FreshnessLimits keys, quat_tol, workspace_min [3], workspace_max [3],
   /// sphere_center [3], sphere_radius, max_jump_m, max_speed_mps, max_jump_rad,
   /// max_angular_speed, surface_point [3], surface_normal [3] (either enables the plane),
-  /// max_penetration_m, surface_half_extent [2], floor_z_m, base_keepout_radius_m,
+  /// max_penetration_m, surface_half_extent [2], surface_x_axis [3], floor_z_m, base_keepout_radius_m,
   /// base_keepout_top_m.
   static GoalLimits fromConfig(const Config& c);
   /// The guard check alone (no counting): "" if the flange pose (p, R) passes, else why.

@@ -189,9 +189,18 @@ double pressDepthAtLimit(double force_n, double k_controller_n_per_m, double k_s
   return stretch + compression;
 }
 
+Eigen::Vector2d footprintCoordinates(const Eigen::Vector3d& d, const Eigen::Vector3d& normal,
+                                     const Eigen::Vector3d& x_axis) {
+  const Eigen::Vector3d n = normal.normalized();
+  Eigen::Vector3d x = x_axis - n.dot(x_axis) * n;
+  if (x.norm() < 1e-9) return d.head<2>();  // an axis along the normal: base axes
+  x.normalize();
+  return {x.dot(d), n.cross(x).dot(d)};
+}
+
 double allowedPenetration(const SafetyConfig& c, const Eigen::Vector3d& p_u) {
-  const Eigen::Vector3d d = p_u - c.surface_point;
-  const bool over = (d.head<2>().cwiseAbs() - c.surface_half_extent).maxCoeff() <= 0;
+  const Eigen::Vector2d a = footprintCoordinates(p_u - c.surface_point, c.surface_normal, c.surface_x_axis);
+  const bool over = (a.cwiseAbs() - c.surface_half_extent).maxCoeff() <= 0;
   return over ? c.max_penetration_m : 0.0;
 }
 

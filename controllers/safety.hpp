@@ -89,9 +89,12 @@ struct SafetyConfig {
   Eigen::Vector3d surface_normal = Eigen::Vector3d::UnitZ();
   double max_penetration_m = 0.02;
   /// The plane may be penetrated only over its footprint: |x|, |y| of the probe face from
-  /// surface_point (base axes) within these half extents (m); elsewhere (beside the block,
-  /// where the probe would hit its side) goals must keep the probe face above the plane.
+  /// surface_point within these half extents (m), x along surface_x_axis (the block's long
+  /// axis, base frame; taken into the plane) and y = surface_normal x x, so a block turned or
+  /// tilted on the board keeps its own footprint; elsewhere (beside the block, where the probe
+  /// would hit its side) goals must keep the probe face above the plane.
   Eigen::Vector2d surface_half_extent = Eigen::Vector2d::Constant(1e9);
+  Eigen::Vector3d surface_x_axis = Eigen::Vector3d::UnitX();
   double approach_zone_m = 0.10;
   /// Goals with the probe face below this height (the table/floor) are rejected.
   double floor_z_m = -0.05;
@@ -193,6 +196,12 @@ struct SafetyCounters {
 /// spring's stretch force_n / k_controller plus the surface's compression force_n / k_surface.
 /// k_controller <= 0 never reaches force_n: +inf.
 double pressDepthAtLimit(double force_n, double k_controller_n_per_m, double k_surface_n_per_m);
+
+/// The coordinates (m) of d, an offset from a surface's centre (base frame), along the
+/// footprint's axes: x_axis taken into the plane of `normal`, and normal x x_axis. A level block
+/// that is not turned (normal s z, x_axis s x): d's x and y.
+Eigen::Vector2d footprintCoordinates(const Eigen::Vector3d& d, const Eigen::Vector3d& normal,
+                                     const Eigen::Vector3d& x_axis);
 
 /// The penetration below the surface plane the motion guard allows for a probe face at p_u
 /// (base frame): max_penetration_m over the footprint (surface_half_extent), 0 beside it.

@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <climits>
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 
@@ -277,6 +278,28 @@ TEST(GoalGuards, NoPenetrationBesideTheFootprint) {
   EXPECT_EQ(v.check(goal(1, 0, 0.55, 0.0, 0.05), 0), Reject::None);   // over the block, 1 cm in
   EXPECT_EQ(v.check(goal(2, 0, 0.58, 0.0, 0.05), 0), Reject::Guard);  // beside it
   EXPECT_EQ(v.check(goal(3, 0, 0.58, 0.0, 0.07), 0), Reject::None);   // beside it, above the top
+}
+
+TEST(GoalGuards, TheFootprintIsTheTurnedBlocks) {
+  // a block turned 0.6 rad on the board: its corner lies outside the base-axes box of its half
+  // extents, and a point beside it inside that box
+  const double c = std::cos(0.6), s = std::sin(0.6);
+  auto at = [&](int seq, double x, double y) { return goal(seq, 0, 0.5 + c * x - s * y, s * x + c * y, 0.05); };
+  GoalLimits l;
+  l.surface_plane = true;
+  l.surface_point = {0.5, 0.0, 0.06};
+  l.surface_half_extent = {0.07, 0.045};
+  l.surface_x_axis = {c, s, 0.0};
+  l.max_jump_m = 10;
+  GoalValidator v(l);
+  EXPECT_EQ(v.check(at(1, 0.065, 0.04), 0), Reject::None);  // the corner, 1 cm in
+  EXPECT_EQ(v.check(at(2, 0.0, 0.05), 0), Reject::Guard);   // beside the block
+  const GoalLimits f = GoalLimits::fromConfig(Config::parse(
+      "surface_point: [0.5, 0, 0.06]\nsurface_half_extent: [0.07, 0.045]\nsurface_x_axis: [0.8253356, 0.5646425, 0]\n",
+      "g.yaml"));
+  EXPECT_NEAR(f.surface_x_axis.y(), s, 1e-6);
+  EXPECT_THROW(GoalLimits::fromConfig(Config::parse("surface_point: [0.5, 0, 0.06]\nsurface_x_axis: [0, 0, 2]\n", "g.yaml")),
+               ConfigError);  // along the normal: no footprint axis
 }
 
 TEST(StrictConfig, PathThatIsADirectoryNamesKeyAndValue) {

@@ -136,3 +136,29 @@ TEST(Safety, TheGuardRoomIsWhereTheSurfaceGuardRejects) {
   c.surface_plane = false;
   EXPECT_TRUE(std::isinf(guardRoom(c, Eigen::Vector3d(0.5, 0.0, 0.0))));
 }
+
+// The footprint is the block's own: a block turned on the board or tilted keeps penetration over
+// its top face and none beside it (the footprint used to be a box along the base axes: a block
+// turned 0.6 rad lost a corner of its face to the guard, and the guard allowed presses beside it).
+TEST(Safety, TheFootprintTurnsAndTiltsWithTheBlock) {
+  SafetyConfig c;
+  c.surface_plane = true;
+  c.surface_point = Eigen::Vector3d(0.5, 0.0, 0.06);
+  c.surface_half_extent = Eigen::Vector2d(0.07, 0.045);
+  c.max_penetration_m = 0.035;
+  const Eigen::Matrix3d yaw = Eigen::AngleAxisd(0.6, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  c.surface_x_axis = yaw.col(0);
+  auto onFace = [&](const Eigen::Matrix3d& R, double x, double y) {
+    return Eigen::Vector3d(c.surface_point + R * Eigen::Vector3d(x, y, -0.01));
+  };
+  EXPECT_DOUBLE_EQ(allowedPenetration(c, onFace(yaw, 0.065, 0.04)), 0.035);  // a corner, |y_s| 0.07
+  EXPECT_DOUBLE_EQ(allowedPenetration(c, onFace(yaw, 0.0, 0.05)), 0.0);      // beside it, inside the s box
+  EXPECT_DOUBLE_EQ(allowedPenetration(c, onFace(yaw, -0.065, -0.04)), 0.035);
+  const Eigen::Matrix3d pitch = Eigen::AngleAxisd(0.35, Eigen::Vector3d::UnitY()).toRotationMatrix();
+  c.surface_normal = pitch.col(2);
+  c.surface_x_axis = pitch.col(0);
+  EXPECT_DOUBLE_EQ(allowedPenetration(c, onFace(pitch, 0.068, 0.0)), 0.035);
+  EXPECT_DOUBLE_EQ(allowedPenetration(c, onFace(pitch, 0.072, 0.0)), 0.0);  // |x_s| 0.068 < 0.07
+  EXPECT_EQ(footprintCoordinates(Eigen::Vector3d(0.01, 0.02, 0.03), Eigen::Vector3d::UnitZ(), Eigen::Vector3d::UnitX()),
+            Eigen::Vector2d(0.01, 0.02));  // level and not turned: the base axes, exactly
+}
