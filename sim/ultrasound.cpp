@@ -560,20 +560,9 @@ ElevBeam elevBeam(const UltrasoundConfig& cfg, double c, double dx, double dz, d
   return e;
 }
 
-void writeMatrixJson(std::ostream& o, const Eigen::Isometry3d& T) {
-  o << "[";
-  for (int r = 0; r < 4; ++r) {
-    o << "[";
-    for (int c = 0; c < 4; ++c) o << T.matrix()(r, c) << (c < 3 ? ", " : "");
-    o << "]" << (r < 3 ? ", " : "");
-  }
-  o << "]";
-}
-
-}  // namespace
-
-UltrasoundSimulator::UltrasoundSimulator(const PhantomSpec& phantom, const UltrasoundConfig& cfg)
-    : phantom_(phantom), cfg_(cfg) {
+/// Checks every config value against its valid range.
+/// @throws std::invalid_argument naming the offending field and value.
+void checkConfig(const UltrasoundConfig& cfg) {
   check(cfg.lateral_px >= 8 && cfg.lateral_px <= 4096, "lateral_px", cfg.lateral_px, "must be in [8, 4096]");
   check(cfg.axial_px >= 8 && cfg.axial_px <= 4096, "axial_px", cfg.axial_px, "must be in [8, 4096]");
   check(cfg.width_m > 0.001 && cfg.width_m < 0.5, "width_m", cfg.width_m, "must be in (1 mm, 0.5 m)");
@@ -613,7 +602,23 @@ UltrasoundSimulator::UltrasoundSimulator(const PhantomSpec& phantom, const Ultra
         cfg.edge_shadow_db_per_mm, "must be in [0, 60]");
   for (double v : cfg.tgc_slider_db)
     check(std::abs(v) <= 60, "tgc_slider_db", v, "each slider must be within +-60 dB");
+}
 
+void writeMatrixJson(std::ostream& o, const Eigen::Isometry3d& T) {
+  o << "[";
+  for (int r = 0; r < 4; ++r) {
+    o << "[";
+    for (int c = 0; c < 4; ++c) o << T.matrix()(r, c) << (c < 3 ? ", " : "");
+    o << "]" << (r < 3 ? ", " : "");
+  }
+  o << "]";
+}
+
+}  // namespace
+
+UltrasoundSimulator::UltrasoundSimulator(const PhantomSpec& phantom, const UltrasoundConfig& cfg)
+    : phantom_(phantom), cfg_(cfg) {
+  checkConfig(cfg);
   W_ = cfg.lateral_px;
   H_ = cfg.axial_px;
   OS_ = cfg.axial_oversample;
@@ -625,9 +630,19 @@ UltrasoundSimulator::UltrasoundSimulator(const PhantomSpec& phantom, const Ultra
   buildElevation();
   buildReverb();
   buildTgc();
+  buildRandomFields();
+  // vessel centrelines as straight segments, phantom frame
+  for (const auto& v : phantom.vessels)
+    for (size_t k = 0; k + 1 < v.centerline.size(); ++k)
+      segments_.push_back({v.centerline[k], v.centerline[k + 1], v.radius_m, v.wall_thickness_m,
+                           v.compliance});
+  allocateScratch();
+  buildLut();
+}
 
+void UltrasoundSimulator::buildRandomFields() {
   // tissue-fixed scatterer amplitudes: circular complex Gaussian, E|a|^2 = 1
-  std::mt19937 rng(cfg.speckle_seed);
+  std::mt19937 rng(cfg_.speckle_seed);
   std::normal_distribution<float> nd(0.0f, static_cast<float>(std::sqrt(0.5)));
   gauss_.resize(2u << kGaussTableBits);
   for (float& g : gauss_) g = nd(rng);
@@ -637,11 +652,11 @@ UltrasoundSimulator::UltrasoundSimulator(const PhantomSpec& phantom, const Ultra
     for (uint32_t& v : t) v = ud(rng);
   }
   // electronic noise field (power noise_floor_db re. the gel background, before TGC)
-  const float bg = static_cast<float>(phantom.tissue.background_echo);
-  const float namp = cfg.electronic_noise
-                         ? static_cast<float>(std::pow(10.0, cfg.noise_floor_db / 20.0)) * std::max(bg, 1e-6f)
+  const float bg = static_cast<float>(phantom_.tissue.background_echo);
+  const float namp = cfg_.electronic_noise
+                         ? static_cast<float>(std::pow(10.0, cfg_.noise_floor_db / 20.0)) * std::max(bg, 1e-6f)
                          : 0.0f;
-  std::mt19937 nrng(cfg.speckle_seed ^ 0xA5A5A5A5u);
+  std::mt19937 nrng(cfg_.speckle_seed ^ 0xA5A5A5A5u);
   const size_t nn = static_cast<size_t>(W_) * H_ + kNoisePad;
   noise_re_.resize(nn);
   noise_im_.resize(nn);
@@ -649,11 +664,9 @@ UltrasoundSimulator::UltrasoundSimulator(const PhantomSpec& phantom, const Ultra
     noise_re_[k] = namp * nd(nrng);
     noise_im_[k] = namp * nd(nrng);
   }
-  for (const auto& v : phantom.vessels)
-    for (size_t k = 0; k + 1 < v.centerline.size(); ++k)
-      segments_.push_back({v.centerline[k], v.centerline[k + 1], v.radius_m, v.wall_thickness_m,
-                           v.compliance});
+}
 
+void UltrasoundSimulator::allocateScratch() {
   stride_ = W_ + 2 * KL_ + 1;
   PADF_ = KA_ + 2;
   // the window of the fine grid: one band of fine rows, the jitter and the axial filter's reach
@@ -672,7 +685,6 @@ UltrasoundSimulator::UltrasoundSimulator(const PhantomSpec& phantom, const Ultra
   row_z0_.resize(H_);
   col_att_.resize(W_);
   col_cpl_.resize(W_);
-  buildLut();
 }
 
 void UltrasoundSimulator::buildKernels() {
@@ -885,104 +897,128 @@ void UltrasoundSimulator::mapRows(double delta_c) {
 }
 
 void UltrasoundSimulator::classifyVessels(const Eigen::Isometry3d& pTu, double delta_c, double force) {
-  const int W = W_;
   const Eigen::Isometry3d uTp = pTu.inverse();
-  const Eigen::Vector3d o = pTu.translation();
-  const Eigen::Vector3d ex = pTu.linear().col(0), ez = pTu.linear().col(2);
+  const Eigen::Vector3d ez = pTu.linear().col(2);
   // ---- vessels: class per pixel (0 none, 1 wall, 2 lumen) and wall incidence ----
   std::fill(vcls_.begin(), vcls_.end(), 0);
-  const float exf[3] = {float(ex.x()), float(ex.y()), float(ex.z())};
-  const float ezf[3] = {float(ez.x()), float(ez.y()), float(ez.z())};
   for (const Segment& s : segments_) {
     const Eigen::Vector3d a_u = uTp * s.a_p, b_u = uTp * s.b_p;
     const Eigen::Vector3d D = s.b_p - s.a_p;
     const double len = D.norm();
     if (len < 1e-9) continue;
-    const Eigen::Vector3d t_hat = D / len;
-    const double cb = ez.dot(t_hat);
-    const double s2 = std::max(0.0, 1.0 - cb * cb);  // sin^2 of beam-to-axis angle
-    Eigen::Vector3d m_hat = ez - cb * t_hat;
-    if (m_hat.norm() < 1e-6) m_hat = t_hat.unitOrthogonal();
-    m_hat.normalize();
-    const Eigen::Vector3d n_hat = t_hat.cross(m_hat);
-    auto factors = [&](double depth, double* fm, double* fn) {
-      const double f = minorAxisFraction(pressureAtDepth(force, depth), s.compliance);
-      const double fe = 1.0 - (1.0 - f) * s2;
-      *fm = fe;
-      *fn = std::sqrt(2.0 - fe * fe);
-    };
-    double fma, fna, fmb, fnb;
-    factors(a_u.z() + delta_c, &fma, &fna);
-    factors(b_u.z() + delta_c, &fmb, &fnb);
-    const double r = s.radius;
-    const double reach = r * std::max(fna, fnb) + s.wall + 2.0 * std::max(dx_, dz_);
-    // clip to |y_u| <= reach
-    double t0 = 0.0, t1 = 1.0;
-    const double ya = a_u.y(), dy = b_u.y() - a_u.y();
-    if (std::abs(dy) < 1e-12) {
-      if (std::abs(ya) > reach) continue;
-    } else {
-      double ta = (-reach - ya) / dy, tb = (reach - ya) / dy;
-      if (ta > tb) std::swap(ta, tb);
-      t0 = std::max(0.0, ta);
-      t1 = std::min(1.0, tb);
-      if (t0 > t1) continue;
-    }
-    const Eigen::Vector3d pa = a_u + t0 * (b_u - a_u), pb = a_u + t1 * (b_u - a_u);
-    const double xmin = std::min(pa.x(), pb.x()) - reach, xmax = std::max(pa.x(), pb.x()) + reach;
-    const double zmin = std::min(pa.z(), pb.z()) - reach, zmax = std::max(pa.z(), pb.z()) + reach;
-    const int j0 = std::max(0, static_cast<int>(std::floor((xmin + 0.5 * cfg_.width_m) / dx_ - 0.5)));
-    const int j1 = std::min(W - 1, static_cast<int>(std::ceil((xmax + 0.5 * cfg_.width_m) / dx_ - 0.5)));
-    const int i0 = static_cast<int>(std::lower_bound(row_z0_.begin(), row_z0_.end(), float(zmin)) - row_z0_.begin());
-    const int i1 = static_cast<int>(std::upper_bound(row_z0_.begin(), row_z0_.end(), float(zmax)) - row_z0_.begin()) - 1;
-    if (j0 > j1 || i0 > i1) continue;
+    const SegmentShape sh = segmentShape(s, D / len, ez, a_u.z() + delta_c, b_u.z() + delta_c, force);
+    PixelWindow win;
+    if (!segmentWindow(s, sh, a_u, b_u, &win)) continue;
+    rasterSegment(pTu, s, D, sh, win);
+  }
+}
 
-    const float A[3] = {float(s.a_p.x()), float(s.a_p.y()), float(s.a_p.z())};
-    const float Df[3] = {float(D.x()), float(D.y()), float(D.z())};
-    const float invDD = float(1.0 / D.squaredNorm());
-    const float mh[3] = {float(m_hat.x()), float(m_hat.y()), float(m_hat.z())};
-    const float nh[3] = {float(n_hat.x()), float(n_hat.y()), float(n_hat.z())};
-    const float th[3] = {float(t_hat.x()), float(t_hat.y()), float(t_hat.z())};
-    const float im2a = float(1.0 / std::pow(fma * r, 2)), im2b = float(1.0 / std::pow(fmb * r, 2));
-    const float in2a = float(1.0 / std::pow(fna * r, 2)), in2b = float(1.0 / std::pow(fnb * r, 2));
-    const float it2 = float(1.0 / (r * r));
-    const float wallf = float(s.wall);
-    // rho bound for the wall test: the thinnest semi-axis sets how far the wall reaches in rho
-    const float rw2 = float(std::pow(1.0 + s.wall / (r * std::min({fma, fmb, 1.0})), 2));
-    for (int i = i0; i <= i1; ++i) {
-      const Eigen::Vector3d Pi = o + double(row_z0_[i]) * ez;
-      const float q0[3] = {float(Pi.x()) - A[0], float(Pi.y()) - A[1], float(Pi.z()) - A[2]};
-      uint8_t* crow = &vcls_[static_cast<size_t>(i) * W];
-      float* arow = &cosang_[static_cast<size_t>(i) * W];
-      for (int j = j0; j <= j1; ++j) {
-        const float xj = float(-0.5 * cfg_.width_m + (j + 0.5) * dx_);
-        const float q[3] = {q0[0] + xj * exf[0], q0[1] + xj * exf[1], q0[2] + xj * exf[2]};
-        float t = (q[0] * Df[0] + q[1] * Df[1] + q[2] * Df[2]) * invDD;
-        t = std::min(1.0f, std::max(0.0f, t));
-        const float v[3] = {q[0] - t * Df[0], q[1] - t * Df[1], q[2] - t * Df[2]};
-        const float vm = v[0] * mh[0] + v[1] * mh[1] + v[2] * mh[2];
-        const float vn = v[0] * nh[0] + v[1] * nh[1] + v[2] * nh[2];
-        const float vt = v[0] * th[0] + v[1] * th[1] + v[2] * th[2];
-        const float rho2 = vm * vm * (im2a + t * (im2b - im2a)) + vn * vn * (in2a + t * (in2b - in2a)) +
-                           vt * vt * it2;
-        if (rho2 < 1.0f) {
-          crow[j] = 2;
-        } else if (rho2 < rw2 && crow[j] != 2) {
-          // wall: within wall_thickness of the (flattened) lumen boundary along the radial ray,
-          // |v| (1 - 1/rho) < w, so a flattened vessel keeps its wall thickness
-          const float vv = v[0] * v[0] + v[1] * v[1] + v[2] * v[2];
-          const float vlen = std::sqrt(vv);
-          if (vlen * (1.0f - 1.0f / std::sqrt(rho2)) < wallf) {
-            const float vb = std::abs(v[0] * ezf[0] + v[1] * ezf[1] + v[2] * ezf[2]);
-            const float ca = vv > 0.0f ? vb / vlen : 1.0f;
-            arow[j] = crow[j] == 1 ? std::max(arow[j], ca) : ca;
-            crow[j] = 1;
-          }
+UltrasoundSimulator::SegmentShape UltrasoundSimulator::segmentShape(
+    const Segment& s, const Eigen::Vector3d& t_hat, const Eigen::Vector3d& ez, double za, double zb,
+    double force) const {
+  SegmentShape sh;
+  sh.t_hat = t_hat;
+  const double cb = ez.dot(t_hat);
+  const double s2 = std::max(0.0, 1.0 - cb * cb);  // sin^2 of beam-to-axis angle
+  Eigen::Vector3d m_hat = ez - cb * t_hat;
+  if (m_hat.norm() < 1e-6) m_hat = t_hat.unitOrthogonal();
+  m_hat.normalize();
+  sh.m_hat = m_hat;
+  sh.n_hat = t_hat.cross(m_hat);
+  auto factors = [&](double depth, double* fm, double* fn) {
+    const double f = minorAxisFraction(pressureAtDepth(force, depth), s.compliance);
+    const double fe = 1.0 - (1.0 - f) * s2;
+    *fm = fe;
+    *fn = std::sqrt(2.0 - fe * fe);
+  };
+  factors(za, &sh.fma, &sh.fna);
+  factors(zb, &sh.fmb, &sh.fnb);
+  return sh;
+}
+
+bool UltrasoundSimulator::segmentWindow(const Segment& s, const SegmentShape& sh, const Eigen::Vector3d& a_u,
+                                        const Eigen::Vector3d& b_u, PixelWindow* win) const {
+  const int W = W_;
+  const double r = s.radius;
+  const double reach = r * std::max(sh.fna, sh.fnb) + s.wall + 2.0 * std::max(dx_, dz_);
+  // clip to |y_u| <= reach
+  double t0 = 0.0, t1 = 1.0;
+  const double ya = a_u.y(), dy = b_u.y() - a_u.y();
+  if (std::abs(dy) < 1e-12) {
+    if (std::abs(ya) > reach) return false;
+  } else {
+    double ta = (-reach - ya) / dy, tb = (reach - ya) / dy;
+    if (ta > tb) std::swap(ta, tb);
+    t0 = std::max(0.0, ta);
+    t1 = std::min(1.0, tb);
+    if (t0 > t1) return false;
+  }
+  const Eigen::Vector3d pa = a_u + t0 * (b_u - a_u), pb = a_u + t1 * (b_u - a_u);
+  const double xmin = std::min(pa.x(), pb.x()) - reach, xmax = std::max(pa.x(), pb.x()) + reach;
+  const double zmin = std::min(pa.z(), pb.z()) - reach, zmax = std::max(pa.z(), pb.z()) + reach;
+  const int j0 = std::max(0, static_cast<int>(std::floor((xmin + 0.5 * cfg_.width_m) / dx_ - 0.5)));
+  const int j1 = std::min(W - 1, static_cast<int>(std::ceil((xmax + 0.5 * cfg_.width_m) / dx_ - 0.5)));
+  const int i0 = static_cast<int>(std::lower_bound(row_z0_.begin(), row_z0_.end(), float(zmin)) - row_z0_.begin());
+  const int i1 = static_cast<int>(std::upper_bound(row_z0_.begin(), row_z0_.end(), float(zmax)) - row_z0_.begin()) - 1;
+  if (j0 > j1 || i0 > i1) return false;
+  *win = {i0, i1, j0, j1};
+  return true;
+}
+
+void UltrasoundSimulator::rasterSegment(const Eigen::Isometry3d& pTu, const Segment& s, const Eigen::Vector3d& D,
+                                        const SegmentShape& sh, const PixelWindow& win) {
+  const int W = W_;
+  const Eigen::Vector3d o = pTu.translation();
+  const Eigen::Vector3d ex = pTu.linear().col(0), ez = pTu.linear().col(2);
+  const float exf[3] = {float(ex.x()), float(ex.y()), float(ex.z())};
+  const float ezf[3] = {float(ez.x()), float(ez.y()), float(ez.z())};
+  const Eigen::Vector3d &m_hat = sh.m_hat, &n_hat = sh.n_hat, &t_hat = sh.t_hat;
+  const double fma = sh.fma, fna = sh.fna, fmb = sh.fmb, fnb = sh.fnb, r = s.radius;
+  const int i0 = win.i0, i1 = win.i1, j0 = win.j0, j1 = win.j1;
+  const float A[3] = {float(s.a_p.x()), float(s.a_p.y()), float(s.a_p.z())};
+  const float Df[3] = {float(D.x()), float(D.y()), float(D.z())};
+  const float invDD = float(1.0 / D.squaredNorm());
+  const float mh[3] = {float(m_hat.x()), float(m_hat.y()), float(m_hat.z())};
+  const float nh[3] = {float(n_hat.x()), float(n_hat.y()), float(n_hat.z())};
+  const float th[3] = {float(t_hat.x()), float(t_hat.y()), float(t_hat.z())};
+  const float im2a = float(1.0 / std::pow(fma * r, 2)), im2b = float(1.0 / std::pow(fmb * r, 2));
+  const float in2a = float(1.0 / std::pow(fna * r, 2)), in2b = float(1.0 / std::pow(fnb * r, 2));
+  const float it2 = float(1.0 / (r * r));
+  const float wallf = float(s.wall);
+  // rho bound for the wall test: the thinnest semi-axis sets how far the wall reaches in rho
+  const float rw2 = float(std::pow(1.0 + s.wall / (r * std::min({fma, fmb, 1.0})), 2));
+  for (int i = i0; i <= i1; ++i) {
+    const Eigen::Vector3d Pi = o + double(row_z0_[i]) * ez;
+    const float q0[3] = {float(Pi.x()) - A[0], float(Pi.y()) - A[1], float(Pi.z()) - A[2]};
+    uint8_t* crow = &vcls_[static_cast<size_t>(i) * W];
+    float* arow = &cosang_[static_cast<size_t>(i) * W];
+    for (int j = j0; j <= j1; ++j) {
+      const float xj = float(-0.5 * cfg_.width_m + (j + 0.5) * dx_);
+      const float q[3] = {q0[0] + xj * exf[0], q0[1] + xj * exf[1], q0[2] + xj * exf[2]};
+      float t = (q[0] * Df[0] + q[1] * Df[1] + q[2] * Df[2]) * invDD;
+      t = std::min(1.0f, std::max(0.0f, t));
+      const float v[3] = {q[0] - t * Df[0], q[1] - t * Df[1], q[2] - t * Df[2]};
+      const float vm = v[0] * mh[0] + v[1] * mh[1] + v[2] * mh[2];
+      const float vn = v[0] * nh[0] + v[1] * nh[1] + v[2] * nh[2];
+      const float vt = v[0] * th[0] + v[1] * th[1] + v[2] * th[2];
+      const float rho2 = vm * vm * (im2a + t * (im2b - im2a)) + vn * vn * (in2a + t * (in2b - in2a)) +
+                         vt * vt * it2;
+      if (rho2 < 1.0f) {
+        crow[j] = 2;
+      } else if (rho2 < rw2 && crow[j] != 2) {
+        // wall: within wall_thickness of the (flattened) lumen boundary along the radial ray,
+        // |v| (1 - 1/rho) < w, so a flattened vessel keeps its wall thickness
+        const float vv = v[0] * v[0] + v[1] * v[1] + v[2] * v[2];
+        const float vlen = std::sqrt(vv);
+        if (vlen * (1.0f - 1.0f / std::sqrt(rho2)) < wallf) {
+          const float vb = std::abs(v[0] * ezf[0] + v[1] * ezf[1] + v[2] * ezf[2]);
+          const float ca = vv > 0.0f ? vb / vlen : 1.0f;
+          arow[j] = crow[j] == 1 ? std::max(arow[j], ca) : ca;
+          crow[j] = 1;
         }
       }
     }
   }
-
 }
 
 void UltrasoundSimulator::reflectivityRows(const Eigen::Isometry3d& pTu) {

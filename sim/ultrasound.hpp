@@ -119,9 +119,36 @@ class UltrasoundSimulator {
   void buildElevation();
   void buildReverb();
   void buildTgc();
+  /// The tissue-fixed scatterer amplitudes and cell hashes, and the electronic noise field, from
+  /// the config's speckle seed.
+  void buildRandomFields();
+  /// Sizes the fine-grid window and the per-frame scratch buffers (after buildKernels).
+  void allocateScratch();
   double displacement(double d, double delta) const;  // axial displacement at depth d
   void mapRows(double delta_c);
   void classifyVessels(const Eigen::Isometry3d& pTu, double delta_c, double force);
+  /// A vessel segment against the beam (phantom frame): its axis t, the squash direction m (the
+  /// beam direction's part normal to t), n = t x m, and the semi-axis factors along m and n
+  /// (flattened under the probe's pressure) at its ends a and b.
+  struct SegmentShape {
+    Eigen::Vector3d t_hat, m_hat, n_hat;
+    double fma, fna, fmb, fnb;
+  };
+  /// The image pixels a segment can reach: rows [i0, i1], columns [j0, j1].
+  struct PixelWindow {
+    int i0, i1, j0, j1;
+  };
+  /// The shape of segment s with unit axis t_hat under beam direction ez (p frame), its ends at
+  /// undeformed depths za, zb (m) below the surface under normal force `force` (N).
+  SegmentShape segmentShape(const Segment& s, const Eigen::Vector3d& t_hat, const Eigen::Vector3d& ez,
+                            double za, double zb, double force) const;
+  /// The pixel window of segment s with ends a_u, b_u (u frame, m); false if it misses the image.
+  bool segmentWindow(const Segment& s, const SegmentShape& sh, const Eigen::Vector3d& a_u,
+                     const Eigen::Vector3d& b_u, PixelWindow* win) const;
+  /// Marks lumen and wall pixels (vcls_) and wall incidence (cosang_) of segment s (axis D, p
+  /// frame, m) in its pixel window.
+  void rasterSegment(const Eigen::Isometry3d& pTu, const Segment& s, const Eigen::Vector3d& D,
+                     const SegmentShape& sh, const PixelWindow& win);
   void reflectivityRows(const Eigen::Isometry3d& pTu);
   void buildDepthLut();
   /// A depth band of the fine grid: the cells whose centre lies at undeformed depths (u z)
