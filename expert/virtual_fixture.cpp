@@ -11,6 +11,31 @@ void require(bool ok, const std::string& field, double value, const char* rule) 
   if (!ok)
     throw std::invalid_argument("VirtualFixtureConfig." + field + " = " + std::to_string(value) + ": " + rule);
 }
+
+/// The fixture's force on the hand (N) from the proxy p and the HIP (m), HIP velocity (m/s) and the
+/// contact normal n: a unilateral spring-damper along n, the spring alone tangentially, clipped to
+/// max_force_n. Sets o's contact fields when the HIP is below the proxy.
+void contactForce(const VirtualFixtureConfig& cfg, const Eigen::Vector3d& p, const Eigen::Vector3d& hip,
+                  const Eigen::Vector3d& hip_velocity, const Eigen::Vector3d& n_contact, FixtureOutput& o) {
+  const double pen = (p - hip).dot(n_contact);
+  if (!(pen > 0.0)) return;  // (also a NaN penetration: no force)
+  o.in_contact = true;
+  o.normal = n_contact;
+  o.penetration_m = pen;
+  const Eigen::Vector3d spring = cfg.stiffness_n_per_m * (p - hip);
+  const double vn = hip_velocity.dot(n_contact);
+  // unilateral: the fixture pushes, never pulls the hand into the surface
+  double fn = spring.dot(n_contact) - cfg.damping_n_s_per_m * vn;
+  if (fn < 0.0) fn = 0.0;
+  const Eigen::Vector3d ft = spring - spring.dot(n_contact) * n_contact;
+  Eigen::Vector3d f = fn * n_contact + ft;
+  const double fm = f.norm();
+  if (fm > cfg.max_force_n) {
+    f *= cfg.max_force_n / fm;
+    o.force_clipped = true;
+  }
+  o.force_n = f;
+}
 }  // namespace
 
 VirtualFixture::VirtualFixture(std::shared_ptr<const PointCloudModel> model, const VirtualFixtureConfig& cfg)
@@ -92,20 +117,23 @@ bool VirtualFixture::surfaceAt(const Eigen::Vector3d& c, const Eigen::Vector3d& 
   return true;
 }
 
-FixtureOutput VirtualFixture::update(const Eigen::Vector3d& hip, const Eigen::Vector3d& hip_velocity) {
-  if (!initialized_ || !hip.allFinite()) {
-    // first tick (or garbage input): no history, so assume free space at the HIP
-    if (hip.allFinite()) reset(hip);
-    out_.force_n.setZero();
-    return out_;
-  }
-  FixtureOutput o;
+VirtualFixture::ProxyMove VirtualFixture::moveProxy(const Eigen::Vector3d& hip, FixtureOutput& o) {
+  ProxyMove mv;
   Eigen::Vector3d goal = hip;
-  Eigen::Vector3d p = proxy_;
-  bool contact = false;
-  Eigen::Vector3d n_contact = last_normal_;
-  Eigen::Vector3d m_contact = p;
-  int it = 0;
+  Eigen::Vector3d& p = mv.p;
+  p = proxy_;
+  mv.n_contact = last_normal_;
+  mv.m_contact = p;
+  // a plane met at candidate c holds the proxy: its contact, and the side for the next fit
+  auto touch = [&](const Eigen::Vector3d& n, const Eigen::Vector3d& m, const Eigen::Vector3d& c) {
+    mv.contact = true;
+    mv.n_contact = n;
+    mv.m_contact = m;
+    last_normal_ = n;
+    if (!bridged_) last_point_ = m, last_fit_proxy_ = c;
+    have_normal_ = true;
+  };
+  int& it = mv.iterations;
   for (; it < cfg_.max_iterations; ++it) {
     const Eigen::Vector3d d = goal - p;
     const double len = d.norm();
@@ -119,7 +147,7 @@ FixtureOutput VirtualFixture::update(const Eigen::Vector3d& hip, const Eigen::Ve
     if (!surfaceAt(c, p, m, n, nb)) {  // free space around the candidate
       p = c;
       o.neighbors = nb;
-      if (!contact) have_normal_ = false;
+      if (!mv.contact) have_normal_ = false;
       continue;
     }
     o.neighbors = nb;
@@ -127,57 +155,38 @@ FixtureOutput VirtualFixture::update(const Eigen::Vector3d& hip, const Eigen::Ve
     if (s >= 0.0) {  // candidate above the local surface: accept
       p = c;
       // still touching only if the HIP itself is below this plane
-      if ((hip - m).dot(n) < 0.0) {
-        contact = true;
-        n_contact = n;
-        m_contact = m;
-        last_normal_ = n;
-        if (!bridged_) last_point_ = m, last_fit_proxy_ = c;
-        have_normal_ = true;
-      }
+      if ((hip - m).dot(n) < 0.0) touch(n, m, c);
       continue;
     }
     // candidate penetrates: put it back on the plane and aim at the HIP's projection
-    contact = true;
-    n_contact = n;
-    m_contact = m;
-    last_normal_ = n;
-    if (!bridged_) last_point_ = m, last_fit_proxy_ = c;
-    have_normal_ = true;
+    touch(n, m, c);
     p = c - s * n;
     const Eigen::Vector3d g = hip - (hip - m).dot(n) * n;
     if ((g - goal).norm() <= cfg_.tolerance_m && (p - goal).norm() <= cfg_.tolerance_m) break;
     goal = g;
   }
+  return mv;
+}
+
+FixtureOutput VirtualFixture::update(const Eigen::Vector3d& hip, const Eigen::Vector3d& hip_velocity) {
+  if (!initialized_ || !hip.allFinite()) {
+    // first tick (or garbage input): no history, so assume free space at the HIP
+    if (hip.allFinite()) reset(hip);
+    out_.force_n.setZero();
+    return out_;
+  }
+  FixtureOutput o;
+  ProxyMove mv = moveProxy(hip, o);
+  Eigen::Vector3d& p = mv.p;
   // the proxy is never left below the last plane it met
-  if (contact) {
-    const double s = (p - m_contact).dot(n_contact);
-    if (s < 0.0) p -= s * n_contact;
+  if (mv.contact) {
+    const double s = (p - mv.m_contact).dot(mv.n_contact);
+    if (s < 0.0) p -= s * mv.n_contact;
   }
   proxy_ = p;
-  o.iterations = it;
+  o.iterations = mv.iterations;
   o.proxy_m = p;
-  if (contact) {
-    const double pen = (p - hip).dot(n_contact);
-    if (pen > 0.0) {
-      o.in_contact = true;
-      o.normal = n_contact;
-      o.penetration_m = pen;
-      const Eigen::Vector3d spring = cfg_.stiffness_n_per_m * (p - hip);
-      const double vn = hip_velocity.dot(n_contact);
-      // unilateral: the fixture pushes, never pulls the hand into the surface
-      double fn = spring.dot(n_contact) - cfg_.damping_n_s_per_m * vn;
-      if (fn < 0.0) fn = 0.0;
-      const Eigen::Vector3d ft = spring - spring.dot(n_contact) * n_contact;
-      Eigen::Vector3d f = fn * n_contact + ft;
-      const double fm = f.norm();
-      if (fm > cfg_.max_force_n) {
-        f *= cfg_.max_force_n / fm;
-        o.force_clipped = true;
-      }
-      o.force_n = f;
-    }
-  }
+  if (mv.contact) contactForce(cfg_, p, hip, hip_velocity, mv.n_contact, o);
   out_ = o;
   return o;
 }

@@ -89,6 +89,16 @@ class VirtualFixture {
   /// Local plane at c; false if there is no surface there. The normal is oriented outwards.
   bool surfaceAt(const Eigen::Vector3d& c, const Eigen::Vector3d& from, Eigen::Vector3d& point,
                  Eigen::Vector3d& normal, int& neighbors);
+  /// Where one proxy move ended (m) and the last contact plane that held the proxy.
+  struct ProxyMove {
+    Eigen::Vector3d p;                     // proxy position (m)
+    bool contact = false;                  // a plane held the proxy back
+    Eigen::Vector3d n_contact, m_contact;  // that plane: outward normal, a point on it (m)
+    int iterations = 0;
+  };
+  /// Moves the proxy from proxy_ towards the HIP (m) over the local surface, at most max_step_m a
+  /// step; the neighbour count of the last fit goes into o.
+  ProxyMove moveProxy(const Eigen::Vector3d& hip, FixtureOutput& o);
 
   std::shared_ptr<const PointCloudModel> model_;
   VirtualFixtureConfig cfg_;
