@@ -25,6 +25,57 @@ void saturateTranslation(Eigen::Vector3d& e_p, const Eigen::Vector3d& n, double 
   const double w = std::sqrt((e_p - e_n * n).squaredNorm() + r * r * e_n * e_n);
   if (w > max_m) e_p *= max_m / w;
 }
+
+/// The pose error (translation m, rotation rad; base frame) of sTf to target, saturated: within
+/// the ellipsoid of max_error_m, along the surface normal up to the stretch that presses the force
+/// limit, and max_error_rad in rotation.
+Vec6 saturatedError(const CartesianImpedanceConfig& cfg, const Eigen::Isometry3d& target,
+                    const Eigen::Isometry3d& sTf) {
+  const SafetyConfig& sc = cfg.safety;
+  Vec6 e = poseError(target, sTf);
+  const Eigen::Vector3d& n = cfg.surface_normal;
+  // along n up to the stretch at which the spring presses the force limit
+  const double max_n = std::max(cfg.max_error_m, pressDepthAtLimit(sc.force_limit_n, cfg.k_trans_normal, 0.0));
+  Eigen::Vector3d e_p = e.head<3>();
+  saturateTranslation(e_p, n, cfg.max_error_m, max_n);
+  e.head<3>() = e_p;
+  const double er = e.tail<3>().norm();
+  if (er > cfg.max_error_rad) e.tail<3>() *= cfg.max_error_rad / er;
+  return e;
+}
+
+/// The task-space spring-damper torques J^T F (N m) for pose error e, the stiffnesses scaled by
+/// ks (the watchdog hold), along and across the surface normal.
+Vec7 impedanceTorque(const CartesianImpedanceConfig& cfg, double ks, const RobotState& s, const Jac& J,
+                     const Vec6& e) {
+  const Eigen::Vector3d& n = cfg.surface_normal;
+  const double z2 = 2 * cfg.damping_ratio;
+  const Eigen::Matrix3d Kt = alongNormal(n, ks * cfg.k_trans, ks * cfg.k_trans_normal);
+  const Eigen::Matrix3d Kr = alongNormal(n, ks * cfg.k_rot, ks * cfg.k_rot_normal);
+  const Eigen::Matrix3d Dt =
+      alongNormal(n, z2 * std::sqrt(ks * cfg.k_trans), z2 * std::sqrt(ks * cfg.k_trans_normal));
+  const Eigen::Matrix3d Dr =
+      alongNormal(n, z2 * std::sqrt(ks * cfg.k_rot), z2 * std::sqrt(ks * cfg.k_rot_normal));
+  const Vec6 v = J * s.dq;
+  Vec6 F;
+  F.head<3>() = Kt * e.head<3>() - Dt * v.head<3>();
+  F.tail<3>() = Kr * e.tail<3>() - Dr * v.tail<3>();
+  return J.transpose() * F;
+}
+
+/// The joint-space rest posture torques (N m) projected into the dynamically consistent null
+/// space of J (Khatib), M the joint-space inertia.
+Vec7 nullSpaceTorque(const CartesianImpedanceConfig& cfg, const RobotState& s, const Jac& J, const Mat7& M) {
+  const Eigen::LDLT<Mat7> Mldlt(M);
+  const Eigen::Matrix<double, kDof, 6> MinvJt = Mldlt.solve(J.transpose());
+  Mat6 Lambda_inv = J * MinvJt;
+  Lambda_inv.diagonal().array() += 1e-6;  // regularised near singularities
+  const Mat6 Lambda = Lambda_inv.ldlt().solve(Mat6::Identity());
+  const Eigen::Matrix<double, kDof, 6> Jbar = MinvJt * Lambda;
+  const Mat7 N = Mat7::Identity() - J.transpose() * Jbar.transpose();
+  const Vec7 tau0 = cfg.k_null * (cfg.q_rest - s.q) - cfg.d_null * s.dq;
+  return N * tau0;
+}
 }  // namespace
 
 CartesianImpedanceController::CartesianImpedanceController(Kinematics kin,
@@ -120,10 +171,9 @@ void CartesianImpedanceController::stepReapproach(double dt) {
   ref_ = sTu * fTu.inverse();
 }
 
-Torques CartesianImpedanceController::update(const RobotState& s, double period_s) {
-  const double dt = period_s > 0 ? period_s : cfg_.period_s;
+Eigen::Isometry3d CartesianImpedanceController::updateTarget(const RobotState& s, const Eigen::Isometry3d& sTf,
+                                                             double dt) {
   const int64_t now = s.time_us;
-  const Eigen::Isometry3d sTf = model_.pose(s);
   if (!initialized_) {
     initialized_ = true;
     goal_ = filtered_ = ref_ = sTf;
@@ -156,43 +206,23 @@ Torques CartesianImpedanceController::update(const RobotState& s, double period_
 
   Eigen::Isometry3d target = filtered_;
   target.translation() += safety_.updateBackoff(s.O_F_ext_hat_K.head<3>(), dt, c_);
+  return target;
+}
+
+Torques CartesianImpedanceController::update(const RobotState& s, double period_s) {
+  const double dt = period_s > 0 ? period_s : cfg_.period_s;
+  const Eigen::Isometry3d sTf = model_.pose(s);
+  const Eigen::Isometry3d target = updateTarget(s, sTf, dt);
 
   // ---- task-space impedance ----
-  Vec6 e = poseError(target, sTf);
-  const Eigen::Vector3d& n = cfg_.surface_normal;
-  // along n up to the stretch at which the spring presses the force limit
-  const double max_n = std::max(cfg_.max_error_m, pressDepthAtLimit(sc.force_limit_n, cfg_.k_trans_normal, 0.0));
-  Eigen::Vector3d e_p = e.head<3>();
-  saturateTranslation(e_p, n, cfg_.max_error_m, max_n);
-  e.head<3>() = e_p;
-  const double er = e.tail<3>().norm();
-  if (er > cfg_.max_error_rad) e.tail<3>() *= cfg_.max_error_rad / er;
-  const double ks = tel_.holding ? sc.hold_stiffness_scale : 1.0;
-  const double z2 = 2 * cfg_.damping_ratio;
-  const Eigen::Matrix3d Kt = alongNormal(n, ks * cfg_.k_trans, ks * cfg_.k_trans_normal);
-  const Eigen::Matrix3d Kr = alongNormal(n, ks * cfg_.k_rot, ks * cfg_.k_rot_normal);
-  const Eigen::Matrix3d Dt =
-      alongNormal(n, z2 * std::sqrt(ks * cfg_.k_trans), z2 * std::sqrt(ks * cfg_.k_trans_normal));
-  const Eigen::Matrix3d Dr =
-      alongNormal(n, z2 * std::sqrt(ks * cfg_.k_rot), z2 * std::sqrt(ks * cfg_.k_rot_normal));
+  const Vec6 e = saturatedError(cfg_, target, sTf);
   const Jac J = model_.zeroJacobian(s);
-  const Vec6 v = J * s.dq;
-  Vec6 F;
-  F.head<3>() = Kt * e.head<3>() - Dt * v.head<3>();
-  F.tail<3>() = Kr * e.tail<3>() - Dr * v.tail<3>();
-  Vec7 tau = J.transpose() * F;
+  const double ks = tel_.holding ? cfg_.safety.hold_stiffness_scale : 1.0;
+  Vec7 tau = impedanceTorque(cfg_, ks, s, J, e);
 
   // ---- Khatib's dynamically consistent null space ----
   const Mat7 M = model_.mass(s);
-  const Eigen::LDLT<Mat7> Mldlt(M);
-  const Eigen::Matrix<double, kDof, 6> MinvJt = Mldlt.solve(J.transpose());
-  Mat6 Lambda_inv = J * MinvJt;
-  Lambda_inv.diagonal().array() += 1e-6;  // regularised near singularities
-  const Mat6 Lambda = Lambda_inv.ldlt().solve(Mat6::Identity());
-  const Eigen::Matrix<double, kDof, 6> Jbar = MinvJt * Lambda;
-  const Mat7 N = Mat7::Identity() - J.transpose() * Jbar.transpose();
-  const Vec7 tau0 = cfg_.k_null * (cfg_.q_rest - s.q) - cfg_.d_null * s.dq;
-  const Vec7 tau_null = N * tau0;
+  const Vec7 tau_null = nullSpaceTorque(cfg_, s, J, M);
   tau += tau_null + cfg_.friction.torque(s.dq);
   // the force limit where the torques are made: cap the push at the probe face
   tau = safety_.capForce(tau, kin_.jacobian(s.q, kin_.fTu()), M, s.dq, sTf * kin_.fTu(),

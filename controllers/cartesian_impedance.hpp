@@ -87,6 +87,9 @@ class CartesianImpedanceController {
   void consider(const Goal& g, const Eigen::Isometry3d& sTf, int64_t now);
   void startReapproach(const Eigen::Isometry3d& sTf);  // from the measured flange pose sTf
   void stepReapproach(double dt);  // the tracked pose ref_ towards goal_ at the limited speed
+  /// This tick's impedance target (base frame) from the measured flange pose sTf: the newest
+  /// accepted goal, then the goal watchdog, the re-approach, the goal filter and the force back-off.
+  Eigen::Isometry3d updateTarget(const RobotState& s, const Eigen::Isometry3d& sTf, double dt);
 
   Kinematics kin_;
   const ModelInterface& model_;
