@@ -83,37 +83,23 @@ TeleopOutput TeleopFsm::step(const TeleopInput& in) {
   const std::uint32_t pressed = in.buttons & ~prev_buttons_;
   const std::uint32_t released = prev_buttons_ & ~in.buttons;
   prev_buttons_ = in.buttons;
-  const bool mode_pressed = (pressed & cfg_.mode_button) != 0;
+  handleEvents(in, pressed, released);
+  // outputs of the (new) state
+  return stateOutputs(in);
+}
 
-  // events
+void TeleopFsm::handleEvents(const TeleopInput& in, std::uint32_t pressed, std::uint32_t released) {
+  const bool mode_pressed = (pressed & cfg_.mode_button) != 0;
   switch (state_) {
     case TeleopState::Idle:
       if (mode_pressed) start(in.utime);
       break;
     case TeleopState::Calibration:
       break;  // leaves via finishCalibration()
-    case TeleopState::Alignment: {
-      if (mode_pressed) {
-        stop(in.utime, "mode button");
-        break;
-      }
-      const double err = mapping_.alignmentError(sTf_hold_, in.mTh);
-      if (last_log_ < 0 || in.utime - last_log_ >= fromSeconds(cfg_.align_log_period_s)) {
-        align_log_.emplace_back(in.utime, err);
-        last_log_ = in.utime;
-      }
-      if (err < cfg_.align_threshold_rad) {
-        if (below_since_ < 0) below_since_ = in.utime;
-        if (in.utime - below_since_ >= fromSeconds(cfg_.align_hold_s)) {
-          mapping_.alignTo(sTf_hold_, in.mTh);
-          align_log_.emplace_back(in.utime, err);
-          go(in.utime, TeleopState::Teleoperation, "aligned", err);
-        }
-      } else {
-        below_since_ = -1;
-      }
+    case TeleopState::Alignment:
+      if (mode_pressed) stop(in.utime, "mode button");
+      else stepAlignment(in);
       break;
-    }
     case TeleopState::Teleoperation:
       if (mode_pressed) {
         stop(in.utime, "mode button");
@@ -131,8 +117,27 @@ TeleopOutput TeleopFsm::step(const TeleopInput& in) {
       }
       break;
   }
+}
 
-  // outputs of the (new) state
+void TeleopFsm::stepAlignment(const TeleopInput& in) {
+  const double err = mapping_.alignmentError(sTf_hold_, in.mTh);
+  if (last_log_ < 0 || in.utime - last_log_ >= fromSeconds(cfg_.align_log_period_s)) {
+    align_log_.emplace_back(in.utime, err);
+    last_log_ = in.utime;
+  }
+  if (err < cfg_.align_threshold_rad) {
+    if (below_since_ < 0) below_since_ = in.utime;
+    if (in.utime - below_since_ >= fromSeconds(cfg_.align_hold_s)) {
+      mapping_.alignTo(sTf_hold_, in.mTh);
+      align_log_.emplace_back(in.utime, err);
+      go(in.utime, TeleopState::Teleoperation, "aligned", err);
+    }
+  } else {
+    below_since_ = -1;
+  }
+}
+
+TeleopOutput TeleopFsm::stateOutputs(const TeleopInput& in) {
   TeleopOutput out;
   out.state = state_;
   switch (state_) {

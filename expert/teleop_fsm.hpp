@@ -96,6 +96,14 @@ class TeleopFsm {
 
  private:
   void go(utime_t t, TeleopState to, const std::string& reason, double value = 0.0);
+  /// The state's reaction to this tick's button edges (pressed, released) and, in alignment, to
+  /// the alignment error; may change state.
+  void handleEvents(const TeleopInput& in, std::uint32_t pressed, std::uint32_t released);
+  /// Alignment: logs the error (rad) and goes to teleoperation once it stayed below the threshold
+  /// for align_hold_s.
+  void stepAlignment(const TeleopInput& in);
+  /// The outputs (goal, clutch, haptics) of the current state; remembers the goal sent.
+  TeleopOutput stateOutputs(const TeleopInput& in);
 
   TeleopMapping mapping_;
   TeleopFsmConfig cfg_;
