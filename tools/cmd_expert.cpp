@@ -40,48 +40,47 @@ struct Options {
   std::string json;
 };
 
-int run(const Options& o) {
-  using namespace vhmmt;
-  comm::Transport t(o.url);
-  comm::InputValidator::Limits lim;
-  lim.fresh.expected_delay_us = fromSeconds(o.expected_delay_ms * 1e-3);
-  lim.fresh.max_age_us = fromSeconds(o.max_age_ms * 1e-3);
-  comm::InputValidator validator(lim);
+/// What the link probe heard back and sent: the start pose, the last accepted state, round trips.
+struct ProbeState {
   bool have_start = false;
-  double p0[3] = {}, q0[4] = {1, 0, 0, 0};
+  double p0[3] = {}, q0[4] = {1, 0, 0, 0};  // start pose: the first accepted state's (m)
   vhmmt_msgs::robot_state_t last{};
-  std::map<int64_t, utime_t> sent_at;  // goal seq -> send time
-  std::vector<int64_t> rtt;
+  std::map<int64_t, vhmmt::utime_t> sent_at;  // goal seq -> send time
+  std::vector<int64_t> rtt;                   // goal -> state round trips (us)
   int64_t last_acked = -1, states = 0;
+  int64_t seq = 0;  // goals sent
+};
+
+/// Validates incoming ROBOT_STATEs into ps: the start pose, the count and the round trips.
+void subscribeStates(vhmmt::comm::Transport& t, vhmmt::comm::InputValidator& validator, ProbeState& ps) {
+  using namespace vhmmt;
   t.subscribe<vhmmt_msgs::robot_state_t>(
       comm::ch::kRobotState,
       [&](const std::string&, const vhmmt_msgs::robot_state_t& s, utime_t recv) {
         if (validator.check(s, recv) != comm::Reject::None) return;
-        ++states;
-        last = s;
-        if (!have_start) {
-          std::copy(s.position, s.position + 3, p0);
-          std::copy(s.orientation, s.orientation + 4, q0);
-          have_start = true;
+        ++ps.states;
+        ps.last = s;
+        if (!ps.have_start) {
+          std::copy(s.position, s.position + 3, ps.p0);
+          std::copy(s.orientation, s.orientation + 4, ps.q0);
+          ps.have_start = true;
         }
-        if (s.goal_seq > last_acked) {
-          auto it = sent_at.find(s.goal_seq);
-          if (it != sent_at.end()) rtt.push_back(recv - it->second);
-          last_acked = s.goal_seq;
+        if (s.goal_seq > ps.last_acked) {
+          auto it = ps.sent_at.find(s.goal_seq);
+          if (it != ps.sent_at.end()) ps.rtt.push_back(recv - it->second);
+          ps.last_acked = s.goal_seq;
         }
       },
       [&](const std::string&, size_t) {}, 10000);
+}
 
-  const utime_t t_wait = wallNowUs();
-  while (!g_stop && !have_start && wallNowUs() - t_wait < fromSeconds(o.wait_state_s)) t.handleTimeout(10);
-  if (!have_start) {
-    std::cerr << "expert: no ROBOT_STATE on " << o.url << " within " << o.wait_state_s << " s\n";
-    return 1;
-  }
+/// Streams GOAL_POSE at rate_hz for duration_s on a circle of radius_m (m) around the start pose,
+/// in its x-y plane, handling incoming states in between.
+void streamCircle(const Options& o, vhmmt::comm::Transport& t, ProbeState& ps) {
+  using namespace vhmmt;
   const utime_t period = fromSeconds(1.0 / o.rate_hz);
   const utime_t t0 = wallNowUs();
   utime_t next = t0;
-  int64_t seq = 0;
   while (!g_stop) {
     const utime_t now = wallNowUs();
     if (now - t0 >= fromSeconds(o.duration_s)) break;
@@ -89,38 +88,63 @@ int run(const Options& o) {
       const double w = 2.0 * M_PI * toSeconds(now - t0) / o.period_s;
       vhmmt_msgs::goal_pose_t g{};
       g.utime = now;
-      g.seq = seq;
-      g.position[0] = p0[0] + o.radius_m * (std::cos(w) - 1.0);
-      g.position[1] = p0[1] + o.radius_m * std::sin(w);
-      g.position[2] = p0[2];
-      std::copy(q0, q0 + 4, g.orientation);
+      g.seq = ps.seq;
+      g.position[0] = ps.p0[0] + o.radius_m * (std::cos(w) - 1.0);
+      g.position[1] = ps.p0[1] + o.radius_m * std::sin(w);
+      g.position[2] = ps.p0[2];
+      std::copy(ps.q0, ps.q0 + 4, g.orientation);
       g.mode = 4;
       t.publish(comm::ch::kGoalPose, g);
-      sent_at[seq++] = now;
+      ps.sent_at[ps.seq++] = now;
       next += period;
     }
     t.handleTimeoutUs(std::max<utime_t>(0, std::min(next - wallNowUs(), utime_t{1000})));
   }
-  // let the last states arrive
-  const utime_t t_end = wallNowUs();
-  while (wallNowUs() - t_end < fromSeconds(2.0 * o.expected_delay_ms * 1e-3 + 0.3)) t.handleTimeout(10);
+}
 
+/// Prints the probe's result line (round trip median and p99, ms) and writes --json if asked.
+void reportProbe(const Options& o, const vhmmt::comm::InputValidator& validator, ProbeState& ps) {
+  std::vector<int64_t>& rtt = ps.rtt;
   std::sort(rtt.begin(), rtt.end());
   const double med = rtt.empty() ? NAN : rtt[rtt.size() / 2] / 1000.0;
   const double p99 = rtt.empty() ? NAN : rtt[std::min(rtt.size() - 1, rtt.size() * 99 / 100)] / 1000.0;
-  std::cout << "expert: sent " << seq << " goals, " << states << " states accepted, last goal acknowledged "
-            << last_acked << ", round trip ms median " << med << " p99 " << p99 << "; " << validator.summary()
+  std::cout << "expert: sent " << ps.seq << " goals, " << ps.states << " states accepted, last goal acknowledged "
+            << ps.last_acked << ", round trip ms median " << med << " p99 " << p99 << "; " << validator.summary()
             << std::endl;
   if (!o.json.empty()) {
     std::ostringstream j;
     auto num = [](double v) { return std::isnan(v) ? std::string("null") : std::to_string(v); };
-    j << "{\"goals_sent\": " << seq << ", \"states\": " << states << ", \"last_acked\": " << last_acked
+    j << "{\"goals_sent\": " << ps.seq << ", \"states\": " << ps.states << ", \"last_acked\": " << ps.last_acked
       << ", \"rtt_ms\": {\"median\": " << num(med) << ", \"p99\": " << num(p99) << ", \"n\": " << rtt.size()
       << "}, \"state_rejected\": " << validator.robotState().rejectedTotal() << ", \"goals_rejected_at_follower\": "
-      << last.goals_rejected << "}\n";
+      << ps.last.goals_rejected << "}\n";
     vhmmt::chain::writeFileAtomic(o.json, j.str());  // a reader never sees half a file
   }
-  return states > 0 ? 0 : 1;
+}
+
+/// The link probe: waits for a state, streams goals on a circle, reports the round trips.
+int run(const Options& o) {
+  using namespace vhmmt;
+  comm::Transport t(o.url);
+  comm::InputValidator::Limits lim;
+  lim.fresh.expected_delay_us = fromSeconds(o.expected_delay_ms * 1e-3);
+  lim.fresh.max_age_us = fromSeconds(o.max_age_ms * 1e-3);
+  comm::InputValidator validator(lim);
+  ProbeState ps;
+  subscribeStates(t, validator, ps);
+
+  const utime_t t_wait = wallNowUs();
+  while (!g_stop && !ps.have_start && wallNowUs() - t_wait < fromSeconds(o.wait_state_s)) t.handleTimeout(10);
+  if (!ps.have_start) {
+    std::cerr << "expert: no ROBOT_STATE on " << o.url << " within " << o.wait_state_s << " s\n";
+    return 1;
+  }
+  streamCircle(o, t, ps);
+  // let the last states arrive
+  const utime_t t_end = wallNowUs();
+  while (wallNowUs() - t_end < fromSeconds(2.0 * o.expected_delay_ms * 1e-3 + 0.3)) t.handleTimeout(10);
+  reportProbe(o, validator, ps);
+  return ps.states > 0 ? 0 : 1;
 }
 
 /// The expert station in real time (a scenario with a teleop: section).
