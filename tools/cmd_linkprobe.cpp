@@ -100,86 +100,118 @@ double pct(std::vector<int64_t>& v, double p) {
   return v[k] / 1000.0;
 }
 
+/// What `recv` counted: one-way delays of the first arrival of each seq in range, duplicates,
+/// reordering, the time of the last message.
+struct RecvStats {
+  std::vector<int64_t> delay;  // us
+  std::vector<char> seen;      // per seq
+  int64_t duplicates = 0, reordered = 0, out_of_range = 0, last_seq = -1;
+  vhmmt::utime_t last_rx = 0;  // wall clock (us), 0 before the first message
+};
+
+/// Counts the probe's messages on o.channel into st (through the validator with --validate).
+void subscribeProbe(const Options& o, vhmmt::comm::Transport& t, vhmmt::comm::GoalValidator& validator,
+                    RecvStats& st) {
+  t.subscribe<vhmmt_msgs::goal_pose_t>(
+      o.channel,
+      [&](const std::string&, const vhmmt_msgs::goal_pose_t& g, vhmmt::utime_t recv) {
+        st.last_rx = vhmmt::wallNowUs();
+        if (o.validate && validator.check(g, recv) != vhmmt::comm::Reject::None) return;
+        if (g.seq < 0 || g.seq >= o.count) {
+          ++st.out_of_range;
+          return;
+        }
+        if (st.seen[g.seq]) {
+          ++st.duplicates;
+          return;
+        }
+        st.seen[g.seq] = 1;
+        if (g.seq < st.last_seq) ++st.reordered;
+        st.last_seq = std::max(st.last_seq, g.seq);
+        st.delay.push_back(recv - g.utime);
+      },
+      [&](const std::string&, size_t n) {
+        st.last_rx = vhmmt::wallNowUs();
+        if (o.validate) validator.countCorrupt(n, st.last_rx);
+      },
+      100000);
+}
+
+/// The received count, loss and one-way delay statistics (ms) of a recv run.
+struct DelaySummary {
+  int64_t got = 0;
+  double loss = NAN, mean = NAN, mn = NAN, mx = NAN, med = NAN, p99 = NAN;
+};
+
+/// Summarises st against the o.count messages the sender publishes.
+DelaySummary summarise(const Options& o, const RecvStats& st) {
+  const std::vector<int64_t>& delay = st.delay;
+  DelaySummary d;
+  const int64_t got = d.got = static_cast<int64_t>(delay.size());
+  d.loss = 1.0 - static_cast<double>(got) / static_cast<double>(o.count);
+  double mean = 0;
+  for (auto v : delay) mean += v / 1000.0;
+  d.mean = got ? mean / got : NAN;
+  auto sorted = delay;
+  d.mn = got ? *std::min_element(delay.begin(), delay.end()) / 1000.0 : NAN;
+  d.mx = got ? *std::max_element(delay.begin(), delay.end()) / 1000.0 : NAN;
+  d.med = pct(sorted, 0.5);
+  d.p99 = pct(sorted, 0.99);
+  return d;
+}
+
+/// Writes the recv results as JSON to o.json (via a .part file and a rename).
+void writeRecvJson(const Options& o, vhmmt::comm::Transport& t, const vhmmt::comm::GoalValidator& validator,
+                   const RecvStats& st, const DelaySummary& d) {
+  std::ofstream j(o.json + ".part");
+  j << "{\"count\": " << o.count << ", \"received\": " << d.got << ", \"loss\": " << d.loss
+    << ", \"duplicates\": " << st.duplicates << ", \"reordered\": " << st.reordered
+    << ", \"undecodable\": " << t.decodeErrorsTotal() << ", \"out_of_range\": " << st.out_of_range;
+  auto num = [](double v) { return std::isnan(v) ? std::string("null") : std::to_string(v); };
+  j << ", \"delay_ms\": {\"min\": " << num(d.mn) << ", \"median\": " << num(d.med) << ", \"mean\": " << num(d.mean)
+    << ", \"p99\": " << num(d.p99) << ", \"max\": " << num(d.mx) << "}";
+  if (o.validate) {
+    const auto& c = validator.counter();
+    j << ", \"accepted\": " << c.accepted() << ", \"rejected\": {";
+    for (int r = 1; r < static_cast<int>(vhmmt::comm::Reject::kCount); ++r)
+      j << (r > 1 ? ", " : "") << "\"" << vhmmt::comm::rejectName(static_cast<vhmmt::comm::Reject>(r))
+        << "\": " << c.rejected(static_cast<vhmmt::comm::Reject>(r));
+    j << "}";
+  }
+  j << "}\n";
+  j.close();
+  std::rename((o.json + ".part").c_str(), o.json.c_str());
+}
+
 int runRecv(const Options& o) {
   vhmmt::comm::Transport t(o.url);
-  std::vector<int64_t> delay;
-  std::vector<char> seen(static_cast<size_t>(o.count), 0);
-  int64_t duplicates = 0, reordered = 0, out_of_range = 0, last_seq = -1;
-  vhmmt::utime_t last_rx = 0;
+  RecvStats st;
+  st.seen.assign(static_cast<size_t>(o.count), 0);
   vhmmt::comm::GoalLimits limits;
   limits.fresh.expected_delay_us = vhmmt::fromSeconds(o.expected_delay_ms * 1e-3);
   limits.fresh.max_age_us = vhmmt::fromSeconds(o.max_age_ms * 1e-3);
   vhmmt::comm::GoalValidator validator(limits, o.channel);
-  t.subscribe<vhmmt_msgs::goal_pose_t>(
-      o.channel,
-      [&](const std::string&, const vhmmt_msgs::goal_pose_t& g, vhmmt::utime_t recv) {
-        last_rx = vhmmt::wallNowUs();
-        if (o.validate && validator.check(g, recv) != vhmmt::comm::Reject::None) return;
-        if (g.seq < 0 || g.seq >= o.count) {
-          ++out_of_range;
-          return;
-        }
-        if (seen[g.seq]) {
-          ++duplicates;
-          return;
-        }
-        seen[g.seq] = 1;
-        if (g.seq < last_seq) ++reordered;
-        last_seq = std::max(last_seq, g.seq);
-        delay.push_back(recv - g.utime);
-      },
-      [&](const std::string&, size_t n) {
-        last_rx = vhmmt::wallNowUs();
-        if (o.validate) validator.countCorrupt(n, last_rx);
-      },
-      100000);
+  subscribeProbe(o, t, validator, st);
   if (!o.ready_file.empty()) std::ofstream(o.ready_file) << "ready\n";
   const vhmmt::utime_t t0 = vhmmt::wallNowUs();
-  while (!g_stop && static_cast<int64_t>(delay.size()) < o.count) {
+  while (!g_stop && static_cast<int64_t>(st.delay.size()) < o.count) {
     t.handleTimeout(50);
     const vhmmt::utime_t now = vhmmt::wallNowUs();
     if (now - t0 > vhmmt::fromSeconds(o.timeout_s)) break;
-    if (last_rx && now - last_rx > vhmmt::fromSeconds(o.idle_s)) break;
+    if (st.last_rx && now - st.last_rx > vhmmt::fromSeconds(o.idle_s)) break;
   }
-  const int64_t got = static_cast<int64_t>(delay.size());
-  const double loss = 1.0 - static_cast<double>(got) / static_cast<double>(o.count);
-  double mean = 0;
-  for (auto d : delay) mean += d / 1000.0;
-  mean = got ? mean / got : NAN;
-  auto sorted = delay;
-  const double mn = got ? *std::min_element(delay.begin(), delay.end()) / 1000.0 : NAN;
-  const double mx = got ? *std::max_element(delay.begin(), delay.end()) / 1000.0 : NAN;
-  const double med = pct(sorted, 0.5), p99 = pct(sorted, 0.99);
+  const DelaySummary d = summarise(o, st);
   char line[512];
   std::snprintf(line, sizeof line,
                 "linkprobe recv: %lld of %lld received (loss %.4f), duplicates %lld, reordered %lld, undecodable %llu; "
                 "one-way delay ms: min %.3f median %.3f mean %.3f p99 %.3f max %.3f",
-                static_cast<long long>(got), static_cast<long long>(o.count), loss, static_cast<long long>(duplicates),
-                static_cast<long long>(reordered), static_cast<unsigned long long>(t.decodeErrorsTotal()), mn, med, mean,
-                p99, mx);
+                static_cast<long long>(d.got), static_cast<long long>(o.count), d.loss,
+                static_cast<long long>(st.duplicates), static_cast<long long>(st.reordered),
+                static_cast<unsigned long long>(t.decodeErrorsTotal()), d.mn, d.med, d.mean, d.p99, d.mx);
   std::cout << line << std::endl;
   if (o.validate) std::cout << "linkprobe recv: " << validator.counter().summary() << std::endl;
-  if (!o.json.empty()) {
-    std::ofstream j(o.json + ".part");
-    j << "{\"count\": " << o.count << ", \"received\": " << got << ", \"loss\": " << loss
-      << ", \"duplicates\": " << duplicates << ", \"reordered\": " << reordered
-      << ", \"undecodable\": " << t.decodeErrorsTotal() << ", \"out_of_range\": " << out_of_range;
-    auto num = [](double v) { return std::isnan(v) ? std::string("null") : std::to_string(v); };
-    j << ", \"delay_ms\": {\"min\": " << num(mn) << ", \"median\": " << num(med) << ", \"mean\": " << num(mean)
-      << ", \"p99\": " << num(p99) << ", \"max\": " << num(mx) << "}";
-    if (o.validate) {
-      const auto& c = validator.counter();
-      j << ", \"accepted\": " << c.accepted() << ", \"rejected\": {";
-      for (int r = 1; r < static_cast<int>(vhmmt::comm::Reject::kCount); ++r)
-        j << (r > 1 ? ", " : "") << "\"" << vhmmt::comm::rejectName(static_cast<vhmmt::comm::Reject>(r))
-          << "\": " << c.rejected(static_cast<vhmmt::comm::Reject>(r));
-      j << "}";
-    }
-    j << "}\n";
-    j.close();
-    std::rename((o.json + ".part").c_str(), o.json.c_str());
-  }
-  return got > 0 ? 0 : 1;
+  if (!o.json.empty()) writeRecvJson(o, t, validator, st, d);
+  return d.got > 0 ? 0 : 1;
 }
 
 std::function<int()> setup(CLI::App& app) {
