@@ -245,83 +245,110 @@ void ExpertConsole::drawRgbPanel(const ConsoleInput& in) {
   cv::resize(bgr, canvas_(dst), dst.size(), 0, 0, cv::INTER_AREA);
 }
 
+namespace {
+
+/// The 3D panel's view below its title bar: projects points (s frame, m) with the console's
+/// camera into it and draws there.
+struct View3d {
+  const ExpertConsole& console;
+  cv::Mat clip;   // the view (a region of the canvas)
+  cv::Point off;  // its top-left corner on the canvas (px)
+
+  /// The view pixel of p (s, m); false behind the camera or far outside the view.
+  bool pixel(const Eigen::Vector3d& p, cv::Point* q) const {
+    cv::Point2f f;
+    if (!console.project(p, &f)) return false;
+    if (std::abs(f.x) > 1e5f || std::abs(f.y) > 1e5f) return false;
+    *q = cv::Point(int(std::lround(f.x)), int(std::lround(f.y))) - off;
+    return true;
+  }
+  /// A line from a to b (s, m), colour c, t px thick; not drawn unless both ends project.
+  void line(const Eigen::Vector3d& a, const Eigen::Vector3d& b, const cv::Scalar& c, int t) {
+    cv::Point pa, pb;
+    if (pixel(a, &pa) && pixel(b, &pb)) cv::line(clip, pa, pb, c, t, cv::LINE_AA);
+  }
+};
+
+/// The floor grid (z = 0 in s), 0.1 m pitch, 1 m square around the camera target t_s.
+void drawFloorGrid(View3d& v, const Eigen::Vector3d& t_s) {
+  for (int k = -5; k <= 5; ++k) {
+    const double o = 0.1 * k;
+    v.line({t_s.x() + o, t_s.y() - 0.5, 0}, {t_s.x() + o, t_s.y() + 0.5, 0}, cv::Scalar(60, 55, 52), 1);
+    v.line({t_s.x() - 0.5, t_s.y() + o, 0}, {t_s.x() + 0.5, t_s.y() + o, 0}, cv::Scalar(60, 55, 52), 1);
+  }
+}
+
+/// The patient point cloud (s, m), at most about max_points_drawn points, coloured by height.
+void drawCloud(View3d& v, const std::vector<Eigen::Vector3d>& pts, int max_points_drawn) {
+  const size_t stride = std::max<size_t>(1, pts.size() / size_t(std::max(1, max_points_drawn)));
+  double zmin = 1e300, zmax = -1e300;
+  for (size_t i = 0; i < pts.size(); i += stride) zmin = std::min(zmin, pts[i].z()), zmax = std::max(zmax, pts[i].z());
+  const double zr = std::max(1e-6, zmax - zmin);
+  for (size_t i = 0; i < pts.size(); i += stride) {
+    cv::Point q;
+    if (!v.pixel(pts[i], &q) || q.x < 0 || q.y < 0 || q.x >= v.clip.cols - 1 || q.y >= v.clip.rows - 1) continue;
+    const double a = (pts[i].z() - zmin) / zr;
+    const cv::Vec3b col(uchar(120 + 80 * a), uchar(140 + 90 * a), uchar(150 + 90 * a));
+    v.clip.at<cv::Vec3b>(q) = col;
+    v.clip.at<cv::Vec3b>(q + cv::Point(1, 0)) = col;
+    v.clip.at<cv::Vec3b>(q + cv::Point(0, 1)) = col;
+    v.clip.at<cv::Vec3b>(q + cv::Point(1, 1)) = col;
+  }
+}
+
+/// The sweep volume's bounding box as a wireframe.
+void drawSweepBox(View3d& v, const VolumeGrid& g) {
+  const Eigen::Vector3d n(g.nx - 1, g.ny - 1, g.nz - 1);
+  auto corner = [&](int b) {
+    return g.indexToS(Eigen::Vector3d((b & 1) ? n.x() : 0, (b & 2) ? n.y() : 0, (b & 4) ? n.z() : 0));
+  };
+  for (int b = 0; b < 8; ++b)
+    for (int bit : {1, 2, 4})
+      if (!(b & bit)) v.line(corner(b), corner(b | bit), kGreen, 1);
+}
+
+/// A robot as its joint positions j (s, m) joined by lines, colour c, thick px.
+void drawChain(View3d& v, const std::vector<Eigen::Vector3d>& j, const cv::Scalar& c, int thick) {
+  for (size_t i = 0; i + 1 < j.size(); ++i) v.line(j[i], j[i + 1], c, thick);
+  for (const auto& p : j) {
+    cv::Point q;
+    if (v.pixel(p, &q)) cv::circle(v.clip, q, thick + 1, c, cv::FILLED, cv::LINE_AA);
+  }
+}
+
+/// The predicted probe plane (red rectangle, like the paper's Fig. 1C) and the ghost's link to it.
+void drawProbePlane(View3d& v, const ConsoleInput& in) {
+  const ImageGeometry& g = in.probe_geometry;
+  const Eigen::Vector3d c00 = in.probe_sTu * g.pixelToProbe(0, 0);
+  const Eigen::Vector3d c10 = in.probe_sTu * g.pixelToProbe(g.width - 1, 0);
+  const Eigen::Vector3d c11 = in.probe_sTu * g.pixelToProbe(g.width - 1, g.height - 1);
+  const Eigen::Vector3d c01 = in.probe_sTu * g.pixelToProbe(0, g.height - 1);
+  v.line(c00, c10, kRed, 2);
+  v.line(c10, c11, kRed, 2);
+  v.line(c11, c01, kRed, 2);
+  v.line(c01, c00, kRed, 2);
+  if (!in.robot_commanded_s.empty()) v.line(in.robot_commanded_s.back(), in.probe_sTu.translation(), kGhost, 3);
+}
+
+}  // namespace
+
 void ExpertConsole::draw3dPanel(const ConsoleInput& in) {
   const cv::Rect& r = view_rect_;
   cv::Mat panel = canvas_(r);
   panel.setTo(cv::Scalar(38, 32, 30));
   setCamera(in);
-  cv::Mat clip = canvas_(cv::Rect(r.x, r.y + 22, r.width, r.height - 22));
-  const cv::Point off(r.x, r.y + 22);
-  auto P = [&](const Eigen::Vector3d& p, cv::Point* q) {
-    cv::Point2f f;
-    if (!project(p, &f)) return false;
-    if (std::abs(f.x) > 1e5f || std::abs(f.y) > 1e5f) return false;
-    *q = cv::Point(int(std::lround(f.x)), int(std::lround(f.y))) - off;
-    return true;
-  };
-  auto line3 = [&](const Eigen::Vector3d& a, const Eigen::Vector3d& b, const cv::Scalar& c, int t) {
-    cv::Point pa, pb;
-    if (P(a, &pa) && P(b, &pb)) cv::line(clip, pa, pb, c, t, cv::LINE_AA);
-  };
+  View3d v{*this, canvas_(cv::Rect(r.x, r.y + 22, r.width, r.height - 22)), cv::Point(r.x, r.y + 22)};
   // floor grid (z = 0 in s), 0.1 m pitch around the camera target
-  const Eigen::Vector3d t = cfg_.camera.target_s;
-  for (int k = -5; k <= 5; ++k) {
-    const double o = 0.1 * k;
-    line3({t.x() + o, t.y() - 0.5, 0}, {t.x() + o, t.y() + 0.5, 0}, cv::Scalar(60, 55, 52), 1);
-    line3({t.x() - 0.5, t.y() + o, 0}, {t.x() + 0.5, t.y() + o, 0}, cv::Scalar(60, 55, 52), 1);
-  }
+  drawFloorGrid(v, cfg_.camera.target_s);
   // patient point cloud, coloured by height
-  if (in.points_s && !in.points_s->empty()) {
-    const auto& pts = *in.points_s;
-    const size_t stride = std::max<size_t>(1, pts.size() / size_t(std::max(1, cfg_.max_points_drawn)));
-    double zmin = 1e300, zmax = -1e300;
-    for (size_t i = 0; i < pts.size(); i += stride) zmin = std::min(zmin, pts[i].z()), zmax = std::max(zmax, pts[i].z());
-    const double zr = std::max(1e-6, zmax - zmin);
-    for (size_t i = 0; i < pts.size(); i += stride) {
-      cv::Point q;
-      if (!P(pts[i], &q) || q.x < 0 || q.y < 0 || q.x >= clip.cols - 1 || q.y >= clip.rows - 1) continue;
-      const double a = (pts[i].z() - zmin) / zr;
-      const cv::Vec3b col(uchar(120 + 80 * a), uchar(140 + 90 * a), uchar(150 + 90 * a));
-      clip.at<cv::Vec3b>(q) = col;
-      clip.at<cv::Vec3b>(q + cv::Point(1, 0)) = col;
-      clip.at<cv::Vec3b>(q + cv::Point(0, 1)) = col;
-      clip.at<cv::Vec3b>(q + cv::Point(1, 1)) = col;
-    }
-  }
+  if (in.points_s && !in.points_s->empty()) drawCloud(v, *in.points_s, cfg_.max_points_drawn);
   // sweep volume box
-  if (in.sweep_box && in.sweep_box->voxelCount() > 0) {
-    const VolumeGrid& g = *in.sweep_box;
-    const Eigen::Vector3d n(g.nx - 1, g.ny - 1, g.nz - 1);
-    auto corner = [&](int b) {
-      return g.indexToS(Eigen::Vector3d((b & 1) ? n.x() : 0, (b & 2) ? n.y() : 0, (b & 4) ? n.z() : 0));
-    };
-    for (int b = 0; b < 8; ++b)
-      for (int bit : {1, 2, 4})
-        if (!(b & bit)) line3(corner(b), corner(b | bit), kGreen, 1);
-  }
+  if (in.sweep_box && in.sweep_box->voxelCount() > 0) drawSweepBox(v, *in.sweep_box);
   // robots: delayed measured (grey) and commanded ghost (orange)
-  auto chain = [&](const std::vector<Eigen::Vector3d>& j, const cv::Scalar& c, int thick) {
-    for (size_t i = 0; i + 1 < j.size(); ++i) line3(j[i], j[i + 1], c, thick);
-    for (const auto& p : j) {
-      cv::Point q;
-      if (P(p, &q)) cv::circle(clip, q, thick + 1, c, cv::FILLED, cv::LINE_AA);
-    }
-  };
-  chain(in.robot_measured_s, cv::Scalar(170, 170, 170), 2);
-  chain(in.robot_commanded_s, kGhost, 3);
+  drawChain(v, in.robot_measured_s, cv::Scalar(170, 170, 170), 2);
+  drawChain(v, in.robot_commanded_s, kGhost, 3);
   // predicted probe plane (red rectangle, like the paper's Fig. 1C)
-  if (in.has_probe) {
-    const ImageGeometry& g = in.probe_geometry;
-    const Eigen::Vector3d c00 = in.probe_sTu * g.pixelToProbe(0, 0);
-    const Eigen::Vector3d c10 = in.probe_sTu * g.pixelToProbe(g.width - 1, 0);
-    const Eigen::Vector3d c11 = in.probe_sTu * g.pixelToProbe(g.width - 1, g.height - 1);
-    const Eigen::Vector3d c01 = in.probe_sTu * g.pixelToProbe(0, g.height - 1);
-    line3(c00, c10, kRed, 2);
-    line3(c10, c11, kRed, 2);
-    line3(c11, c01, kRed, 2);
-    line3(c01, c00, kRed, 2);
-    if (!in.robot_commanded_s.empty()) line3(in.robot_commanded_s.back(), in.probe_sTu.translation(), kGhost, 3);
-  }
+  if (in.has_probe) drawProbePlane(v, in);
   cv::rectangle(panel, cv::Rect(0, 0, r.width, 22), kTitleBg, cv::FILLED);
   titleText(panel, "3D model: cloud, robot ghost (commanded), probe plane", 0.45);
 }
