@@ -292,49 +292,97 @@ bool SweepVolume::splat(const Eigen::Vector3d& q, float val, float w) {
 
 void SweepVolume::integrate(const PosedImage& frame, double slice_sigma_m) { integrateRows(frame, slice_sigma_m, 0); }
 
-void SweepVolume::integrateRows(const PosedImage& frame, double slice_sigma_m, int refresh_rows) {
-  if (frame.image.empty()) throw std::invalid_argument("SweepVolume::integrate: empty image");
-  const ImageGeometry g = frame.geometry();
-  g.validate();
-  const double t0 = nowS();
-  ++frame_id_;
-  const Eigen::Vector3d inv_h = grid_.spacing().cwiseInverse();  // per v axis
-  const Eigen::Isometry3d vTu = grid_.sTv.inverse() * frame.sTu;
-  const Eigen::Vector3d q00 = (vTu * g.pixelToProbe(0, 0)).cwiseProduct(inv_h);
-  const Eigen::Vector3d dc = (vTu.linear().col(0) * g.spacing_lateral_m).cwiseProduct(inv_h);
-  const Eigen::Vector3d dr = (vTu.linear().col(2) * g.spacing_axial_m).cwiseProduct(inv_h);
+namespace {
+
+/// One frame's pixels in voxel coordinates (v frame, voxel units): pixel (r, c) lies at
+/// q00 + row[r] dr + c dc.
+struct FrameInVoxels {
+  Eigen::Isometry3d vTu;
+  Eigen::Vector3d q00, dc, dr;
+  std::vector<double> row;  // each row's position in rows: r, or moved by the compression
+};
+
+/// Places the frame (image geometry g) in the grid, rows shifted by the config's compression.
+FrameInVoxels frameInVoxels(const VolumeGrid& grid, const SweepVolumeConfig& config, const PosedImage& frame,
+                            const ImageGeometry& g) {
+  FrameInVoxels f;
+  const Eigen::Vector3d inv_h = grid.spacing().cwiseInverse();  // per v axis
+  f.vTu = grid.sTv.inverse() * frame.sTu;
+  const Eigen::Isometry3d& vTu = f.vTu;
+  f.q00 = (vTu * g.pixelToProbe(0, 0)).cwiseProduct(inv_h);
+  f.dc = (vTu.linear().col(0) * g.spacing_lateral_m).cwiseProduct(inv_h);
+  f.dr = (vTu.linear().col(2) * g.spacing_axial_m).cwiseProduct(inv_h);
   // each row's position in rows: r, or moved to where its tissue lies undeformed (compression)
   std::vector<float> shift;
-  config_.compression.rowShifts(g.height, g.z0_m, g.spacing_axial_m, frame.indentation_m, shift);
-  std::vector<double> row(size_t(g.height));
-  for (int r = 0; r < g.height; ++r) row[size_t(r)] = r + double(shift[size_t(r)]) / g.spacing_axial_m;
+  config.compression.rowShifts(g.height, g.z0_m, g.spacing_axial_m, frame.indentation_m, shift);
+  f.row.resize(size_t(g.height));
+  for (int r = 0; r < g.height; ++r) f.row[size_t(r)] = r + double(shift[size_t(r)]) / g.spacing_axial_m;
+  return f;
+}
 
-  // dirty box from the four corners (the mapping is affine along each row), +1 for the trilinear
-  // neighbours
-  Eigen::Vector3d lo = q00, hi = q00;
+/// The voxel box [blo, bhi] the frame's plane touches, from its four corners (the mapping is
+/// affine along each row), +1 for the trilinear neighbours; false if it misses the grid.
+bool frameBox(const VolumeGrid& grid, const FrameInVoxels& f, const ImageGeometry& g, int blo[3], int bhi[3]) {
+  const std::vector<double>& row = f.row;
+  Eigen::Vector3d lo = f.q00, hi = f.q00;
   for (int cc : {0, g.width - 1})
     for (double rr : {std::min(0.0, row.front()), std::max(double(g.height - 1), row.back())}) {
-      const Eigen::Vector3d q = q00 + cc * dc + rr * dr;
+      const Eigen::Vector3d q = f.q00 + cc * f.dc + rr * f.dr;
       lo = lo.cwiseMin(q);
       hi = hi.cwiseMax(q);
     }
-  const int n[3] = {grid_.nx, grid_.ny, grid_.nz};
-  int blo[3], bhi[3];
+  const int n[3] = {grid.nx, grid.ny, grid.nz};
   bool any = true;
   for (int a = 0; a < 3; ++a) {
     blo[a] = std::max(0, int(std::floor(lo[a])) - 1);
     bhi[a] = std::min(n[a] - 1, int(std::ceil(hi[a])) + 1);
     if (blo[a] > bhi[a]) any = false;
   }
-  // elevational samples of the slice profile (Gaussian, to 2.5 sigma), spacing_m apart
-  const double sig = std::max(0.0, slice_sigma_m) / grid_.spacing_m;  // samples
-  const int M = sig > 0.0 ? int(std::floor(2.5 * sig)) : 0;
-  const Eigen::Vector3d ez(1.0, 1.0, grid_.spacing_m / grid_.spacing().z());  // 1 for cubic voxels
-  const Eigen::Vector3d de = vTu.linear().col(1).cwiseProduct(ez);  // one sample along u y, in voxels
-  std::vector<float> we(2 * M + 1, 1.0f);
+  return any;
+}
+
+/// The elevational samples of the slice profile (Gaussian of slice_sigma_m, to 2.5 sigma),
+/// spacing_m apart: offsets m de (voxels, along u y) for m in [-M, M], weights we (sum 1).
+struct SliceProfile {
+  int M = 0;
+  Eigen::Vector3d de;
+  std::vector<float> we;
+};
+
+/// The slice profile of a frame at vTu (voxel frame v from probe frame u).
+SliceProfile sliceProfile(const VolumeGrid& grid, const Eigen::Isometry3d& vTu, double slice_sigma_m) {
+  SliceProfile p;
+  const double sig = std::max(0.0, slice_sigma_m) / grid.spacing_m;  // samples
+  const int M = p.M = sig > 0.0 ? int(std::floor(2.5 * sig)) : 0;
+  const Eigen::Vector3d ez(1.0, 1.0, grid.spacing_m / grid.spacing().z());  // 1 for cubic voxels
+  p.de = vTu.linear().col(1).cwiseProduct(ez);  // one sample along u y, in voxels
+  std::vector<float>& we = p.we;
+  we.assign(2 * M + 1, 1.0f);
   double wsum = 0.0;
   for (int m = -M; m <= M; ++m) wsum += we[m + M] = float(sig > 0.0 ? std::exp(-0.5 * m * m / (sig * sig)) : 1.0);
   for (float& w : we) w = float(w / wsum);
+  return p;
+}
+
+}  // namespace
+
+void SweepVolume::integrateRows(const PosedImage& frame, double slice_sigma_m, int refresh_rows) {
+  if (frame.image.empty()) throw std::invalid_argument("SweepVolume::integrate: empty image");
+  const ImageGeometry g = frame.geometry();
+  g.validate();
+  const double t0 = nowS();
+  ++frame_id_;
+  const FrameInVoxels f = frameInVoxels(grid_, config_, frame, g);
+  const Eigen::Vector3d q00 = f.q00, dc = f.dc, dr = f.dr;
+  const std::vector<double>& row = f.row;
+  // dirty box from the four corners, widened by the slice profile's reach
+  int blo[3], bhi[3];
+  const bool any = frameBox(grid_, f, g, blo, bhi);
+  const SliceProfile prof = sliceProfile(grid_, f.vTu, slice_sigma_m);
+  const int M = prof.M;
+  const Eigen::Vector3d de = prof.de;
+  const std::vector<float>& we = prof.we;
+  const int n[3] = {grid_.nx, grid_.ny, grid_.nz};
   for (int a = 0; a < 3; ++a) {
     blo[a] = std::max(0, blo[a] - M - 1);
     bhi[a] = std::min(n[a] - 1, bhi[a] + M + 1);
