@@ -160,6 +160,68 @@ void Robot::stop(const std::string& why) {
   throw ctrl::ControlException(reflex_);
 }
 
+namespace {
+
+/// Throws the reflex ControlException on a non-finite torque command (N m).
+void checkFinite(const Vec7& tau) {
+  for (int i = 0; i < 7; ++i) {
+    if (!std::isfinite(tau[i])) {
+      std::ostringstream os;
+      os << "reflex: non-finite torque command on joint " << i + 1 << " (" << tau[i] << ")";
+      throw ctrl::ControlException(os.str());
+    }
+  }
+}
+
+/// Limits the torque command (N m) to the rate tau_rate_max from the last command tau_last (none on
+/// the first cycle) and to tau_max; true if clipped. Without limit_rate a violation throws the
+/// reflex ControlException instead.
+bool limitTorque(const RobotConfig& cfg, const Vec7* tau_last, Vec7& tau) {
+  bool clipped = false;
+  const double dtau_max = cfg.tau_rate_max * cfg.control_period_s;
+  for (int i = 0; i < 7; ++i) {
+    const double prev = tau_last ? (*tau_last)[i] : tau[i];
+    if (std::abs(tau[i] - prev) > dtau_max + 1e-12) {
+      if (!cfg.limit_rate) {
+        std::ostringstream os;
+        os << "reflex: torque rate on joint " << i + 1 << " is " << (tau[i] - prev) / cfg.control_period_s
+           << " Nm/s, limit " << cfg.tau_rate_max << " Nm/s";
+        throw ctrl::ControlException(os.str());
+      }
+      tau[i] = prev + std::copysign(dtau_max, tau[i] - prev);
+      clipped = true;
+    }
+    if (std::abs(tau[i]) > cfg.tau_max[i]) {
+      if (!cfg.limit_rate) {
+        std::ostringstream os;
+        os << "reflex: torque on joint " << i + 1 << " is " << tau[i] << " Nm, limit " << cfg.tau_max[i] << " Nm";
+        throw ctrl::ControlException(os.str());
+      }
+      tau[i] = std::copysign(cfg.tau_max[i], tau[i]);
+      clipped = true;
+    }
+  }
+  return clipped;
+}
+
+/// Throws the reflex ControlException if a joint is outside its limits (less the margin, rad).
+void checkJointLimits(const World& world, const RobotConfig& cfg) {
+  const mjModel* m = world.model();
+  for (int i = 0; i < 7; ++i) {
+    const int jid = m->dof_jntid[world.dofAdr(i)];
+    const double lo = m->jnt_range[2 * jid] + cfg.joint_limit_margin_rad;
+    const double hi = m->jnt_range[2 * jid + 1] - cfg.joint_limit_margin_rad;
+    const double q = world.data()->qpos[world.qposAdr(i)];
+    if (q < lo - 1e-9 || q > hi + 1e-9) {
+      std::ostringstream os;
+      os << "reflex: joint " << i + 1 << " at " << q << " rad is outside its limits [" << lo << ", " << hi << "]";
+      throw ctrl::ControlException(os.str());
+    }
+  }
+}
+
+}  // namespace
+
 bool Robot::controlOnce(const ctrl::ControlCallback& callback) {
   if (!reflex_.empty()) throw ctrl::ControlException(reflex_);
   sample();
@@ -178,51 +240,10 @@ bool Robot::controlOnce(const ctrl::ControlCallback& callback) {
   }
   ctrl::Torques cmd = callback(state_, cfg_.control_period_s);
   Vec7 tau = cmd.tau;
-  for (int i = 0; i < 7; ++i) {
-    if (!std::isfinite(tau[i])) {
-      std::ostringstream os;
-      os << "reflex: non-finite torque command on joint " << i + 1 << " (" << tau[i] << ")";
-      throw ctrl::ControlException(os.str());
-    }
-  }
-  bool clipped = false;
-  const double dtau_max = cfg_.tau_rate_max * cfg_.control_period_s;
-  for (int i = 0; i < 7; ++i) {
-    const double prev = have_last_ ? tau_last_[i] : tau[i];
-    if (std::abs(tau[i] - prev) > dtau_max + 1e-12) {
-      if (!cfg_.limit_rate) {
-        std::ostringstream os;
-        os << "reflex: torque rate on joint " << i + 1 << " is " << (tau[i] - prev) / cfg_.control_period_s
-           << " Nm/s, limit " << cfg_.tau_rate_max << " Nm/s";
-        throw ctrl::ControlException(os.str());
-      }
-      tau[i] = prev + std::copysign(dtau_max, tau[i] - prev);
-      clipped = true;
-    }
-    if (std::abs(tau[i]) > cfg_.tau_max[i]) {
-      if (!cfg_.limit_rate) {
-        std::ostringstream os;
-        os << "reflex: torque on joint " << i + 1 << " is " << tau[i] << " Nm, limit " << cfg_.tau_max[i] << " Nm";
-        throw ctrl::ControlException(os.str());
-      }
-      tau[i] = std::copysign(cfg_.tau_max[i], tau[i]);
-      clipped = true;
-    }
-  }
-  if (clipped) ++clipped_cycles_;
+  checkFinite(tau);
+  if (limitTorque(cfg_, have_last_ ? &tau_last_ : nullptr, tau)) ++clipped_cycles_;
   // joint position limits (reflex, as the Panda's)
-  const mjModel* m = world_.model();
-  for (int i = 0; i < 7; ++i) {
-    const int jid = m->dof_jntid[world_.dofAdr(i)];
-    const double lo = m->jnt_range[2 * jid] + cfg_.joint_limit_margin_rad;
-    const double hi = m->jnt_range[2 * jid + 1] - cfg_.joint_limit_margin_rad;
-    const double q = world_.data()->qpos[world_.qposAdr(i)];
-    if (q < lo - 1e-9 || q > hi + 1e-9) {
-      std::ostringstream os;
-      os << "reflex: joint " << i + 1 << " at " << q << " rad is outside its limits [" << lo << ", " << hi << "]";
-      throw ctrl::ControlException(os.str());
-    }
-  }
+  checkJointLimits(world_, cfg_);
   tau_last_ = tau;
   have_last_ = true;
   state_.tau_J_d = tau;
