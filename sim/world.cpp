@@ -150,47 +150,45 @@ void World::setPhantomPose(const Eigen::Isometry3d& wTp) {
   computeContact();
 }
 
-// Compliant probe-gel contact: the probe face is sampled on a grid; every sample below the
-// undeformed top surface of the block pushes back with a linear spring-damper along the
-// surface normal (stiffness and damping split evenly over the samples, so the whole face in
-// contact has the phantom's configured stiffness), with regularised Coulomb friction in the
-// surface plane. Forces go into xfrc_applied of the probe body.
-void World::computeContact() {
-  const ContactSpec& cs = phantom_.contact;
-  const Eigen::Isometry3d wTp = phantomPose();
-  const Eigen::Isometry3d wTu = probePose();
-  const Eigen::Matrix3d R_pw = wTp.linear().transpose();
-  const Eigen::Vector3d n_w = wTp.linear().col(2);
+namespace {
 
-  // velocity of the face centre and angular velocity (world frame) from the Jacobian
-  const Eigen::Vector3d c_w = wTu.translation();
-  std::vector<double> jp(3 * m_->nv), jr(3 * m_->nv);
-  mj_jac(m_, d_, jp.data(), jr.data(), c_w.data(), probe_body_);
-  Eigen::Vector3d v_c = Eigen::Vector3d::Zero(), w = Eigen::Vector3d::Zero();
+/// The velocity v_c (m/s) of the point c_w (world, m) on body `body` and the body's angular
+/// velocity w (rad/s, world frame), from its Jacobian.
+void pointVelocity(const mjModel* m, const mjData* d, int body, const Eigen::Vector3d& c_w,
+                   Eigen::Vector3d& v_c, Eigen::Vector3d& w) {
+  std::vector<double> jp(3 * m->nv), jr(3 * m->nv);
+  mj_jac(m, d, jp.data(), jr.data(), c_w.data(), body);
+  v_c.setZero();
+  w.setZero();
   for (int r = 0; r < 3; ++r)
-    for (int k = 0; k < m_->nv; ++k) {
-      v_c[r] += jp[r * m_->nv + k] * d_->qvel[k];
-      w[r] += jr[r * m_->nv + k] * d_->qvel[k];
+    for (int k = 0; k < m->nv; ++k) {
+      v_c[r] += jp[r * m->nv + k] * d->qvel[k];
+      w[r] += jr[r * m->nv + k] * d->qvel[k];
     }
+}
 
-  const int nl = std::max(1, cfg_.contact_samples_lateral), ne = std::max(1, cfg_.contact_samples_elevational);
+/// The probe face's contact samples: the springs of the samples below the block's top surface
+/// summed into F (N, world frame) and Tc (N m about the face centre c_w); st gets the lateral
+/// coupling per sample column. Returns the number of samples touching; max_depth their deepest (m).
+int sampleFace(const WorldConfig& cfg, const PhantomSpec& ph, const Eigen::Isometry3d& wTp,
+               const Eigen::Isometry3d& wTu, const Eigen::Vector3d& v_c, const Eigen::Vector3d& w,
+               ContactState& st, Eigen::Vector3d& F, Eigen::Vector3d& Tc, double& max_depth) {
+  const ContactSpec& cs = ph.contact;
+  const Eigen::Matrix3d R_pw = wTp.linear().transpose();
+  const Eigen::Vector3d c_w = wTu.translation();
+  const int nl = std::max(1, cfg.contact_samples_lateral), ne = std::max(1, cfg.contact_samples_elevational);
   const double k_i = cs.stiffness_n_per_m / (nl * ne), c_i = cs.damping_ns_per_m / (nl * ne);
   const double v_eps = 1e-3;  // m/s: friction regularisation
-  ContactState st;
-  st.lateral_coupling.assign(nl, 0.0);
-  st.normal_w = n_w;
-  Eigen::Vector3d F = Eigen::Vector3d::Zero(), Tc = Eigen::Vector3d::Zero();
   int touching = 0;
-  double max_depth = 0.0;
   for (int i = 0; i < nl; ++i) {
-    const double x = nl == 1 ? 0.0 : (-0.5 + double(i) / (nl - 1)) * cfg_.probe_face_lateral_m;
+    const double x = nl == 1 ? 0.0 : (-0.5 + double(i) / (nl - 1)) * cfg.probe_face_lateral_m;
     for (int j = 0; j < ne; ++j) {
-      const double y = ne == 1 ? 0.0 : (-0.5 + double(j) / (ne - 1)) * cfg_.probe_face_elevational_m;
+      const double y = ne == 1 ? 0.0 : (-0.5 + double(j) / (ne - 1)) * cfg.probe_face_elevational_m;
       const Eigen::Vector3d s_w = wTu * Eigen::Vector3d(x, y, 0.0);
       const Eigen::Vector3d s_p = wTp.inverse() * s_w;
-      const bool over = std::abs(s_p.x()) <= 0.5 * phantom_.size_m.x() && std::abs(s_p.y()) <= 0.5 * phantom_.size_m.y();
+      const bool over = std::abs(s_p.x()) <= 0.5 * ph.size_m.x() && std::abs(s_p.y()) <= 0.5 * ph.size_m.y();
       const double depth = -s_p.z();
-      if (!over || depth <= 0.0 || depth > phantom_.size_m.z()) continue;
+      if (!over || depth <= 0.0 || depth > ph.size_m.z()) continue;
       ++touching;
       st.lateral_coupling[i] += 1.0 / ne;
       max_depth = std::max(max_depth, depth);
@@ -204,6 +202,45 @@ void World::computeContact() {
       Tc += (s_w - c_w).cross(f_w);
     }
   }
+  return touching;
+}
+
+/// Applies the contact wrench (F, N; Tc, N m about c_w; world frame) at body `body`'s centre of mass.
+void applyWrench(mjData* d, int body, const Eigen::Vector3d& c_w, const Eigen::Vector3d& F,
+                 const Eigen::Vector3d& Tc) {
+  mju_zero(d->xfrc_applied + 6 * body, 6);
+  const Eigen::Vector3d com(d->xipos + 3 * body);
+  const Eigen::Vector3d T_com = Tc + (c_w - com).cross(F);
+  for (int r = 0; r < 3; ++r) {
+    d->xfrc_applied[6 * body + r] = F[r];
+    d->xfrc_applied[6 * body + 3 + r] = T_com[r];
+  }
+}
+
+}  // namespace
+
+// Compliant probe-gel contact: the probe face is sampled on a grid; every sample below the
+// undeformed top surface of the block pushes back with a linear spring-damper along the
+// surface normal (stiffness and damping split evenly over the samples, so the whole face in
+// contact has the phantom's configured stiffness), with regularised Coulomb friction in the
+// surface plane. Forces go into xfrc_applied of the probe body.
+void World::computeContact() {
+  const Eigen::Isometry3d wTp = phantomPose();
+  const Eigen::Isometry3d wTu = probePose();
+  const Eigen::Vector3d n_w = wTp.linear().col(2);
+
+  // velocity of the face centre and angular velocity (world frame) from the Jacobian
+  const Eigen::Vector3d c_w = wTu.translation();
+  Eigen::Vector3d v_c, w;
+  pointVelocity(m_, d_, probe_body_, c_w, v_c, w);
+
+  const int nl = std::max(1, cfg_.contact_samples_lateral), ne = std::max(1, cfg_.contact_samples_elevational);
+  ContactState st;
+  st.lateral_coupling.assign(nl, 0.0);
+  st.normal_w = n_w;
+  Eigen::Vector3d F = Eigen::Vector3d::Zero(), Tc = Eigen::Vector3d::Zero();
+  double max_depth = 0.0;
+  const int touching = sampleFace(cfg_, phantom_, wTp, wTu, v_c, w, st, F, Tc, max_depth);
   st.in_contact = touching > 0;
   st.coupled_fraction = double(touching) / (nl * ne);
   st.force_w = F;
@@ -215,13 +252,7 @@ void World::computeContact() {
   contact_ = st;
 
   // apply at the probe body's centre of mass
-  mju_zero(d_->xfrc_applied + 6 * probe_body_, 6);
-  const Eigen::Vector3d com(d_->xipos + 3 * probe_body_);
-  const Eigen::Vector3d T_com = Tc + (c_w - com).cross(F);
-  for (int r = 0; r < 3; ++r) {
-    d_->xfrc_applied[6 * probe_body_ + r] = F[r];
-    d_->xfrc_applied[6 * probe_body_ + 3 + r] = T_com[r];
-  }
+  applyWrench(d_, probe_body_, c_w, F, Tc);
 }
 
 void World::step(const double* tau) {
