@@ -386,6 +386,51 @@ void stopAll(std::deque<Running>& running, const RunOptions& o) {
   running.clear();
 }
 
+/// The scheduler's state between polls: the cases running, the next case to start.
+struct Scheduler {
+  std::deque<Running> running;
+  size_t next = 0;                              // index into the cases to do
+  Clock::time_point busy_since = Clock::now();  // when running last became non-empty
+};
+
+/// Records the running cases that have exited into r; true if any had.
+bool reapFinished(const RunOptions& o, Scheduler& s, RunStats& r) {
+  bool changed = false;
+  for (auto it = s.running.begin(); it != s.running.end();) {
+    int status = 0;
+    if (::waitpid(it->pid, &status, WNOHANG) != it->pid) {
+      ++it;
+      continue;
+    }
+    const double w = std::chrono::duration<double>(Clock::now() - it->start).count();
+    r.cases_wall_s += w;
+    ++r.ran;
+    if (!recordCase(o, *it->c, status, w)) ++r.failed;
+    it = s.running.erase(it);
+    if (s.running.empty()) r.busy_wall_s += std::chrono::duration<double>(Clock::now() - s.busy_since).count();
+    changed = true;
+  }
+  return changed;
+}
+
+/// Starts cases until o.jobs run or none are left; true if one failed to start (recorded in r).
+bool startCases(const RunOptions& o, const std::vector<const Case*>& todo, Scheduler& s, RunStats& r) {
+  bool changed = false;
+  while (s.running.size() < static_cast<size_t>(o.jobs) && s.next < todo.size()) {
+    const Case* c = todo[s.next++];
+    const std::string tmp = o.out_dir + "/runs/" + c->id + ".tmp";
+    try {
+      const pid_t pid = spawnCase(o, o.out_dir + "/cases/" + c->id + ".yaml", tmp);
+      if (s.running.empty()) s.busy_since = Clock::now();
+      s.running.push_back({pid, c, Clock::now()});
+    } catch (const std::exception& e) {  // this case's folder (or fork): the case fails, the study goes on
+      recordStartFailure(o, *c, e.what());
+      ++r.ran, ++r.failed, changed = true;
+    }
+  }
+  return changed;
+}
+
 }  // namespace
 
 RunStats runStudy(const Study& st, const RunOptions& opt) {
@@ -402,49 +447,22 @@ RunStats runStudy(const Study& st, const RunOptions& opt) {
   const auto old_int = std::signal(SIGINT, onSignal), old_term = std::signal(SIGTERM, onSignal);
   g_stop = 0;
   const double cpu0 = cpuSeconds();
-  std::deque<Running> running;
-  size_t next = 0;
+  Scheduler s;
   auto last_print = Clock::now();
-  auto busy_since = Clock::now();
   if (!o.quiet) progress(r, todo.size(), 0, t0, tty, false);
-  while ((next < todo.size() || !running.empty()) && !g_stop) {
-    bool changed = false;
-    for (auto it = running.begin(); it != running.end();) {
-      int status = 0;
-      if (::waitpid(it->pid, &status, WNOHANG) != it->pid) {
-        ++it;
-        continue;
-      }
-      const double w = std::chrono::duration<double>(Clock::now() - it->start).count();
-      r.cases_wall_s += w;
-      ++r.ran;
-      if (!recordCase(o, *it->c, status, w)) ++r.failed;
-      it = running.erase(it);
-      if (running.empty()) r.busy_wall_s += std::chrono::duration<double>(Clock::now() - busy_since).count();
-      changed = true;
-    }
-    while (running.size() < static_cast<size_t>(o.jobs) && next < todo.size()) {
-      const Case* c = todo[next++];
-      const std::string tmp = o.out_dir + "/runs/" + c->id + ".tmp";
-      try {
-        const pid_t pid = spawnCase(o, o.out_dir + "/cases/" + c->id + ".yaml", tmp);
-        if (running.empty()) busy_since = Clock::now();
-        running.push_back({pid, c, Clock::now()});
-      } catch (const std::exception& e) {  // this case's folder (or fork): the case fails, the study goes on
-        recordStartFailure(o, *c, e.what());
-        ++r.ran, ++r.failed, changed = true;
-      }
-    }
+  while ((s.next < todo.size() || !s.running.empty()) && !g_stop) {
+    bool changed = reapFinished(o, s, r);
+    if (startCases(o, todo, s, r)) changed = true;
     const bool tick = Clock::now() - last_print > std::chrono::seconds(tty ? 1 : 30);
     if (!o.quiet && (changed || tick)) {
-      progress(r, todo.size(), running.size(), t0, tty, false);
+      progress(r, todo.size(), s.running.size(), t0, tty, false);
       last_print = Clock::now();
     }
     if (!changed) std::this_thread::sleep_for(std::chrono::milliseconds(50));  // cases take seconds
   }
   if (g_stop) {
-    if (!running.empty()) r.busy_wall_s += std::chrono::duration<double>(Clock::now() - busy_since).count();
-    stopAll(running, o);
+    if (!s.running.empty()) r.busy_wall_s += std::chrono::duration<double>(Clock::now() - s.busy_since).count();
+    stopAll(s.running, o);
     r.interrupted = true;
   }
   std::signal(SIGINT, old_int);
