@@ -65,7 +65,8 @@ Vec7 impedanceTorque(const CartesianImpedanceConfig& cfg, double ks, const Robot
 
 /// The joint-space rest posture torques (N m) projected into the dynamically consistent null
 /// space of J (Khatib), M the joint-space inertia.
-Vec7 nullSpaceTorque(const CartesianImpedanceConfig& cfg, const RobotState& s, const Jac& J, const Mat7& M) {
+Vec7 nullSpaceTorque(const CartesianImpedanceConfig& cfg, const RobotState& s, const Jac& J,
+                     const Mat7& M) {
   const Eigen::LDLT<Mat7> Mldlt(M);
   const Eigen::Matrix<double, kDof, 6> MinvJt = Mldlt.solve(J.transpose());
   Mat6 Lambda_inv = J * MinvJt;
@@ -171,8 +172,8 @@ void CartesianImpedanceController::stepReapproach(double dt) {
   ref_ = sTu * fTu.inverse();
 }
 
-Eigen::Isometry3d CartesianImpedanceController::updateTarget(const RobotState& s, const Eigen::Isometry3d& sTf,
-                                                             double dt) {
+Eigen::Isometry3d CartesianImpedanceController::updateTarget(const RobotState& s,
+                                                             const Eigen::Isometry3d& sTf, double dt) {
   const int64_t now = s.time_us;
   if (!initialized_) {
     initialized_ = true;

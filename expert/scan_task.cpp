@@ -46,8 +46,8 @@ cv::Mat darkMask(const cv::Mat& f, int thr, const VesselSegmentationConfig& cfg)
 
 /// The index of the largest acceptable dark blob (area, border, distance from the image centre
 /// (cx, cy), px) and its area (px), -1 if none.
-int pickVesselContour(const std::vector<std::vector<cv::Point>>& contours, const cv::Mat& bmode, double cx,
-                      double cy, const VesselSegmentationConfig& cfg, double* area_px) {
+int pickVesselContour(const std::vector<std::vector<cv::Point>>& contours, const cv::Mat& bmode,
+                      double cx, double cy, const VesselSegmentationConfig& cfg, double* area_px) {
   const double max_d = cfg.max_centre_distance_frac * bmode.cols;
   int best = -1;
   double best_area = 0;
@@ -82,8 +82,8 @@ void fitPixelEllipse(const std::vector<cv::Point>& contour, VesselEllipse& v) {
 
 /// Refits v's semi-axes (m) and eccentricity to the contour in metric coordinates (pixel spacings,
 /// m).
-void fitMetricEllipse(const std::vector<cv::Point>& contour, double spacing_lateral_m, double spacing_axial_m,
-                      VesselEllipse& v) {
+void fitMetricEllipse(const std::vector<cv::Point>& contour, double spacing_lateral_m,
+                      double spacing_axial_m, VesselEllipse& v) {
   // metric fit (micrometres keep fitEllipse's float arithmetic well conditioned)
   std::vector<cv::Point2f> pts;
   pts.reserve(contour.size());

@@ -303,8 +303,8 @@ struct FrameInVoxels {
 };
 
 /// Places the frame (image geometry g) in the grid, rows shifted by the config's compression.
-FrameInVoxels frameInVoxels(const VolumeGrid& grid, const SweepVolumeConfig& config, const PosedImage& frame,
-                            const ImageGeometry& g) {
+FrameInVoxels frameInVoxels(const VolumeGrid& grid, const SweepVolumeConfig& config,
+                            const PosedImage& frame, const ImageGeometry& g) {
   FrameInVoxels f;
   const Eigen::Vector3d inv_h = grid.spacing().cwiseInverse();  // per v axis
   f.vTu = grid.sTv.inverse() * frame.sTu;
@@ -322,7 +322,8 @@ FrameInVoxels frameInVoxels(const VolumeGrid& grid, const SweepVolumeConfig& con
 
 /// The voxel box [blo, bhi] the frame's plane touches, from its four corners (the mapping is
 /// affine along each row), +1 for the trilinear neighbours; false if it misses the grid.
-bool frameBox(const VolumeGrid& grid, const FrameInVoxels& f, const ImageGeometry& g, int blo[3], int bhi[3]) {
+bool frameBox(const VolumeGrid& grid, const FrameInVoxels& f, const ImageGeometry& g, int blo[3],
+              int bhi[3]) {
   const std::vector<double>& row = f.row;
   Eigen::Vector3d lo = f.q00, hi = f.q00;
   for (int cc : {0, g.width - 1})

@@ -16,7 +16,8 @@ void require(bool ok, const std::string& field, double value, const char* rule) 
 /// contact normal n: a unilateral spring-damper along n, the spring alone tangentially, clipped to
 /// max_force_n. Sets o's contact fields when the HIP is below the proxy.
 void contactForce(const VirtualFixtureConfig& cfg, const Eigen::Vector3d& p, const Eigen::Vector3d& hip,
-                  const Eigen::Vector3d& hip_velocity, const Eigen::Vector3d& n_contact, FixtureOutput& o) {
+                  const Eigen::Vector3d& hip_velocity, const Eigen::Vector3d& n_contact,
+                  FixtureOutput& o) {
   const double pen = (p - hip).dot(n_contact);
   if (!(pen > 0.0)) return;  // (also a NaN penetration: no force)
   o.in_contact = true;

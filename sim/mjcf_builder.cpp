@@ -159,8 +159,8 @@ void emitPhantom(std::ostringstream& os, const WorldConfig& cfg, const PhantomSp
 }
 
 /// The robot's body tree from the URDF root, placed at wTs, and its torque motors.
-void emitRobot(std::ostringstream& os, const urdf::ModelInterface& model, const urdf::LinkConstSharedPtr& root,
-               const WorldConfig& cfg) {
+void emitRobot(std::ostringstream& os, const urdf::ModelInterface& model,
+               const urdf::LinkConstSharedPtr& root, const WorldConfig& cfg) {
   const Eigen::Quaterniond qs(cfg.wTs.linear());
   os << "    <body name=\"" << root->name << "\" pos=\"" << vec3(cfg.wTs.translation()) << "\" quat=\"" << quat(qs)
      << "\">\n";

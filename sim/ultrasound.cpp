@@ -936,8 +936,9 @@ UltrasoundSimulator::SegmentShape UltrasoundSimulator::segmentShape(
   return sh;
 }
 
-bool UltrasoundSimulator::segmentWindow(const Segment& s, const SegmentShape& sh, const Eigen::Vector3d& a_u,
-                                        const Eigen::Vector3d& b_u, PixelWindow* win) const {
+bool UltrasoundSimulator::segmentWindow(const Segment& s, const SegmentShape& sh,
+                                        const Eigen::Vector3d& a_u, const Eigen::Vector3d& b_u,
+                                        PixelWindow* win) const {
   const int W = W_;
   const double r = s.radius;
   const double reach = r * std::max(sh.fna, sh.fnb) + s.wall + 2.0 * std::max(dx_, dz_);
@@ -965,8 +966,9 @@ bool UltrasoundSimulator::segmentWindow(const Segment& s, const SegmentShape& sh
   return true;
 }
 
-void UltrasoundSimulator::rasterSegment(const Eigen::Isometry3d& pTu, const Segment& s, const Eigen::Vector3d& D,
-                                        const SegmentShape& sh, const PixelWindow& win) {
+void UltrasoundSimulator::rasterSegment(const Eigen::Isometry3d& pTu, const Segment& s,
+                                        const Eigen::Vector3d& D, const SegmentShape& sh,
+                                        const PixelWindow& win) {
   const int W = W_;
   const Eigen::Vector3d o = pTu.translation();
   const Eigen::Vector3d ex = pTu.linear().col(0), ez = pTu.linear().col(2);
