@@ -168,7 +168,6 @@ void emitRobot(std::ostringstream& os, const urdf::ModelInterface& model,
   emitLink(os, model, *root, cfg, 3, color);
   os << "    </body>\n  </worldbody>\n  <actuator>\n";
   // one torque motor per revolute joint, limited to the joint's effort limit
-  std::vector<std::string> order;
   for (urdf::LinkConstSharedPtr l = root; l;) {
     urdf::LinkConstSharedPtr next;
     for (const auto& j : l->child_joints) {

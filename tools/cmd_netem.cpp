@@ -3,6 +3,7 @@
 #include <csignal>
 #include <cmath>
 #include <iostream>
+#include <regex>
 
 #include "comm/netem.hpp"
 #include "chain/spec.hpp"
