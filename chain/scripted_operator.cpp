@@ -81,10 +81,12 @@ Action ScriptedOperator::act(const Percept& p) {
     return a;
   }
   const double now = toSeconds(p.utime - start_);
+  if (teleop_start_s_ < 0.0) teleop_start_s_ = now;
   if (clutch_.stage > 0 && !clutchStep(p, now, a)) return a;
-  // the script's clock: time since the phase started, less the time allowed for alignment and
+  // the script's clock: time since the alignment ended (the time allowed for it, or the
+  // station's alignment if that took longer: a long delay brings the measured probe late), less
   // the time spent indexing
-  const double t = std::max(0.0, now - align_s_ - paused_s_);
+  const double t = std::max(0.0, now - std::max(align_s_, teleop_start_s_) - paused_s_);
   const Eigen::Isometry3d mTh = p.sTm.inverse() * probeAt(p, t);
   if (startClutch(p, mTh, now)) {
     clutchStep(p, now, a);

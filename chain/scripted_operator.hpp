@@ -67,6 +67,7 @@ class ScriptedOperator : public Operator {
   Eigen::Isometry3d lead_from_ = Eigen::Isometry3d::Identity();  ///< probe the stylus commanded at teleop start (s)
   double lead_s_ = -1.0;  ///< lead-in duration; < 0 until teleoperation begins
   double paused_s_ = 0.0; ///< time spent indexing (the script's clock stood still)
+  double teleop_start_s_ = -1.0;  ///< when teleoperation began (since the first percept); < 0 before
   Clutch clutch_;
 };
 

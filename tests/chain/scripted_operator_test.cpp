@@ -104,6 +104,32 @@ TEST(ScriptedOperator, TheScriptStartsOnArrivalWithItsOwnSpacing) {
   EXPECT_LT((handAt(at, 1.0, scriptTarget(0.0)).translation() - scriptTarget(1.0).translation()).norm(), 1e-9);
 }
 
+// The script's clock starts when the alignment ends: the time allowed for it, or the station's
+// alignment if that takes longer (a long delay brings the measured probe late). It used to start
+// align_time_s after the first percept whatever the station did, so an alignment that ended later
+// began the lead-in part of the way through: at 1.5 s each way the hand target jumped ~8 cm at
+// once and the probe followed at 1 m/s (command tracking RMS 14 mm, 2.4 mm now).
+TEST(ScriptedOperator, ALateAlignmentStartsTheLeadInFromItsBeginning) {
+  Eigen::Isometry3d held = scriptTarget(0.0);
+  held.translation().x() += 0.08;
+  const double align_s = 1.0, aligned_at = 2.5;  // the station's alignment ends 1.5 s late
+  ScriptedOperator op(script(), Eigen::Isometry3d::Identity(), align_s, 0.004);
+  Percept p = teleopPercept(0.0, held);
+  p.fsm_state = expert::TeleopState::Alignment;
+  EXPECT_EQ(op.act(p).step, "alignment");
+  EXPECT_LT((handAt(op, aligned_at, held).translation() - held.translation()).norm(), 1e-9)
+      << "the first target in teleoperation is where the stylus is";
+  const double lead = 0.08 / ScriptedOperator::kLeadInSpeedMps;
+  const Eigen::Isometry3d mid = handAt(op, aligned_at + 0.5 * lead, held);
+  EXPECT_NEAR((mid.translation() - held.translation()).norm(), 0.04, 1e-6) << "half the way at half the time";
+  EXPECT_LT((handAt(op, aligned_at + lead + 1.0, held).translation() - scriptTarget(1.0).translation()).norm(), 1e-6);
+  // an alignment within the time allowed: the script starts at align_time_s, as before
+  ScriptedOperator early(script(), Eigen::Isometry3d::Identity(), align_s, 0.004);
+  EXPECT_EQ(early.act(p).step, "alignment");  // the phase begins at 0
+  EXPECT_LT((handAt(early, 0.5, held).translation() - held.translation()).norm(), 1e-9);
+  EXPECT_LT((handAt(early, align_s + lead + 1.0, held).translation() - scriptTarget(1.0).translation()).norm(), 1e-6);
+}
+
 /// The station's side of indexing, kinematically: the handle is where the hand puts it; while the
 /// index button is held the probe stays at the pose of the press, and on release the mapping is
 /// re-offset so that the handle commands that pose (the paper's T_off update, translation only).
