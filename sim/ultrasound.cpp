@@ -656,13 +656,16 @@ void UltrasoundSimulator::buildRandomFields() {
   const float namp = cfg_.electronic_noise
                          ? static_cast<float>(std::pow(10.0, cfg_.noise_floor_db / 20.0)) * std::max(bg, 1e-6f)
                          : 0.0f;
+  // its own generator and distribution: the noise does not depend on how many scatterer values
+  // were drawn (a shared normal_distribution carries a spare value over an odd count)
   std::mt19937 nrng(cfg_.speckle_seed ^ 0xA5A5A5A5u);
+  std::normal_distribution<float> nnd(0.0f, static_cast<float>(std::sqrt(0.5)));
   const size_t nn = static_cast<size_t>(W_) * H_ + kNoisePad;
   noise_re_.resize(nn);
   noise_im_.resize(nn);
   for (size_t k = 0; k < nn; ++k) {
-    noise_re_[k] = namp * nd(nrng);
-    noise_im_[k] = namp * nd(nrng);
+    noise_re_[k] = namp * nnd(nrng);
+    noise_im_[k] = namp * nnd(nrng);
   }
 }
 

@@ -5,10 +5,12 @@
 # every step in order within the task timeout, presses within the force limit, couples the probe
 # (the live image is the only proof of contact the operator has), and writes operator_trace.tsv
 # whose step column walks through the five steps. Same cache for both runs (one calibration/sweep).
-# A third run is the paper study's subject 12 (its subject seed) under MMT 0 ms with run seed 5,
+# A third run is the paper study's subject 12 (its subject seed) under MMT 0 ms with run seed 10,
 # whose live images' electronic noise (the run seed draws it) lets the subject drift onto the
-# large vessel during the branch sweep (run seeds 5, 9 and 10 of 1-12 do; the study's own case
-# seed did until the run seed reached the noise): stopped at the sweep's end without the branch in view, the
+# large vessel during the branch sweep (run seed 10 of 1-12 does as of 2026-12-25; 5, 9 and 10 did
+# before the patient model's capture left the arm out of the camera's view, which fills the cloud
+# the fixture is built from; the study's own case seed did until the run seed reached the noise):
+# stopped at the sweep's end without the branch in view, the
 # subject searches across the image for it (a stop with a search in the trace) and completes;
 # before that retry existed this case held still until the step timed out.
 set -euo pipefail
@@ -60,7 +62,7 @@ PY
 }
 run mmt0 mmt 0.0
 check mmt0 mmt
-sed -e 's/^seed: .*/seed: 5\nsetup_seed: 2026/' -e 's/^  subject_seed: .*/  subject_seed: 817855141/' \
+sed -e 's/^seed: .*/seed: 10\nsetup_seed: 2026/' -e 's/^  subject_seed: .*/  subject_seed: 817855141/' \
     "$W/mmt0.yaml" > "$W/drift.yaml"
 grep -q "subject_seed: 817855141" "$W/drift.yaml" && grep -q "^setup_seed: 2026" "$W/drift.yaml" || { echo "FAIL: could not set the seeds"; exit 1; }
 "$BIN/vhmmt" run "$W/drift.yaml" --out "$W/drift" --cache "$W/cache" -q
