@@ -34,24 +34,21 @@ const char* kLinkRgba[] = {"0.92 0.92 0.92 1", "0.92 0.92 0.92 1", "0.92 0.92 0.
                            "0.92 0.92 0.92 1", "0.92 0.92 0.92 1", "0.92 0.92 0.92 1",
                            "0.25 0.25 0.28 1", "0.25 0.25 0.28 1", "0.35 0.55 0.80 1"};
 
-void emitLink(std::ostringstream& os, const urdf::ModelInterface& model, const urdf::Link& link,
-              const WorldConfig& cfg, int depth, int& color) {
-  const std::string ind(2 * depth, ' ');
-  // inertial
-  if (link.inertial) {
-    // fullinertia cannot be combined with an orientation: rotate the tensor into the body frame
-    const auto& I = *link.inertial;
-    Eigen::Matrix3d In;
-    In << I.ixx, I.ixy, I.ixz, I.ixy, I.iyy, I.iyz, I.ixz, I.iyz, I.izz;
-    const Eigen::Matrix3d R = toQuat(I.origin.rotation).normalized().toRotationMatrix();
-    const Eigen::Matrix3d Ib = R * In * R.transpose();
-    os << ind << "<inertial pos=\"" << vec3(I.origin.position.x, I.origin.position.y, I.origin.position.z)
-       << "\" mass=\"" << num(I.mass) << "\" fullinertia=\"" << num(Ib(0, 0)) << " " << num(Ib(1, 1)) << " "
-       << num(Ib(2, 2)) << " " << num(Ib(0, 1)) << " " << num(Ib(0, 2)) << " " << num(Ib(1, 2)) << "\"/>\n";
-  }
-  // collision shapes as (visible) geoms; MuJoCo contacts are off for the robot: the probe-gel
-  // contact is the compliant model in World, and the arm never reaches anything else.
-  const std::string rgba = kLinkRgba[std::min(color, 8)];
+/// The link's <inertial>: mass (kg) and the full inertia tensor (kg m^2) rotated into the body frame.
+void emitInertial(std::ostringstream& os, const urdf::Inertial& I, const std::string& ind) {
+  // fullinertia cannot be combined with an orientation: rotate the tensor into the body frame
+  Eigen::Matrix3d In;
+  In << I.ixx, I.ixy, I.ixz, I.ixy, I.iyy, I.iyz, I.ixz, I.iyz, I.izz;
+  const Eigen::Matrix3d R = toQuat(I.origin.rotation).normalized().toRotationMatrix();
+  const Eigen::Matrix3d Ib = R * In * R.transpose();
+  os << ind << "<inertial pos=\"" << vec3(I.origin.position.x, I.origin.position.y, I.origin.position.z)
+     << "\" mass=\"" << num(I.mass) << "\" fullinertia=\"" << num(Ib(0, 0)) << " " << num(Ib(1, 1)) << " "
+     << num(Ib(2, 2)) << " " << num(Ib(0, 1)) << " " << num(Ib(0, 2)) << " " << num(Ib(1, 2)) << "\"/>\n";
+}
+
+/// The link's collision shapes as visible, non-colliding geoms (sizes in m, MuJoCo half-sizes).
+void emitCollisionGeoms(std::ostringstream& os, const urdf::Link& link, const std::string& ind,
+                        const std::string& rgba) {
   for (const auto& c : link.collision_array) {
     if (!c || !c->geometry) continue;
     os << ind << "<geom " << poseAttrs(c->origin) << " contype=\"0\" conaffinity=\"0\" group=\"1\" rgba=\""
@@ -77,6 +74,31 @@ void emitLink(std::ostringstream& os, const urdf::ModelInterface& model, const u
     }
     os << "/>\n";
   }
+}
+
+/// The <joint> of a child body: a hinge with its limits (rad); a fixed joint emits nothing.
+void emitJoint(std::ostringstream& os, const urdf::Joint& j, const WorldConfig& cfg,
+               const std::string& ind) {
+  if (j.type == urdf::Joint::REVOLUTE) {
+    if (!j.limits) throw std::runtime_error("URDF joint '" + j.name + "' has no <limit>");
+    os << ind << "  <joint name=\"" << j.name << "\" type=\"hinge\" axis=\"" << vec3(j.axis.x, j.axis.y, j.axis.z)
+       << "\" limited=\"true\" range=\"" << num(j.limits->lower) << " " << num(j.limits->upper)
+       << "\" armature=\"" << num(cfg.armature) << "\" damping=\"" << num(cfg.joint_damping) << "\"/>\n";
+  } else if (j.type != urdf::Joint::FIXED) {
+    throw std::runtime_error("URDF joint '" + j.name + "': only revolute and fixed joints are supported");
+  }
+}
+
+/// A link's body contents (inertial, geoms, site) and, recursively, its child bodies.
+void emitLink(std::ostringstream& os, const urdf::ModelInterface& model, const urdf::Link& link,
+              const WorldConfig& cfg, int depth, int& color) {
+  const std::string ind(2 * depth, ' ');
+  // inertial
+  if (link.inertial) emitInertial(os, *link.inertial, ind);
+  // collision shapes as (visible) geoms; MuJoCo contacts are off for the robot: the probe-gel
+  // contact is the compliant model in World, and the arm never reaches anything else.
+  const std::string rgba = kLinkRgba[std::min(color, 8)];
+  emitCollisionGeoms(os, link, ind, rgba);
   // a site at every link origin (for mj_jacSite and frame checks)
   os << ind << "<site name=\"" << link.name << "_site\" size=\"0.005\" rgba=\"1 0 0 0\"/>\n";
   auto extra = cfg.extra_body_xml.find(link.name);
@@ -85,14 +107,7 @@ void emitLink(std::ostringstream& os, const urdf::ModelInterface& model, const u
   for (const auto& j : link.child_joints) {
     const auto child = model.getLink(j->child_link_name);
     os << ind << "<body name=\"" << child->name << "\" " << poseAttrs(j->parent_to_joint_origin_transform) << ">\n";
-    if (j->type == urdf::Joint::REVOLUTE) {
-      if (!j->limits) throw std::runtime_error("URDF joint '" + j->name + "' has no <limit>");
-      os << ind << "  <joint name=\"" << j->name << "\" type=\"hinge\" axis=\"" << vec3(j->axis.x, j->axis.y, j->axis.z)
-         << "\" limited=\"true\" range=\"" << num(j->limits->lower) << " " << num(j->limits->upper)
-         << "\" armature=\"" << num(cfg.armature) << "\" damping=\"" << num(cfg.joint_damping) << "\"/>\n";
-    } else if (j->type != urdf::Joint::FIXED) {
-      throw std::runtime_error("URDF joint '" + j->name + "': only revolute and fixed joints are supported");
-    }
+    emitJoint(os, *j, cfg, ind);
     ++color;
     emitLink(os, model, *child, cfg, depth + 1, color);
     os << ind << "</body>\n";
