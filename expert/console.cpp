@@ -161,6 +161,64 @@ bool ExpertConsole::project(const Eigen::Vector3d& p_s, cv::Point2f* px) const {
   return true;
 }
 
+namespace {
+
+/// The preview body hatched over and labelled, as the paper covered the laptop during MMT.
+void drawCoveredPreview(cv::Mat b) {
+  b.setTo(cv::Scalar(55, 55, 55));
+  for (int x = -b.rows; x < b.cols; x += 24)
+    cv::line(b, {x, b.rows}, {x + b.rows, 0}, cv::Scalar(65, 65, 65), 6);
+  centredText(b, "PREVIEW COVERED", {b.cols / 2, b.rows / 2 - 10}, 0.7, kWhite, 2, b.cols - 8);
+  centredText(b, "conventional MMT", {b.cols / 2, b.rows / 2 + 20}, 0.55, kGrey, 1, b.cols - 8);
+}
+
+/// The image's rectangle in the body: its physical aspect (um) if the spacings are known, else
+/// its pixel aspect.
+cv::Rect usImageRect(const cv::Rect& body, const cv::Mat& img, const ConsoleInput& in) {
+  const bool metric = in.us_spacing_lateral_m > 0 && in.us_spacing_axial_m > 0;
+  return metric ? fitRect(body, int(std::lround(img.cols * in.us_spacing_lateral_m * 1e6)),
+                          int(std::lround(img.rows * in.us_spacing_axial_m * 1e6)))
+                : fitRect(body, img.cols, img.rows);
+}
+
+/// Paints the scaled image's empty region (mask == 0) in the empty colour with diagonal hatching;
+/// `scratch` caches the hatch pattern for the size of `dst`.
+void paintEmpty(cv::Mat& scaled, const cv::Mat& mask, const cv::Rect& dst, cv::Mat3b& scratch,
+                const ConsoleConfig& cfg) {
+  cv::Mat m, empty;
+  cv::resize(mask, m, dst.size(), 0, 0, cv::INTER_NEAREST);
+  cv::compare(m, 0, empty, cv::CMP_EQ);
+  scaled.setTo(cfg.empty_colour, empty);
+  // diagonal hatching over the empty region
+  if (scratch.size() != dst.size()) {
+    scratch.create(dst.size());
+    scratch.setTo(cv::Scalar(0, 0, 0));
+    for (int x = -dst.height; x < dst.width; x += 14)
+      cv::line(scratch, {x, dst.height}, {x + dst.height, 0}, cv::Scalar(255, 255, 255), 1);
+  }
+  cv::Mat hatch;
+  cv::extractChannel(scratch, hatch, 0);
+  hatch &= empty;
+  scaled.setTo(cfg.hatch_colour, hatch);
+}
+
+/// Red centring guides (paper Fig. 4) at +-guide_half_spacing_m (m) about the image centre line
+/// of an image `cols` pixels wide drawn into `dst`.
+void drawCentreGuides(cv::Mat& canvas, const cv::Rect& dst, int cols, const ConsoleInput& in,
+                      const ConsoleConfig& cfg) {
+  const double sx = double(dst.width) / cols;
+  const double off_px = in.us_spacing_lateral_m > 0
+                            ? cfg.guide_half_spacing_m / in.us_spacing_lateral_m
+                            : 0.1 * cols;
+  const double cx = 0.5 * (cols - 1);
+  for (double xi : {cx - off_px, cx + off_px}) {
+    const int x = dst.x + int(std::lround((xi + 0.5) * sx));
+    if (x > dst.x && x < dst.x + dst.width) cv::line(canvas, {x, dst.y}, {x, dst.y + dst.height - 1}, kRed, 2);
+  }
+}
+
+}  // namespace
+
 void ExpertConsole::drawUsPanel(const cv::Rect& r, const char* title, const cv::Mat* img,
                                 const cv::Mat* mask, const ConsoleInput& in, bool is_preview) {
   cv::Mat panel = canvas_(r);
@@ -171,12 +229,7 @@ void ExpertConsole::drawUsPanel(const cv::Rect& r, const char* title, const cv::
   const bool covered = is_preview && in.mode == ConsoleMode::kMMT;
   if (covered) {
     // the paper covered the preview laptop during conventional MMT
-    cv::Mat b = canvas_(body);
-    b.setTo(cv::Scalar(55, 55, 55));
-    for (int x = -b.rows; x < b.cols; x += 24)
-      cv::line(b, {x, b.rows}, {x + b.rows, 0}, cv::Scalar(65, 65, 65), 6);
-    centredText(b, "PREVIEW COVERED", {b.cols / 2, b.rows / 2 - 10}, 0.7, kWhite, 2, b.cols - 8);
-    centredText(b, "conventional MMT", {b.cols / 2, b.rows / 2 + 20}, 0.55, kGrey, 1, b.cols - 8);
+    drawCoveredPreview(canvas_(body));
     return;
   }
   if (!img || img->empty()) {
@@ -184,43 +237,15 @@ void ExpertConsole::drawUsPanel(const cv::Rect& r, const char* title, const cv::
     return;
   }
   // true aspect: fit the image's physical size (um), not its pixel count
-  const bool metric = in.us_spacing_lateral_m > 0 && in.us_spacing_axial_m > 0;
-  const cv::Rect dst = metric ? fitRect(body, int(std::lround(img->cols * in.us_spacing_lateral_m * 1e6)),
-                                        int(std::lround(img->rows * in.us_spacing_axial_m * 1e6)))
-                              : fitRect(body, img->cols, img->rows);
+  const cv::Rect dst = usImageRect(body, *img, in);
   cv::Mat bgr, scaled;
   toBgr(*img, bgr);
   cv::resize(bgr, scaled, dst.size(), 0, 0, cv::INTER_LINEAR);
-  if (mask && !mask->empty() && mask->size() == img->size()) {
-    cv::Mat m, empty;
-    cv::resize(*mask, m, dst.size(), 0, 0, cv::INTER_NEAREST);
-    cv::compare(m, 0, empty, cv::CMP_EQ);
-    scaled.setTo(cfg_.empty_colour, empty);
-    // diagonal hatching over the empty region
-    if (scratch_.size() != dst.size()) {
-      scratch_.create(dst.size());
-      scratch_.setTo(cv::Scalar(0, 0, 0));
-      for (int x = -dst.height; x < dst.width; x += 14)
-        cv::line(scratch_, {x, dst.height}, {x + dst.height, 0}, cv::Scalar(255, 255, 255), 1);
-    }
-    cv::Mat hatch;
-    cv::extractChannel(scratch_, hatch, 0);
-    hatch &= empty;
-    scaled.setTo(cfg_.hatch_colour, hatch);
-  }
+  if (mask && !mask->empty() && mask->size() == img->size())
+    paintEmpty(scaled, *mask, dst, scratch_, cfg_);
   scaled.copyTo(canvas_(dst));
   // red centring guides (paper Fig. 4), symmetric about the image centre line
-  if (cfg_.draw_centre_guides) {
-    const double sx = double(dst.width) / img->cols;
-    const double off_px = in.us_spacing_lateral_m > 0
-                              ? cfg_.guide_half_spacing_m / in.us_spacing_lateral_m
-                              : 0.1 * img->cols;
-    const double cx = 0.5 * (img->cols - 1);
-    for (double xi : {cx - off_px, cx + off_px}) {
-      const int x = dst.x + int(std::lround((xi + 0.5) * sx));
-      if (x > dst.x && x < dst.x + dst.width) cv::line(canvas_, {x, dst.y}, {x, dst.y + dst.height - 1}, kRed, 2);
-    }
-  }
+  if (cfg_.draw_centre_guides) drawCentreGuides(canvas_, dst, img->cols, in, cfg_);
   const int ty = r.y + r.height - 7;
   if (is_preview && in.preview_coverage >= 0)
     fitText(canvas_, fmt("coverage %.0f %%", 100.0 * in.preview_coverage), {r.x + 6, ty}, 0.45, kWhite, 1, r.width - 12);
