@@ -472,49 +472,58 @@ void SweepVolume::refresh(int fill_radius_vox) {
   if (by_list) {
     refreshTouched();
   } else if (R == 0) {
-    for (int k = dlo[2]; k <= dhi[2]; ++k)
-      for (int j = dlo[1]; j <= dhi[1]; ++j)
-        for (int i = dlo[0]; i <= dhi[0]; ++i) {
-          const size_t v = idx(i, j, k);
-          if (acc_[v].weight > 0) display_[v] = toDisplay(acc_[v].sum / acc_[v].weight);
-        }
+    refreshMeasured(dlo, dhi);
   } else {
-    // normalised convolution: num = K * (mean * measured), den = K * measured
-    const size_t na = size_t(an[0]) * size_t(an[1]) * size_t(an[2]);
-    std::vector<float> num(na), den(na), tmp(na);
-    for (int k = 0; k < an[2]; ++k)
-      for (int j = 0; j < an[1]; ++j)
-        for (int i = 0; i < an[0]; ++i) {
-          const size_t v = idx(alo[0] + i, alo[1] + j, alo[2] + k);
-          const size_t a = size_t(i) + size_t(an[0]) * (size_t(j) + size_t(an[1]) * size_t(k));
-          const bool m = acc_[v].weight > 0;
-          num[a] = m ? acc_[v].sum / acc_[v].weight : 0.0f;
-          den[a] = m ? 1.0f : 0.0f;
-        }
-    const std::vector<float> w = tent(R);
-    for (int axis = 0; axis < 3; ++axis) {
-      filterAxis(num, tmp, an, axis, w);
-      filterAxis(den, tmp, an, axis, w);
-    }
-    const float full = float(std::pow(double(R + 1) * double(R + 1), 3));
-    const float thr = float(config_.fill_min_fraction) * full;
-    for (int k = dlo[2]; k <= dhi[2]; ++k)
-      for (int j = dlo[1]; j <= dhi[1]; ++j)
-        for (int i = dlo[0]; i <= dhi[0]; ++i) {
-          const size_t v = idx(i, j, k);
-          if (acc_[v].weight > 0) {
-            display_[v] = toDisplay(acc_[v].sum / acc_[v].weight);
-            continue;
-          }
-          const size_t a = size_t(i - alo[0]) +
-                           size_t(an[0]) * (size_t(j - alo[1]) + size_t(an[1]) * size_t(k - alo[2]));
-          display_[v] = (den[a] >= thr && den[a] > 0) ? toDisplay(num[a] / den[a]) : 0;
-        }
+    refreshFilled(R, dlo, dhi, alo, an);
   }
   if (!by_list) updateQuads(dlo, dhi);
   clearTouched();
   dirty_ = false;
   stats_.refresh_s += nowS() - t0;
+}
+
+void SweepVolume::refreshMeasured(const int lo[3], const int hi[3]) {
+  for (int k = lo[2]; k <= hi[2]; ++k)
+    for (int j = lo[1]; j <= hi[1]; ++j)
+      for (int i = lo[0]; i <= hi[0]; ++i) {
+        const size_t v = idx(i, j, k);
+        if (acc_[v].weight > 0) display_[v] = toDisplay(acc_[v].sum / acc_[v].weight);
+      }
+}
+
+void SweepVolume::refreshFilled(int R, const int dlo[3], const int dhi[3], const int alo[3],
+                                const int an[3]) {
+  // normalised convolution: num = K * (mean * measured), den = K * measured
+  const size_t na = size_t(an[0]) * size_t(an[1]) * size_t(an[2]);
+  std::vector<float> num(na), den(na), tmp(na);
+  for (int k = 0; k < an[2]; ++k)
+    for (int j = 0; j < an[1]; ++j)
+      for (int i = 0; i < an[0]; ++i) {
+        const size_t v = idx(alo[0] + i, alo[1] + j, alo[2] + k);
+        const size_t a = size_t(i) + size_t(an[0]) * (size_t(j) + size_t(an[1]) * size_t(k));
+        const bool m = acc_[v].weight > 0;
+        num[a] = m ? acc_[v].sum / acc_[v].weight : 0.0f;
+        den[a] = m ? 1.0f : 0.0f;
+      }
+  const std::vector<float> w = tent(R);
+  for (int axis = 0; axis < 3; ++axis) {
+    filterAxis(num, tmp, an, axis, w);
+    filterAxis(den, tmp, an, axis, w);
+  }
+  const float full = float(std::pow(double(R + 1) * double(R + 1), 3));
+  const float thr = float(config_.fill_min_fraction) * full;
+  for (int k = dlo[2]; k <= dhi[2]; ++k)
+    for (int j = dlo[1]; j <= dhi[1]; ++j)
+      for (int i = dlo[0]; i <= dhi[0]; ++i) {
+        const size_t v = idx(i, j, k);
+        if (acc_[v].weight > 0) {
+          display_[v] = toDisplay(acc_[v].sum / acc_[v].weight);
+          continue;
+        }
+        const size_t a = size_t(i - alo[0]) +
+                         size_t(an[0]) * (size_t(j - alo[1]) + size_t(an[1]) * size_t(k - alo[2]));
+        display_[v] = (den[a] >= thr && den[a] > 0) ? toDisplay(num[a] / den[a]) : 0;
+      }
 }
 
 uint32_t SweepVolume::quadOf(int i, int j, int k) const {
@@ -627,6 +636,41 @@ std::string trim(const std::string& s) {
   return b == std::string::npos ? std::string() : s.substr(b, e - b + 1);
 }
 
+/// One header field key: val into v; dimension and have_dirs record the two fields v lacks.
+void parseNrrdField(const std::string& key, const std::string& val, const std::string& path,
+                    NrrdVolume& v, int& dimension, bool& have_dirs) {
+  if (key == "type") v.type = val;
+  else if (key == "dimension") dimension = std::stoi(val);
+  else if (key == "space") v.space = val;
+  else if (key == "encoding") v.encoding = val;
+  else if (key == "endian") v.endian = val;
+  else if (key == "sizes") {
+    std::istringstream ss(val);
+    if (!(ss >> v.sizes[0] >> v.sizes[1] >> v.sizes[2]))
+      throw std::runtime_error("readNrrd: " + path + ": bad 'sizes' value '" + val + "'");
+  } else if (key == "space origin") {
+    v.space_origin_mm = parseTuple(val, path, key);
+  } else if (key == "space directions") {
+    std::istringstream ss(val);
+    for (int a = 0; a < 3; ++a) {
+      std::string tok;
+      if (!(ss >> tok)) throw std::runtime_error("readNrrd: " + path + ": bad 'space directions'");
+      v.space_directions_mm.col(a) = parseTuple(tok, path, key);
+    }
+    have_dirs = true;
+  }
+}
+
+/// Throws unless the header describes what readNrrd supports: 3-D, uint8, raw, with directions.
+void checkNrrdHeader(const NrrdVolume& v, int dimension, bool have_dirs, const std::string& path) {
+  if (dimension != 3) throw std::runtime_error("readNrrd: " + path + ": dimension must be 3, got " + std::to_string(dimension));
+  if (v.type != "uint8" && v.type != "uchar" && v.type != "unsigned char")
+    throw std::runtime_error("readNrrd: " + path + ": only uint8 supported, got type '" + v.type + "'");
+  if (v.encoding != "raw")
+    throw std::runtime_error("readNrrd: " + path + ": only raw encoding supported, got '" + v.encoding + "'");
+  if (!have_dirs) throw std::runtime_error("readNrrd: " + path + ": missing 'space directions'");
+}
+
 }  // namespace
 
 NrrdVolume readNrrd(const std::string& path) {
@@ -648,33 +692,9 @@ NrrdVolume readNrrd(const std::string& path) {
     const std::string key = trim(line.substr(0, colon));
     std::string val = trim(line.substr(colon + 1));
     if (!val.empty() && val[0] == '=') val = trim(val.substr(1));  // key:=value
-    if (key == "type") v.type = val;
-    else if (key == "dimension") dimension = std::stoi(val);
-    else if (key == "space") v.space = val;
-    else if (key == "encoding") v.encoding = val;
-    else if (key == "endian") v.endian = val;
-    else if (key == "sizes") {
-      std::istringstream ss(val);
-      if (!(ss >> v.sizes[0] >> v.sizes[1] >> v.sizes[2]))
-        throw std::runtime_error("readNrrd: " + path + ": bad 'sizes' value '" + val + "'");
-    } else if (key == "space origin") {
-      v.space_origin_mm = parseTuple(val, path, key);
-    } else if (key == "space directions") {
-      std::istringstream ss(val);
-      for (int a = 0; a < 3; ++a) {
-        std::string tok;
-        if (!(ss >> tok)) throw std::runtime_error("readNrrd: " + path + ": bad 'space directions'");
-        v.space_directions_mm.col(a) = parseTuple(tok, path, key);
-      }
-      have_dirs = true;
-    }
+    parseNrrdField(key, val, path, v, dimension, have_dirs);
   }
-  if (dimension != 3) throw std::runtime_error("readNrrd: " + path + ": dimension must be 3, got " + std::to_string(dimension));
-  if (v.type != "uint8" && v.type != "uchar" && v.type != "unsigned char")
-    throw std::runtime_error("readNrrd: " + path + ": only uint8 supported, got type '" + v.type + "'");
-  if (v.encoding != "raw")
-    throw std::runtime_error("readNrrd: " + path + ": only raw encoding supported, got '" + v.encoding + "'");
-  if (!have_dirs) throw std::runtime_error("readNrrd: " + path + ": missing 'space directions'");
+  checkNrrdHeader(v, dimension, have_dirs, path);
   const size_t n = size_t(v.sizes[0]) * size_t(v.sizes[1]) * size_t(v.sizes[2]);
   v.data.resize(n);
   f.read(reinterpret_cast<char*>(v.data.data()), std::streamsize(n));

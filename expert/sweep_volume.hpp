@@ -282,6 +282,12 @@ class SweepVolume {
   /// live frame's dirty box is mostly voxels it never touched when the plane is oblique. Leaves
   /// the touched list empty and its bits clear.
   void refreshTouched();
+  /// refresh(0) of the box lo..hi (voxels, inclusive): measured voxels show their mean, the
+  /// others keep their display value.
+  void refreshMeasured(const int lo[3], const int hi[3]);
+  /// refresh(R > 0) of the box dlo..dhi: measured voxels show their mean, unmeasured ones the
+  /// normalised convolution (tent of radius R voxels) over the apron box from alo, an voxels.
+  void refreshFilled(int R, const int dlo[3], const int dhi[3], const int alo[3], const int an[3]);
   /// Writes display value d of voxel (i, j, k) into the four quads that hold it (see quads()).
   void setQuadBytes(int i, int j, int k, uint8_t d);
   /// integrate(), with refreshTouched() after every refresh_rows image rows (0: never).
