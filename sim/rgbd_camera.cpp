@@ -90,10 +90,10 @@ void RgbdCamera::capture(const mjModel* m, mjData* d, utime_t time_us, RgbdFrame
   out->time_us = time_us;
 }
 
-void applyDepthNoise(cv::Mat& depth, const CameraIntrinsics& K, const DepthNoiseConfig& cfg, uint64_t key) {
-  if (depth.type() != CV_32F) throw std::invalid_argument("applyDepthNoise: depth must be CV_32F");
-  const int W = depth.cols, H = depth.rows;
-  // standard normal table (deterministic, built once): a hash picks an entry per pixel
+namespace {
+
+/// Standard normal table (deterministic, built once): a hash picks an entry per pixel.
+const std::vector<float>& gaussTable() {
   static const std::vector<float> kGauss = [] {
     std::vector<float> g(1 << 16);
     for (size_t i = 0; i < g.size(); ++i) {
@@ -103,6 +103,61 @@ void applyDepthNoise(cv::Mat& depth, const CameraIntrinsics& K, const DepthNoise
     }
     return g;
   }();
+  return kGauss;
+}
+
+/// The noise model's constants in float: ranges (m), sigma0 (m), the quadratic range term (1/m)
+/// and the drop-out rates.
+struct DepthNoiseParams {
+  float k_quad, sigma0, cos_graze, inv_cg, zmin, zmax, zfar0, far_slope, p_rand;
+};
+
+DepthNoiseParams depthNoiseParams(const DepthNoiseConfig& cfg) {
+  DepthNoiseParams p;
+  p.k_quad = static_cast<float>(cfg.subpixel_disparity_px / (cfg.sensor_focal_px * cfg.baseline_m));
+  p.sigma0 = static_cast<float>(cfg.sigma0_m);
+  p.cos_graze = static_cast<float>(std::cos(cfg.grazing_angle_deg * M_PI / 180.0));
+  p.inv_cg = 1.0f / std::max(p.cos_graze, 1e-6f);
+  p.zmin = static_cast<float>(cfg.min_range_m), p.zmax = static_cast<float>(cfg.max_range_m);
+  p.zfar0 = 0.8f * p.zmax, p.far_slope = 0.5f / (0.2f * p.zmax);
+  p.p_rand = static_cast<float>(cfg.random_dropout);
+  return p;
+}
+
+/// Drop-out probability of pixel u of row c (clean depth Z = c[u] > 0, m) in row v of a W x H
+/// image: range limits, grazing incidence, depth edges, random; xn/yn: normalised coordinates.
+inline float dropProbability(const float* c, int u, int v, int W, int H, const float* xn,
+                             const float* yn, const DepthNoiseParams& p) {
+  const float Z = c[u];
+  float p_drop = p.p_rand;
+  if (Z < p.zmin || Z > p.zmax) p_drop = 1.0f;
+  else if (Z > p.zfar0) p_drop += p.far_slope * (Z - p.zfar0);
+  if (u > 0 && u + 1 < W && v > 0 && v + 1 < H) {
+    const float zl = c[u - 1], zr = c[u + 1], zu = c[u - W], zd = c[u + W];
+    if (zl > 0 && zr > 0 && zu > 0 && zd > 0) {
+      // tangents from the neighbours' back-projections; normal = du x dv; ray = (xn, yn, 1)
+      const float du0 = xn[u + 1] * zr - xn[u - 1] * zl, du1 = yn[v] * (zr - zl), du2 = zr - zl;
+      const float dv0 = xn[u] * (zd - zu), dv1 = yn[v + 1] * zd - yn[v - 1] * zu, dv2 = zd - zu;
+      const float n0 = du1 * dv2 - du2 * dv1, n1 = du2 * dv0 - du0 * dv2, n2 = du0 * dv1 - du1 * dv0;
+      const float r0 = xn[u], r1 = yn[v];
+      const float nn = n0 * n0 + n1 * n1 + n2 * n2, rr = r0 * r0 + r1 * r1 + 1.0f;
+      if (nn > 0.0f) {
+        const float cosi = std::abs(n0 * r0 + n1 * r1 + n2) / std::sqrt(nn * rr);
+        if (cosi < p.cos_graze) p_drop += (p.cos_graze - cosi) * p.inv_cg;
+      }
+    } else {
+      p_drop += 0.5f;  // depth edge: stereo matching fails next to holes and silhouettes
+    }
+  }
+  return p_drop;
+}
+
+}  // namespace
+
+void applyDepthNoise(cv::Mat& depth, const CameraIntrinsics& K, const DepthNoiseConfig& cfg, uint64_t key) {
+  if (depth.type() != CV_32F) throw std::invalid_argument("applyDepthNoise: depth must be CV_32F");
+  const int W = depth.cols, H = depth.rows;
+  const std::vector<float>& kGauss = gaussTable();
   thread_local std::vector<float> clean;
   clean.assign(depth.ptr<float>(), depth.ptr<float>() + depth.total());
   thread_local std::vector<float> xn, yn;  // normalised image coordinates per column / row
@@ -110,13 +165,7 @@ void applyDepthNoise(cv::Mat& depth, const CameraIntrinsics& K, const DepthNoise
   yn.resize(H);
   for (int u = 0; u < W; ++u) xn[u] = static_cast<float>((u - K.cx) / K.fx);
   for (int v = 0; v < H; ++v) yn[v] = static_cast<float>((v - K.cy) / K.fy);
-  const float k_quad = static_cast<float>(cfg.subpixel_disparity_px / (cfg.sensor_focal_px * cfg.baseline_m));
-  const float sigma0 = static_cast<float>(cfg.sigma0_m);
-  const float cos_graze = static_cast<float>(std::cos(cfg.grazing_angle_deg * M_PI / 180.0));
-  const float inv_cg = 1.0f / std::max(cos_graze, 1e-6f);
-  const float zmin = static_cast<float>(cfg.min_range_m), zmax = static_cast<float>(cfg.max_range_m);
-  const float zfar0 = 0.8f * zmax, far_slope = 0.5f / (0.2f * zmax);
-  const float p_rand = static_cast<float>(cfg.random_dropout);
+  const DepthNoiseParams p = depthNoiseParams(cfg);
   const uint64_t base = splitmix64(cfg.seed ^ splitmix64(key));
   for (int v = 0; v < H; ++v) {
     const float* c = clean.data() + static_cast<size_t>(v) * W;
@@ -126,32 +175,13 @@ void applyDepthNoise(cv::Mat& depth, const CameraIntrinsics& K, const DepthNoise
       if (Z <= 0.0f) continue;
       const uint64_t h = splitmix64(base + static_cast<uint64_t>(v) * W + u);
       // drop-out probability: range limits, grazing incidence, depth edges, random
-      float p_drop = p_rand;
-      if (Z < zmin || Z > zmax) p_drop = 1.0f;
-      else if (Z > zfar0) p_drop += far_slope * (Z - zfar0);
-      if (u > 0 && u + 1 < W && v > 0 && v + 1 < H) {
-        const float zl = c[u - 1], zr = c[u + 1], zu = c[u - W], zd = c[u + W];
-        if (zl > 0 && zr > 0 && zu > 0 && zd > 0) {
-          // tangents from the neighbours' back-projections; normal = du x dv; ray = (xn, yn, 1)
-          const float du0 = xn[u + 1] * zr - xn[u - 1] * zl, du1 = yn[v] * (zr - zl), du2 = zr - zl;
-          const float dv0 = xn[u] * (zd - zu), dv1 = yn[v + 1] * zd - yn[v - 1] * zu, dv2 = zd - zu;
-          const float n0 = du1 * dv2 - du2 * dv1, n1 = du2 * dv0 - du0 * dv2, n2 = du0 * dv1 - du1 * dv0;
-          const float r0 = xn[u], r1 = yn[v];
-          const float nn = n0 * n0 + n1 * n1 + n2 * n2, rr = r0 * r0 + r1 * r1 + 1.0f;
-          if (nn > 0.0f) {
-            const float cosi = std::abs(n0 * r0 + n1 * r1 + n2) / std::sqrt(nn * rr);
-            if (cosi < cos_graze) p_drop += (cos_graze - cosi) * inv_cg;
-          }
-        } else {
-          p_drop += 0.5f;  // depth edge: stereo matching fails next to holes and silhouettes
-        }
-      }
+      const float p_drop = dropProbability(c, u, v, W, H, xn.data(), yn.data(), p);
       if (static_cast<float>(h >> 40) * (1.0f / 16777216.0f) < p_drop) {
         o[u] = 0.0f;
         continue;
       }
       // Gaussian range error, sigma growing quadratically with range
-      o[u] = Z + (sigma0 + k_quad * Z * Z) * kGauss[h & 0xFFFF];
+      o[u] = Z + (p.sigma0 + p.k_quad * Z * Z) * kGauss[h & 0xFFFF];
     }
   }
 }
