@@ -26,17 +26,24 @@ Eigen::Isometry3d toIsometry(const urdf::Pose& p) {
 
 }  // namespace
 
-Kinematics Kinematics::fromUrdf(const std::string& urdf_path, const std::string& base,
-                                const std::string& flange, const std::string& probe) {
+namespace {
+
+/// The parsed URDF file; throws naming the file if it is missing, a directory or not URDF.
+urdf::ModelInterfaceSharedPtr parseUrdf(const std::string& urdf_path) {
   std::error_code ec;
   if (!std::filesystem::exists(urdf_path, ec)) fail(urdf_path, "file not found");
   if (std::filesystem::is_directory(urdf_path, ec)) fail(urdf_path, "is a directory, not a URDF file");
   urdf::ModelInterfaceSharedPtr model = urdf::parseURDFFile(urdf_path);
   if (!model) fail(urdf_path, "cannot be parsed as URDF (not XML, or no <robot> with valid links and joints)");
-  Kinematics k;
-  k.source_ = urdf_path;
-  if (!model->getLink(base)) fail(urdf_path, "no base link '" + base + "'");
-  urdf::LinkConstSharedPtr link = model->getLink(flange);
+  return model;
+}
+
+/// The joints from the base link down to the flange link, in that order.
+std::vector<urdf::JointConstSharedPtr> chainToFlange(const urdf::ModelInterface& model,
+                                                     const std::string& urdf_path,
+                                                     const std::string& base,
+                                                     const std::string& flange) {
+  urdf::LinkConstSharedPtr link = model.getLink(flange);
   if (!link) fail(urdf_path, "no flange link '" + flange + "'");
 
   // walk up from the flange to the base, then reverse
@@ -44,9 +51,37 @@ Kinematics Kinematics::fromUrdf(const std::string& urdf_path, const std::string&
   while (link && link->name != base) {
     if (!link->parent_joint) fail(urdf_path, "link '" + link->name + "' is not below '" + base + "'");
     chain.push_back(link->parent_joint);
-    link = model->getLink(link->parent_joint->parent_link_name);
+    link = model.getLink(link->parent_joint->parent_link_name);
   }
   std::reverse(chain.begin(), chain.end());
+  return chain;
+}
+
+/// fTu: the probe link's pose in the flange frame, over fixed joints only.
+Eigen::Isometry3d probeInFlange(const urdf::ModelInterface& model, const std::string& urdf_path,
+                                const std::string& flange, const std::string& probe) {
+  urdf::LinkConstSharedPtr p = model.getLink(probe);
+  if (!p) fail(urdf_path, "no probe link '" + probe + "'");
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  while (p && p->name != flange) {
+    if (!p->parent_joint) fail(urdf_path, "probe link '" + probe + "' is not below '" + flange + "'");
+    if (p->parent_joint->type != urdf::Joint::FIXED)
+      fail(urdf_path, "joint '" + p->parent_joint->name + "' between flange and probe is not fixed");
+    T = toIsometry(p->parent_joint->parent_to_joint_origin_transform) * T;
+    p = model.getLink(p->parent_joint->parent_link_name);
+  }
+  return T;
+}
+
+}  // namespace
+
+Kinematics Kinematics::fromUrdf(const std::string& urdf_path, const std::string& base,
+                                const std::string& flange, const std::string& probe) {
+  urdf::ModelInterfaceSharedPtr model = parseUrdf(urdf_path);
+  Kinematics k;
+  k.source_ = urdf_path;
+  if (!model->getLink(base)) fail(urdf_path, "no base link '" + base + "'");
+  const std::vector<urdf::JointConstSharedPtr> chain = chainToFlange(*model, urdf_path, base, flange);
 
   int n = 0;
   for (const auto& j : chain) {
@@ -77,19 +112,7 @@ Kinematics Kinematics::fromUrdf(const std::string& urdf_path, const std::string&
     fail(urdf_path, os.str());
   }
 
-  if (!probe.empty()) {
-    urdf::LinkConstSharedPtr p = model->getLink(probe);
-    if (!p) fail(urdf_path, "no probe link '" + probe + "'");
-    Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-    while (p && p->name != flange) {
-      if (!p->parent_joint) fail(urdf_path, "probe link '" + probe + "' is not below '" + flange + "'");
-      if (p->parent_joint->type != urdf::Joint::FIXED)
-        fail(urdf_path, "joint '" + p->parent_joint->name + "' between flange and probe is not fixed");
-      T = toIsometry(p->parent_joint->parent_to_joint_origin_transform) * T;
-      p = model->getLink(p->parent_joint->parent_link_name);
-    }
-    k.fTu_ = T;
-  }
+  if (!probe.empty()) k.fTu_ = probeInFlange(*model, urdf_path, flange, probe);
   return k;
 }
 
