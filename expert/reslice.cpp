@@ -212,23 +212,65 @@ bool resliceUsesSimd() {
 #endif
 }
 
+namespace {
+
+/// The slice plane in v voxel units: q00 pixel (0, 0) and dr one image row (continuous), D one
+/// image column and U the last valid coordinate per v axis (fixed point, kOne per voxel).
+struct FixedPlane {
+  Eigen::Vector3d q00, dr;
+  int64_t D[3], U[3];
+};
+
+FixedPlane fixedPlane(const VolumeGrid& g, const Eigen::Isometry3d& sTu, const ImageGeometry& geom) {
+  FixedPlane P;
+  const Eigen::Vector3d inv_h = g.spacing().cwiseInverse();  // per v axis
+  const Eigen::Isometry3d vTu = g.sTv.inverse() * sTu;
+  P.q00 = (vTu * geom.pixelToProbe(0, 0)).cwiseProduct(inv_h);
+  const Eigen::Vector3d dc = (vTu.linear().col(0) * geom.spacing_lateral_m).cwiseProduct(inv_h);
+  P.dr = (vTu.linear().col(2) * geom.spacing_axial_m).cwiseProduct(inv_h);
+  P.D[0] = std::llround(dc.x() * kOne), P.D[1] = std::llround(dc.y() * kOne);
+  P.D[2] = std::llround(dc.z() * kOne);
+  // valid fixed-point range per axis: [0, (n - 1) * kOne - 1] so that index + 1 <= n - 1
+  P.U[0] = int64_t(g.nx - 1) * kOne - 1, P.U[1] = int64_t(g.ny - 1) * kOne - 1;
+  P.U[2] = int64_t(g.nz - 1) * kOne - 1;
+  return P;
+}
+
+/// The pixels [lo, hi] of a row starting at s (fixed point) that sample inside the volume, and
+/// S, s rounded; hi < lo if none does.
+inline void rowSpan(const Eigen::Vector3d& s, const FixedPlane& P, int width, int64_t S[3],
+                    int64_t& lo, int64_t& hi) {
+  const double big = double(std::numeric_limits<int32_t>::max()) / 4;
+  lo = 0, hi = width - 1;
+  for (int a = 0; a < 3; ++a) {
+    if (std::abs(s[a]) > big) {  // far outside: avoid overflow, whole row empty
+      hi = lo - 1;
+      S[a] = 0;
+      continue;
+    }
+    S[a] = std::llround(s[a]);
+    clipAxis(S[a], P.D[a], P.U[a], lo, hi);
+  }
+}
+
+/// Zeroes the row's image and mask pixels before lo and after hi.
+inline void clearOutside(uint8_t* out, uint8_t* m, int width, int64_t lo, int64_t hi) {
+  std::fill(out, out + lo, uint8_t(0));
+  std::fill(m, m + lo, uint8_t(0));
+  std::fill(out + hi + 1, out + width, uint8_t(0));
+  std::fill(m + hi + 1, m + width, uint8_t(0));
+}
+
+}  // namespace
+
 double reslice(const SweepVolume& volume, const Eigen::Isometry3d& sTu, const ImageGeometry& geom,
                cv::Mat1b& image, cv::Mat1b& mask, double indentation_m) {
   geom.validate();
   if (image.rows != geom.height || image.cols != geom.width) image.create(geom.height, geom.width);
   if (mask.rows != geom.height || mask.cols != geom.width) mask.create(geom.height, geom.width);
   const VolumeGrid& g = volume.grid();
-  const Eigen::Vector3d inv_h = g.spacing().cwiseInverse();  // per v axis
-  const Eigen::Isometry3d vTu = g.sTv.inverse() * sTu;
-  const Eigen::Vector3d q00 = (vTu * geom.pixelToProbe(0, 0)).cwiseProduct(inv_h);
-  const Eigen::Vector3d dc = (vTu.linear().col(0) * geom.spacing_lateral_m).cwiseProduct(inv_h);
-  const Eigen::Vector3d dr = (vTu.linear().col(2) * geom.spacing_axial_m).cwiseProduct(inv_h);
-  const int64_t D[3] = {std::llround(dc.x() * kOne), std::llround(dc.y() * kOne),
-                        std::llround(dc.z() * kOne)};
-  // valid fixed-point range per axis: [0, (n - 1) * kOne - 1] so that index + 1 <= n - 1
-  const int64_t U[3] = {int64_t(g.nx - 1) * kOne - 1, int64_t(g.ny - 1) * kOne - 1,
-                        int64_t(g.nz - 1) * kOne - 1};
-  const double big = double(std::numeric_limits<int32_t>::max()) / 4;
+  const FixedPlane P = fixedPlane(g, sTu, geom);
+  const int64_t* D = P.D;
   const size_t sy = size_t(g.nx), sz = size_t(g.nx) * size_t(g.ny);
   const VolumeView V{volume.data(), volume.quads(), sy, sz, volume.quadRowStride(),
                      volume.quadLayerStride()};
@@ -239,27 +281,16 @@ double reslice(const SweepVolume& volume, const Eigen::Isometry3d& sTu, const Im
   for (int r = 0; r < geom.height; ++r) {
     uint8_t* out = image.ptr<uint8_t>(r);
     uint8_t* m = mask.ptr<uint8_t>(r);
-    const Eigen::Vector3d s = (q00 + (r + double(shift[size_t(r)]) / geom.spacing_axial_m) * dr) * double(kOne);
-    int64_t lo = 0, hi = geom.width - 1;
+    const Eigen::Vector3d s = (P.q00 + (r + double(shift[size_t(r)]) / geom.spacing_axial_m) * P.dr) * double(kOne);
+    int64_t lo, hi;
     int64_t S[3];
-    for (int a = 0; a < 3; ++a) {
-      if (std::abs(s[a]) > big) {  // far outside: avoid overflow, whole row empty
-        hi = lo - 1;
-        S[a] = 0;
-        continue;
-      }
-      S[a] = std::llround(s[a]);
-      clipAxis(S[a], D[a], U[a], lo, hi);
-    }
+    rowSpan(s, P, geom.width, S, lo, hi);
     if (hi < lo) {
       std::fill(out, out + geom.width, uint8_t(0));
       std::fill(m, m + geom.width, uint8_t(0));
       continue;
     }
-    std::fill(out, out + lo, uint8_t(0));
-    std::fill(m, m + lo, uint8_t(0));
-    std::fill(out + hi + 1, out + geom.width, uint8_t(0));
-    std::fill(m + hi + 1, m + geom.width, uint8_t(0));
+    clearOutside(out, m, geom.width, lo, hi);
     // fixed-point coordinates fit in int32 inside the box
     int32_t x = int32_t(S[0] + lo * D[0]), y = int32_t(S[1] + lo * D[1]), z = int32_t(S[2] + lo * D[2]);
     const int32_t ddx = int32_t(D[0]), ddy = int32_t(D[1]), ddz = int32_t(D[2]);
