@@ -78,39 +78,15 @@ void JointImpedanceController::ikThread() {
 void JointImpedanceController::processGoal(const GoalIn& g) {
   Vec7 q_m;
   int64_t now;
-  bool valid;
-  {
-    std::lock_guard<std::mutex> lk(state_mtx_);
-    q_m = shared_q_;
-    now = shared_time_us_;
-    valid = shared_valid_;
-  }
+  const bool valid = sharedMeasured(q_m, now);
   ++c_received_;
   if (!valid) {  // no robot state yet: nothing to seed the IK with
     ++c_stale_;
     ++c_no_state_;
     return;
   }
-  // a jump is a break in the goal stream: measured from the previous accepted goal, not from
-  // where the robot is (a robot held back re-approaches instead of rejecting every goal)
-  const Safety::GoalVerdict v = safety_.checkGoal(g.utime, g.sTf, stream_.reference(kin_.forward(q_m)), now, nullptr);
-  switch (v) {
-    case Safety::GoalVerdict::kInvalid: ++c_invalid_; return;
-    case Safety::GoalVerdict::kStale: ++c_stale_; return;
-    case Safety::GoalVerdict::kJump:
-      if (stream_.confirm(g.sTf)) break;  // a new continuous stream: re-approached
-      ++c_jump_;
-      return;
-    default: break;
-  }
-  if (!safety_.guardGoal(g.sTf, kin_.fTu(), nullptr)) {
-    ++c_guard_;
-    return;
-  }
-  Vec7 seed = q_m;
-  if (cfg_.seed_with_previous_solution && have_prev_solution_ &&
-      (prev_solution_ - q_m).cwiseAbs().maxCoeff() <= cfg_.seed_previous_max_rad)
-    seed = prev_solution_;
+  if (!admitGoal(g, q_m, now)) return;
+  const Vec7 seed = ikSeed(q_m);
   IkResult r;
   if (!solveGuarded(g, seed, q_m, r)) {
     if (r.success) {  // an arm-branch switch: hold instead of swinging the arm over
@@ -120,6 +96,45 @@ void JointImpedanceController::processGoal(const GoalIn& g) {
     }
     return;
   }
+  acceptSolution(g, r, now);
+}
+
+bool JointImpedanceController::sharedMeasured(Vec7& q_m, int64_t& now) {
+  std::lock_guard<std::mutex> lk(state_mtx_);
+  q_m = shared_q_;
+  now = shared_time_us_;
+  return shared_valid_;
+}
+
+bool JointImpedanceController::admitGoal(const GoalIn& g, const Vec7& q_m, int64_t now) {
+  // a jump is a break in the goal stream: measured from the previous accepted goal, not from
+  // where the robot is (a robot held back re-approaches instead of rejecting every goal)
+  const Safety::GoalVerdict v = safety_.checkGoal(g.utime, g.sTf, stream_.reference(kin_.forward(q_m)), now, nullptr);
+  switch (v) {
+    case Safety::GoalVerdict::kInvalid: ++c_invalid_; return false;
+    case Safety::GoalVerdict::kStale: ++c_stale_; return false;
+    case Safety::GoalVerdict::kJump:
+      if (stream_.confirm(g.sTf)) break;  // a new continuous stream: re-approached
+      ++c_jump_;
+      return false;
+    default: break;
+  }
+  if (!safety_.guardGoal(g.sTf, kin_.fTu(), nullptr)) {
+    ++c_guard_;
+    return false;
+  }
+  return true;
+}
+
+Vec7 JointImpedanceController::ikSeed(const Vec7& q_m) const {
+  Vec7 seed = q_m;
+  if (cfg_.seed_with_previous_solution && have_prev_solution_ &&
+      (prev_solution_ - q_m).cwiseAbs().maxCoeff() <= cfg_.seed_previous_max_rad)
+    seed = prev_solution_;
+  return seed;
+}
+
+void JointImpedanceController::acceptSolution(const GoalIn& g, const IkResult& r, int64_t now) {
   ++c_accepted_;
   stream_.accepted(g.sTf);
   prev_solution_ = r.q;

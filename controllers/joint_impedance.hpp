@@ -143,6 +143,11 @@ class JointImpedanceController {
   };
   struct Queues;  // moodycamel queues (kept out of the header)
   void processGoal(const GoalIn& g);  // thread 1 body for one goal
+  // thread 1, the steps of processGoal():
+  bool sharedMeasured(Vec7& q_m, int64_t& now);  // q_m and its time (us); false: no state yet
+  bool admitGoal(const GoalIn& g, const Vec7& q_m, int64_t now);  // safety checks (counted)
+  Vec7 ikSeed(const Vec7& q_m) const;  // q_m, or the previous solution if near it (rad)
+  void acceptSolution(const GoalIn& g, const IkResult& r, int64_t now);  // count, remember, emit
   // thread 1: the IK solution for g seeded at seed; false (counted) if none or a branch switch
   bool solveGuarded(const GoalIn& g, const Vec7& seed, const Vec7& q_m, IkResult& r);
   bool branchSwitch(const Vec7& q, const Vec7& q_m) const;  // too far from prev solution and q_m
