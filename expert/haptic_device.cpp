@@ -186,6 +186,38 @@ Eigen::Vector3d HapticDevice::clipForce(const Eigen::Vector3d& cmd, bool* satura
   return f;
 }
 
+namespace {
+
+/// Adds the end stops' one-sided spring-damper force (N) to f where the handle at x (m, device
+/// base) moving at v (m/s) is outside the box lo..hi; true if it is outside on any axis.
+bool addEndStops(const HapticDeviceConfig& cfg, const Eigen::Vector3d& lo,
+                 const Eigen::Vector3d& hi, const Eigen::Vector3d& x, const Eigen::Vector3d& v,
+                 Eigen::Vector3d& f) {
+  bool at_stop = false;
+  for (int a = 0; a < 3; ++a) {  // end stops: one-sided spring-damper outside the box
+    const double below = lo[a] - x[a], above = x[a] - hi[a];
+    if (below > 0.0) {
+      f[a] += cfg.endstop_stiffness_n_per_m * below - std::min(0.0, v[a]) * cfg.endstop_damping_n_s_per_m;
+      at_stop = true;
+    } else if (above > 0.0) {
+      f[a] -= cfg.endstop_stiffness_n_per_m * above + std::max(0.0, v[a]) * cfg.endstop_damping_n_s_per_m;
+      at_stop = true;
+    }
+  }
+  return at_stop;
+}
+
+/// The passive gimbal after one period T (s): a first-order lag (time constant tau_s) from q
+/// towards the hand's orientation qh (ignored if not finite or zero).
+Eigen::Quaterniond gimbalLag(const Eigen::Quaterniond& q, const Eigen::Quaterniond& qh,
+                             double tau_s, double T) {
+  Eigen::Quaterniond qt = qh.coeffs().allFinite() && qh.norm() > 1e-9 ? qh.normalized() : q;
+  const double alpha = tau_s > 0.0 ? 1.0 - std::exp(-T / tau_s) : 1.0;
+  return q.slerp(alpha, qt).normalized();
+}
+
+}  // namespace
+
 const HapticDeviceState& HapticDevice::step(const HandTarget& target, const Eigen::Vector3d& force_cmd_n) {
   bool saturated = false;
   const Eigen::Vector3d f_motor = clipForce(force_cmd_n, &saturated);
@@ -204,27 +236,12 @@ const HapticDeviceState& HapticDevice::step(const HandTarget& target, const Eige
   for (int k = 0; k < cfg_.substeps; ++k) {
     Eigen::Vector3d f = f_motor + hand_.stiffness_n_per_m * (xt - x_) + hand_.damping_n_s_per_m * (vt - v_) -
                         cfg_.viscous_damping_n_s_per_m * v_;
-    for (int a = 0; a < 3; ++a) {  // end stops: one-sided spring-damper outside the box
-      const double below = lo[a] - x_[a], above = x_[a] - hi[a];
-      if (below > 0.0) {
-        f[a] += cfg_.endstop_stiffness_n_per_m * below - std::min(0.0, v_[a]) * cfg_.endstop_damping_n_s_per_m;
-        at_stop = true;
-      } else if (above > 0.0) {
-        f[a] -= cfg_.endstop_stiffness_n_per_m * above + std::max(0.0, v_[a]) * cfg_.endstop_damping_n_s_per_m;
-        at_stop = true;
-      }
-    }
+    if (addEndStops(cfg_, lo, hi, x_, v_, f)) at_stop = true;
     v_ += (h / m) * f;  // semi-implicit Euler
     x_ += h * v_;
   }
   // passive gimbal: first-order lag towards the hand's orientation
-  Eigen::Quaterniond qt = target.orientation.coeffs().allFinite() && target.orientation.norm() > 1e-9
-                              ? target.orientation.normalized()
-                              : q_;
-  const double alpha = hand_.orientation_time_constant_s > 0.0
-                           ? 1.0 - std::exp(-T / hand_.orientation_time_constant_s)
-                           : 1.0;
-  q_ = q_.slerp(alpha, qt).normalized();
+  q_ = gimbalLag(q_, target.orientation, hand_.orientation_time_constant_s, T);
 
   state_.utime += fromSeconds(T);
   ++state_.seq;
