@@ -39,6 +39,52 @@ struct Options {
 const char* kFaultKinds[] = {"stale", "nan", "quaternion", "workspace", "jump", "truncated", "fingerprint", "duplicate"};
 constexpr int kNumFaultKinds = 8;
 
+/// Goal i of the probe: a fixed pose (0.4, 0, 0.3) m, identity orientation, stamped now (us).
+vhmmt_msgs::goal_pose_t probeGoal(int64_t i) {
+  vhmmt_msgs::goal_pose_t g{};
+  g.seq = i;
+  g.position[0] = 0.4;
+  g.position[2] = 0.3;
+  g.orientation[0] = 1.0;
+  g.mode = 4;
+  g.utime = vhmmt::wallNowUs();
+  return g;
+}
+
+/// Makes goal i a fault of kind `kind` (kFaultKinds): edits g, or returns the raw bytes to
+/// publish instead of g (truncated, fingerprint); empty: publish g.
+std::vector<uint8_t> injectFault(vhmmt_msgs::goal_pose_t& g, int64_t i, int kind) {
+  std::vector<uint8_t> b;
+  switch (kind) {
+    case 0: g.utime -= 10 * vhmmt::kUsPerS; break;
+    case 1: g.position[1] = NAN; break;
+    case 2: g.orientation[0] = 0.7; break;
+    case 3: g.position[2] = -0.5; break;
+    case 4: g.position[1] = 0.3; break;
+    case 5:
+      b = vhmmt::comm::encode(g);
+      b.resize(b.size() / 2);
+      break;
+    case 6:
+      b = vhmmt::comm::encode(g);
+      b[0] ^= 0xff;
+      break;
+    case 7: g.seq = i - 1; break;
+  }
+  return b;
+}
+
+/// The send summary on stdout: faults injected per kind (if any), messages and publish errors.
+void printSendSummary(const Options& o, const int64_t injected[kNumFaultKinds], int64_t failed) {
+  if (o.faults > 0) {
+    std::cout << "linkprobe send: injected";
+    for (int k = 0; k < kNumFaultKinds; ++k) std::cout << " " << kFaultKinds[k] << " " << injected[k];
+    std::cout << "\n";
+  }
+  std::cout << "linkprobe send: " << o.count << " messages on " << o.channel << " at " << o.rate_hz << " Hz, "
+            << failed << " publish errors" << std::endl;
+}
+
 int runSend(const Options& o) {
   vhmmt::comm::Transport t(o.url);
   using clock = std::chrono::steady_clock;
@@ -49,32 +95,10 @@ int runSend(const Options& o) {
   for (int64_t i = 0; i < o.count && !g_stop; ++i) {
     std::this_thread::sleep_until(next);
     next += period;
-    vhmmt_msgs::goal_pose_t g{};
-    g.seq = i;
-    g.position[0] = 0.4;
-    g.position[2] = 0.3;
-    g.orientation[0] = 1.0;
-    g.mode = 4;
-    g.utime = vhmmt::wallNowUs();
+    vhmmt_msgs::goal_pose_t g = probeGoal(i);
     if (o.faults > 0 && i % o.faults == o.faults - 1) {
       const int kind = static_cast<int>((i / o.faults) % kNumFaultKinds);
-      std::vector<uint8_t> b;
-      switch (kind) {
-        case 0: g.utime -= 10 * vhmmt::kUsPerS; break;
-        case 1: g.position[1] = NAN; break;
-        case 2: g.orientation[0] = 0.7; break;
-        case 3: g.position[2] = -0.5; break;
-        case 4: g.position[1] = 0.3; break;
-        case 5:
-          b = vhmmt::comm::encode(g);
-          b.resize(b.size() / 2);
-          break;
-        case 6:
-          b = vhmmt::comm::encode(g);
-          b[0] ^= 0xff;
-          break;
-        case 7: g.seq = i - 1; break;
-      }
+      const std::vector<uint8_t> b = injectFault(g, i, kind);
       ++injected[kind];
       if (!b.empty()) {
         if (t.publishRaw(o.channel, b.data(), b.size()) != 0) ++failed;
@@ -83,13 +107,7 @@ int runSend(const Options& o) {
     }
     if (t.publish(o.channel, g) != 0) ++failed;
   }
-  if (o.faults > 0) {
-    std::cout << "linkprobe send: injected";
-    for (int k = 0; k < kNumFaultKinds; ++k) std::cout << " " << kFaultKinds[k] << " " << injected[k];
-    std::cout << "\n";
-  }
-  std::cout << "linkprobe send: " << o.count << " messages on " << o.channel << " at " << o.rate_hz << " Hz, "
-            << failed << " publish errors" << std::endl;
+  printSendSummary(o, injected, failed);
   return failed ? 1 : 0;
 }
 
