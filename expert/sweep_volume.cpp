@@ -640,14 +640,17 @@ std::string trim(const std::string& s) {
 void parseNrrdField(const std::string& key, const std::string& val, const std::string& path,
                     NrrdVolume& v, int& dimension, bool& have_dirs) {
   if (key == "type") v.type = val;
-  else if (key == "dimension") dimension = std::stoi(val);
+  else if (key == "dimension") {
+    std::istringstream ss(val);
+    if (!(ss >> dimension)) throw std::runtime_error("readNrrd: " + path + ": bad 'dimension' value '" + val + "'");
+  }
   else if (key == "space") v.space = val;
   else if (key == "encoding") v.encoding = val;
   else if (key == "endian") v.endian = val;
   else if (key == "sizes") {
     std::istringstream ss(val);
-    if (!(ss >> v.sizes[0] >> v.sizes[1] >> v.sizes[2]))
-      throw std::runtime_error("readNrrd: " + path + ": bad 'sizes' value '" + val + "'");
+    if (!(ss >> v.sizes[0] >> v.sizes[1] >> v.sizes[2]) || v.sizes[0] <= 0 || v.sizes[1] <= 0 || v.sizes[2] <= 0)
+      throw std::runtime_error("readNrrd: " + path + ": bad 'sizes' value '" + val + "' (three positive integers)");
   } else if (key == "space origin") {
     v.space_origin_mm = parseTuple(val, path, key);
   } else if (key == "space directions") {
@@ -696,6 +699,14 @@ NrrdVolume readNrrd(const std::string& path) {
   }
   checkNrrdHeader(v, dimension, have_dirs, path);
   const size_t n = size_t(v.sizes[0]) * size_t(v.sizes[1]) * size_t(v.sizes[2]);
+  // the data's size from the file, before allocating what a corrupt header asks for
+  const std::streamoff here = f.tellg();
+  f.seekg(0, std::ios::end);
+  const std::streamoff left = f.tellg() - here;
+  f.seekg(here);
+  if (left < 0 || size_t(left) < n)
+    throw std::runtime_error("readNrrd: " + path + ": 'sizes' asks for " + std::to_string(n) + " data bytes, the file has " +
+                             std::to_string(left));
   v.data.resize(n);
   f.read(reinterpret_cast<char*>(v.data.data()), std::streamsize(n));
   if (size_t(f.gcount()) != n)

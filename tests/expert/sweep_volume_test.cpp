@@ -185,6 +185,22 @@ TEST(SweepVolume, NrrdRoundTrip) {
   EXPECT_THROW(readNrrd(tmpPath("does_not_exist.nrrd")), std::runtime_error);
   { std::ofstream bad(tmpPath("bad.nrrd")); bad << "P5\n"; }
   EXPECT_THROW(readNrrd(tmpPath("bad.nrrd")), std::runtime_error);
+  // a corrupt header: an error naming the file and the field, never a bare exception or a huge
+  // allocation
+  const std::string head = "NRRD0004\ntype: uint8\nencoding: raw\nspace directions: (1,0,0) (0,1,0) (0,0,1)\n";
+  for (const auto& [field, want] : std::vector<std::pair<std::string, std::string>>{
+           {"dimension: three\nsizes: 2 2 2\n", "'dimension'"},
+           {"dimension: 3\nsizes: 2 -2 2\n", "'sizes'"},
+           {"dimension: 3\nsizes: 100000 100000 100000\n", "data bytes"}}) {
+    { std::ofstream h(tmpPath("corrupt.nrrd"), std::ios::binary); h << head << field << "\n" << std::string(8, 'x'); }
+    try {
+      readNrrd(tmpPath("corrupt.nrrd"));
+      ADD_FAILURE() << field;
+    } catch (const std::runtime_error& e) {
+      EXPECT_NE(std::string(e.what()).find(want), std::string::npos) << e.what();
+      EXPECT_NE(std::string(e.what()).find("corrupt.nrrd"), std::string::npos) << e.what();
+    }
+  }
   EXPECT_THROW(vol.saveNrrd("/nonexistent_dir_vhmmt/x.nrrd"), std::runtime_error);
 }
 
