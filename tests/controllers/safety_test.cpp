@@ -113,14 +113,22 @@ TEST(Safety, PressDepthAtLimitIsTheSpringStretchPlusTheSurfaceCompression) {
   EXPECT_TRUE(std::isinf(pressDepthAtLimit(30.0, 0.0, 6000.0)));          // no spring: never
 }
 
-// guardRoom is the surface guard's own boundary: a goal just inside it is accepted, one just
-// past it rejected; beside the footprint no penetration is allowed.
-TEST(Safety, TheGuardRoomIsWhereTheSurfaceGuardRejects) {
+namespace {
+/// The surface guard of a 140 x 90 mm block top at (0.5, 0, 0.06), 35 mm of goal depth allowed.
+SafetyConfig blockGuard() {
   SafetyConfig c;
   c.surface_plane = true;
   c.surface_point = Eigen::Vector3d(0.5, 0.0, 0.06);
   c.surface_half_extent = Eigen::Vector2d(0.07, 0.045);
   c.max_penetration_m = 0.035;
+  return c;
+}
+}  // namespace
+
+// guardRoom is the surface guard's own boundary: a goal just inside it is accepted, one just
+// past it rejected; beside the footprint no penetration is allowed.
+TEST(Safety, TheGuardRoomIsWhereTheSurfaceGuardRejects) {
+  SafetyConfig c = blockGuard();
   const Safety s(c);
   const Eigen::Isometry3d fTu = Eigen::Isometry3d::Identity();  // the flange is the probe face
   EXPECT_DOUBLE_EQ(allowedPenetration(c, Eigen::Vector3d(0.5, 0.0, 0.0)), 0.035);
@@ -141,11 +149,7 @@ TEST(Safety, TheGuardRoomIsWhereTheSurfaceGuardRejects) {
 // its top face and none beside it (the footprint used to be a box along the base axes: a block
 // turned 0.6 rad lost a corner of its face to the guard, and the guard allowed presses beside it).
 TEST(Safety, TheFootprintTurnsAndTiltsWithTheBlock) {
-  SafetyConfig c;
-  c.surface_plane = true;
-  c.surface_point = Eigen::Vector3d(0.5, 0.0, 0.06);
-  c.surface_half_extent = Eigen::Vector2d(0.07, 0.045);
-  c.max_penetration_m = 0.035;
+  SafetyConfig c = blockGuard();
   const Eigen::Matrix3d yaw = Eigen::AngleAxisd(0.6, Eigen::Vector3d::UnitZ()).toRotationMatrix();
   c.surface_x_axis = yaw.col(0);
   auto onFace = [&](const Eigen::Matrix3d& R, double x, double y) {
