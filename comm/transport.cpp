@@ -9,9 +9,7 @@
 
 namespace vhmmt::comm {
 
-namespace {
-/// A udpm URL must keep its multicast on this host: ttl absent (LCM's default, 0) or 0.
-void checkUrl(const std::string& url) {
+void checkLcmUrl(const std::string& url) {
   if (url.rfind("udpm://", 0) != 0) return;
   const size_t q = url.find('?');
   for (size_t at = q; at != std::string::npos && at + 1 < url.size(); at = url.find('&', at + 1)) {
@@ -20,14 +18,13 @@ void checkUrl(const std::string& url) {
       throw ConfigError("LCM URL '" + url + "': " + kv + " would send multicast beyond this host; use ttl=0");
   }
 }
-}  // namespace
 
 struct Transport::Sub {
   RawHandler handler;
   lcm_subscription_t* lcm_sub = nullptr;
 };
 
-Transport::Transport(const std::string& url) : url_(url), lcm_((checkUrl(url), std::make_unique<lcm::LCM>(url))) {
+Transport::Transport(const std::string& url) : url_(url), lcm_((checkLcmUrl(url), std::make_unique<lcm::LCM>(url))) {
   if (!lcm_->good())
     throw ConfigError("LCM: cannot open URL '" + url +
                              "' (for udpm: is there a route for 224.0.0.0/4, e.g. on lo?)");

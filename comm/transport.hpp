@@ -85,6 +85,10 @@ std::vector<uint8_t> encode(const T& msg) {
   return buf;
 }
 
+/// Throws ConfigError unless a udpm URL keeps its multicast on this host: ttl absent (LCM's
+/// default, 0) or 0. Other URLs pass. Transport calls it before LCM opens a socket.
+void checkLcmUrl(const std::string& url);
+
 class Transport {
  public:
   using SubId = int;

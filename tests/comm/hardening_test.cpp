@@ -389,16 +389,19 @@ TEST(StrictConfig, ListOrMapAsAKeyIsAConfigError) {
 }
 
 TEST(TransportUrl, MulticastBeyondThisHostAndBadRegexesAreConfigErrors) {
-  // ttl > 0 would let udpm traffic leave the machine: refused before LCM opens a socket
+  // ttl > 0 would let udpm traffic leave the machine: refused before LCM opens a socket (checked
+  // on the URL alone, so that the test itself never opens a socket with such a URL)
   for (const char* url : {"udpm://239.255.76.67:7667?ttl=1", "udpm://239.255.76.67:7667?recv_buf_size=4096&ttl=3"}) {
     try {
-      comm::Transport t(url);
+      comm::checkLcmUrl(url);
       FAIL() << "accepted " << url;
     } catch (const ConfigError& e) {
       EXPECT_NE(std::string(e.what()).find(url), std::string::npos) << e.what();
       EXPECT_NE(std::string(e.what()).find("use ttl=0"), std::string::npos) << e.what();
     }
   }
+  EXPECT_NO_THROW(comm::checkLcmUrl("udpm://239.255.76.67:7667?ttl=0"));
+  EXPECT_NO_THROW(comm::checkLcmUrl("memq://"));
   EXPECT_THROW(comm::Transport("bogus://nowhere"), ConfigError);
   comm::Transport ok("memq://");
   EXPECT_THROW(ok.subscribeRaw("(", [](const std::string&, const uint8_t*, size_t, utime_t) {}, 10), ConfigError);
